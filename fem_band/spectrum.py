@@ -1,0 +1,121 @@
+"""Result types shared by the three spectral routes.
+
+An eigenvalue ω of X(y,t) = X̂(y) e^{ωt}: Re ω > 0 is growth, Im ω ≠ 0 a
+travelling wave. Every route returns a :class:`Spectrum`: eigenvalues sorted by
+decreasing real part, each a :class:`Mode` labelled with its mode number n (or
+None) and kind, plus how many were requested and how many converged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+def kind_of(omega: complex, rtol: float = 1e-10) -> str:
+    """"travelling" if |Im ω| > rtol·max(|ω|, 1e-300), else "stationary"."""
+    return "travelling" if abs(omega.imag) > rtol * max(abs(omega), 1e-300) else "stationary"
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue with its label. ``vector`` (optional) is the eigenfunction
+    as a dict of field name -> (y, values)."""
+
+    value: complex
+    n: int | None
+    kind: str
+    vector: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def growth_rate(self) -> float:
+        return float(self.value.real)
+
+    @property
+    def frequency(self) -> float:
+        return float(self.value.imag)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"real": float(self.value.real), "imag": float(self.value.imag),
+                "mode": None if self.n is None else int(self.n), "kind": self.kind}
+
+
+@dataclass
+class Spectrum:
+    """Leading eigenvalues, largest real part first.
+
+    ``requested`` is how many were asked for; ``converged`` how many the solver
+    delivered (fewer means the solver says it could not find the rest: check
+    :attr:`complete`). ``info`` holds method-specific diagnostics.
+    """
+
+    method: str
+    modes: list[Mode]
+    requested: int
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def converged(self) -> int:
+        return len(self.modes)
+
+    @property
+    def complete(self) -> bool:
+        return self.converged >= self.requested
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.array([m.value for m in self.modes], dtype=complex)
+
+    @property
+    def least_stable(self) -> Mode:
+        if not self.modes:
+            raise LookupError(f"{self.method}: no eigenvalue converged")
+        return self.modes[0]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"method": self.method, "requested": self.requested, "converged": self.converged,
+                "complete": self.complete, "eigenvalues": [m.as_dict() for m in self.modes]}
+
+
+def sort_modes(modes: list[Mode]) -> list[Mode]:
+    """Largest real part first; among equal real parts, the positive frequency first."""
+    return sorted(modes, key=lambda m: (-m.value.real, -m.value.imag))
+
+
+def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, np.ndarray],
+                         nmax: int) -> int | None:
+    """Mode number n of an eigenfunction of the uniform state: the n whose
+    cos(nπ(y+1/2)) (for ν, T) and sin(nπ(y+1/2)) (for u, v) capture the most of
+    its energy, by quadrature with ``weights`` on nodes ``y``. Fields are scaled
+    to unit norm first so that none dominates by its units. Returns None when
+    no n in 1..nmax captures a clear majority (a non-uniform base state).
+    """
+    s = y + 0.5
+    n = np.arange(0, nmax + 1)
+    cos = np.cos(np.pi * np.outer(n, s))
+    sin = np.sin(np.pi * np.outer(n, s))
+    energy = np.zeros(nmax + 1)
+    total = 0.0
+    for name, f in fields.items():
+        f = np.asarray(f)
+        norm2 = float(np.sum(weights * np.abs(f) ** 2))
+        if norm2 <= 0.0:
+            continue
+        basis = cos if name in ("nu", "T") else sin
+        coeff = basis @ (weights * f)
+        # normalisation: ∫cos² = 1/2 (n>0), 1 (n=0); ∫sin² = 1/2
+        nrm = np.where(n == 0, 1.0, 0.5)
+        energy += np.abs(coeff) ** 2 / nrm / norm2
+        total += 1.0
+    if total == 0.0:
+        return None
+    energy /= total
+    best = int(np.argmax(energy))
+    if best == 0 or energy[best] < 0.5:
+        return None
+    return best
+
+
+__all__ = ["Mode", "Spectrum", "dominant_mode_number", "kind_of", "sort_modes"]
