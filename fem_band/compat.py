@@ -21,4 +21,18 @@ from slepc4py import SLEPc  # noqa: E402
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 
-__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "dolfinx"]
+__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "dolfinx"]
+
+
+def collapse(subspace: "dolfinx.fem.FunctionSpace") -> tuple["dolfinx.fem.FunctionSpace", "np.ndarray"]:
+    """(collapsed space, indices of its dofs in the parent space).
+
+    dolfinx returns the map as a list (0.9) or as a list wrapping an array
+    (0.11 prints ``[array(...)]``); both become one int64 array here.
+    """
+    import numpy as np
+
+    Vi, dofs = subspace.collapse()
+    arr = np.asarray(dofs[0] if (isinstance(dofs, (list, tuple)) and len(dofs) == 1
+                                 and hasattr(dofs[0], "__len__")) else dofs, dtype=np.int64).ravel()
+    return Vi, arr

@@ -1,0 +1,13 @@
+"""Route 3, the product's engine: UFL weak forms on an interval mesh + SLEPc.
+
+:mod:`.forms` holds the one nonlinear residual (physics); :mod:`.eigen` the
+eigen-solver built from its derivatives. Importing this package imports
+dolfinx (through :mod:`fem_band.compat`).
+"""
+
+from .eigen import (DEFAULT_CELLS, DEFAULT_DEGREE, EigenSettings, StabilitySolver, interval_mesh,
+                    solver_for, spectrum)
+from .forms import residual, stability_forms, transport
+
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "StabilitySolver", "interval_mesh",
+           "residual", "solver_for", "spectrum", "stability_forms", "transport"]

@@ -1,0 +1,362 @@
+"""Route 3: the linear stability of a base state by FEM + SLEPc shift-and-invert.
+
+The operator pair (a, b) comes from differentiating the one residual
+(:func:`fem_band.fem.forms.stability_forms`). Three things make the discrete
+spectrum exactly the physical one:
+
+* **Dirichlet rows** (u' = v' = 0 at the walls): rows and columns are zeroed,
+  A gets 1 and B gets 0 on the diagonal, so these dofs carry infinite
+  eigenvalues, which shift-and-invert maps to 0, never a spurious finite one.
+* **The neutral mass mode** (ν' = const, ω = 0) is removed by construction:
+  the pencil is bordered with the mass constraint ∫ν' dy = 0,
+  [[A, r], [rᵀ, 0]] x = ω [[B, 0], [0, 0]] x, r_i = ∫ q_i dy on the ν' dofs.
+  Every other mode satisfies the constraint already (testing the mass
+  equation with q = 1 gives ω∫ν' = 0), and rᵀ(A − ωB)⁻¹r ≠ 0 for finite ω, so
+  the border adds no finite eigenvalue and removes exactly the mass mode.
+* **Artefacts**: each reported eigenvector is checked for resolution (its
+  part not representable at degree p − 1, relative); an under-resolved one
+  is dropped from the leading list and counted in ``info["dropped"]``.
+
+One :class:`StabilitySolver` compiles its forms once for a (model, mesh,
+degree); base states (uniform or any Function) and H, e change without
+recompiling. The SLEPc object has options prefix ``fem_band_eps_`` (its ST,
+KSP and PC inherit it: ``-fem_band_eps_st_pc_factor_mat_solver_type``), so
+every solver setting can be tuned from the command line or PETSC_OPTIONS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import ufl
+
+import basix
+
+from ..compat import MPI, PETSc, SLEPc, collapse, dolfinx
+from ..errors import ConvergenceError, InputError
+from ..models import Model, get_model
+from ..spectrum import Mode, Spectrum, dominant_mode_number, kind_of, sort_modes
+from ..uniform import UniformState
+from .forms import stability_forms
+
+fem = dolfinx.fem
+
+#: Default resolution of the engine (see the benchmark for the Pareto front).
+DEFAULT_DEGREE = 6
+DEFAULT_CELLS = 20
+FIELDS = ("nu", "u", "v", "T")
+
+
+def field_element(msh: Any, degree: int) -> Any:
+    """Scalar Lagrange element of ``degree`` with Gauss–Lobatto–Legendre nodes
+    (well conditioned at high degree)."""
+    import basix.ufl
+
+    return basix.ufl.element("Lagrange", msh.basix_cell(), int(degree),
+                             lagrange_variant=basix.LagrangeVariant.gll_warped)
+
+
+def mixed_space_element(msh: Any, degree: int) -> Any:
+    """(ν, u, v, T) in P_{p−1} × P_p × P_p × P_p.
+
+    ν one degree lower than v is the stable pairing for the mass equation
+    ν_t = −(ν v)_y (as Taylor–Hood for Stokes): with equal orders the
+    discrete ν has more freedom than v_y can control, and a spurious neutral
+    cell-wise oscillating density mode appears beside the mass mode.
+    """
+    import basix.ufl
+
+    return basix.ufl.mixed_element([field_element(msh, degree - 1)]
+                                   + [field_element(msh, degree)] * 3)
+
+
+def interval_mesh(cells: int, comm: Any = None, grading: Any = None) -> Any:
+    """Interval mesh of y ∈ [−1/2, 1/2] with ``cells`` cells; ``grading`` maps
+    [−1/2, 1/2] onto itself monotonically (e.g. clustering nodes at the walls)."""
+    if int(cells) < 1:
+        raise InputError(f"cells = {cells} is outside the allowed range cells >= 1")
+    msh = dolfinx.mesh.create_interval(comm or MPI.COMM_SELF, int(cells), [-0.5, 0.5])
+    if grading is not None:
+        x = msh.geometry.x
+        x[:, 0] = grading(x[:, 0])
+    return msh
+
+
+@dataclass(frozen=True)
+class EigenSettings:
+    """How many eigenpairs SLEPc computes and where it looks.
+
+    ``target``: shift σ of shift-and-invert; the wanted eigenvalues are those
+    whose real part is nearest σ (SLEPc's ``target_real``), which for σ to the
+    right of the spectrum are those of largest real part. Sorting by distance
+    to σ instead would fill the list with the dense cluster of slow stationary
+    modes near 0 and miss travelling waves of larger growth but large |Im ω|.
+    Growth rates are O(1) at most in units of the shear rate; when an
+    eigenvalue is found right of σ − margin, σ moves right of it and the solve
+    is repeated. ``extra``: eigenpairs computed beyond nev. ``tol``: SLEPc relative tolerance.
+    ``artefact_tol``: an eigenvector whose part beyond degree p − 1 exceeds this
+    fraction is an artefact of the discretisation.
+    """
+
+    target: float = 0.1
+    margin: float = 0.05
+    extra: int = 8
+    tol: float = 1e-13
+    max_it: int = 500
+    artefact_tol: float = 0.1
+
+
+class StabilitySolver:
+    """Linear stability of base states of one model on one mesh and degree."""
+
+    def __init__(self, model: Model | str, *, cells: int = DEFAULT_CELLS, degree: int = DEFAULT_DEGREE,
+                 mesh: Any = None, settings: EigenSettings | None = None, prefix: str = "fem_band_eps_"):
+        self.model = get_model(model)
+        if not 2 <= int(degree) <= 10:
+            raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
+        self.degree = int(degree)
+        self.mesh = mesh if mesh is not None else interval_mesh(cells)
+        self.cells = self.mesh.topology.index_map(1).size_local
+        self.settings = settings or EigenSettings()
+        self.prefix = prefix
+        msh = self.mesh
+        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
+        self.U0 = fem.Function(self.V, name="base")
+        self.H = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self.e = fem.Constant(msh, PETSc.ScalarType(0.9))
+        self.quadrature_degree = 3 * self.degree + 2
+        a, b = stability_forms(self.model, self.U0, self.H, self.e, self.quadrature_degree)
+        self._a = fem.form(a)
+        self._b = fem.form(b)
+        W = ufl.TestFunction(self.V)
+        self._r = fem.form(W[0] * ufl.dx)
+        # per-field collapsed spaces, their dofs in the mixed space, coordinates
+        self._sub = [collapse(self.V.sub(c)) for c in range(4)]
+        self._coords = [Vi.tabulate_dof_coordinates()[:, 0] for Vi, _ in self._sub]
+        # Dirichlet dofs of u' and v' at both walls
+        self._dirichlet = np.concatenate([
+            dofs[np.isclose(np.abs(xc), 0.5)] for (_, dofs), xc in
+            ((self._sub[c], self._coords[c]) for c in (1, 2))])
+        # lower-degree spaces of the artefact check (one degree below each field)
+        self._lo = [fem.functionspace(msh, field_element(msh, Vi.ufl_element().basix_element.degree - 1))
+                    if Vi.ufl_element().basix_element.degree > 1 else None for Vi, _ in self._sub]
+        self.nassemble = 0
+
+    # ------------------------------------------------------------ base states
+    def set_uniform(self, state: UniformState) -> None:
+        """Base state = uniform shear (ν̄, u = y, v = 0, T0) of ``state``."""
+        if state.model is not self.model and state.model != self.model:
+            raise InputError(f"model = {state.model.name} differs from the solver's {self.model.name}")
+        vals = (np.full(self._coords[0].size, state.nu), self._coords[1].copy(),
+                np.zeros(self._coords[2].size), np.full(self._coords[3].size, state.T0))
+        for (_, dofs), v in zip(self._sub, vals):
+            self.U0.x.array[dofs] = v
+        self.H.value = state.H
+        self.e.value = state.e
+
+    def set_base(self, U: Any, H: float, e: float) -> None:
+        """Base state = any steady Function on this solver's space (e.g. a banded state)."""
+        self.U0.x.array[:] = U.x.array
+        self.H.value = float(H)
+        self.e.value = float(e)
+
+    # --------------------------------------------------------------- matrices
+    def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """Bordered (A, B) of the current base state as scipy CSR."""
+        A = fem.assemble_matrix(self._a).to_scipy().tocsr()
+        B = fem.assemble_matrix(self._b).to_scipy().tocsr()
+        r = fem.assemble_vector(self._r).array.copy()
+        self.nassemble += 1
+        n = A.shape[0]
+        keep = np.ones(n)
+        keep[self._dirichlet] = 0.0
+        P = sp.diags(keep)
+        A = P @ A @ P + sp.diags(1.0 - keep)
+        B = P @ B @ P
+        r = r * keep / np.linalg.norm(r)
+        rc = sp.csr_matrix(r[:, None])
+        Ab = sp.bmat([[A, rc], [rc.T, None]], format="csr")
+        Bb = sp.bmat([[B, None], [None, sp.csr_matrix((1, 1))]], format="csr")
+        return Ab, Bb
+
+    @staticmethod
+    def _petsc(M: sp.csr_matrix) -> Any:
+        M = M.tocsr()
+        M.sort_indices()
+        return PETSc.Mat().createAIJ(size=M.shape, csr=(M.indptr.astype(PETSc.IntType),
+                                                        M.indices.astype(PETSc.IntType),
+                                                        M.data.astype(PETSc.ScalarType)),
+                                     comm=PETSc.COMM_SELF)
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True) -> Spectrum:
+        """The ``nev`` leading eigenvalues (largest real part first) of the current base state."""
+        if int(nev) < 1:
+            raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
+        nev = int(nev)
+        Ab, Bb = self.matrices()
+        A, B = self._petsc(Ab), self._petsc(Bb)
+        try:
+            target = self.settings.target
+            cands, nconv = self._eigs(A, B, nev, target)
+            top = max(w.real for w, _ in cands)
+            if top > target - self.settings.margin:
+                target = 2.0 * top + self.settings.margin
+                cands, nconv = self._eigs(A, B, nev, target)
+        finally:
+            A.destroy()
+            B.destroy()
+        modes: list[Mode] = []
+        dropped = 0
+        for w, x in cands:
+            if len(modes) == nev:
+                break
+            if self._artefact(x):
+                dropped += 1
+                continue
+            n = self._label(x) if label else None
+            vec = self._fields(x) if vectors else None
+            modes.append(Mode(w, n, kind_of(w), vec))
+        return Spectrum("fem", sort_modes(modes), nev,
+                        info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
+                              "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target})
+
+    def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
+        """Converged finite eigenpairs (ω, x without the multiplier), largest Re ω first."""
+        s = self.settings
+        eps = SLEPc.EPS().create(PETSc.COMM_SELF)
+        eps.setOptionsPrefix(self.prefix)
+        eps.setOperators(A, B)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+        eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+        nreq = nev + s.extra
+        eps.setDimensions(nreq, max(2 * nreq, nreq + 16))
+        eps.setTarget(target)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
+        eps.setTolerances(s.tol, s.max_it)
+        st = eps.getST()
+        st.setType(SLEPc.ST.Type.SINVERT)
+        ksp = st.getKSP()
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        pc = ksp.getPC()
+        pc.setType(PETSc.PC.Type.LU)
+        pc.setFactorSolverType("mumps")
+        eps.setFromOptions()
+        eps.solve()
+        nconv = eps.getConverged()
+        reason = eps.getConvergedReason()
+        if nconv == 0:
+            eps.destroy()
+            raise ConvergenceError(f"SLEPc found no eigenpair (reason {reason}) for model "
+                                   f"{self.model.name}")
+        vr, vi = A.createVecs()
+        cands = []
+        for i in range(nconv):
+            w = complex(eps.getEigenpair(i, vr, vi))
+            if not np.isfinite(w):
+                continue
+            x = vr.getArray().copy() + 1j * vi.getArray().copy()
+            cands.append((w, x[:-1]))
+        eps.destroy()
+        vr.destroy()
+        vi.destroy()
+        cands.sort(key=lambda c: (-c[0].real, -c[0].imag))
+        return cands, nconv
+
+    def spectrum(self, state: UniformState, nev: int = 6, **kw: Any) -> Spectrum:
+        """Leading eigenvalues of the uniform state ``state`` (forms are reused)."""
+        self.set_uniform(state)
+        return self.solve(nev, **kw)
+
+    # ----------------------------------------------------------- eigenvectors
+    def _split(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per field: (sorted dof coordinates, dof values) of a mixed-space vector."""
+        out = []
+        for (_, dofs), xc in zip(self._sub, self._coords):
+            order = np.argsort(xc)
+            out.append((xc[order], x[dofs][order]))
+        return out
+
+    def _fields(self, x: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Eigenfunction fields, normalised so that max |ν'| = 1 with real ν' there."""
+        parts = self._split(x)
+        ref = parts[0][1] if np.abs(parts[0][1]).max() > 0 else parts[3][1]
+        k = int(np.argmax(np.abs(ref)))
+        scale = ref[k]
+        out = {}
+        for name, (y, f) in zip(FIELDS, parts):
+            g = f / scale
+            out[name] = (y, g.real if np.allclose(g.imag, 0.0, atol=1e-14) else g)
+        return out
+
+    def _label(self, x: np.ndarray) -> int | None:
+        fields = self._fields(x)
+        wfields, wy = {}, None
+        # evaluate every field on the finest node set (that of u, v, T) by linear
+        # interpolation of ν: labels only need the dominant Fourier content
+        y = fields["u"][0]
+        dy = np.diff(y)
+        wts = np.zeros_like(y)
+        wts[:-1] += dy / 2
+        wts[1:] += dy / 2
+        for name, (yf, f) in fields.items():
+            wfields[name] = np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f))
+        del wy
+        nmax = max(4, self.cells * self.degree // 2)
+        return dominant_mode_number(y, wts, wfields, nmax)
+
+    def _artefact(self, x: np.ndarray) -> bool:
+        """True when the eigenvector is not resolved at this mesh and degree: some
+        field's part beyond one degree lower exceeds ``artefact_tol`` of it."""
+        tol = self.settings.artefact_tol
+        nrm = np.linalg.norm(x)
+        for (Vi, dofs), lo in zip(self._sub, self._lo):
+            if lo is None:
+                continue
+            for part in (x.real, x.imag):
+                fvals = part[dofs]
+                pn = np.linalg.norm(fvals)
+                if pn <= 1e-8 * nrm:
+                    continue
+                f = fem.Function(Vi)
+                f.x.array[:] = fvals
+                g = fem.Function(lo)
+                g.interpolate(f)
+                h = fem.Function(Vi)
+                h.interpolate(g)
+                if np.linalg.norm(fvals - h.x.array) > tol * pn:
+                    return True
+        return False
+
+
+def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
+             cells: int = DEFAULT_CELLS, vectors: bool = False) -> Spectrum:
+    """One-shot FEM spectrum of a uniform state (builds a solver; for sweeps
+    keep a :class:`StabilitySolver` and call its ``spectrum``)."""
+    return solver_for(state.model, degree=degree, cells=cells).spectrum(state, nev, vectors=vectors)
+
+
+_SOLVERS: dict[tuple[Any, int, int], StabilitySolver] = {}
+
+
+def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int = DEFAULT_CELLS) -> StabilitySolver:
+    """A cached solver per (model, degree, cells): forms compile once per process."""
+    m = get_model(model)
+    key = (m, int(degree), int(cells))
+    try:
+        return _SOLVERS[key]
+    except (KeyError, TypeError):
+        pass
+    s = StabilitySolver(m, degree=degree, cells=cells)
+    try:
+        _SOLVERS[key] = s
+    except TypeError:
+        pass
+    return s
+
+
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "StabilitySolver", "interval_mesh",
+           "solver_for", "spectrum"]
