@@ -19,8 +19,8 @@ spectrum exactly the physical one:
 
 One :class:`StabilitySolver` compiles its forms once for a (model, mesh,
 degree); base states (uniform or any Function) and H, e change without
-recompiling. The SLEPc object has options prefix ``fem_band_eps_`` (its ST,
-KSP and PC inherit it: ``-fem_band_eps_st_pc_factor_mat_solver_type``), so
+recompiling. The SLEPc object has options prefix ``fem_band_`` (its ST,
+KSP and PC inherit it: ``-fem_band_eps_type``, ``-fem_band_st_pc_factor_mat_solver_type``), so
 every solver setting can be tuned from the command line or PETSC_OPTIONS.
 """
 
@@ -98,7 +98,8 @@ class EigenSettings:
     eigenvalue is found right of σ − margin, σ moves right of it and the solve
     is repeated. ``extra``: eigenpairs computed beyond nev. ``tol``: SLEPc relative tolerance.
     ``artefact_tol``: an eigenvector whose part beyond degree p − 1 exceeds this
-    fraction is an artefact of the discretisation.
+    fraction is an artefact of the discretisation. ``mass_constraint=False``
+    drops the border (diagnostics only: the neutral mass mode then appears).
     """
 
     target: float = 0.1
@@ -107,13 +108,14 @@ class EigenSettings:
     tol: float = 1e-13
     max_it: int = 500
     artefact_tol: float = 0.1
+    mass_constraint: bool = True
 
 
 class StabilitySolver:
     """Linear stability of base states of one model on one mesh and degree."""
 
     def __init__(self, model: Model | str, *, cells: int = DEFAULT_CELLS, degree: int = DEFAULT_DEGREE,
-                 mesh: Any = None, settings: EigenSettings | None = None, prefix: str = "fem_band_eps_"):
+                 mesh: Any = None, settings: EigenSettings | None = None, prefix: str = "fem_band_"):
         self.model = get_model(model)
         if not 2 <= int(degree) <= 10:
             raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
@@ -176,6 +178,8 @@ class StabilitySolver:
         P = sp.diags(keep)
         A = P @ A @ P + sp.diags(1.0 - keep)
         B = P @ B @ P
+        if not self.settings.mass_constraint:
+            return A.tocsr(), B.tocsr()
         r = r * keep / np.linalg.norm(r)
         rc = sp.csr_matrix(r[:, None])
         Ab = sp.bmat([[A, rc], [rc.T, None]], format="csr")
@@ -222,7 +226,8 @@ class StabilitySolver:
             modes.append(Mode(w, n, kind_of(w), vec))
         return Spectrum("fem", sort_modes(modes), nev,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
-                              "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target})
+                              "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
+                              "eps_type": self.last_eps_type})
 
     def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
         """Converged finite eigenpairs (ω, x without the multiplier), largest Re ω first."""
@@ -246,6 +251,7 @@ class StabilitySolver:
         pc.setFactorSolverType("mumps")
         eps.setFromOptions()
         eps.solve()
+        self.last_eps_type = eps.getType()
         nconv = eps.getConverged()
         reason = eps.getConvergedReason()
         if nconv == 0:
@@ -256,10 +262,13 @@ class StabilitySolver:
         cands = []
         for i in range(nconv):
             w = complex(eps.getEigenpair(i, vr, vi))
-            if not np.isfinite(w):
+            # infinite eigenvalues of the singular B (Dirichlet rows, border):
+            # a dense solver chosen by option (-fem_band_eps_type lapack)
+            # returns them as huge finite numbers
+            if not np.isfinite(w) or abs(w) > 1e12:
                 continue
             x = vr.getArray().copy() + 1j * vi.getArray().copy()
-            cands.append((w, x[:-1]))
+            cands.append((w, x[:-1] if self.settings.mass_constraint else x))
         eps.destroy()
         vr.destroy()
         vi.destroy()

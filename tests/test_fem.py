@@ -1,0 +1,156 @@
+"""Route 3 (FEM + SLEPc) against route 1 (analytical dispersion relation).
+
+Tolerances: eigenvalues are compared by |Δω|/|ω| (relative); the default
+resolution must reach 1e-8 on the 6 leading eigenvalues.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fem_band import analytic  # noqa: E402
+from fem_band.errors import InputError  # noqa: E402
+from fem_band.fem import EigenSettings, StabilitySolver, solver_for  # noqa: E402
+from fem_band.uniform import UniformState, neutral_gap  # noqa: E402
+
+CASES = [("A", 0.5, 50.0), ("A", 0.2, 100.0), ("Ad", 0.1, 100.0), ("Bp", 0.75, 20.0), ("C", 0.6, 30.0)]
+
+
+def rel(a: complex, b: complex) -> float:
+    return abs(a - b) / abs(b)
+
+
+@pytest.mark.parametrize("model,nu,H", CASES)
+def test_six_leading_eigenvalues_match_analytic(model: str, nu: float, H: float) -> None:
+    st = UniformState(model, nu, H, 0.9)
+    fem_s = solver_for(model).spectrum(st, 6)
+    ref = analytic.spectrum(st, 6)
+    assert fem_s.complete and fem_s.info["dropped"] == 0
+    for a, b in zip(fem_s.modes, ref.modes, strict=True):
+        assert rel(a.value, b.value) <= 1e-8, (a, b)
+        assert a.n == b.n and a.kind == b.kind
+
+
+def test_ad_low_density_is_travelling() -> None:
+    s = solver_for("Ad").spectrum(UniformState("Ad", 0.1, 100.0, 0.9), 2)
+    lead = s.least_stable
+    assert lead.value.real > 0 and lead.kind == "travelling"
+    # conjugate partner reported next, exactly conjugate (real arithmetic)
+    assert s.modes[1].value == np.conj(lead.value)
+
+
+def test_no_spurious_finite_eigenvalue_in_a_long_list() -> None:
+    """The 24 leading FEM eigenvalues are the 24 leading analytical ones: no
+    spurious finite eigenvalue from Dirichlet rows, the border or the pairing."""
+    st = UniformState("A", 0.5, 50.0, 0.9)
+    s = StabilitySolver("A", degree=6, cells=40).spectrum(st, 24)
+    ref = analytic.spectrum(st, 24)
+    assert s.complete
+    for a, b in zip(s.modes, ref.modes, strict=True):
+        assert rel(a.value, b.value) <= 1e-6, (a, b)
+
+
+def test_mass_mode_removed_by_the_border() -> None:
+    st = UniformState("A", 0.5, 50.0, 0.9)
+    raw = StabilitySolver("A", settings=EigenSettings(mass_constraint=False)).spectrum(st, 4, vectors=True)
+    zeros = [m for m in raw.modes if abs(m.value) < 1e-12]
+    assert len(zeros) == 1, "without the border the neutral mass mode is there"
+    nu_part = zeros[0].vector["nu"][1]
+    assert np.ptp(np.real(nu_part)) < 1e-8 * np.abs(nu_part).max()  # ν' = const
+    bordered = solver_for("A").spectrum(st, 8)
+    assert all(abs(m.value) > 1e-8 for m in bordered.modes)
+
+
+def test_mass_mode_not_reported_at_the_neutral_gap() -> None:
+    """Exactly at H_1 the genuine mode n = 1 has ω = 0: it is reported, once,
+    labelled n = 1; the mass mode is not."""
+    Hn = float(neutral_gap("A", 0.5, 0.9, 1))
+    s = solver_for("A").spectrum(UniformState("A", 0.5, Hn, 0.9), 3)
+    near0 = [m for m in s.modes if abs(m.value) < 1e-10]
+    assert len(near0) == 1 and near0[0].n == 1
+
+
+def test_growth_rate_changes_sign_across_closed_form_neutral_gap() -> None:
+    Hn = float(neutral_gap("A", 0.5, 0.9, 1))
+    solver = solver_for("A")
+    below = solver.spectrum(UniformState("A", 0.5, Hn * (1 - 1e-3), 0.9), 1).least_stable
+    above = solver.spectrum(UniformState("A", 0.5, Hn * (1 + 1e-3), 0.9), 1).least_stable
+    assert below.n == above.n == 1
+    assert below.value.real < 0 < above.value.real
+    # and the analytical stationary root vanishes there (to rounding)
+    w = analytic.mode_eigenvalues("A", 0.5, Hn, 0.9, 1)
+    assert np.min(np.abs(w)) < 1e-14
+
+
+def test_kn_over_H_invariance() -> None:
+    """Mode n at gap H has the eigenvalues of mode 2n at gap 2H."""
+    solver = solver_for("C")
+    s1 = solver.spectrum(UniformState("C", 0.6, 30.0, 0.9), 6)
+    s2 = StabilitySolver("C", cells=40).spectrum(UniformState("C", 0.6, 60.0, 0.9), 24)
+    for m in s1.modes:
+        partners = [x for x in s2.modes if x.n == 2 * m.n and x.kind == m.kind]
+        assert partners, f"mode {m.n} at H=30 has no partner 2n at H=60"
+        best = min(partners, key=lambda x: abs(x.value - m.value))
+        assert rel(best.value, m.value) <= 1e-9
+
+
+@pytest.mark.parametrize("degree,cells", [(2, (32, 64, 128)), (3, (16, 32, 64))])
+def test_mesh_convergence_rate(degree: int, cells: tuple[int, ...]) -> None:
+    """Eigenvalue error falls like h^(2p) (Galerkin superconvergence), measured
+    on the least-stable mode and on the n = 1 sound wave."""
+    st = UniformState("A", 0.5, 50.0, 0.9)
+    ref = analytic.spectrum(st, 6).modes
+    errs = []
+    for c in cells:
+        s = StabilitySolver("A", degree=degree, cells=c).spectrum(st, 6, label=False)
+        errs.append([rel(s.modes[i].value, ref[i].value) for i in (0, 4)])
+    errs = np.array(errs)
+    rates = np.log2(errs[:-1] / errs[1:])
+    assert np.all(rates[-1] >= 2 * degree - 0.3), rates
+    assert np.all(rates[-1] <= 2 * degree + 1.0), rates
+
+
+def test_eigenvectors_only_on_request_and_labelled_by_shape() -> None:
+    st = UniformState("A", 0.5, 100.0, 0.9)
+    solver = solver_for("A")
+    plain = solver.spectrum(st, 3)
+    assert all(m.vector is None for m in plain.modes)
+    with_vec = solver.spectrum(st, 3, vectors=True)
+    for m in with_vec.modes:
+        y, nu = m.vector["nu"]
+        # density eigenfunction ∝ cos(nπ(y + 1/2)): n sign changes
+        crossings = np.count_nonzero(np.diff(np.sign(np.real(nu[np.abs(nu) > 1e-6]))))
+        assert crossings == m.n
+
+
+def test_options_prefix_reaches_slepc() -> None:
+    from fem_band.compat import PETSc
+
+    opts = PETSc.Options()
+    opts.setValue("fem_band_test_eps_type", "lapack")
+    try:
+        s = StabilitySolver("A", cells=8, prefix="fem_band_test_").spectrum(
+            UniformState("A", 0.5, 50.0, 0.9), 2)
+    finally:
+        opts.delValue("fem_band_test_eps_type")
+    assert s.info["eps_type"] == "lapack"
+    ref = analytic.spectrum(UniformState("A", 0.5, 50.0, 0.9), 2)
+    assert rel(s.modes[0].value, ref.modes[0].value) < 1e-8
+
+
+def test_forms_compile_once_per_solver() -> None:
+    solver = StabilitySolver("A", cells=8)
+    forms = (solver._a, solver._b)
+    for H in (20.0, 40.0, 80.0):
+        solver.spectrum(UniformState("A", 0.5, H, 0.9), 1)
+    assert (solver._a, solver._b) == forms and solver.nassemble == 3
+
+
+def test_bad_resolution_and_model_mismatch() -> None:
+    with pytest.raises(InputError, match="degree"):
+        StabilitySolver("A", degree=1)
+    with pytest.raises(InputError, match="cells"):
+        StabilitySolver("A", cells=0)
+    with pytest.raises(InputError, match="model"):
+        solver_for("A").spectrum(UniformState("C", 0.5, 10.0, 0.9), 1)
