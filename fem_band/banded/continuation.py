@@ -1,0 +1,396 @@
+"""Branch switching, pseudo-arclength continuation and stability of banded states.
+
+* **Bifurcation point** of mode n: closed form H_n = uniform.neutral_gap, refined
+  by the FEM eigen-solver (secant on H until the stationary eigenvalue of mode n
+  vanishes), whose eigenvector φ = (ν', u', T') at H_n, mapped to the solver's
+  variables (s' = ν'/(ν(1 − ν/ν_lim)), θ' = T'/T), is the branch direction.
+  ``sign`` = ±1 picks the member of the symmetric pair (for n = 1: the dense
+  band at one wall or the other).
+* **Pseudo-arclength continuation** in λ = H (at fixed ν̄) or λ = ν̄ (at fixed H):
+  predictor along the tangent, SNES corrector with the arclength condition,
+  step size adapted to the Newton iteration count, folds detected as sign
+  changes of dλ/ds, and an exact stop at a requested λ (natural-parameter
+  corrector at λ = target from the interpolated predictor).
+* **Stability** of every state with the FEM eigen-solver about the banded base
+  state (StabilitySolver.set_base), leading eigenvalue and verdict.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputError
+from ..fem.eigen import DEFAULT_DEGREE, StabilitySolver
+from ..models import NUMPY, Model, get_model
+from ..spectrum import Spectrum
+from ..uniform import UniformState, beta_d, neutral_gap
+from .meshes import DEFAULT_MESH, load_mesh
+from .steady import Arclength, SteadySolver
+
+
+@dataclass
+class BandedState:
+    """One converged steady state with its diagnostics (all plain numbers/arrays)."""
+
+    z: np.ndarray                      #: solver vector (field dofs, π)
+    H: float
+    nu_bar: float
+    e: float
+    beta_d: float                      #: τ/P, τ = ∫ μ u_y dy (gap length 1)
+    beta_d_uniform: float
+    amplitude: float                   #: 2∫(ν − ν̄) cos(nπ(y + 1/2)) dy (signed)
+    nu_min: float
+    nu_max: float
+    T_min: float
+    T_max: float
+    P: float
+    tau: float
+    mass_error: float                  #: ∫ν dy − ν̄
+    p_variation: float                 #: max |p − P|/P over Gauss points
+    stress_variation: float            #: max |μ u_y − τ|/τ over Gauss points
+    wall_u_error: float                #: max |u(±1/2) ∓ 1/2|
+    newton_iterations: int
+    residual_norm: float
+    leading_eigenvalue: complex | None = None
+    stable: bool | None = None
+    spectrum: Spectrum | None = field(default=None, repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready key numbers."""
+        ev = self.leading_eigenvalue
+        return {"H": self.H, "nu_bar": self.nu_bar, "e": self.e, "beta_d": self.beta_d,
+                "beta_d_uniform": self.beta_d_uniform, "amplitude": self.amplitude,
+                "nu_min": self.nu_min, "nu_max": self.nu_max, "T_min": self.T_min,
+                "T_max": self.T_max, "P": self.P, "tau": self.tau,
+                "mass_error": self.mass_error, "p_variation": self.p_variation,
+                "stress_variation": self.stress_variation, "wall_u_error": self.wall_u_error,
+                "newton_iterations": self.newton_iterations,
+                "leading_eigenvalue": None if ev is None else {"real": ev.real, "imag": ev.imag},
+                "stable": self.stable}
+
+
+@dataclass
+class Bifurcation:
+    """The bifurcation point of mode n and the branch direction there."""
+
+    n: int
+    H_closed_form: float
+    H: float                           #: refined by the FEM eigen-solver
+    eigenvalue: complex                #: of mode n at H (≈ 0)
+    direction: np.ndarray              #: in solver variables, unit W-norm, π' = 0
+
+
+@dataclass
+class Branch:
+    """A continuation run: states in order, folds, and bookkeeping."""
+
+    parameter: str                     #: "H" or "nu"
+    states: list[BandedState]
+    folds: list[float]
+    steps: int
+    newton_iterations: list[int]
+    wall_time: float
+    bifurcation: Bifurcation | None = None
+    stopped: str = ""
+
+
+class BandedProblem:
+    """Banded steady states of one model, e, mesh and degree (forms compile once)."""
+
+    def __init__(self, model: Model | str, *, e: float = 0.9, mesh: str | Any = None,
+                 degree: int = DEFAULT_DEGREE, stability: bool = True):
+        self.model = get_model(model)
+        self.e = float(e)
+        UniformState(self.model, 0.5 * self.model.nu_limit, 1.0, self.e)  # validates e
+        self.mesh_name, self.mesh = (mesh, None) if not isinstance(mesh, (str, type(None))) else \
+            (mesh or DEFAULT_MESH, None)
+        if isinstance(self.mesh_name, str):
+            self.mesh = load_mesh(self.mesh_name)
+        else:
+            self.mesh, self.mesh_name = self.mesh_name, "custom"
+        self.degree = int(degree)
+        self.steady = SteadySolver(self.model, self.mesh, e=self.e, degree=self.degree)
+        self.want_stability = stability
+        self._eig: StabilitySolver | None = None
+        self._gauss = _gauss_evaluator(self.steady)
+
+    # ---------------------------------------------------------------- pieces
+    @property
+    def eig(self) -> StabilitySolver:
+        if self._eig is None:
+            self._eig = StabilitySolver(self.model, degree=self.degree, mesh=self.mesh)
+        return self._eig
+
+    def check(self, nu_bar: float, n: int) -> float:
+        """Validate (ν̄, n); return the closed-form H_n, or InputError if mode n never bifurcates."""
+        st = UniformState(self.model, nu_bar, 1.0, self.e)
+        if int(n) < 1:
+            raise InputError(f"mode = {n} is outside the allowed range mode >= 1")
+        hn = float(neutral_gap(self.model, st.nu, self.e, int(n)))
+        if not math.isfinite(hn):
+            raise InputError(f"nu = {nu_bar} gives no banded branch for model {self.model.name}: "
+                             f"d beta_d/d nu <= 0 there, mode {n} is stable at every H")
+        return hn
+
+    def bifurcation(self, nu_bar: float, n: int = 1) -> Bifurcation:
+        """Bifurcation point of mode n, refined by the FEM eigen-solver, and its direction."""
+        hn = self.check(nu_bar, n)
+        H, w = hn, self._mode_eigenvalue(nu_bar, hn, n)[0]
+        H1 = hn * (1.0 + 1e-4)
+        for _ in range(8):  # secant on ω_n(H) = 0
+            if abs(w.real) < 1e-13:
+                break
+            w1 = self._mode_eigenvalue(nu_bar, H1, n)[0]
+            if w1.real == w.real:
+                break
+            H, H1, w = H1, H1 - w1.real * (H1 - H) / (w1.real - w.real), w1
+        w, mode = self._mode_eigenvalue(nu_bar, H, n)
+        return Bifurcation(int(n), hn, float(H), w, self._direction(mode.vector, nu_bar, H))
+
+    def _mode_eigenvalue(self, nu_bar: float, H: float, n: int) -> tuple[complex, Any]:
+        spec = self.eig.spectrum(UniformState(self.model, nu_bar, H, self.e), max(3, n + 2),
+                                 vectors=True)
+        cands = [m for m in spec.modes if m.n == n and m.kind == "stationary"]
+        if not cands:
+            raise ConvergenceError(f"the FEM eigen-solver found no stationary mode {n} at H = {H:g}")
+        m = min(cands, key=lambda m: abs(m.value))
+        return m.value, m
+
+    def _direction(self, vec: dict[str, Any], nu_bar: float, H: float) -> np.ndarray:
+        S = self.steady
+        st = UniformState(self.model, nu_bar, H, self.e)
+        d = np.zeros(S.N + 2)
+        scale = {"s": 1.0 / (st.nu * (1.0 - st.nu / S.nu_lim)), "u": 1.0, "theta": 1.0 / st.T0}
+        for name, src in (("s", "nu"), ("u", "u"), ("theta", "T")):
+            c = ("s", "u", "theta").index(name)
+            xc, dofs = S._coords[c], S._sub[c][1]
+            y, vals = vec[src]
+            order = np.argsort(xc)
+            if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
+                raise ConvergenceError("eigenvector and steady spaces do not match")
+            d[dofs[order]] = np.real(vals) * scale[name]
+        d /= S.norm(d)
+        return d
+
+    # ------------------------------------------------------------ diagnostics
+    def state(self, z: np.ndarray, H: float, nu_bar: float, n: int, its: int = 0,
+              res: float = 0.0, stability: bool | None = None) -> BandedState:
+        """Diagnostics (and, if asked, stability) of a converged solver vector z."""
+        S = self.steady
+        g = self._gauss(z)
+        f1, f2 = self.model.f1(g["nu"], self.e, NUMPY), self.model.f2(g["nu"], self.e, NUMPY)
+        p = f1 * g["T"]
+        stress = f2 * np.sqrt(g["T"]) / H * g["u_y"]
+        P = float(np.exp(z[S.N]))
+        tau = float(np.sum(g["w"] * stress))
+        mass = float(np.sum(g["w"] * g["nu"]))
+        amp = float(2.0 * np.sum(g["w"] * (g["nu"] - nu_bar) * np.cos(n * np.pi * (g["y"] + 0.5))))
+        yu, uu = S.field(z, "u")
+        _, ss = S.field(z, "s")
+        _, th = S.field(z, "theta")
+        nu_nodes = S.nu_of(ss)
+        st = BandedState(
+            z=z.copy(), H=float(H), nu_bar=float(nu_bar), e=self.e, beta_d=tau / P,
+            beta_d_uniform=float(beta_d(self.model, nu_bar, self.e)), amplitude=amp,
+            nu_min=float(min(g["nu"].min(), nu_nodes.min())),
+            nu_max=float(max(g["nu"].max(), nu_nodes.max())),
+            T_min=float(min(g["T"].min(), np.exp(th).min())),
+            T_max=float(max(g["T"].max(), np.exp(th).max())), P=P, tau=tau,
+            mass_error=mass - nu_bar, p_variation=float(np.max(np.abs(p - P)) / P),
+            stress_variation=float(np.max(np.abs(stress - tau)) / abs(tau)),
+            wall_u_error=float(max(abs(uu[0] + 0.5), abs(uu[-1] - 0.5))),
+            newton_iterations=int(its), residual_norm=float(res))
+        if stability if stability is not None else self.want_stability:
+            self.add_stability(st)
+        return st
+
+    def base_function(self, z: np.ndarray) -> Any:
+        """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T)."""
+        S, E = self.steady, self.eig
+        U = E.U0.copy() if hasattr(E.U0, "copy") else None
+        from ..compat import dolfinx
+
+        U = dolfinx.fem.Function(E.V)
+        U.x.array[:] = 0.0
+        for c_mine, c_eig, fun in ((0, 0, S.nu_of), (1, 1, lambda a: a), (2, 3, np.exp)):
+            xm, dm = S._coords[c_mine], S._sub[c_mine][1]
+            xe, de = E._coords[c_eig], E._sub[c_eig][1]
+            om, oe = np.argsort(xm), np.argsort(xe)
+            if xm.size != xe.size or not np.allclose(xm[om], xe[oe], atol=1e-12):
+                raise ConvergenceError("steady and eigen-solver spaces do not match")
+            U.x.array[de[oe]] = fun(z[dm[om]])
+        return U
+
+    def add_stability(self, st: BandedState, nev: int = 4) -> None:
+        """Leading eigenvalue of the banded base state (FEM eigen-solver, mass mode bordered out)."""
+        self.eig.set_base(self.base_function(st.z), st.H, self.e)
+        spec = self.eig.solve(nev, vectors=False)
+        if not spec.modes:
+            raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
+        lead = spec.modes[0].value
+        st.spectrum, st.leading_eigenvalue, st.stable = spec, complex(lead), bool(lead.real < 0)
+
+    # ----------------------------------------------------------- continuation
+    def continuation(self, z0: np.ndarray, t0: np.ndarray, free: str, *, lam_target: float | None,
+                     lam_fixed: float, n: int, ds: float, ds_max: float, ds_min: float = 1e-6,
+                     max_steps: int = 200, lam_scale: float = 1.0, stop: Callable[[BandedState], str] | None = None,
+                     record: bool = True) -> Branch:
+        """Pseudo-arclength continuation from (z0, t0) in ``free`` ∈ {"H", "nu"}.
+
+        z0 = (field dofs, π, λ) is a solution; t0 the initial direction (unit W-norm).
+        Stops at λ = lam_target exactly (if given), after max_steps, or when
+        ``stop(state)`` returns a non-empty reason. ``lam_fixed`` is the other
+        parameter (ν̄ when free = "H", H when free = "nu").
+        """
+        S = self.steady
+        S.lam_weight = 1.0 / lam_scale**2
+        tic = time.perf_counter()
+        its0 = len(S.newton_its)
+        Hnu = (lambda lam: (lam, lam_fixed)) if free == "H" else (lambda lam: (lam_fixed, lam))
+        if free == "H":
+            S.set_parameters(nu_bar=lam_fixed)
+        else:
+            S.set_parameters(H=lam_fixed)
+        z, t = z0.copy(), t0.copy()
+        states: list[BandedState] = []
+        folds: list[float] = []
+        steps = 0
+        stopped = "max_steps"
+        while steps < max_steps:
+            zp = z + ds * t
+            lam0, lamp = z[-1], zp[-1]
+            hit = lam_target is not None and (lamp - lam_target) * (lam0 - lam_target) <= 0 \
+                and lam0 != lam_target
+            try:
+                if hit:
+                    frac = (lam_target - lam0) / (lamp - lam0)
+                    guess = z + frac * ds * t
+                    H, nu = Hnu(lam_target)
+                    S.set_parameters(H=H, nu_bar=nu)
+                    zn, info = S.solve(guess[:-1])
+                    znew = np.concatenate([zn, [lam_target]])
+                else:
+                    znew, info = S.solve(zp, Arclength(free, t, zp))
+            except ConvergenceError:
+                ds *= 0.5
+                if abs(ds) < ds_min:
+                    raise ConvergenceError(
+                        f"continuation in {free} stalled at {free} = {z[-1]:.6g} (step below {ds_min:g})")
+                continue
+            steps += 1
+            tnew = S.tangent(znew, Arclength(free, t, znew))
+            if tnew[-1] * t[-1] < 0 and not hit:
+                # fold: dλ/ds changed sign; locate by linear interpolation of dλ/ds
+                a = t[-1] / (t[-1] - tnew[-1])
+                folds.append(float(z[-1] + a * (znew[-1] - z[-1])))
+            z, t = znew, tnew
+            H, nu = Hnu(z[-1])
+            if record or hit:
+                st = self.state(z[:-1], H, nu, n, info.iterations, info.residual_norm)
+                states.append(st)
+                if stop is not None:
+                    why = stop(st)
+                    if why:
+                        stopped = why
+                        break
+            if hit:
+                stopped = "target"
+                break
+            k = info.iterations
+            factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.0 if k <= 5 else 0.6
+            ds = math.copysign(min(abs(ds) * factor, ds_max), ds)
+        return Branch(free, states, folds, steps, S.newton_its[its0:], time.perf_counter() - tic,
+                      stopped=stopped)
+
+    def branch_from_bifurcation(self, nu_bar: float, H_target: float, *, n: int = 1, sign: int = 1,
+                                ds: float = 0.05, ds_max: float = 1.0, record: bool = True,
+                                max_steps: int = 400, bif: Bifurcation | None = None) -> Branch:
+        """The banded branch of mode n from its bifurcation point to H = H_target."""
+        bif = bif or self.bifurcation(nu_bar, n)
+        if H_target <= bif.H:
+            raise InputError(f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
+                             f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})")
+        S = self.steady
+        S.set_parameters(H=bif.H, nu_bar=nu_bar)
+        z0 = np.concatenate([S.uniform(nu_bar, bif.H), [bif.H]])
+        t0 = float(np.sign(sign) or 1.0) * bif.direction
+        lim = S.nu_lim
+
+        def stop(st: BandedState) -> str:
+            if st.nu_max > lim * (1.0 - 1e-6):
+                return "nu_max reached the model's limit density"
+            if len(branch_amps) > 3 and st.H < bif.H and abs(st.amplitude) < 1e-3:
+                return "returned to the uniform state"
+            branch_amps.append(st.amplitude)
+            return ""
+
+        branch_amps: list[float] = []
+        br = self.continuation(z0, t0, "H", lam_target=H_target, lam_fixed=nu_bar, n=n, ds=ds,
+                               ds_max=ds_max, lam_scale=0.1 * bif.H, stop=stop, record=record,
+                               max_steps=max_steps)
+        br.bifurcation = bif
+        if br.stopped != "target":
+            raise ConvergenceError(f"the banded branch of mode {n} did not reach H = {H_target:g} "
+                                   f"(stopped: {br.stopped}, last H = {br.states[-1].H if br.states else bif.H:.6g})")
+        return br
+
+    def continue_in_density(self, st: BandedState, nu_target: float, *, n: int = 1,
+                            ds: float = 0.05, ds_max: float = 0.5, max_steps: int = 200) -> Branch:
+        """Pseudo-arclength continuation of a banded state in ν̄ at fixed H, to ν̄ = nu_target."""
+        self.model.check_nu(nu_target)
+        S = self.steady
+        S.set_parameters(H=st.H, nu_bar=st.nu_bar)
+        z0 = np.concatenate([st.z, [st.nu_bar]])
+        S.lam_weight = 1.0 / 0.01**2
+        arc = Arclength("nu", np.concatenate([np.zeros(S.N + 1), [1.0]]), z0)
+        t0 = S.tangent(z0, arc)
+        if t0[-1] * (nu_target - st.nu_bar) < 0:
+            t0 = -t0
+        br = self.continuation(z0, t0, "nu", lam_target=nu_target, lam_fixed=st.H, n=n, ds=ds,
+                               ds_max=ds_max, lam_scale=0.01, max_steps=max_steps)
+        return br
+
+
+# ------------------------------------------------------------------ evaluation
+def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
+    """Evaluate ν, T, u, u_y at Gauss points of every cell (numpy, from basix tabulation),
+    with quadrature weights: the independent check of the discrete solution."""
+    import basix
+
+    npts = npts or (S.degree + 4)
+    xg, wg = np.polynomial.legendre.leggauss(npts)
+    xi = 0.5 * (xg + 1.0)
+    wi = 0.5 * wg
+    ncell = S.mesh.topology.index_map(1).size_local
+    coord = np.empty(S.N)
+    for c in range(3):
+        coord[S._sub[c][1]] = S._coords[c]
+    tabs, dofs = [], []
+    for c in range(3):
+        el = S.W.sub(c).ufl_element().basix_element if hasattr(S.W.sub(c).ufl_element(), "basix_element") \
+            else S.W.sub(c).element.basix_element
+        tab = el.tabulate(1, xi[:, None])  # (2, npts, ndofs, 1)
+        tabs.append(tab[:, :, :, 0])
+        dofs.append(np.array([S.W.sub(c).dofmap.cell_dofs(k) for k in range(ncell)]))
+    ud = dofs[1]
+    x0, x1 = coord[ud[:, 0]], coord[ud[:, 1]]
+    h = x1 - x0
+    y = (x0[:, None] + xi[None, :] * h[:, None]).ravel()
+    w = (np.abs(h)[:, None] * wi[None, :]).ravel()
+    del basix
+
+    def evaluate(z: np.ndarray) -> dict[str, np.ndarray]:
+        vals = [z[d] @ t[0].T for d, t in zip(dofs, tabs)]  # (ncell, npts)
+        uy = (z[dofs[1]] @ tabs[1][1].T) / h[:, None]
+        return {"y": y, "w": w, "nu": S.nu_of(vals[0].ravel()), "u": vals[1].ravel(),
+                "T": np.exp(vals[2].ravel()), "u_y": uy.ravel()}
+
+    return evaluate
+
+
+__all__ = ["BandedProblem", "BandedState", "Bifurcation", "Branch"]

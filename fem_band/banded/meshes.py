@@ -1,0 +1,78 @@
+"""Meshes of the gap y ∈ [−1/2, 1/2], selected by name.
+
+A name is either a file ``meshes/<name>.json`` of the repository (made by
+``meshes/make_meshes.py``: node coordinates, or a grading rule) or a rule
+spelled in the name itself:
+
+* ``uniform<N>``        N equal cells;
+* ``wall<N>[-<a>]``     N cells graded towards both walls by the map
+  y = (1 − a) ξ + a sin(πξ)/2 of the uniform ξ-nodes (a ∈ [0, 1), default 0.9;
+  the wall cell is (1 − a) times the uniform one). Banded states of mode 1
+  put the crystalline, steep zone at one wall, its symmetric partner at the
+  other: the grading is symmetric so both are resolved alike.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+#: Mesh used when none is named (see meshes/README and the convergence study).
+DEFAULT_MESH = "wall24"
+MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
+
+
+def wall_nodes(cells: int, a: float = 0.9) -> np.ndarray:
+    """Node coordinates of the symmetric wall-graded mesh (ascending, exact ±1/2 ends)."""
+    if not 0.0 <= a < 1.0:
+        raise InputError(f"grading a = {a} is outside the allowed range [0, 1)")
+    xi = np.linspace(-0.5, 0.5, int(cells) + 1)
+    y = (1.0 - a) * xi + a * 0.5 * np.sin(np.pi * xi)
+    y[0], y[-1] = -0.5, 0.5
+    return y
+
+
+def mesh_nodes(name: str) -> np.ndarray:
+    """The ascending node coordinates of the mesh called ``name``."""
+    m = re.fullmatch(r"uniform(\d+)", name)
+    if m:
+        return np.linspace(-0.5, 0.5, int(m.group(1)) + 1)
+    m = re.fullmatch(r"wall(\d+)(?:-([0-9.]+))?", name)
+    if m:
+        return wall_nodes(int(m.group(1)), float(m.group(2)) if m.group(2) else 0.9)
+    path = MESH_DIR / f"{name}.json"
+    if path.is_file():
+        spec = json.loads(path.read_text())
+        if "nodes" in spec:
+            y = np.asarray(spec["nodes"], dtype=float)
+        else:
+            y = wall_nodes(int(spec["cells"]), float(spec.get("a", 0.9)))
+        if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
+            raise InputError(f"mesh {name}: nodes must ascend strictly from -0.5 to 0.5")
+        return y
+    raise InputError(f"mesh = {name!r} is not a file in {MESH_DIR} nor of the form uniform<N>, "
+                     f"wall<N>[-<a>]")
+
+
+def load_mesh(name: str, comm: Any = None) -> Any:
+    """A dolfinx interval mesh with the nodes of ``name``."""
+    from ..fem.eigen import interval_mesh
+
+    y = mesh_nodes(name)
+    cells = y.size - 1
+    xi = np.linspace(-0.5, 0.5, cells + 1)
+    return interval_mesh(cells, comm, grading=lambda x: np.interp(x, xi, y))
+
+
+def available_meshes() -> list[str]:
+    """Names of the mesh files in meshes/."""
+    return sorted(p.stem for p in MESH_DIR.glob("*.json"))
+
+
+__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_nodes", "wall_nodes"]
