@@ -118,6 +118,7 @@ class BandedProblem:
         self.want_stability = stability
         self._eig: StabilitySolver | None = None
         self._gauss = _gauss_evaluator(self.steady)
+        self.evaluator = Evaluator(self.steady)
 
     # ---------------------------------------------------------------- pieces
     @property
@@ -212,7 +213,6 @@ class BandedProblem:
     def base_function(self, z: np.ndarray) -> Any:
         """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T)."""
         S, E = self.steady, self.eig
-        U = E.U0.copy() if hasattr(E.U0, "copy") else None
         from ..compat import dolfinx
 
         U = dolfinx.fem.Function(E.V)
@@ -302,7 +302,7 @@ class BandedProblem:
                 stopped = "target"
                 break
             k = info.iterations
-            factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.0 if k <= 5 else 0.6
+            factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.2 if k <= 4 else 1.0 if k <= 5 else 0.6
             ds = math.copysign(min(abs(ds) * factor, ds_max), ds)
         return Branch(free, states, folds, steps, S.newton_its[its0:], time.perf_counter() - tic,
                       stopped=stopped)
@@ -357,40 +357,63 @@ class BandedProblem:
 
 
 # ------------------------------------------------------------------ evaluation
-def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
-    """Evaluate ν, T, u, u_y at Gauss points of every cell (numpy, from basix tabulation),
-    with quadrature weights: the independent check of the discrete solution."""
-    import basix
+class Evaluator:
+    """Evaluate ν, T, u, u_y of a solver vector at reference points of every cell
+    (numpy, from basix tabulation): independent of dolfinx's point evaluation."""
 
+    def __init__(self, S: SteadySolver):
+        self.S = S
+        ncell = S.mesh.topology.index_map(1).size_local
+        coord = np.empty(S.N)
+        for c in range(3):
+            coord[S._sub[c][1]] = S._coords[c]
+        self.elements, self.dofs = [], []
+        for c in range(3):
+            ue = S.W.sub(c).ufl_element()
+            self.elements.append(ue.basix_element if hasattr(ue, "basix_element") else ue)
+            self.dofs.append(np.array([S.W.sub(c).dofmap.cell_dofs(k) for k in range(ncell)]))
+        ud = self.dofs[1]
+        self.x0 = coord[ud[:, 0]]
+        self.h = coord[ud[:, 1]] - self.x0
+        order = np.argsort(self.x0)
+        self.order = order
+
+    def at(self, z: np.ndarray, xi: np.ndarray) -> dict[str, np.ndarray]:
+        """Fields at reference points xi ∈ [0, 1] of every cell, cells in ascending y."""
+        o = self.order
+        tabs = [el.tabulate(1, np.asarray(xi, dtype=float)[:, None])[:, :, :, 0] for el in self.elements]
+        vals = [z[d[o]] @ t[0].T for d, t in zip(self.dofs, tabs)]
+        uy = (z[self.dofs[1][o]] @ tabs[1][1].T) / self.h[o][:, None]
+        y = self.x0[o][:, None] + np.asarray(xi)[None, :] * self.h[o][:, None]
+        return {"y": y.ravel(), "nu": self.S.nu_of(vals[0].ravel()), "u": vals[1].ravel(),
+                "T": np.exp(vals[2].ravel()), "u_y": uy.ravel(), "s": vals[0].ravel(),
+                "theta": vals[2].ravel()}
+
+    def profile(self, z: np.ndarray, per_cell: int | None = None) -> dict[str, np.ndarray]:
+        """Fields on ascending points (per_cell equispaced per cell, shared vertices once)."""
+        k = per_cell or 2 * self.S.degree
+        xi = np.linspace(0.0, 1.0, k + 1)
+        g = self.at(z, xi)
+        ncell = self.h.size
+        keep = np.ones(ncell * (k + 1), dtype=bool)
+        keep[(k + 1) * np.arange(1, ncell)] = False  # first point of every cell but the first
+        return {key: v[keep] for key, v in g.items()}
+
+
+def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
+    """Fields at Gauss points of every cell, with quadrature weights ("w")."""
+    ev = Evaluator(S)
     npts = npts or (S.degree + 4)
     xg, wg = np.polynomial.legendre.leggauss(npts)
     xi = 0.5 * (xg + 1.0)
-    wi = 0.5 * wg
-    ncell = S.mesh.topology.index_map(1).size_local
-    coord = np.empty(S.N)
-    for c in range(3):
-        coord[S._sub[c][1]] = S._coords[c]
-    tabs, dofs = [], []
-    for c in range(3):
-        el = S.W.sub(c).ufl_element().basix_element if hasattr(S.W.sub(c).ufl_element(), "basix_element") \
-            else S.W.sub(c).element.basix_element
-        tab = el.tabulate(1, xi[:, None])  # (2, npts, ndofs, 1)
-        tabs.append(tab[:, :, :, 0])
-        dofs.append(np.array([S.W.sub(c).dofmap.cell_dofs(k) for k in range(ncell)]))
-    ud = dofs[1]
-    x0, x1 = coord[ud[:, 0]], coord[ud[:, 1]]
-    h = x1 - x0
-    y = (x0[:, None] + xi[None, :] * h[:, None]).ravel()
-    w = (np.abs(h)[:, None] * wi[None, :]).ravel()
-    del basix
+    w = (np.abs(ev.h[ev.order])[:, None] * (0.5 * wg)[None, :]).ravel()
 
     def evaluate(z: np.ndarray) -> dict[str, np.ndarray]:
-        vals = [z[d] @ t[0].T for d, t in zip(dofs, tabs)]  # (ncell, npts)
-        uy = (z[dofs[1]] @ tabs[1][1].T) / h[:, None]
-        return {"y": y, "w": w, "nu": S.nu_of(vals[0].ravel()), "u": vals[1].ravel(),
-                "T": np.exp(vals[2].ravel()), "u_y": uy.ravel()}
+        g = ev.at(z, xi)
+        g["w"] = w
+        return g
 
     return evaluate
 
 
-__all__ = ["BandedProblem", "BandedState", "Bifurcation", "Branch"]
+__all__ = ["BandedProblem", "BandedState", "Bifurcation", "Branch", "Evaluator"]
