@@ -384,10 +384,11 @@ class Evaluator:
         tabs = [el.tabulate(1, np.asarray(xi, dtype=float)[:, None])[:, :, :, 0] for el in self.elements]
         vals = [z[d[o]] @ t[0].T for d, t in zip(self.dofs, tabs)]
         uy = (z[self.dofs[1][o]] @ tabs[1][1].T) / self.h[o][:, None]
+        thy = (z[self.dofs[2][o]] @ tabs[2][1].T) / self.h[o][:, None]
         y = self.x0[o][:, None] + np.asarray(xi)[None, :] * self.h[o][:, None]
         return {"y": y.ravel(), "nu": self.S.nu_of(vals[0].ravel()), "u": vals[1].ravel(),
                 "T": np.exp(vals[2].ravel()), "u_y": uy.ravel(), "s": vals[0].ravel(),
-                "theta": vals[2].ravel()}
+                "theta": vals[2].ravel(), "theta_y": thy.ravel()}
 
     def profile(self, z: np.ndarray, per_cell: int | None = None) -> dict[str, np.ndarray]:
         """Fields on ascending points (per_cell equispaced per cell, shared vertices once)."""
