@@ -57,7 +57,8 @@ def banded_branch(model: Model | str, nu: float, Hmax: float, e: float = 0.9, *,
                   sign: int = 1, mesh: str | None = None, degree: int | None = None) -> Branch:
     """The banded branch of ``mode`` from H_n to Hmax, every state with its stability."""
     pb = problem(model, e, mesh, degree)
-    return pb.branch_from_bifurcation(nu, float(Hmax), n=mode, sign=sign, record=True)
+    return pb.branch_from_bifurcation(nu, float(Hmax), n=mode, sign=sign, record=True,
+                                      require_target=False)
 
 
 def branch_table(br: Branch) -> dict[str, np.ndarray]:
@@ -70,7 +71,8 @@ def branch_table(br: Branch) -> dict[str, np.ndarray]:
             "T_min": np.array([x.T_min for x in s]), "T_max": np.array([x.T_max for x in s]),
             "growth_rate": np.array([np.nan if x.leading_eigenvalue is None else x.leading_eigenvalue.real
                                      for x in s]),
-            "stable": np.array([bool(x.stable) for x in s]),
+            "stable": np.array([x.stable is True for x in s]),
+            "stability_known": np.array([x.stable is not None for x in s]),
             "newton_iterations": np.array([x.newton_iterations for x in s])}
 
 

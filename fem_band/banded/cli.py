@@ -102,7 +102,7 @@ def run_branch(args: argparse.Namespace) -> int:
     out = {"model": model.name, "nu": args.nu, "e": args.e, "mode": args.mode, "sign": args.sign,
            "Hmax": args.Hmax, "H_bifurcation": bif.H, "H_bifurcation_closed_form": bif.H_closed_form,
            "beta_d_uniform": float(tab["beta_d_uniform"][0]), "folds": br.folds,
-           "all_stable": bool(tab["stable"].all()), "states": states,
+           "all_stable": bool(tab["stable"].all()) if len(tab["stable"]) else None, "stopped": br.stopped, "states": states,
            "continuation_steps": br.steps, "newton_iterations": br.newton_iterations,
            "mesh": pb.mesh_name, "degree": pb.degree, "wall_time": time.perf_counter() - tic}
     if args.json:
@@ -113,8 +113,12 @@ def run_branch(args: argparse.Namespace) -> int:
     print(f"{'H':>10} {'beta_d':>16} {'amplitude':>11} {'nu_max':>9} {'T_min':>11} {'growth rate':>13}  verdict")
     for s in br.states:
         w = s.leading_eigenvalue
+        verdict = "undetermined" if s.stable is None else "stable" if s.stable else "UNSTABLE"
+        wr = float("nan") if w is None else w.real
         print(f"{s.H:>10.4f} {s.beta_d:>16.12f} {s.amplitude:>11.6f} {s.nu_max:>9.6f} {s.T_min:>11.4e} "
-              f"{w.real:>13.5e}  {'stable' if s.stable else 'UNSTABLE'}")
+              f"{wr:>13.5e}  {verdict}")
+    if br.stopped != "target":
+        print(f"branch ended before Hmax: {br.stopped}")
     if br.folds:
         print("folds at H = " + ", ".join(f"{h:.6g}" for h in br.folds))
     print(f"{br.steps} steps, mean Newton iterations per step "

@@ -207,7 +207,10 @@ class BandedProblem:
             wall_u_error=float(max(abs(uu[0] + 0.5), abs(uu[-1] - 0.5))),
             newton_iterations=int(its), residual_norm=float(res))
         if stability if stability is not None else self.want_stability:
-            self.add_stability(st)
+            try:
+                self.add_stability(st)
+            except ConvergenceError:
+                pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
 
     def base_function(self, z: np.ndarray) -> Any:
@@ -239,7 +242,7 @@ class BandedProblem:
     def continuation(self, z0: np.ndarray, t0: np.ndarray, free: str, *, lam_target: float | None,
                      lam_fixed: float, n: int, ds: float, ds_max: float, ds_min: float = 1e-6,
                      max_steps: int = 200, lam_scale: float = 1.0, stop: Callable[[BandedState], str] | None = None,
-                     record: bool = True) -> Branch:
+                     record: bool = True, raise_on_stall: bool = True) -> Branch:
         """Pseudo-arclength continuation from (z0, t0) in ``free`` ∈ {"H", "nu"}.
 
         z0 = (field dofs, π, λ) is a solution; t0 the initial direction (unit W-norm).
@@ -279,6 +282,9 @@ class BandedProblem:
             except ConvergenceError:
                 ds *= 0.5
                 if abs(ds) < ds_min:
+                    if not raise_on_stall:
+                        stopped = f"stalled at {free} = {z[-1]:.6g}"
+                        break
                     raise ConvergenceError(
                         f"continuation in {free} stalled at {free} = {z[-1]:.6g} (step below {ds_min:g})")
                 continue
@@ -309,8 +315,14 @@ class BandedProblem:
 
     def branch_from_bifurcation(self, nu_bar: float, H_target: float, *, n: int = 1, sign: int = 1,
                                 ds: float = 0.05, ds_max: float = 1.0, record: bool = True,
-                                max_steps: int = 400, bif: Bifurcation | None = None) -> Branch:
-        """The banded branch of mode n from its bifurcation point to H = H_target."""
+                                max_steps: int = 400, bif: Bifurcation | None = None,
+                                require_target: bool = True, nu_margin: float = 1e-7) -> Branch:
+        """The banded branch of mode n from its bifurcation point to H = H_target.
+
+        The run stops at H_target, or earlier when the dense band reaches the model's
+        limit density (e.g. ν_μ of models C, D: the branch ends there) or the branch
+        returns to the uniform state; with ``require_target`` an early stop raises
+        ConvergenceError, otherwise the partial branch is returned (``stopped`` says why)."""
         bif = bif or self.bifurcation(nu_bar, n)
         if H_target <= bif.H:
             raise InputError(f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
@@ -322,8 +334,10 @@ class BandedProblem:
         lim = S.nu_lim
 
         def stop(st: BandedState) -> str:
-            if st.nu_max > lim * (1.0 - 1e-6):
+            if st.nu_max > lim * (1.0 - nu_margin):
                 return "nu_max reached the model's limit density"
+            if st.H < 0.25 * bif.H:
+                return "H fell below H_n/4"
             if len(branch_amps) > 3 and st.H < bif.H and abs(st.amplitude) < 1e-3:
                 return "returned to the uniform state"
             branch_amps.append(st.amplitude)
@@ -332,9 +346,9 @@ class BandedProblem:
         branch_amps: list[float] = []
         br = self.continuation(z0, t0, "H", lam_target=H_target, lam_fixed=nu_bar, n=n, ds=ds,
                                ds_max=ds_max, lam_scale=0.1 * bif.H, stop=stop, record=record,
-                               max_steps=max_steps)
+                               max_steps=max_steps, raise_on_stall=require_target)
         br.bifurcation = bif
-        if br.stopped != "target":
+        if require_target and br.stopped != "target":
             raise ConvergenceError(f"the banded branch of mode {n} did not reach H = {H_target:g} "
                                    f"(stopped: {br.stopped}, last H = {br.states[-1].H if br.states else bif.H:.6g})")
         return br
