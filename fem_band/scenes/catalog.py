@@ -23,10 +23,10 @@ NU_LOW = 0.01
 NU_TOP = 0.9
 
 #: (n_nu, n_H) of a phase diagram per level, for eigen-solvers and for the analytic route.
-PHASE_SIZES = {"coarse": ((10, 12), (40, 40)), "default": ((60, 60), (200, 200)),
-               "fine": ((100, 100), (400, 400))}
+PHASE_SIZES = {"coarse": ((10, 12), (40, 40)), "default": ((32, 32), (200, 200)),
+               "fine": ((64, 64), (400, 400))}
 #: points of a line plot along H.
-LINE_SIZES = {"coarse": (24, 100), "default": (250, 1000), "fine": (500, 2000)}
+LINE_SIZES = {"coarse": (24, 100), "default": (200, 1000), "fine": (500, 2000)}
 #: points of closed-form curves along ν.
 CURVE_SIZES = {"coarse": 200, "default": 800, "fine": 2000}
 

@@ -35,6 +35,19 @@ METHODS = ("fem", "chebyshev", "analytic")
 LEVELS = ("coarse", "default", "fine")
 #: Relative deviation from the analytical route that a stability scene must meet.
 ACCURACY_TARGET = 1e-8
+#: FEM mesh per grid point when the user gives no --cells (degree 6): mode n needs
+#: ~2n cells for ~1e-10 (measured: n = 19 at 20 cells is 2e-7 off, at 60 cells 3e-13;
+#: n = 25 at 40 cells 3e-10), so the analytical route's least-stable n at the point
+#: picks the first of these meshes with >= 2n cells (one solver per mesh and model).
+CELL_BUCKETS = (20, 40, 80, 160)
+CELLS_RULE = "first of (20, 40, 80, 160) cells >= 2 n_analytic(point), degree 6"
+
+
+def cells_for_mode(n: int) -> int:
+    for c in CELL_BUCKETS:
+        if c >= 2 * n:
+            return c
+    return CELL_BUCKETS[-1]
 
 
 @dataclass
@@ -50,6 +63,8 @@ class Context:
     cache: Cache = field(default_factory=Cache)
     progress: bool = True
     log: list[dict[str, Any]] = field(default_factory=list)
+    #: per-point FEM cells chosen by the engine (when the user gave no --cells)
+    point_cells: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -74,12 +89,39 @@ class Context:
         if self.method == "fem":
             from ..fem.eigen import DEFAULT_CELLS, DEFAULT_DEGREE
 
+            if self.point_cells is not None:
+                u, c = np.unique(np.asarray(self.point_cells), return_counts=True)
+                return {"degree": int(self.degree or DEFAULT_DEGREE), "cells": "per point",
+                        "cells_rule": CELLS_RULE,
+                        "cells_histogram": {str(int(a)): int(b) for a, b in zip(u, c)}}
             return {"degree": int(self.degree or DEFAULT_DEGREE), "cells": int(self.cells or DEFAULT_CELLS)}
         if self.method == "chebyshev":
             from ..chebyshev import DEFAULT_N
 
             return {"N": int(self.N or DEFAULT_N)}
         return {}
+
+
+_DIGEST: dict[str, str] = {}
+
+
+def route_digest(method: str) -> str:
+    """SHA-256 of the source of the route ``method`` (and the physics it uses), so a
+    cached eigen-solver result is recomputed when that code changes."""
+    if method not in _DIGEST:
+        import hashlib
+        from pathlib import Path
+
+        pkg = Path(__file__).resolve().parent.parent
+        files = {"fem": sorted((pkg / "fem").glob("*.py")), "chebyshev": [pkg / "chebyshev.py"],
+                 "analytic": []}[method]
+        files += [pkg / "analytic.py", pkg / "models.py", pkg / "uniform.py", pkg / "spectrum.py"]
+        h = hashlib.sha256()
+        for f in files:
+            if f.exists():
+                h.update(f.read_bytes())
+        _DIGEST[method] = h.hexdigest()
+    return _DIGEST[method]
 
 
 def model_of(name: str, params: tuple[tuple[str, Any], ...] = ()) -> Any:
@@ -137,15 +179,24 @@ def analytic_least_stable(model: Any, nu: Any, H: Any, e: float, nmax: int | Non
     return out.reshape(shape), nout.reshape(shape)
 
 
-def deviation(omega: np.ndarray, ref: np.ndarray) -> dict[str, Any]:
-    """Largest deviation of ``omega`` from ``ref`` over a grid (NaN points skipped)."""
+def deviation(omega: np.ndarray, ref: np.ndarray, *, neutral: bool = False) -> dict[str, Any]:
+    """Largest deviation of ``omega`` from ``ref`` over a grid (NaN points skipped).
+
+    ``neutral``: the points are neutral (ref ≈ 0), where a relative deviation means
+    nothing; only absolute deviations are reported."""
     ok = np.isfinite(omega) & np.isfinite(ref)
     if not ok.any():
         return {"points": 0}
+    if neutral:
+        return {"points": int(ok.sum()),
+                "max_abs_growth": float(np.max(np.abs(omega.real - ref.real)[ok])),
+                "max_abs_frequency": float(np.max(np.abs(omega.imag - ref.imag)[ok])),
+                "definition": "neutral points: absolute deviations from the analytical route"}
     d = np.abs(omega - ref)
-    rel = np.where(np.abs(ref) > 0, d / np.abs(ref), d)
     g, gr = omega.real, ref.real
-    grel = np.where(np.abs(gr) > 1e-14, np.abs(g - gr) / np.abs(gr), np.abs(g - gr))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(np.abs(ref) > 0, d / np.abs(ref), d)
+        grel = np.where(np.abs(gr) > 1e-14, np.abs(g - gr) / np.abs(gr), np.abs(g - gr))
     i = int(np.argmax(np.where(ok, rel, -1)))
     return {"points": int(ok.sum()),
             "max_rel_eigenvalue": float(np.max(rel[ok])),
@@ -160,6 +211,9 @@ def deviation(omega: np.ndarray, ref: np.ndarray) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ requests
+_REF_MEMO: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
+
+
 @dataclass(frozen=True)
 class Request:
     """Base of every request: a model and e; subclasses add grids."""
@@ -177,7 +231,14 @@ class Request:
         if self.uses_method:
             d["method"] = ctx.method
             d["resolution"] = ctx.resolution()
+            d["route_source"] = route_digest(ctx.method)
+        else:
+            d["route_source"] = route_digest("analytic")
         return d
+
+    def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
+        """Per-point FEM cells when the user gave none (None: the solver default)."""
+        return None
 
     def points(self, ctx: Context) -> int:
         """Eigen-solver points (0: closed form, computed on rank 0 at once)."""
@@ -193,8 +254,8 @@ class Request:
         raise NotImplementedError
 
 
-def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float, label: bool
-                        ) -> tuple[float, float, int]:
+def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float, label: bool,
+                        i: int | None = None) -> tuple[float, float, int]:
     """(Re ω, Im ω, n or −1) of the least-stable mode at one point, nev = 1."""
     from ..uniform import UniformState
 
@@ -204,7 +265,8 @@ def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float,
             from ..fem.eigen import solver_for
 
             res = ctx.resolution()
-            spec = solver_for(model, degree=res["degree"], cells=res["cells"]).spectrum(
+            cells = ctx.point_cells[i] if (ctx.point_cells is not None and i is not None) else res["cells"]
+            spec = solver_for(model, degree=res["degree"], cells=int(cells)).spectrum(
                 state, 1, vectors=False, label=label)
         else:
             from .. import chebyshev
@@ -238,11 +300,18 @@ class StabilityGrid(Request):
     def solve_point(self, i: int, ctx: Context) -> Any:
         nus, Hs = self._pts()
         return _least_stable_point(ctx, model_of(self.model, self.params), float(nus[i]),
-                                   float(Hs[i]), self.e, self.labels)
+                                   float(Hs[i]), self.e, self.labels, i)
 
     def _reference(self) -> tuple[np.ndarray, np.ndarray]:
-        NU, HH = np.meshgrid(np.asarray(self.nu), np.asarray(self.H), indexing="ij")
-        return analytic_least_stable(model_of(self.model, self.params), NU, HH, self.e)
+        if self not in _REF_MEMO:
+            NU, HH = np.meshgrid(np.asarray(self.nu), np.asarray(self.H), indexing="ij")
+            _REF_MEMO[self] = analytic_least_stable(model_of(self.model, self.params), NU, HH, self.e)
+        return _REF_MEMO[self]
+
+    def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
+        """Per-point cells from the analytical least-stable mode number (:data:`CELLS_RULE`)."""
+        _, n = self._reference()
+        return tuple(cells_for_mode(int(k)) for k in n.ravel())
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:  # method == analytic
         w, n = self._reference()
@@ -428,8 +497,8 @@ class ModelSummary(Request):
                                 method="bounded", options={"xatol": 1e-10})
             if np.isfinite(r.fun) and r.fun <= hcr_s:
                 hcr_s, nu_s = float(r.fun), float(r.x)
-        g_nu = np.linspace(0.01, min(0.9, lim - 5e-3), 90)
-        g_H = np.geomspace(1.0, 1000.0, 120)
+        g_nu = np.linspace(0.01, min(0.9, lim - 5e-3), 60)
+        g_H = np.geomspace(1.0, 300.0, 60)
         NU, HH = np.meshgrid(g_nu, g_H, indexing="ij")
         w, _ = analytic_least_stable(model, NU, HH, self.e)
         unstable = w.real > 0
@@ -474,6 +543,12 @@ def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | No
 def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
     """The arrays of ``req`` (from the cache when possible); None on ranks > 0."""
     t0 = time.perf_counter()
+    if ctx.method == "fem" and ctx.cells is None and req.uses_method and req.points(ctx):
+        cells = ctx.comm.bcast(req.auto_cells(ctx) if ctx.root else None, root=0)
+        if cells is not None:
+            from dataclasses import replace
+
+            ctx = replace(ctx, point_cells=cells, log=ctx.log)
     inputs = req.inputs(ctx)
     key = key_of(inputs)
     data = ctx.cache.load(req.quantity, req.model, key) if ctx.root else None
@@ -491,6 +566,8 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
         if ctx.root:
             ctx.cache.save(req.quantity, req.model, key, data)
     ctx.log.append({"quantity": req.quantity, "model": req.model, "key": key[:24], "cached": bool(hit),
+                    "method": ctx.method if req.uses_method else "closed form",
+                    "resolution": ctx.resolution() if req.uses_method else {},
                     "eigen_points": 0 if hit else int(n), "seconds": time.perf_counter() - t0})
     return data
 

@@ -88,7 +88,9 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
     accuracy = {}
     for lab, d in data.items():
         if "ref_growth" in d:
-            acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
+            neutral = lab.startswith("check:")
+            acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"],
+                            neutral=neutral)
             if ctx.method == "analytic":
                 acc["note"] = "method is the analytical route itself: no independent cross-check"
             accuracy[lab] = acc
@@ -96,7 +98,11 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
     record = {
         "scene": name, "caption": scene.caption, "package_version": __version__,
         "method": ctx.method if uses_solver else "closed form (SPEC §4, (5.1))",
-        "resolution": ctx.resolution() if uses_solver else {}, "grid_level": ctx.level,
+        "resolution": ctx.resolution() if uses_solver else {},
+        "resolution_note": ("fem cells per request: the user's --cells, else chosen from the "
+                            "highest least-stable mode number of the grid (see requests)")
+        if uses_solver and ctx.method == "fem" else "",
+        "grid_level": ctx.level,
         "mpi_ranks": ctx.comm.size,
         "inputs": {lab: _summarise_inputs(r) for lab, r in reqs.items()},
         "run_time_s": time.perf_counter() - t0, "compute_time_s": t_compute, "plot_time_s": t_plot,
@@ -180,8 +186,8 @@ def write_index(out: Path, records: list[dict[str, Any]], rows: list[dict[str, A
         parts.append("<tr>" + "".join(f"<td>{_fmt(r[k])}</td>" for k in (
             "model", "description", "nu_cr", "H_cr_stationary_closed_form", "nu_at_H_cr",
             "H_cr_grid_analytic", "beta_d_at_0.5", "instability", "travelling_up_to_nu")) + "</tr>")
-    parts.append("</table><p>H_cr on the analytic grid: smallest H of 120 log-spaced gaps in "
-                 "[1, 1000] with an unstable point on 90 densities (resolution-limited).</p>")
+    parts.append("</table><p>H_cr on the analytic grid: smallest H of 60 log-spaced gaps in "
+                 "[1, 300] with an unstable point on 60 densities (resolution-limited).</p>")
     parts.append("<h2>Figures</h2>")
     for rec in records:
         acc = rec.get("accuracy") or {}
