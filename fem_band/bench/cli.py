@@ -1,0 +1,250 @@
+"""``fem-band bench [--quick] [--json] [--out DIR] [--stress]``: error against the
+analytical route versus wall time for the uniform-state spectrum, one run on one
+machine (FEM, Chebyshev, analytic, Dedalus 3 peer), with targets and ratios.
+
+Measurements run single-threaded: unless OPENBLAS_NUM_THREADS and
+OMP_NUM_THREADS are already 1, the command re-runs itself with them set (on a
+shared 2-core machine a multi-threaded OpenBLAS makes tiny products 100×
+slower through thread contention, which would measure the neighbours, not
+the code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ..cli import emit_json
+
+THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("bench", help="benchmark: error vs wall time of every route (writes DIR/bench.md)")
+    p.add_argument("--quick", action="store_true", help="fewer resolutions and repeats (a few minutes)")
+    p.add_argument("--json", action="store_true", help="print the summary (targets, recommendation) as JSON")
+    p.add_argument("--out", default="out/bench", help="output directory (default out/bench)")
+    p.add_argument("--stress", action="store_true",
+                   help="also the stress grid of extremes (table of achieved accuracy per cell)")
+    p.add_argument("--stress-only", action="store_true", help="only the stress grid")
+    p.add_argument("--no-dedalus", action="store_true", help="skip the Dedalus peer")
+    p.add_argument("--no-memory", action="store_true", help="skip the 120 x 120 FEM phase-diagram memory run")
+    p.add_argument("--repeats", type=int, default=None, help="repeats per timing (default 5, quick 3)")
+    p.set_defaults(func=run_bench)
+
+
+def _single_threaded() -> bool:
+    return all(os.environ.get(k) == "1" for k in THREAD_VARS[:2])
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    if not _single_threaded() and not os.environ.get("FEM_BAND_BENCH_CHILD"):
+        env = dict(os.environ, FEM_BAND_BENCH_CHILD="1", **{k: "1" for k in THREAD_VARS})
+        argv = [sys.executable, "-m", "fem_band"] + sys.argv[sys.argv.index("bench"):] \
+            if "bench" in sys.argv else [sys.executable, "-m", "fem_band", "bench"]
+        return subprocess.call(argv, env=env)
+    from . import measure as M
+    from . import report as R
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    quick = args.quick
+    reps = args.repeats or (3 if quick else 5)
+    log = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    result: dict[str, Any] = {"machine": R.machine(), "repeats": reps, "quick": quick,
+                              "points": [list(p) for p in M.POINTS], "records": []}
+    recs = result["records"]
+    t_start = time.perf_counter()
+    if not args.stress_only:
+        degrees = [2, 4, 6] if quick else [2, 3, 4, 5, 6, 7, 8]
+        cells = [5, 10, 20] if quick else [2, 5, 10, 20, 40]
+        log(f"bench: FEM degrees {degrees} x cells {cells}")
+        recs += M.fem_records(degrees, cells, reps)
+        log("bench: FEM with an empty JIT cache (default resolution)")
+        from ..fem.eigen import DEFAULT_CELLS, DEFAULT_DEGREE
+
+        recs.append(M.fem_fresh_cache_record(DEFAULT_DEGREE, DEFAULT_CELLS))
+        Ns = [20, 32, 48] if quick else [12, 16, 20, 24, 32, 40, 48, 64, 96]
+        log(f"bench: Chebyshev N {Ns}")
+        recs += M.chebyshev_records(Ns, reps)
+        log("bench: analytic per point and on the 200 x 200 grid")
+        recs += M.analytic_records(reps)
+        recs += M.grid_records(200, 20, reps, ("A",) if quick else ("A", "Ad", "C"))
+        if args.no_dedalus:
+            recs.append({"method": "dedalus", "skipped": "--no-dedalus"})
+        else:
+            dN = [20, 32] if quick else [16, 20, 24, 32, 48, 64]
+            log(f"bench: Dedalus peer N {dN} (own venv and process)")
+            recs += M.dedalus_records(dN, reps)
+        recs += M.banded_records(reps)
+        if not args.no_memory:
+            rows, cols = (120, 4) if quick else (120, 120)
+            log(f"bench: memory of a {rows} x {cols} FEM phase diagram (subprocess)")
+            recs.append(M.memory_record(rows, cols))
+        result["targets"], result["recommendation"] = targets(recs, DEFAULT_DEGREE, DEFAULT_CELLS)
+    if args.stress or args.stress_only:
+        log("bench: stress grid")
+        result["stress"] = stress_run(quick, log)
+    result["seconds"] = time.perf_counter() - t_start
+    R.write_json_csv(result, out)
+    if not args.stress_only:
+        R.pareto_plot(result, out)
+    md = R.markdown(result)
+    (out / "bench.md").write_text(md)
+    summary = {"out": str(out), "targets": result.get("targets"), "recommendation": result.get("recommendation"),
+               "stress": {k: v for k, v in result.get("stress", {}).items() if k.endswith("summary")},
+               "seconds": result["seconds"]}
+    if args.json:
+        emit_json(summary)
+    else:
+        print(md)
+        print(f"wrote {out}/bench.md, bench.json, bench.csv, pareto.png")
+    return 0
+
+
+# --------------------------------------------------------------------- targets
+def _med(t: Any) -> float:
+    return float(t["median"]) if isinstance(t, dict) else float("inf")
+
+
+def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str, str]], str]:
+    """The issue's targets, each measured in this run, and the recommended defaults."""
+    from .measure import POINTS
+
+    out: list[dict[str, str]] = []
+
+    def add(target: str, measured: str, ok: bool | None, short: str = "") -> None:
+        verdict = "n/a" if ok is None else ("met" if ok else f"MISSED{(' — ' + short) if short else ''}")
+        out.append({"target": target, "measured": measured, "verdict": verdict})
+
+    fem = [r for r in recs if r.get("method") == "fem" and "err_lead" in r]
+    for m, nu, H in POINTS:
+        pt = (m, nu, H)
+        here = lambda r: (r.get("model"), r.get("nu"), r.get("H")) == pt  # noqa: E731
+        d = next((r for r in fem if here(r) and r["degree"] == p0 and r["cells"] == c0), None)
+        if d is None:
+            add(f"{m}({nu},{H:g}): FEM default error ≤ 1e-10", "not measured", None)
+            continue
+        add(f"{m}({nu},{H:g}): FEM default (p={p0}, {c0} cells) relative error ≤ 1e-10",
+            f"{d['err_lead']:.2e}", d["err_lead"] <= 1e-10, f"{d['err_lead'] / 1e-10:.1f}× the target")
+        t_fem = _med(d["t_amortised"])
+        for label, key in (("warm re-solve", "t_amortised"), ("new problem + solve, i.e. per sweep point", "t_cold")):
+            ded = [r for r in recs if here(r) and r.get("method", "").startswith("dedalus-sparse") and "err_lead" in r
+                   and r["err_lead"] <= max(d["err_lead"], 1e-300) * 1.0000001]
+            if not ded:
+                anyd = [r for r in recs if here(r) and r.get("method", "").startswith("dedalus-sparse") and "err_lead" in r]
+                best = min((r["err_lead"] for r in anyd), default=None)
+                add(f"{m}({nu},{H:g}): FEM per point ≤ 0.5 × Dedalus sparse ({label}) at equal or better accuracy",
+                    "no Dedalus sparse run reached the FEM's accuracy" + (f" (best {best:.1e})" if best is not None else
+                                                                          " (Dedalus absent)"),
+                    None if best is None else True, "")
+                continue
+            bestd = min(ded, key=lambda r: _med(r[key]))
+            ratio = t_fem / _med(bestd[key])
+            add(f"{m}({nu},{H:g}): FEM per point ≤ 0.5 × Dedalus sparse ({label}) at equal or better accuracy",
+                f"FEM {t_fem:.4f} s / Dedalus {bestd['method']} {bestd['resolution']} {_med(bestd[key]):.4f} s "
+                f"(err {bestd['err_lead']:.1e}) = {ratio:.2f}", ratio <= 0.5, f"{ratio / 0.5:.1f}× the allowed time")
+        ch = next((r for r in recs if here(r) and r.get("method") == "chebyshev" and r.get("N") == 20
+                   and "t_amortised" in r), None)
+        if ch is not None:
+            ratio = t_fem / _med(ch["t_amortised"])
+            add(f"{m}({nu},{H:g}): FEM per point ≤ Chebyshev N = 20 dense solve",
+                f"FEM {t_fem:.4f} s / Chebyshev {_med(ch['t_amortised']):.4f} s = {ratio:.2f} "
+                f"(Chebyshev N=20 err {ch['err_lead']:.1e})", ratio <= 1.0, f"{ratio:.1f}× the allowed time")
+    for g in (r for r in recs if r.get("method") == "grid"):
+        t = _med(g["t_scaled"])
+        add(f"200 × 200 least-stable grid ≤ 1 s (model {g['model']}, nmax {g['nmax']})",
+            f"scaled+pruned {t:.3f} s (analytic.least_stable_grid {_med(g['t_analytic']):.3f} s; "
+            f"max |Δ growth| {g['max_abs_diff_growth']:.1e})", t <= 1.0, f"{t:.1f}× the allowed time")
+    for mrec in (r for r in recs if r.get("method") == "memory"):
+        if "error" in mrec:
+            add("120 × 120 FEM phase diagram peak RSS ≤ 500 MB", f"failed: {mrec['error']}", False)
+            continue
+        v = mrec.get("extrapolated_peak_rss_mb_120x120", mrec["peak_rss_mb"]) if mrec.get("extrapolated") else mrec["peak_rss_mb"]
+        how = f"extrapolated from {mrec['grid']}" if mrec.get("extrapolated") else "measured in full"
+        add("120 × 120 FEM phase diagram peak RSS ≤ 500 MB", f"{v:.0f} MB ({how})", v <= 500, f"{v / 500:.2f}× the limit")
+    return out, recommend(fem, p0, c0)
+
+
+def recommend(fem: list[dict[str, Any]], p0: int, c0: int, tol: float = 1e-10) -> str:
+    """Cheapest (degree, cells) whose worst leading error over the points is ≤ tol and
+    whose 6 leading eigenvalues are all found (err6 ≤ 1e-8), by worst amortised time."""
+    from .measure import POINTS
+
+    cfgs: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    for r in fem:
+        cfgs.setdefault((r["degree"], r["cells"]), []).append(r)
+    ok = []
+    for (p, c), rs in cfgs.items():
+        if len(rs) < len(POINTS):
+            continue
+        worst_e = max(r["err_lead"] for r in rs)
+        worst_e6 = max(r["err6"] for r in rs)
+        worst_t = max(_med(r["t_amortised"]) for r in rs)
+        if worst_e <= tol and worst_e6 <= 1e-8:
+            ok.append((worst_t, p, c, worst_e, worst_e6))
+    if not ok:
+        return f"No measured (degree, cells) reaches {tol:g} at every point: keep p={p0}, {c0} cells and raise the degree."
+    ok.sort()
+    t, p, c, e, e6 = ok[0]
+    cur = cfgs.get((p0, c0))
+    cur_t = max(_med(r["t_amortised"]) for r in cur) if cur else float("nan")
+    cur_e = max(r["err_lead"] for r in cur) if cur else float("nan")
+    return (f"Pareto choice for ≤ {tol:g} at every point with all 6 leading eigenvalues: degree {p}, {c} cells "
+            f"(worst error {e:.1e}, worst err6 {e6:.1e}, worst {t * 1e3:.1f} ms/point) against the current default "
+            f"degree {p0}, {c0} cells (worst error {cur_e:.1e}, {cur_t * 1e3:.1f} ms/point). Cheaper meshes at high "
+            "degree win because the per-solve cost is dominated by work per dof and per eigenvector (assembly, "
+            "bordering, artefact check), while the spectral error falls exponentially in the degree; more cells "
+            "beyond that add round-off (the leading eigenvalue is small, ~1e-3 .. 1e-2) rather than accuracy. "
+            "Note that the FEM must also resolve the least-stable mode number n* (~H/H_1): the stress table shows "
+            "where a fixed small mesh stops doing so, so the default should scale cells with n* (e.g. cells ≥ n*/2 at "
+            "degree 6) rather than be a constant.")
+
+
+# ---------------------------------------------------------------------- stress
+def stress_run(quick: bool, log: Any) -> dict[str, Any]:
+    from . import stress as S
+
+    cells = S.cells()
+    mode = [S.mode_level(c) for c in cells]
+    res: dict[str, Any] = {"legend": (f"Mode level: the 4 roots of n = 1 by analytic.mode_eigenvalues vs the scaled quartic "
+                                      f"(tolerance {S.RTOL:g} relative, or 10× the scaled route's own estimate eps·cond). "
+                                      f"Spectrum level: the leading eigenvalue of FEM (p=6, 20 cells) and Chebyshev (N=48) "
+                                      f"vs the reference over all n (tolerance {S.RTOL_SPECTRUM:g}; growth rate only, "
+                                      f"{S.RTOL_ACCUMULATION:g}, where the accumulation point leads). "
+                                      "ok = agrees; flag = the route or the reference says why not; UNRESOLVED = least-stable "
+                                      "n beyond the route's resolution, not flagged by the route; WRONG = silent disagreement; "
+                                      "ERROR = exception outside the contract."),
+                           "mode": mode, "mode_summary": S.summarise(mode, ["analytic", "scaled"])}
+    res["mode_by_H"] = _by_H(mode, ["analytic", "scaled"], {"analytic": "analytic_rel_err", "scaled": "scaled_est_rel_err"})
+    sub = cells if not quick else [c for c in cells if c[2] in (0.9, 0.99999) and c[3] in (1.0, 100.0, 1e4)]
+    log(f"bench: stress spectrum level on {len(sub)} cells")
+    spec = [S.spectrum_level(c) for c in sub]
+    res["spectrum"] = spec
+    res["spectrum_summary"] = S.summarise(spec, ["fem", "chebyshev"])
+    res["spectrum_by_H"] = _by_H(spec, ["fem", "chebyshev"], {"fem": "fem_rel_err", "chebyshev": "chebyshev_rel_err"})
+    return res
+
+
+def _by_H(recs: list[dict[str, Any]], routes: list[str], errkey: dict[str, str]) -> list[dict[str, Any]]:
+    rows: dict[tuple[str, float], dict[str, Any]] = {}
+    for r in recs:
+        row = rows.setdefault((r["model"], r["H"]), {"model": r["model"], "H": r["H"],
+                                                     **{k: {"ok": 0, "n": 0, "worst": 0.0} for k in routes}})
+        for k in routes:
+            if k not in r:
+                continue
+            row[k]["n"] += 1
+            row[k]["ok"] += r[k] == "ok"
+            e = r.get(errkey[k])
+            if e is not None and e == e:
+                row[k]["worst"] = max(row[k]["worst"], float(e))
+    return list(rows.values())
+
+
+__all__ = ["add_parser", "recommend", "run_bench", "stress_run", "targets"]

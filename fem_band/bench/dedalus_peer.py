@@ -1,0 +1,203 @@
+"""The benchmark's peer: the uniform-shear stability EVP in Dedalus 3.
+
+Runs as a *script* in Dedalus's own virtual environment and process (Debian
+Open MPI there, MPICH in dolfinx's wheel: never one process); it imports
+nothing from fem_band. Input: one JSON object on stdin,
+
+    {"cases": [{"label": ..., "coef": {...}, "N": [..], "nev": 6, "target": 0.1,
+                "sparse_extra": 8, "repeats": 3}, ...]}
+
+with the coefficients of the linearised equations (SPEC §5, the same numbers
+fem_band's analytic route uses: ``analytic.base_coefficients``). Output: one
+JSON object on stdout with, per case and N, the eigenvalues and the timings
+of the dense and the sparse solve.
+
+Equations (∂/∂x = 0, X ∝ e^{ωt}), first-order (tau) formulation, Chebyshev
+basis on y ∈ [−1/2, 1/2]:
+
+    mass     ω ν'            = −ν0 v'_y
+    x-mom    ν0 (ω u' + v')  = (μ0 u'_y + μ_ν ν' + μ_T T')_y
+    y-mom    ν0 ω v'         = −(p_ν ν' + p_T T')_y + (ζ0 + μ0) v'_yy
+    energy   ν0 ω T'         = κ0 T'_yy + (μ_ν − D_ν) ν' + (μ_T − D_T) T' + 2 μ0 u'_y − p0 v'_y
+    BCs      u' = v' = 0, T'_y = 0 at y = ±1/2
+
+The mass mode (ω = 0, ν' = const) is an exact eigenpair of this system; it is
+removed by *filtering*: an eigenpair whose density eigenfunction has mean
+|⟨ν'⟩| > 0.5 max|ν'| (every n ≥ 1 mode has ⟨ν'⟩ = 0) and |ω| below 1e-8 of the
+spectral scale is dropped. Infinite/NaN eigenvalues (singular B from the tau
+rows) are dropped too. Nothing else is filtered: under-resolved eigenvalues
+stay in the list, as a user would see them.
+
+Timings (time.perf_counter, in this process, single-threaded BLAS set by the
+caller's environment): ``build`` = problem + solver construction;
+``dense`` = solve_dense including matrix build on a fresh solver;
+``dense_warm`` / ``sparse_warm`` = repeated solves on the same solver (the
+matrices already built: the amortised cost of a point in a sweep of this
+one point); ``sparse`` = solve_sparse(N = nev + extra, target) on a fresh solver.
+``oracle`` = the same with the target placed just right of the known leading
+eigenvalue (an upper bound on what a well-chosen target gives the peer).
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+
+def _problem(coef: dict[str, float], N: int) -> tuple[Any, Any]:
+    import dedalus.public as d3
+
+    coords = d3.Coordinate("y")
+    dist = d3.Distributor(coords, dtype=np.complex128)
+    yb = d3.Chebyshev(coords, size=N, bounds=(-0.5, 0.5))
+    nu = dist.Field(name="nu", bases=yb)
+    u = dist.Field(name="u", bases=yb)
+    v = dist.Field(name="v", bases=yb)
+    T = dist.Field(name="T", bases=yb)
+    taus = [dist.Field(name=f"tau_{i}") for i in range(6)]
+    tau_u1, tau_u2, tau_v1, tau_v2, tau_T1, tau_T2 = taus
+    omega = dist.Field(name="omega")
+    dy = lambda A: d3.Differentiate(A, coords)  # noqa: E731
+    lift_basis = yb.derivative_basis(1)
+    lift = lambda A: d3.Lift(A, lift_basis, -1)  # noqa: E731
+    uy = dy(u) + lift(tau_u1)
+    vy = dy(v) + lift(tau_v1)
+    Ty = dy(T) + lift(tau_T1)
+    c = {k: float(x) for k, x in coef.items()}
+    ns = {"omega": omega, "nu": nu, "u": u, "v": v, "T": T, "uy": uy, "vy": vy, "Ty": Ty,
+          "dy": dy, "lift": lift, "tau_u2": tau_u2, "tau_v2": tau_v2, "tau_T2": tau_T2,
+          "n0": c["nu"], "mu0": c["mu"], "mu_nu": c["mu_nu"], "mu_T": c["mu_T"], "p_nu": c["p_nu"],
+          "p_T": c["p_T"], "zm": c["zeta"] + c["mu"], "kappa0": c["kappa"], "p0": c["p"],
+          "q_nu": c["mu_nu"] - c["D_nu"], "q_T": c["mu_T"] - c["D_T"]}
+    problem = d3.EVP([nu, u, v, T] + taus, eigenvalue=omega, namespace=ns)
+    problem.add_equation("omega*nu + n0*vy = 0")
+    problem.add_equation("n0*(omega*u + v) - dy(mu0*uy + mu_nu*nu + mu_T*T) + lift(tau_u2) = 0")
+    problem.add_equation("n0*omega*v + dy(p_nu*nu + p_T*T) - zm*dy(vy) + lift(tau_v2) = 0")
+    problem.add_equation("n0*omega*T - kappa0*dy(Ty) - q_nu*nu - q_T*T - 2*mu0*uy + p0*vy"
+                         " + lift(tau_T2) = 0")
+    problem.add_equation("u(y=-0.5) = 0")
+    problem.add_equation("u(y=0.5) = 0")
+    problem.add_equation("v(y=-0.5) = 0")
+    problem.add_equation("v(y=0.5) = 0")
+    problem.add_equation("Ty(y=-0.5) = 0")
+    problem.add_equation("Ty(y=0.5) = 0")
+    return problem, nu
+
+
+def _leading(solver: Any, nu: Any, nev: int) -> tuple[list[complex], int]:
+    """Finite eigenvalues minus the mass mode, largest real part first; and how many
+    mass-mode candidates were filtered."""
+    w = np.asarray(solver.eigenvalues)
+    fin = np.isfinite(w)
+    scale = float(np.max(np.abs(w[fin]))) if fin.any() else 1.0
+    keep: list[complex] = []
+    filtered = 0
+    sp = solver.subproblems[0]
+    for i in np.argsort(-np.where(fin, w.real, -np.inf)):
+        if not fin[i]:
+            continue
+        if abs(w[i]) < 1e-8 * scale:
+            solver.set_state(int(i), sp.subsystems[0])
+            g = np.asarray(nu["g"])
+            if abs(np.mean(g)) > 0.5 * np.max(np.abs(g)):
+                filtered += 1
+                continue
+        keep.append(complex(w[i]))
+        if len(keep) >= nev + 4:
+            break
+    keep.sort(key=lambda z: (-z.real, -z.imag))
+    return keep[:nev], filtered
+
+
+def _stats(ts: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(ts), "min": min(ts), "max": max(ts), "repeats": len(ts)}
+
+
+def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
+    import dedalus.public as d3
+
+    out = []
+    nev = int(case.get("nev", 6))
+    R = int(case.get("repeats", 3))
+    for N in case["N"]:
+        rec: dict[str, Any] = {"label": case.get("label"), "N": int(N)}
+        try:
+            tb, td, tdw, ts, tsw = [], [], [], [], []
+            for _ in range(R):
+                t0 = time.perf_counter()
+                problem, nu = _problem(case["coef"], int(N))
+                solver = problem.build_solver()
+                t1 = time.perf_counter()
+                solver.solve_dense(solver.subproblems[0])
+                t2 = time.perf_counter()
+                tb.append(t1 - t0)
+                td.append(t2 - t1)
+            dense, filt = _leading(solver, nu, nev)
+            for _ in range(R):
+                t0 = time.perf_counter()
+                solver.solve_dense(solver.subproblems[0])
+                tdw.append(time.perf_counter() - t0)
+            rec.update(dense=[[z.real, z.imag] for z in dense], mass_filtered_dense=filt)
+            k = nev + int(case.get("sparse_extra", 8))
+            target = float(case.get("target", 0.1))
+            for _ in range(R):
+                problem, nu = _problem(case["coef"], int(N))
+                solver = problem.build_solver()
+                t0 = time.perf_counter()
+                solver.solve_sparse(solver.subproblems[0], N=k, target=target)
+                ts.append(time.perf_counter() - t0)
+            for _ in range(R):
+                t0 = time.perf_counter()
+                solver.solve_sparse(solver.subproblems[0], N=k, target=target)
+                tsw.append(time.perf_counter() - t0)
+            sparse, filt_s = _leading(solver, nu, nev)
+            if case.get("oracle_target") is not None:
+                ot = complex(*case["oracle_target"])
+                to, tow = [], []
+                for _ in range(R):
+                    problem, nu = _problem(case["coef"], int(N))
+                    solver = problem.build_solver()
+                    t0 = time.perf_counter()
+                    solver.solve_sparse(solver.subproblems[0], N=k, target=ot)
+                    to.append(time.perf_counter() - t0)
+                for _ in range(R):
+                    t0 = time.perf_counter()
+                    solver.solve_sparse(solver.subproblems[0], N=k, target=ot)
+                    tow.append(time.perf_counter() - t0)
+                oracle, _ = _leading(solver, nu, nev)
+                rec.update(oracle=[[z.real, z.imag] for z in oracle], t_oracle=_stats(to),
+                           t_oracle_warm=_stats(tow), oracle_target=[ot.real, ot.imag])
+            rec.update(sparse=[[z.real, z.imag] for z in sparse], mass_filtered_sparse=filt_s,
+                       t_build=_stats(tb), t_dense=_stats(td), t_dense_warm=_stats(tdw),
+                       t_sparse=_stats(ts), t_sparse_warm=_stats(tsw), sparse_k=k, target=target)
+        except Exception as exc:  # reported, never a number
+            rec["error"] = f"{type(exc).__name__}: {exc}"
+        out.append(rec)
+    del d3
+    return out
+
+
+def main() -> int:
+    req = json.load(sys.stdin)
+    import logging
+
+    logging.disable(logging.WARNING)
+    import dedalus
+    import scipy
+
+    res = {"dedalus": dedalus.__version__, "numpy": np.__version__, "scipy": scipy.__version__,
+           "python": sys.version.split()[0], "results": []}
+    for case in req["cases"]:
+        res["results"].extend(run_case(case))
+    json.dump(res, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""Stress grid: the routes at extreme (model, ν, e, H), each cell either agreeing
+to a stated tolerance or carrying an explicit flag with its reason.
+
+Two levels:
+
+* **mode level** (every cell, cheap): the four roots of mode n = 1 by
+  ``analytic.mode_eigenvalues`` (4×4 eigvals) against the scaled quartic of
+  :mod:`fem_band.bench.dispersion`, whose root condition numbers
+  κ_j = Σ_i |a_i ω_j^i| / |ω_j p'(ω_j)| give an error estimate ε κ_j of its own;
+* **spectrum level** (optional, FEM and Chebyshev at their default
+  resolutions): the leading eigenvalue against the reference leading
+  eigenvalue (scaled quartic over all n up to where every branch is checked
+  below it, by the Hurwitz test).
+
+Status of a route in a cell:
+
+* ``ok``          — agrees with the reference to ``RTOL`` (relative);
+* ``flag:<why>``  — the route itself said so (ConvergenceError, InputError,
+  incomplete spectrum), or the reference is ill-conditioned there
+  (ε κ > RTOL), or the least-stable mode number n* exceeds what the route's
+  resolution can represent (stated);
+* ``ERROR:<exc>``  — an exception outside the contract (not InputError /
+  ConvergenceError), e.g. a raw PETSc error: no number, but not the promised one;
+* ``UNRESOLVED:<n*>`` — the least-stable mode number n* exceeds what the route's
+  resolution represents and the route returned a lower mode without a flag
+  (the bench detects it; the route should have);
+* ``WRONG``       — a number that disagrees and carries no flag: a silent
+  failure. The stress table counts them; tests require none for the routes
+  that are fixed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+import numpy as np
+
+from .. import analytic
+from ..errors import ConvergenceError, InputError
+from ..models import coefficients_and_derivatives, get_model
+from ..uniform import UniformState
+from . import dispersion
+
+MODELS = ("A", "A0", "Ad", "B", "C", "D")
+NUS = (1e-3, 0.01, 0.1, 0.5, 0.85, None)  # None: the model's limit − 1e-3
+ES = (0.5, 0.9, 0.99, 0.999, 0.99999)
+HS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
+#: relative agreement required between routes (mode level)
+RTOL = 1e-8
+#: relative agreement required of FEM / Chebyshev leading eigenvalues (spectrum level)
+RTOL_SPECTRUM = 1e-6
+#: relative agreement of the growth rate where the accumulation point ω∞ leads
+RTOL_ACCUMULATION = 1e-3
+EPS = np.finfo(float).eps
+
+
+def densities(model: str) -> list[float]:
+    """The stress densities of ``model``: values at or beyond its limit are dropped and
+    the limit − 1e-3 added (ν_μ − 1e-3 for C, D)."""
+    lim = get_model(model).nu_limit
+    out = [nu for nu in NUS if nu is not None and nu < lim - 1e-3]
+    out.append(lim - 1e-3)
+    return out
+
+
+def cells(models: Iterable[str] = MODELS, es: Iterable[float] = ES, Hs: Iterable[float] = HS) -> list[tuple[str, float, float, float]]:
+    """Every (model, ν, e, H) of the stress grid."""
+    return [(m, nu, e, H) for m in models for nu in densities(m) for e in es for H in Hs]
+
+
+def root_condition(c: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Relative condition numbers of roots z (..., 4) of monic quartics c (..., 4)."""
+    a3, a2, a1, a0 = (c[..., i, None] for i in range(4))
+    az = np.abs(z)
+    scale = (((az + np.abs(a3)) * az + np.abs(a2)) * az + np.abs(a1)) * az + np.abs(a0)
+    dp = ((4.0 * z + 3.0 * a3) * z + 2.0 * a2) * z + a1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return scale / (az * np.abs(dp))
+
+
+def mode_level(cell: tuple[str, float, float, float], n: int = 1) -> dict[str, Any]:
+    """Mode-n roots: analytic.mode_eigenvalues vs the scaled quartic."""
+    m, nu, e, H = cell
+    rec: dict[str, Any] = {"model": m, "nu": nu, "e": e, "H": H, "n": n}
+    P = dispersion.k_polynomials(dispersion.scaled_entries(m, nu, e))
+    c = dispersion.quartic(P, math.pi * n / H)
+    ref = dispersion.quartic_roots(c)
+    cond = root_condition(c, ref)
+    est = EPS * cond
+    rec["scaled_est_rel_err"] = float(np.max(est))
+    rec["stationary_rel_size"] = float(np.min(np.abs(ref)) / np.max(np.abs(ref)))
+    try:
+        w = analytic.mode_eigenvalues(m, nu, H, e, n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.array([np.min(np.abs(w - r)) / abs(r) for r in ref])
+        rec["analytic_rel_err"] = float(np.max(rel))
+        if not np.all(np.isfinite(w)):
+            rec["analytic"] = "flag:non-finite eigenvalue"
+        elif np.all(rel <= np.maximum(RTOL, 10 * est)):
+            rec["analytic"] = "ok"
+        elif np.any(est > RTOL):
+            rec["analytic"] = f"flag:ill-conditioned root (eps*cond = {np.max(est):.1e})"
+        else:
+            rec["analytic"] = "WRONG"
+    except (InputError, ConvergenceError) as exc:
+        rec["analytic"] = f"flag:{type(exc).__name__}: {exc}"
+    rec["scaled"] = "ok" if np.all(est <= RTOL) else f"flag:ill-conditioned root (eps*cond = {np.max(est):.1e})"
+    return rec
+
+
+def reference_leading(m: str, nu: float, e: float, H: float, n_cap: int = 1 << 16) -> dict[str, Any]:
+    """Least-stable part of the spectrum over every n by the scaled quartic.
+
+    Candidates: the n = 0 temperature mode ω = t = −sqrt(f2 f5)/ν, the roots of
+    n = 1, 2, … (in blocks of doubling size), and the accumulation point
+    ω∞ = −ν f1' sqrt(f2/f5)/(f2 + f3) (a supremum, not an eigenvalue). The
+    search stops when the last root of a block and every root at 2× and 8× its
+    K lie left of max(best, ω∞) (Hurwitz test): ``checked`` is False when n_cap
+    came first. ``accumulation`` is True when ω∞ ≥ the best eigenvalue.
+    """
+    ent = dispersion.scaled_entries(m, np.array([nu]), e)
+    P = {k: v[0] for k, v in dispersion.k_polynomials(ent).items()}
+    f, df = coefficients_and_derivatives(get_model(m), nu, e)
+    w_inf = float(-nu * df[0] * np.sqrt(f[1] / f[4]) / (f[1] + f[2]))
+    best, nbest = complex(float(ent["t"][0])), 0
+    n0, block, checked = 1, 64, False
+    while n0 <= n_cap:
+        ns = np.arange(n0, n0 + block)
+        w = dispersion.quartic_roots(dispersion.quartic(P, np.pi * ns / H))[:, 0]
+        i = int(np.argmax(w.real))
+        if w[i].real > best.real:
+            best, nbest = complex(w[i]), int(ns[i])
+        target = max(best.real, w_inf)
+        far = dispersion.quartic(P, np.pi * np.array([2 * ns[-1], 8 * ns[-1]]) / H)
+        if w[-1].real < target and not np.any(dispersion.has_root_right_of(far, target)):
+            checked = True
+            break
+        n0 += block
+        block *= 2
+    return {"value": best, "n": nbest, "checked": checked, "w_inf": w_inf,
+            "accumulation": bool(w_inf >= best.real)}
+
+
+def resolvable_n(route: str, sp: Any) -> int:
+    """Largest mode number a route's default resolution represents (its labelling range):
+    FEM cells·degree/2, Chebyshev N/2."""
+    info = sp.info
+    if route == "fem":
+        return int(info.get("cells", 20)) * int(info.get("degree", 6)) // 2
+    return int(info.get("N", 48)) // 2
+
+
+_FEM: dict[str, Any] = {}
+
+
+def _fem_spectrum(state: UniformState) -> Any:
+    """FEM default resolution, one solver per model, rebuilt after a failure."""
+    from ..fem.eigen import StabilitySolver
+
+    m = state.model.name
+    if m not in _FEM:
+        _FEM[m] = StabilitySolver(state.model)
+    try:
+        return _FEM[m].spectrum(state, 1)
+    except Exception:
+        _FEM.pop(m, None)
+        raise
+
+
+def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...] = ("fem", "chebyshev")) -> dict[str, Any]:
+    """Leading part of the spectrum of FEM / Chebyshev (default resolutions) against the
+    reference. Where the accumulation point leads, only the growth rate is compared,
+    to ``RTOL_ACCUMULATION`` (a discrete spectrum approaches ω∞ slowly)."""
+    m, nu, e, H = cell
+    rec: dict[str, Any] = {"model": m, "nu": nu, "e": e, "H": H}
+    ref = reference_leading(m, nu, e, H)
+    rec.update(ref_real=ref["value"].real, ref_imag=ref["value"].imag, n_star=ref["n"],
+               ref_checked=ref["checked"], w_inf=ref["w_inf"], accumulation=ref["accumulation"])
+    state = UniformState(m, nu, H, e)
+    for route in routes:
+        try:
+            if route == "fem":
+                sp = _fem_spectrum(state)
+            else:
+                from ..stability import spectrum
+
+                sp = spectrum(state, 1, route)
+            if not sp.modes and getattr(sp, "accumulation", None) is None:
+                rec[route] = "flag:no eigenvalue converged"
+                continue
+            if ref["accumulation"]:
+                rate = sp.growth_rate if hasattr(sp, "growth_rate") else sp.modes[0].value.real
+                err = abs(rate - ref["w_inf"]) / abs(ref["w_inf"])
+                tol = RTOL_ACCUMULATION
+            else:
+                w = sp.modes[0].value
+                err = abs(w - ref["value"]) / abs(ref["value"])
+                tol = RTOL_SPECTRUM
+                rec[f"{route}_n"] = sp.modes[0].n
+            rec[f"{route}_rel_err"] = float(err)
+            nres = resolvable_n(route, sp)
+            if err <= tol:
+                rec[route] = "ok"
+            elif not sp.complete:
+                rec[route] = "flag:incomplete spectrum"
+            elif not ref["checked"]:
+                rec[route] = "flag:reference not checked"
+            elif not ref["accumulation"] and ref["n"] > nres:
+                rec[route] = f"UNRESOLVED:n*={ref['n']} > {nres} (not flagged by the route)"
+            else:
+                rec[route] = "WRONG"
+        except (InputError, ConvergenceError) as exc:
+            rec[route] = f"flag:{type(exc).__name__}: {str(exc)[:80]}"
+        except Exception as exc:  # outside the contract (should be ConvergenceError)
+            msg = str(exc).splitlines()[0][:80] if str(exc) else ""
+            rec[route] = f"ERROR:{type(exc).__name__}: {msg}"
+    return rec
+
+
+def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, dict[str, int]]:
+    """Counts of ok / flag / WRONG per route."""
+    out: dict[str, dict[str, int]] = {}
+    for r in routes:
+        cnt = {"ok": 0, "flag": 0, "UNRESOLVED": 0, "WRONG": 0, "ERROR": 0}
+        for rec in recs:
+            s = rec.get(r)
+            if s is None:
+                continue
+            key = s.split(":")[0]
+            cnt[key if key in cnt else "flag"] += 1
+        out[r] = cnt
+    return out
+
+
+__all__ = ["ES", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
+           "reference_leading", "resolvable_n", "root_condition", "spectrum_level", "summarise"]
