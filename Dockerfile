@@ -31,7 +31,10 @@ RUN sh /opt/fem_band/docker/install-project.sh /opt/fem_band fem:fem
 USER fem
 WORKDIR /opt/fem_band
 # scripts/env.sh: use this Python and its system packages, make no venv.
+# Open MPI runs on this one node: shared memory only (its TCP transport
+# otherwise warns about unreachable interface pairs on every launch).
 ENV FEM_BAND_SYSTEM_PYTHON=/usr/bin/python3 \
-    MPLBACKEND=Agg
+    MPLBACKEND=Agg \
+    OMPI_MCA_btl=^tcp
 
 CMD ["scripts/run-main"]

@@ -31,6 +31,11 @@ for req in md.requires("fem_band") or []:
         missing.append(name)
 if missing:
     raise SystemExit(f"install-project: missing runtime dependencies: {missing}")
+# Nothing but fem_band itself may come from outside Debian's packages.
+foreign = sorted({d.metadata["Name"] for d in md.distributions()
+                  if str(d.locate_file("")).startswith("/usr/local/")} - {"fem_band"})
+if foreign:
+    raise SystemExit(f"install-project: not from Debian: {foreign}")
 print(f"install-project: fem_band from {fem_band.__file__}, dolfinx {compat.dolfinx.__version__}")
 PY
 if [ -n "$owner" ]; then

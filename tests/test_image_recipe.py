@@ -104,7 +104,8 @@ def test_context_sends_the_project_and_not_the_venv() -> None:
         assert needed in rel
     for r in rel:
         parts = Path(r).parts
-        assert parts[0] not in (".git", ".venv", ".pytest_cache", ".hypothesis")
+        assert parts[0] not in (".git", ".pytest_cache", ".hypothesis")
+        assert not parts[0].startswith(".venv")  # .venv, .venv-<peer>: hundreds of MB
         assert "__pycache__" not in parts and not r.endswith(".pyc")
         assert not any(p.endswith(".egg-info") for p in parts)
 
