@@ -79,17 +79,28 @@ def scaled_entries(model: Model | str, nu: Any, e: float) -> dict[str, np.ndarra
     }
 
 
+def _bracket(*terms: np.ndarray) -> np.ndarray:
+    """Sum of ``terms``, set to exactly 0 where it is below its own rounding level
+    (16 eps Σ|terms|). For the dense models (Ad, …) β_d does not depend on ν and
+    the K⁴ bracket of a0 vanishes identically; left at rounding level (~1e-17) it
+    would outweigh the true K⁶ term for K² < 1e-16/A01 and bias the stationary root
+    (3e-8 relative at H = 1e5), exactly as uniform.psi zeroes Ψ2 there."""
+    total = sum(terms)
+    scale = sum(np.abs(t) for t in terms)
+    return np.where(np.abs(total) <= 16.0 * np.finfo(float).eps * scale, 0.0, total)
+
+
 def k_polynomials(ent: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Coefficients of a0..a3 as polynomials in K² (arrays over ν):
     a3 = A30 + A31 K², a2 = K²(A20 + A21 K²), a1 = K²(A10 + A11 K² + A12 K⁴),
-    a0 = K⁴(A00 + A01 K²)."""
+    a0 = K⁴(A00 + A01 K²); brackets below their rounding level are exactly 0."""
     a, b, c, d, g, h, m, q, r, s, t, w = (ent[x] for x in "abcdghmqrstw")
     return {
         "A30": -t, "A31": c + h + w,
-        "A20": a * g - c * t + d * r - h * t + m * s, "A21": c * h + c * w + h * w,
-        "A10": -a * g * t + a * m * q + m * r,
-        "A11": a * c * g + a * g * w - c * h * t + c * m * s + d * h * r, "A12": c * h * w,
-        "A00": -a * b * m * r - a * c * g * t + a * c * m * q + a * d * g * r, "A01": a * c * g * w,
+        "A20": _bracket(a * g, -c * t, d * r, -h * t, m * s), "A21": c * h + c * w + h * w,
+        "A10": _bracket(-a * g * t, a * m * q, m * r),
+        "A11": _bracket(a * c * g, a * g * w, -c * h * t, c * m * s, d * h * r), "A12": c * h * w,
+        "A00": _bracket(-a * b * m * r, -a * c * g * t, a * c * m * q, a * d * g * r), "A01": a * c * g * w,
     }
 
 

@@ -79,15 +79,16 @@ def _point(m: str, nu: float, H: float) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ FEM
-def _fem_core(solver: Any, state: UniformState) -> np.ndarray:
+def _fem_core(solver: Any, state: UniformState, target: float) -> np.ndarray:
     """The FEM work a sweep point cannot avoid: set the base state, assemble and border
-    (A, B), shift-invert Krylov–Schur; no artefact check, no labels (private API of
-    StabilitySolver: the timing shows what trimming those two would give)."""
+    (A, B), one shift-invert Krylov–Schur solve at the shift the full solve settled on;
+    no re-targeting, artefact check or labels (private API of StabilitySolver: the
+    timing shows what trimming those would give)."""
     solver.set_uniform(state)
     Ab, Bb = solver.matrices()
     A, B = solver._petsc(Ab), solver._petsc(Bb)
     try:
-        cands, _ = solver._eigs(A, B, NEV, solver.settings.target)
+        cands, _ = solver._eigs(A, B, NEV, float(target))
     finally:
         A.destroy()
         B.destroy()
@@ -124,10 +125,15 @@ def fem_records(degrees: list[int], cells: list[int], repeats: int,
                     rec.update(errors(spec.values, ref), t_cold=t_cold, t_amortised=t_am,
                                dofs=spec.info.get("dofs"), dropped=spec.info.get("dropped"),
                                complete=spec.complete)
+                    rec["retargets"] = spec.info.get("retargets")
                     if core:
-                        vals, t_core = timed(lambda: _fem_core(solver, state), repeats)
-                        rec["t_core"] = t_core
-                        rec["core_err_lead"] = errors(vals, ref)["err_lead"]
+                        try:
+                            tgt = spec.info.get("target")
+                            vals, t_core = timed(lambda: _fem_core(solver, state, tgt), repeats)
+                            rec["t_core"] = t_core
+                            rec["core_err_lead"] = errors(vals, ref)["err_lead"]
+                        except Exception as exc:  # private API in flux: recorded, not fatal
+                            rec["core_error"] = f"{type(exc).__name__}: {exc}"
                 except Exception as exc:  # recorded, never a number
                     rec["error"] = f"{type(exc).__name__}: {exc}"
                 out.append(rec)

@@ -36,6 +36,10 @@ def machine() -> dict[str, Any]:
         info["loadavg_start"] = os.getloadavg()
     except OSError:
         pass
+    try:
+        from .. import compat  # noqa: F401  (dolfinx_solver must come before dolfinx)
+    except Exception:  # noqa: BLE001
+        pass
     for mod in ("numpy", "scipy", "dolfinx", "petsc4py", "slepc4py", "basix", "ffcx", "ufl"):
         try:
             m = __import__(mod)

@@ -1,0 +1,218 @@
+"""The benchmark package: scaled dispersion relation, pruned grid, error metric,
+reports, targets, the Dedalus peer and the memory probe."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fem_band import analytic
+from fem_band.bench import dispersion as D
+from fem_band.bench import measure as M
+from fem_band.bench import report as R
+
+
+def decimal_charpoly(model: str, nu: float, H: float, e: float, n: int, w: float, digits: int = 60):
+    """det(w − A_n) in 60-digit decimal arithmetic, A_n built from SPEC §5's formulas
+    (as in analytic.dispersion_matrices) on the double values of f, f': independent of
+    the scaled route and of every double rounding after the constitutive functions."""
+    from decimal import Decimal, localcontext
+
+    from fem_band.models import coefficients_and_derivatives, get_model
+
+    f, df = coefficients_and_derivatives(get_model(model), nu, e)
+    with localcontext() as ctx:
+        ctx.prec = digits
+        F = [Decimal(float(x)) for x in f]
+        dF = [Decimal(float(x)) for x in df]
+        Hd, n0, k = Decimal(H), Decimal(nu), Decimal(n) * Decimal("3.14159265358979323846264338327950288419716939937510582")
+        T0 = F[1] / (F[4] * Hd * Hd)
+        sT = T0.sqrt()
+        p, p_nu, p_T = F[0] * T0, dF[0] * T0, F[0]
+        mu, mu_nu, mu_T = F[1] * sT / Hd, dF[1] * sT / Hd, F[1] / (2 * sT * Hd)
+        zeta, kappa = F[2] * sT / Hd, F[3] * sT / Hd
+        D_nu, D_T = Hd * dF[4] * T0 * sT, Decimal("1.5") * Hd * F[4] * sT
+        Z = Decimal(0)
+        A = [[Z, Z, -n0 * k, Z],
+             [-mu_nu * k / n0, -mu * k * k / n0, Decimal(-1), -mu_T * k / n0],
+             [k * p_nu / n0, Z, -(zeta + mu) * k * k / n0, k * p_T / n0],
+             [(mu_nu - D_nu) / n0, 2 * mu * k / n0, -p * k / n0, (-kappa * k * k + mu_T - D_T) / n0]]
+        wd = Decimal(w)
+        m = [[(wd if i == j else Z) - A[i][j] for j in range(4)] for i in range(4)]
+
+        def det(mm):
+            if len(mm) == 1:
+                return mm[0][0]
+            return sum(((-1) ** j) * mm[0][j] * det([row[:j] + row[j + 1:] for row in mm[1:]])
+                       for j in range(len(mm)) if mm[0][j] != 0)
+
+        return det(m)
+
+
+@pytest.mark.parametrize("model,nu,H", [("A", 0.5, 50.0), ("C", 0.6, 30.0), ("Ad", 0.1, 100.0), ("B", 0.3, 10.0)])
+def test_scaled_roots_match_analytic_at_moderate_H(model: str, nu: float, H: float) -> None:
+    n = np.arange(1, 9)
+    w0 = analytic.mode_eigenvalues(model, nu, H, 0.9, n)
+    w1 = D.mode_eigenvalues(model, nu, H, 0.9, n)
+    # same roots, same order; tolerance: eigvals' absolute error eps*||A|| over |w| at these H
+    assert np.max(np.abs(w0 - w1) / np.abs(w1)) < 1e-10
+
+
+@pytest.mark.parametrize("model,nu,H", [("A", 0.5, 1e5), ("A", 0.1, 1e4), ("C", 0.6, 1e5), ("B", 0.85, 1e5),
+                                        ("A0", 0.01, 1e5)])
+def test_stationary_root_is_bracketed_in_exact_arithmetic(model: str, nu: float, H: float) -> None:
+    """Independent truth: det(ω − A_1), in 60-digit arithmetic from the unscaled
+    formulas, changes sign within ±1e-12 relative of the scaled route's stationary root.
+    (Exact arithmetic on the *double* unscaled matrix would not do: rounding its
+    entries alone moves this root by ~H²·1e-19 relative, 3.5e-9 at H = 1e5.)"""
+    ws = float(D.stationary_root(model, nu, H, 0.9, 1))
+    roots = D.mode_eigenvalues(model, nu, H, 0.9, 1)
+    assert np.min(np.abs(roots - ws)) <= 1e-13 * abs(ws)  # the same root is in the full set
+    lo = decimal_charpoly(model, nu, H, 0.9, 1, ws * (1 - 1e-12))
+    hi = decimal_charpoly(model, nu, H, 0.9, 1, ws * (1 + 1e-12))
+    assert lo * hi < 0
+
+
+def test_dense_model_stationary_root_scales_like_K4() -> None:
+    """Dense models (Ad): β_d is independent of ν, so a0's K⁴ bracket vanishes identically
+    and ω_s = −(A01/A10) K⁴ (1 + O(K²)). (A decimal check from double f values cannot test
+    this case: their rounding leaves that bracket at ~1e-17 instead of 0.)"""
+    w4, w5, w6 = (float(D.stationary_root("Ad", 0.1, H, 0.9, 1)) for H in (1e4, 1e5, 1e6))
+    assert w5 / w4 == pytest.approx(1e-4, rel=1e-6) and w6 / w5 == pytest.approx(1e-4, rel=1e-8)
+    P = D.k_polynomials(D.scaled_entries("Ad", 0.1, 0.9))
+    assert P["A00"] == 0.0
+    assert w6 == pytest.approx(-P["A01"] / P["A10"] * (np.pi / 1e6) ** 4, rel=1e-9)
+
+
+def test_unscaled_eigvals_lose_the_stationary_root_at_large_H() -> None:
+    """The defect the scaled route fixes (documents the need for the analytic.py patch)."""
+    ws = float(D.stationary_root("Ad", 0.1, 1e5, 0.9, 1))
+    w = analytic.mode_eigenvalues("Ad", 0.1, 1e5, 0.9, 1)
+    assert np.min(np.abs(w - ws)) / abs(ws) > 1e-6
+
+
+def test_pruned_grid_equals_unpruned_maximum() -> None:
+    H = np.geomspace(3.0, 800.0, 19)[None, :]
+    for model, top in (("A", 0.85), ("Ad", 0.85), ("C", 0.7)):
+        nu = np.linspace(0.05, top, 23)[:, None]
+        fast, stats = D.least_stable_grid(model, nu, H, 0.9, nmax=20, return_stats=True)
+        ref = analytic.least_stable_grid(model, nu, H, 0.9, nmax=20)
+        assert stats["solved"] < stats["quartics"]  # pruning did prune
+        assert np.max(np.abs(fast.real - ref.real)) < 1e-9
+        # and the brute force over every n of the scaled roots picks the same value
+        brute = D.mode_eigenvalues(model, nu[..., None], H[..., None], 0.9, np.arange(1, 21))
+        bmax = brute.reshape(brute.shape[:-2] + (-1,)).real.max(axis=-1)
+        assert np.max(np.abs(bmax - fast.real)) <= 1e-12 * np.max(np.abs(bmax))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.complex_numbers(max_magnitude=10.0, allow_nan=False, allow_infinity=False), min_size=2, max_size=2),
+       st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-5.0, 5.0))
+def test_hurwitz_test_agrees_with_roots(z: list[complex], r1: float, r2: float, b: float) -> None:
+    """Quartic with roots z0, conj(z0), r1, r2 (real coefficients): the Routh–Hurwitz test
+    says 'root right of b' exactly when one is (away from the boundary)."""
+    roots = np.array([z[0], np.conj(z[0]), r1, r2])
+    if np.min(np.abs(roots.real - b)) < 1e-6:
+        return
+    c = np.real(np.poly(roots))[1:]
+    assert bool(D.has_root_right_of(c[None, :], b)[0]) == bool(np.any(roots.real > b))
+
+
+def test_quartic_roots_recover_known_roots() -> None:
+    rng = np.random.default_rng(1)
+    r = rng.normal(size=(200, 4)) * np.array([1e-9, 1e-3, 1.0, 10.0])  # widely graded real roots
+    c = np.stack([np.real(np.poly(ri))[1:] for ri in r])
+    got = D.quartic_roots(c)
+    want = np.sort_complex(r.astype(complex))[:, ::-1]
+    want = np.take_along_axis(want, np.lexsort((-want.imag, -want.real), axis=-1), axis=-1)
+    assert np.max(np.abs(got - want) / np.abs(want)) < 1e-6  # graded 1e-9..10: cond-limited
+
+
+def test_error_metric_counts_missed_eigenvalues() -> None:
+    ref = np.array([1e-3, -0.01, -0.1 + 0.5j, -0.1 - 0.5j, -0.2, -0.3])
+    e = M.errors(ref * (1 + 1e-9), ref)
+    assert e["err_lead"] == pytest.approx(1e-9, rel=1e-6) and e["err6"] == pytest.approx(1e-9, rel=1e-6)
+    missing = np.delete(ref, 1)
+    e2 = M.errors(missing, ref)
+    assert e2["err_lead"] == 0.0 and e2["err6"] > 0.5
+    assert M.errors(np.array([]), ref)["err_lead"] == float("inf")
+
+
+def _synthetic() -> dict:
+    recs = []
+    for m, nu, H in M.POINTS:
+        for p, c, err, t in ((6, 20, 1e-12, 0.04), (6, 5, 1e-12, 0.01), (2, 5, 1e-4, 0.005)):
+            tt = {"median": t, "min": t, "max": t, "repeats": 3, "spread": 0.0}
+            recs.append({"method": "fem", "resolution": f"p={p},cells={c}", "degree": p, "cells": c, "model": m,
+                         "nu": nu, "H": H, "e": 0.9, "err_lead": err, "err6": err, "t_cold": tt, "t_amortised": tt})
+        tt = {"median": 0.02, "min": 0.02, "max": 0.02, "repeats": 3, "spread": 0.0}
+        recs.append({"method": "chebyshev", "resolution": "N=20", "N": 20, "model": m, "nu": nu, "H": H,
+                     "err_lead": 1e-13, "err6": 1e-2, "t_amortised": tt})
+        recs.append({"method": "dedalus-sparse", "resolution": "N=32", "N": 32, "model": m, "nu": nu, "H": H,
+                     "err_lead": 1e-13, "err6": 1e-13, "t_amortised": tt, "t_cold": tt})
+    return {"machine": R.machine(), "repeats": 3, "quick": True, "points": [list(p) for p in M.POINTS],
+            "records": recs}
+
+
+def test_targets_and_recommendation_from_records() -> None:
+    from fem_band.bench.cli import recommend, targets
+
+    res = _synthetic()
+    tg, rec = targets(res["records"], 6, 20)
+    v = {t["target"]: t["verdict"] for t in tg}
+    assert any("FEM default" in k and val == "met" for k, val in v.items())
+    # 0.04 s vs 0.02 s: ratio 2, misses 0.5 by 4x and says by how much
+    miss = [t for t in tg if "Dedalus sparse (warm" in t["target"]]
+    assert miss and all(t["verdict"].startswith("MISSED") and "4.0×" in t["verdict"] for t in miss)
+    assert "degree 6, 5 cells" in recommend([r for r in res["records"] if r["method"] == "fem"], 6, 20)
+
+
+def test_report_outputs(tmp_path) -> None:
+    res = _synthetic()
+    res["targets"] = [{"target": "x", "measured": "y", "verdict": "met"}]
+    R.write_json_csv(res, tmp_path)
+    R.pareto_plot(res, tmp_path)
+    md = R.markdown(res)
+    assert (tmp_path / "pareto.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "bench.json").read_text())["records"][0]["method"] == "fem"
+    assert (tmp_path / "bench.csv").read_text().splitlines()[0].startswith("method")
+    assert md.count("| fem | p=6,cells=20 |") == 3 and "| x | y | met |" in md
+
+
+def test_dedalus_absent_is_said_clearly(tmp_path) -> None:
+    recs = M.dedalus_records([20], 1, venv=str(tmp_path / "none"))
+    assert recs == [{"method": "dedalus", "skipped": recs[0]["skipped"]}]
+    assert "scripts/bench-setup-dedalus" in recs[0]["skipped"]
+
+
+@pytest.mark.skipif(M.dedalus_python() is None, reason="Dedalus venv absent (scripts/bench-setup-dedalus)")
+def test_dedalus_peer_solves_the_same_problem() -> None:
+    recs = M.dedalus_records([32], 1, points=[("C", 0.6, 30.0)])
+    by = {r["method"]: r for r in recs}
+    assert "error" not in by["dedalus-dense"], by["dedalus-dense"]
+    # the peer, fed fem_band's coefficients, reproduces the analytic spectrum
+    assert by["dedalus-dense"]["err6"] < 1e-8
+    assert by["dedalus-sparse"]["err_lead"] < 1e-8
+    assert by["dedalus-dense"]["mass_filtered"] == 1  # the mass mode was there and removed
+
+
+def test_banded_hook_reports_or_skips() -> None:
+    recs = M.banded_records(1)
+    assert recs and all(("skipped" in r and "banded" in r["skipped"]) or "err_lead" in r for r in recs)
+
+
+def test_memory_probe_runs_in_a_subprocess() -> None:
+    rec = M.memory_record(2, 2, degree=3, cells=4)
+    assert "error" not in rec, rec
+    assert rec["points"] == 4 and 20 < rec["peak_rss_mb"] < 2000 and rec["extrapolated"]
+
+
+def test_cli_registers_bench() -> None:
+    from fem_band.cli import build_parser
+
+    args = build_parser().parse_args(["bench", "--quick", "--json", "--out", "x"])
+    assert args.quick and args.json and args.out == "x" and callable(args.func)
