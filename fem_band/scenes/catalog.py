@@ -90,14 +90,11 @@ def phase_key_numbers(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
     pts = np.concatenate(lines) if lines else np.zeros((0, 2))
     unstable = np.isfinite(G) & (G > 0)
     trav = unstable & (np.abs(F) > 1e-8 * np.hypot(G, F))
-    h1 = data["neutral"]["H_n"][0]
-    nus = data["neutral"]["nu"]
-    i = int(np.nanargmin(h1)) if np.isfinite(h1).any() else -1
     imax = np.unravel_index(int(np.nanargmax(G)), G.shape)
     out = {
         "nu_cr": [float(x) for x in data["criterion"]["nu_cr"]],
-        "H_cr_closed_form": _f(h1[i]) if i >= 0 else None,
-        "nu_at_H_cr_closed_form": _f(nus[i]) if i >= 0 else None,
+        "H_cr_closed_form": _f(data["neutral"]["H_min"]),
+        "nu_at_H_cr_closed_form": _f(data["neutral"]["nu_at_H_min"]),
         "H_cr_grid": _f(pts[:, 0].min()) if len(pts) else None,
         "nu_at_H_cr_grid": _f(pts[int(np.argmin(pts[:, 0])), 1]) if len(pts) else None,
         "max_growth": _f(G[imax]), "max_growth_at": {"nu": _f(nu[imax[0]]), "H": _f(H[imax[1]])},
@@ -511,11 +508,9 @@ def _fig12_keys(models: tuple[str, ...]):
                 ok = np.isfinite(hs) & np.isfinite(hs0)
                 dev = float(np.max(np.abs(hs[ok] - hs0[ok]) / hs0[ok])) if ok.any() else 0.0
                 collapse = max(collapse, dev)
-                j = int(np.nanargmin(hs)) if np.isfinite(hs).any() else -1
                 pts = [[_f(a), _f(b)] for a, b in zip(hs, d["nu"]) if math.isfinite(a) and a <= FIG12_XMAX]
-                curves[str(e)] = {"H_star_min": _f(hs[j]) if j >= 0 else None,
-                                  "nu_at_min": _f(d["nu"][j]) if j >= 0 else None,
-                                  "H_min": _f(d["H_n"][0][j]) if j >= 0 else None,
+                curves[str(e)] = {"H_star_min": _f(d["H_min"] * math.sqrt(1 - e * e)),
+                                  "nu_at_min": _f(d["nu_at_H_min"]), "H_min": _f(d["H_min"]),
                                   "neutral_curve_H_star_nu": pts[:: max(1, len(pts) // 200)]}
             entry: dict[str, Any] = {"collapse_max_rel_deviation": collapse, "curves": curves}
             c = data.get(f"check:{m}")

@@ -9,7 +9,7 @@ parameter grid, which quantity. The engine
   growth rates, frequencies, mode numbers and eigenfunctions, asking for as
   little as drawn: ``nev=1`` for the least-stable mode, eigenvectors only for
   :class:`Eigenfunctions`, mode labels only when the scene draws them; one
-  StabilitySolver per model (``fem.solver_for``), reused over the whole grid;
+  StabilitySolver per (model, mesh) (:func:`scene_solver`), reused over the whole grid;
 * spreads grid points over MPI ranks (interleaved, each rank with its own
   COMM_SELF solver) and gathers them on rank 0, which alone writes;
 * caches every result on disk under a key of all its inputs (:mod:`.cache`);
@@ -232,6 +232,7 @@ class Request:
             d["method"] = ctx.method
             d["resolution"] = ctx.resolution()
             d["route_source"] = route_digest(ctx.method)
+            d["target"] = SCENE_TARGET if ctx.method == "fem" else None
         else:
             d["route_source"] = route_digest("analytic")
         return d
@@ -254,24 +255,45 @@ class Request:
         raise NotImplementedError
 
 
+#: SLEPc shift of the scene solvers. The engine's default shift (half the n = 1
+#: shear-diffusion rate, ~1e-4 at large H) lets Krylov-Schur return the cluster of
+#: near-neutral stationary modes of A_d and miss its travelling wave of growth
+#: 0.012 (nu = 0.1, H >= 99); a shift of 0.1 right of every growth rate of the
+#: scenes (re-targeted by the solver when one lies beyond) finds it.
+SCENE_TARGET = 0.1
+_SOLVERS: dict[tuple[Any, int, int], Any] = {}
+
+
+def scene_solver(model: Any, degree: int, cells: int) -> Any:
+    """One StabilitySolver per (model, degree, cells) in this process: forms compile once."""
+    from ..fem.eigen import EigenSettings, StabilitySolver
+
+    key = (model, int(degree), int(cells))
+    if key not in _SOLVERS:
+        _SOLVERS[key] = StabilitySolver(model, degree=int(degree), cells=int(cells),
+                                        settings=EigenSettings(target=SCENE_TARGET))
+    return _SOLVERS[key]
+
+
 def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float, label: bool,
                         i: int | None = None) -> tuple[float, float, int]:
-    """(Re ω, Im ω, n or −1) of the least-stable mode at one point, nev = 1."""
+    """(Re ω, Im ω, n or −1) of the least-stable mode at one point.
+
+    nev = 2: the least-stable mode may be a conjugate pair, and the solver's
+    acceptance test is on the whole requested list."""
     from ..uniform import UniformState
 
     state = UniformState(model, nu, H, e)
     try:
         if ctx.method == "fem":
-            from ..fem.eigen import solver_for
-
             res = ctx.resolution()
             cells = ctx.point_cells[i] if (ctx.point_cells is not None and i is not None) else res["cells"]
-            spec = solver_for(model, degree=res["degree"], cells=int(cells)).spectrum(
-                state, 1, vectors=False, label=label)
+            spec = scene_solver(model, res["degree"], int(cells)).spectrum(
+                state, 2, vectors=False, label=label)
         else:
             from .. import chebyshev
 
-            spec = chebyshev.spectrum(state, 1, N=ctx.resolution()["N"], vectors=False)
+            spec = chebyshev.spectrum(state, 2, N=ctx.resolution()["N"], vectors=False)
         m = spec.least_stable
     except (ConvergenceError, LookupError):
         return (math.nan, math.nan, -2)
@@ -350,10 +372,8 @@ class Eigenfunctions(Request):
         want = int(self.modes[i])
         nev = want + 3  # mode `want` is among the leading want+3 here (labels checked below)
         if ctx.method == "fem":
-            from ..fem.eigen import solver_for
-
             res = ctx.resolution()
-            spec = solver_for(model, degree=res["degree"], cells=res["cells"]).spectrum(
+            spec = scene_solver(model, res["degree"], res["cells"]).spectrum(
                 state, nev, vectors=True, label=True)
         else:
             from .. import chebyshev
@@ -424,7 +444,29 @@ class NeutralCurve(Request):
         model = model_of(self.model, self.params)
         nu = np.asarray(self.nu)
         Hn = np.asarray([neutral_gap(model, nu, self.e, n) for n in range(1, self.nmax + 1)])
-        return {"nu": nu, "H_n": Hn, "H_star": Hn * math.sqrt(1.0 - self.e**2)}
+        hmin, numin = refined_min_gap(model, nu, Hn[0], self.e)
+        return {"nu": nu, "H_n": Hn, "H_star": Hn * math.sqrt(1.0 - self.e**2),
+                "H_min": np.asarray(hmin), "nu_at_H_min": np.asarray(numin)}
+
+
+def refined_min_gap(model: Any, nu: np.ndarray, h1: np.ndarray, e: float) -> tuple[float, float]:
+    """min over ν of the closed-form H_1(ν): the sampled minimum refined by a bounded
+    scalar minimisation between its neighbours (NaN if mode 1 is never unstable)."""
+    from scipy.optimize import minimize_scalar
+
+    from ..uniform import neutral_gap
+
+    if not np.isfinite(h1).any():
+        return math.nan, math.nan
+    i = int(np.nanargmin(h1))
+    best = (float(h1[i]), float(nu[i]))
+    lo, hi = nu[max(i - 1, 0)], nu[min(i + 1, nu.size - 1)]
+    if hi > lo:
+        r = minimize_scalar(lambda q: float(neutral_gap(model, q, e, 1)), bounds=(lo, hi),
+                            method="bounded", options={"xatol": 1e-12})
+        if np.isfinite(r.fun) and r.fun <= best[0]:
+            best = (float(r.fun), float(r.x))
+    return best
 
 
 @dataclass(frozen=True)
@@ -484,19 +526,8 @@ class ModelSummary(Request):
         model = model_of(self.model, self.params)
         lim = model.nu_limit
         cr = np.asarray(critical_densities(model, self.e), dtype=float)
-        nu = np.linspace(0.005, min(0.9, lim - 1e-3), 400)
-        h1 = np.asarray(neutral_gap(model, nu, self.e, 1))
-        with np.errstate(invalid="ignore"):
-            i = int(np.nanargmin(h1)) if np.isfinite(h1).any() else -1
-        hcr_s, nu_s = (float(h1[i]), float(nu[i])) if i >= 0 else (math.nan, math.nan)
-        if i >= 0:  # refine the minimum of H_1(ν)
-            from scipy.optimize import minimize_scalar
-
-            lo, hi = nu[max(i - 1, 0)], nu[min(i + 1, nu.size - 1)]
-            r = minimize_scalar(lambda q: float(neutral_gap(model, q, self.e, 1)), bounds=(lo, hi),
-                                method="bounded", options={"xatol": 1e-10})
-            if np.isfinite(r.fun) and r.fun <= hcr_s:
-                hcr_s, nu_s = float(r.fun), float(r.x)
+        nu = np.linspace(0.005, lim * (1 - 1e-4), 800)
+        hcr_s, nu_s = refined_min_gap(model, nu, np.asarray(neutral_gap(model, nu, self.e, 1)), self.e)
         g_nu = np.linspace(0.01, min(0.9, lim - 5e-3), 60)
         g_H = np.geomspace(1.0, 300.0, 60)
         NU, HH = np.meshgrid(g_nu, g_H, indexing="ij")
