@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fem_band import analytic
@@ -105,16 +105,19 @@ def _nu(model: str, x: float) -> float:
 @settings(max_examples=40, deadline=None)
 @given(st.sampled_from(MODELS), st.floats(0.0, 1.0), st.floats(0.3, 0.99), st.floats(0.0, 3.0),
        st.integers(1, 4), st.integers(2, 7))
+@example("A", 0.0, 0.5, 1.625, 3, 3)  # a near-double root pair (condition ~1e3)
 def test_eigenvalues_depend_on_n_over_H_only(model, x, e, logH, n, s) -> None:
     """k_n/H invariance: mode n at gap H = mode s·n at gap s·H, for both routes
-    (analytic to 1e-9 of the spectral radius at H ≤ 1e3·7; scaled exactly)."""
+    (analytic to 1e-9 of the spectral radius at H ≤ 7e3; scaled to rounding × condition)."""
     nu, H = _nu(model, x), 10.0 ** logH
     a = analytic.mode_eigenvalues(model, nu, H, e, n)
     b = analytic.mode_eigenvalues(model, nu, s * H, e, s * n)
     assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(a))
     c = D.mode_eigenvalues(model, nu, H, e, n)
     d = D.mode_eigenvalues(model, nu, s * H, e, s * n)
-    assert np.max(np.abs(c - d) / np.abs(c)) <= 1e-12
+    # K = πn/H and π(sn)/(sH) differ by an ulp: allowed change 1e-14 × each root's condition
+    cond = S.root_condition(D.quartic(D.k_polynomials(D.scaled_entries(model, nu, e)), np.pi * n / H), c)
+    assert np.all(np.abs(c - d) / np.abs(c) <= 1e-13 + 1e-14 * cond)
 
 
 @settings(max_examples=40, deadline=None)
