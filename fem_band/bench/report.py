@@ -102,7 +102,9 @@ def _curves(records: list[dict[str, Any]], point: tuple[str, float, float], err:
             time_key: str = "t_amortised") -> dict[str, list[tuple[float, float, str]]]:
     cur: dict[str, list[tuple[float, float, str]]] = {}
     for r in records:
-        if (r.get("model"), r.get("nu"), r.get("H")) != point or err not in r or time_key not in r:
+        if (r.get("model"), r.get("nu"), r.get("H")) != point or r.get(err) is None or time_key not in r:
+            continue
+        if not math.isfinite(float(r[err])):
             continue
         name = r["method"]
         if name == "fem":
@@ -124,12 +126,15 @@ def pareto_plot(result: dict[str, Any], out: Path) -> list[Path]:
     for ax, pt in zip(axes[0], points):
         pt = tuple(pt)
         for name, pts in sorted(_curves(recs, pt).items()):
-            pts.sort()
-            ts, es, _ = zip(*pts)
-            style = "o-" if name.startswith("fem") else "s--" if "dedalus" in name else "^-."
-            ax.loglog(ts, es, style, label=name, ms=4)
+            ts, es, _ = zip(*sorted(pts))
+            marker = "o" if name.startswith("fem") else "s" if "dedalus" in name else "^"
+            ls = "-" if name.startswith("fem") else "--" if "dedalus" in name else "-."
+            lab = name + (" (reference)" if name == "analytic-scaled" else "")
+            (line,) = ax.loglog(ts, es, marker, ms=4, alpha=0.5)
+            fts, fes, _ = zip(*pareto_front(pts))  # each method's own Pareto front as its curve
+            ax.loglog(fts, fes, marker + ls, ms=5, color=line.get_color(), label=lab)
         ax.set_title(f"{pt[0]}  ν={pt[1]}  H={pt[2]:g}  (6 leading, e=0.9)")
-        ax.set_xlabel("wall time per point [s] (amortised; median)")
+        ax.set_xlabel("wall time per point [s] (amortised; median); curve = that method's Pareto front")
         ax.set_ylabel("relative error of the leading eigenvalue")
         ax.axhline(1e-10, color="gray", lw=0.5, ls=":")
         ax.grid(True, which="both", lw=0.3)
