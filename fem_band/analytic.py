@@ -24,7 +24,7 @@ import numpy as np
 from .errors import InputError
 from .models import Model, _check_e, coefficients_and_derivatives, get_model
 from .spectrum import Mode, Spectrum, kind_of, sort_modes
-from .uniform import UniformState
+from .uniform import UniformState, accumulation_rate, thermal_mode_rate
 
 
 def base_coefficients(model: Model, nu: Any, H: Any, e: float) -> dict[str, np.ndarray]:
@@ -91,29 +91,41 @@ def mode_eigenvalues(model: Model | str, nu: Any, H: Any, e: float, n: Any) -> n
 
 
 def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> Spectrum:
-    """The ``nev`` leading eigenvalues of the uniform state over all modes n >= 1.
+    """The ``nev`` leading eigenvalues of the uniform state over all modes.
 
-    Modes are added until the highest ones lie below the nev-th eigenvalue (real
-    parts fall like −k² for large n), so no mode that belongs among the leading
-    ones is left out. The neutral mass mode (n = 0) is not part of this family.
+    Modes n = 1, 2, ... are added until the highest ones lie below the nev-th
+    eigenvalue (real parts fall like −k² for large n, except the density root,
+    which tends to the accumulation point ω∞). The n = 0 block holds the
+    temperature mode ω = −sqrt(f2 f5)/ν (listed) and the neutral mass mode
+    (never listed). When ω∞ lies above the nev-th eigenvalue, only the
+    eigenvalues above ω∞ (plus a margin) are listed and ``accumulation`` = ω∞.
     """
     if nev < 1:
         raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
+    w_inf = float(accumulation_rate(state.model, state.nu, state.e))
+    w_T = complex(float(thermal_mode_rate(state.model, state.nu, state.e)))
     n_hi = nmax or max(2 * nev, 8)
     while True:
         ns = np.arange(1, n_hi + 1)
         w = mode_eigenvalues(state.model, state.nu, state.H, state.e, ns)  # (n_hi, 4)
-        flat = w.ravel()
-        labels = np.repeat(ns, 4)
+        flat = np.concatenate([[w_T], w.ravel()])
+        labels = np.concatenate([[0], np.repeat(ns, 4)])
         order = np.lexsort((-flat.imag, -flat.real))
         cut = flat[order[min(nev, flat.size) - 1]].real
-        # the top block must sit clearly below the nev-th value for the list to be complete
-        tail_max = w[-max(2, n_hi // 4):].real.max()
-        if nmax is not None or tail_max < cut or n_hi > 4096:
+        tail = w[-max(2, n_hi // 4):]
+        # complete when the top block sits below the nev-th value, or when the
+        # only roots above it are those converging to the accumulation point
+        if nmax is not None or tail.real.max() < max(cut, w_inf + 1e-6 * abs(w_inf)) or n_hi > 4096:
             break
         n_hi *= 2
+    acc = None
+    if w_inf >= cut:
+        # list only eigenvalues clearly above the accumulation point
+        keep = flat.real > w_inf + 1e-6 * abs(w_inf)
+        order = [i for i in order if keep[i]]
+        acc = w_inf
     modes = [Mode(complex(flat[i]), int(labels[i]), kind_of(complex(flat[i]))) for i in order[:nev]]
-    return Spectrum("analytic", sort_modes(modes), nev, info={"nmax": int(n_hi)})
+    return Spectrum("analytic", sort_modes(modes), nev, info={"nmax": int(n_hi)}, accumulation=acc)
 
 
 def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int = 40) -> np.ndarray:

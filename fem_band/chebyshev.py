@@ -121,8 +121,8 @@ import scipy.linalg
 
 from .errors import ConvergenceError, InputError, check_range
 from .models import coefficients_and_derivatives
-from .spectrum import Mode, Spectrum, dominant_mode_number, kind_of, sort_modes
-from .uniform import UniformState
+from .spectrum import Mode, Spectrum, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
+from .uniform import UniformState, accumulation_rate
 
 #: Default polynomial degree. Mode n has Chebyshev coefficients ~ J_k(nπ/2):
 #: at N = 48 modes n <= 12 have tails ~1e-10 and n <= ~14 pass the 1e-6
@@ -570,7 +570,8 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
             xc = np.conj(x)
             modes.append(Mode(w.conjugate(), n, kind_of(w),
                               _normalised(p, xc) if vectors else None))
-    modes = sort_modes(modes)[:nev]
+    modes, acc = cut_at_accumulation(sort_modes(modes), nev,
+                                     float(accumulation_rate(state.model, state.nu, state.e)))
     info: dict[str, Any] = {
         "N": p.grid.N,
         "size": int(p.A.shape[0]),
@@ -583,7 +584,7 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
         "max_refinement": max(changes) if changes else float("nan"),
         "max_backward_error": max(berr) if berr else float("nan"),
     }
-    return Spectrum("chebyshev", modes, nev, info=info)
+    return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc)
 
 
 __all__ = ["DEFAULT_N", "Eigensystem", "Grid", "Pencil", "TAIL_THRESHOLD", "backward_error", "grid",

@@ -88,6 +88,9 @@ def run_eig(args: argparse.Namespace) -> int:
     for i, m in enumerate(spec.modes, 1):
         n = "-" if m.n is None else str(m.n)
         print(f"{i:>3} {m.value.real:>22.14e} {m.value.imag:>22.14e} {n:>7}  {m.kind}")
+    if spec.accumulation is not None:
+        print(f"eigenvalues accumulate at w_inf = {spec.accumulation:.10e} (density modes n -> inf); "
+              f"only {spec.converged} eigenvalue(s) lie above it")
     lead = spec.modes[0] if spec.modes else None
     if lead is not None:
         verdict = "UNSTABLE" if lead.value.real > 0 else "stable"

@@ -21,7 +21,7 @@ from slepc4py import SLEPc  # noqa: E402
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 
-__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "dolfinx"]
+__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "dolfinx", "set_line_search"]
 
 
 def collapse(subspace: "dolfinx.fem.FunctionSpace") -> tuple["dolfinx.fem.FunctionSpace", "np.ndarray"]:
@@ -36,3 +36,18 @@ def collapse(subspace: "dolfinx.fem.FunctionSpace") -> tuple["dolfinx.fem.Functi
     arr = np.asarray(dofs[0] if (isinstance(dofs, (list, tuple)) and len(dofs) == 1
                                  and hasattr(dofs[0], "__len__")) else dofs, dtype=np.int64).ravel()
     return Vi, arr
+
+
+def set_line_search(snes: "PETSc.SNES", kind: str) -> None:
+    """Choose the SNES line search (call before ``snes.setFromOptions()``).
+
+    petsc4py >= 3.23 (the wheel) has ``SNES.getLineSearch``; Debian 13's 3.22
+    does not, so there the choice goes through the options database under the
+    SNES's prefix (a value the user set there wins).
+    """
+    if hasattr(snes, "getLineSearch"):
+        snes.getLineSearch().setType(kind)
+        return
+    opts = PETSc.Options(snes.getOptionsPrefix() or "")
+    if not opts.hasName("snes_linesearch_type"):
+        opts.setValue("snes_linesearch_type", kind)

@@ -55,6 +55,11 @@ class Spectrum:
     modes: list[Mode]
     requested: int
     info: dict[str, Any] = field(default_factory=dict)
+    #: supremum of the accumulation point(s) of the continuous spectrum (ω∞ of
+    #: :func:`fem_band.uniform.accumulation_rate`) when it lies above the last
+    #: reported eigenvalue; eigenvalues cluster there and no finite list of
+    #: eigenfunctions represents that part of the spectrum.
+    accumulation: float | None = None
 
     @property
     def converged(self) -> int:
@@ -62,7 +67,19 @@ class Spectrum:
 
     @property
     def complete(self) -> bool:
-        return self.converged >= self.requested
+        """All requested eigenvalues were delivered, or the shortfall is the
+        accumulation point (reported in ``accumulation``)."""
+        return self.converged >= self.requested or self.accumulation is not None
+
+    @property
+    def growth_rate(self) -> float:
+        """Largest real part of the spectrum: leading eigenvalue or accumulation point."""
+        rates = [m.value.real for m in self.modes[:1]]
+        if self.accumulation is not None:
+            rates.append(self.accumulation)
+        if not rates:
+            raise LookupError(f"{self.method}: no eigenvalue converged")
+        return float(max(rates))
 
     @property
     def values(self) -> np.ndarray:
@@ -76,7 +93,8 @@ class Spectrum:
 
     def as_dict(self) -> dict[str, Any]:
         return {"method": self.method, "requested": self.requested, "converged": self.converged,
-                "complete": self.complete, "eigenvalues": [m.as_dict() for m in self.modes]}
+                "complete": self.complete, "accumulation_point": self.accumulation,
+                "eigenvalues": [m.as_dict() for m in self.modes]}
 
 
 def sort_modes(modes: list[Mode]) -> list[Mode]:
@@ -84,13 +102,35 @@ def sort_modes(modes: list[Mode]) -> list[Mode]:
     return sorted(modes, key=lambda m: (-m.value.real, -m.value.imag))
 
 
+def cut_at_accumulation(modes: list[Mode], nev: int, w_inf: float | None,
+                        unresolved: list[complex] | None = None) -> tuple[list[Mode], float | None]:
+    """Apply the accumulation point ω∞ to a sorted candidate list, the same rule
+    on every route. ω∞ is reported (and only eigenvalues clearly above it kept)
+    when it lies above the nev-th candidate, or when fewer than nev candidates
+    exist and the list has reached ω∞: a candidate, or an eigenvalue dropped as
+    under-resolved (``unresolved``), lies at or below ω∞ (within 1 %). Any
+    other shortfall is a resolution limit, and the Spectrum stays incomplete."""
+    if w_inf is None or not np.isfinite(w_inf):
+        return modes[:nev], None
+    if len(modes) >= nev and modes[nev - 1].value.real > w_inf:
+        return modes[:nev], None
+    tol = 1e-6 * abs(w_inf)
+    above = [m for m in modes if m.value.real > w_inf + tol]
+    reached = len(above) < len(modes) or any(
+        w.real <= w_inf + 1e-2 * abs(w_inf) for w in (unresolved or []))
+    if len(modes) < nev and not reached:
+        return modes[:nev], None
+    return above[:nev], float(w_inf)
+
+
 def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, np.ndarray],
                          nmax: int) -> int | None:
     """Mode number n of an eigenfunction of the uniform state: the n whose
     cos(nπ(y+1/2)) (for ν, T) and sin(nπ(y+1/2)) (for u, v) capture the most of
     its energy, by quadrature with ``weights`` on nodes ``y``. Fields are scaled
-    to unit norm first so that none dominates by its units. Returns None when
-    no n in 1..nmax captures a clear majority (a non-uniform base state).
+    to unit norm first so that none dominates by its units. n = 0 is the
+    temperature mode (T' = const). Returns None when no n in 0..nmax captures
+    a clear majority (a non-uniform base state).
     """
     s = y + 0.5
     n = np.arange(0, nmax + 1)
@@ -113,9 +153,9 @@ def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, n
         return None
     energy /= total
     best = int(np.argmax(energy))
-    if best == 0 or energy[best] < 0.5:
+    if energy[best] < 0.5:
         return None
     return best
 
 
-__all__ = ["Mode", "Spectrum", "dominant_mode_number", "kind_of", "sort_modes"]
+__all__ = ["Mode", "Spectrum", "cut_at_accumulation", "dominant_mode_number", "kind_of", "sort_modes"]

@@ -92,6 +92,30 @@ def neutral_gap(model: Model | str, nu: Any, e: float = 0.9, n: int = 1) -> np.n
     return h
 
 
+def thermal_mode_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
+    """ω of the n = 0 temperature mode (ν' = u' = v' = 0, T' = const):
+    ω = (μ_T − D_T)/ν = −sqrt(f2 f5)/ν, independent of H. A genuine damped
+    mode; its partner in the n = 0 block is the neutral mass mode."""
+    model = get_model(model)
+    f = model.coefficients(nu, e, NUMPY)
+    return -np.sqrt(f[1] * f[4]) / np.asarray(nu, dtype=float)
+
+
+def accumulation_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
+    """Accumulation point ω∞ = −ν p_ν/(ζ + μ) = −ν f1' sqrt(f2/f5)/(f2 + f3) of
+    the uniform-shear spectrum (independent of H).
+
+    The mass equation has no diffusion: as k → ∞ one root of every mode n
+    tends to ω∞ (density relaxed by the pressure-driven flow that viscosity
+    resists), so eigenvalues accumulate there. When ω∞ lies above the
+    eigenvalues of low n (small gaps), the leading part of the spectrum is this
+    accumulation point, not a resolvable eigenfunction.
+    """
+    model = get_model(model)
+    f, df = coefficients_and_derivatives(model, nu, e)
+    return -np.asarray(nu, dtype=float) * df[0] * np.sqrt(f[1] / f[4]) / (f[1] + f[2])
+
+
 def critical_densities(model: Model | str, e: float = 0.9, *, samples: int = 4000,
                        rtol_zero: float = 1e-9) -> list[float]:
     """Every ν at which dβ_d/dν changes sign, ascending (SPEC §4's ν_cr).
@@ -128,5 +152,5 @@ def critical_densities(model: Model | str, e: float = 0.9, *, samples: int = 400
     return roots
 
 
-__all__ = ["UniformState", "beta_d", "critical_densities", "dbeta_d", "neutral_gap", "psi",
+__all__ = ["UniformState", "accumulation_rate", "beta_d", "thermal_mode_rate", "critical_densities", "dbeta_d", "neutral_gap", "psi",
            "temperature"]

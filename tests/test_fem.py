@@ -154,3 +154,22 @@ def test_bad_resolution_and_model_mismatch() -> None:
         StabilitySolver("A", cells=0)
     with pytest.raises(InputError, match="model"):
         solver_for("A").spectrum(UniformState("C", 0.5, 10.0, 0.9), 1)
+
+
+def test_small_gap_thermal_mode_and_accumulation_point_on_every_route() -> None:
+    """At H = 1 the least-stable eigenvalue is the n = 0 temperature mode
+    ω = −sqrt(f2 f5)/ν, and the rest of the spectrum accumulates at
+    ω∞ = −ν p_ν/(ζ + μ): all three routes say so, with the same numbers."""
+    from fem_band import chebyshev, fem
+    from fem_band.uniform import accumulation_rate, thermal_mode_rate
+
+    st = UniformState("A", 0.5, 1.0, 0.9)
+    w_T = float(thermal_mode_rate("A", 0.5, 0.9))
+    w_inf = float(accumulation_rate("A", 0.5, 0.9))
+    f = st.model.coefficients(0.5, 0.9)
+    assert w_T == pytest.approx(-np.sqrt(f[1] * f[4]) / 0.5, rel=1e-15)
+    for s in (analytic.spectrum(st, 6), chebyshev.spectrum(st, 6), fem.spectrum(st, 6)):
+        assert s.accumulation == pytest.approx(w_inf, rel=1e-14)
+        assert s.complete and s.modes[0].n == 0
+        assert rel(s.modes[0].value, w_T) <= 1e-9
+        assert all(m.value.real > w_inf for m in s.modes)

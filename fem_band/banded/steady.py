@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from ..compat import MPI, PETSc, collapse, dolfinx
+from ..compat import MPI, PETSc, collapse, dolfinx, set_line_search
 from ..errors import ConvergenceError, InputError
 from ..fem.eigen import DEFAULT_DEGREE, field_element
 from ..fem.forms import residual, transport
@@ -275,7 +275,7 @@ class SteadySolver:
         snes = PETSc.SNES().create(PETSc.COMM_SELF)
         snes.setOptionsPrefix(self.prefix)
         snes.setType("newtonls")
-        snes.getLineSearch().setType("bt")
+        set_line_search(snes, "bt")
         last = {"step": np.inf, "fnorm": np.inf}
 
         def fun(_snes: Any, xv: Any, fv: Any) -> None:

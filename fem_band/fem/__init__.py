@@ -5,9 +5,10 @@ eigen-solver built from its derivatives. Importing this package imports
 dolfinx (through :mod:`fem_band.compat`).
 """
 
-from .eigen import (DEFAULT_CELLS, DEFAULT_DEGREE, EigenSettings, StabilitySolver, interval_mesh,
+from .eigen import (DEFAULT_CELLS, DEFAULT_DEGREE, EigenSettings, StabilitySolver, default_cells,
+                    interval_mesh,
                     solver_for, spectrum)
 from .forms import residual, stability_forms, transport
 
-__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "StabilitySolver", "interval_mesh",
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "StabilitySolver", "default_cells", "interval_mesh",
            "residual", "solver_for", "spectrum", "stability_forms", "transport"]

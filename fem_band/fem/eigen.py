@@ -37,9 +37,9 @@ import basix
 
 from ..compat import MPI, PETSc, SLEPc, collapse, dolfinx
 from ..errors import ConvergenceError, InputError
-from ..models import Model, get_model
-from ..spectrum import Mode, Spectrum, dominant_mode_number, kind_of, sort_modes
-from ..uniform import UniformState
+from ..models import NUMPY, Model, get_model
+from ..spectrum import Mode, Spectrum, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
+from ..uniform import UniformState, accumulation_rate
 from .forms import stability_forms
 
 fem = dolfinx.fem
@@ -89,14 +89,15 @@ def interval_mesh(cells: int, comm: Any = None, grading: Any = None) -> Any:
 class EigenSettings:
     """How many eigenpairs SLEPc computes and where it looks.
 
-    ``target``: shift σ of shift-and-invert; the wanted eigenvalues are those
+    ``target``: shift σ of shift-and-invert, in units of the base shear rate
+    (growth rates are a fraction of it); the wanted eigenvalues are those
     whose real part is nearest σ (SLEPc's ``target_real``), which for σ to the
     right of the spectrum are those of largest real part. Sorting by distance
     to σ instead would fill the list with the dense cluster of slow stationary
     modes near 0 and miss travelling waves of larger growth but large |Im ω|.
-    Growth rates are O(1) at most in units of the shear rate; when an
-    eigenvalue is found right of σ − margin, σ moves right of it and the solve
-    is repeated. ``extra``: eigenpairs computed beyond nev. ``tol``: SLEPc relative tolerance.
+    When a resolved eigenvalue is found right of σ − margin·|σ|, σ moves right
+    of it and the solve is repeated (at most ``max_retargets`` times, then
+    ConvergenceError). ``extra``: eigenpairs computed beyond nev. ``tol``: SLEPc relative tolerance.
     ``artefact_tol``: an eigenvector whose part beyond degree p − 1 exceeds this
     fraction is an artefact of the discretisation. ``mass_constraint=False``
     drops the border (diagnostics only: the neutral mass mode then appears).
@@ -104,6 +105,7 @@ class EigenSettings:
 
     target: float = 0.1
     margin: float = 0.05
+    max_retargets: int = 12
     extra: int = 8
     tol: float = 1e-13
     max_it: int = 500
@@ -146,6 +148,8 @@ class StabilitySolver:
         self._lo = [fem.functionspace(msh, field_element(msh, Vi.ufl_element().basix_element.degree - 1))
                     if Vi.ufl_element().basix_element.degree > 1 else None for Vi, _ in self._sub]
         self.nassemble = 0
+        self.rate_scale = 1.0
+        self.accumulation: float | None = None
 
     # ------------------------------------------------------------ base states
     def set_uniform(self, state: UniformState) -> None:
@@ -158,12 +162,24 @@ class StabilitySolver:
             self.U0.x.array[dofs] = v
         self.H.value = state.H
         self.e.value = state.e
+        f2 = float(self.model.f2(state.nu, state.e, NUMPY))
+        self.rate_scale = f2 * np.sqrt(state.T0) / state.H * np.pi**2 / state.nu
+        self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady Function on this solver's space (e.g. a banded state)."""
         self.U0.x.array[:] = U.x.array
         self.H.value = float(H)
         self.e.value = float(e)
+        nu = self.U0.x.array[self._sub[0][1]]
+        T = self.U0.x.array[self._sub[3][1]]
+        if np.any(T <= 0) or np.any(nu <= 0):
+            raise InputError("base state: T and nu must be positive everywhere")
+        mu = np.asarray(self.model.f2(nu, float(e), NUMPY)) * np.sqrt(np.mean(T)) / float(H)
+        self.rate_scale = float(np.mean(mu) * np.pi**2 / np.mean(nu))
+        # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
+        # largest value bounds the accumulating part of the spectrum
+        self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
 
     # --------------------------------------------------------------- matrices
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -178,6 +194,21 @@ class StabilitySolver:
         P = sp.diags(keep)
         A = P @ A @ P + sp.diags(1.0 - keep)
         B = P @ B @ P
+        # Diagonal similarity by the natural scales (SPEC §2: T0 ∝ 1/H²,
+        # velocity perturbations ∝ 1/H at fixed k/H): unknowns u', v' = U/H,
+        # T' = Θ/H², rows of the momentum equations × H, energy × H². The
+        # scaled pencil is H-free at fixed k/H, so LU pivoting stays sound at
+        # large gaps; eigenvalues are unchanged, eigenvectors are unscaled back.
+        H = float(self.H.value)
+        R, S = np.ones(n), np.ones(n)
+        for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (H * H, 1 / (H * H)))):
+            R[self._sub[c][1]] = rs
+            S[self._sub[c][1]] = cs
+        R[self._dirichlet] = 1.0
+        S[self._dirichlet] = 1.0
+        self._col_scale = S
+        A = (sp.diags(R) @ A @ sp.diags(S)).tocsr()
+        B = (sp.diags(R) @ B @ sp.diags(S)).tocsr()
         if not self.settings.mass_constraint:
             return A.tocsr(), B.tocsr()
         r = r * keep / np.linalg.norm(r)
@@ -203,30 +234,50 @@ class StabilitySolver:
         nev = int(nev)
         Ab, Bb = self.matrices()
         A, B = self._petsc(Ab), self._petsc(Bb)
+        rho = self.rate_scale
+        target = self.settings.target
+        retargets = 0
         try:
-            target = self.settings.target
-            cands, nconv = self._eigs(A, B, nev, target)
-            top = max(w.real for w, _ in cands)
-            if top > target - self.settings.margin:
-                target = 2.0 * top + self.settings.margin
+            while True:
                 cands, nconv = self._eigs(A, B, nev, target)
+                if not cands:
+                    raise ConvergenceError(f"SLEPc converged no finite eigenvalue (model {self.model.name})")
+                flags = [self._artefact(x) for _, x in cands]
+                resolved = [w.real for (w, _), bad in zip(cands, flags) if not bad]
+                if not resolved:
+                    break
+                top = max(resolved)
+                # accepted when every resolved eigenvalue found lies left of the
+                # target: then "real part nearest the target" is "largest real part"
+                margin = self.settings.margin * abs(target)
+                if top <= target - margin:
+                    break
+                retargets += 1
+                if retargets > self.settings.max_retargets:
+                    raise ConvergenceError(
+                        f"the eigenvalue of largest real part ({top:.6e}) kept moving right of the "
+                        f"shift after {retargets - 1} re-targets (model {self.model.name})")
+                target = top + max(abs(top), 2.0 * margin)
         finally:
             A.destroy()
             B.destroy()
         modes: list[Mode] = []
         dropped = 0
-        for w, x in cands:
-            if len(modes) == nev:
+        for (w, x), bad in zip(cands, flags):
+            if len(modes) == nev + 2:
                 break
-            if self._artefact(x):
+            if bad:
                 dropped += 1
                 continue
             n = self._label(x) if label else None
             vec = self._fields(x) if vectors else None
             modes.append(Mode(w, n, kind_of(w), vec))
-        return Spectrum("fem", sort_modes(modes), nev,
+        unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
+        modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
+        return Spectrum("fem", modes, nev, accumulation=acc,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
+                              "retargets": retargets, "rate_scale": rho,
                               "eps_type": self.last_eps_type})
 
     def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
@@ -238,7 +289,7 @@ class StabilitySolver:
         eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
         eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
         nreq = nev + s.extra
-        eps.setDimensions(nreq, max(2 * nreq, nreq + 16))
+        eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
         eps.setTarget(target)
         eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
         eps.setTolerances(s.tol, s.max_it)
@@ -249,8 +300,17 @@ class StabilitySolver:
         pc = ksp.getPC()
         pc.setType(PETSc.PC.Type.LU)
         pc.setFactorSolverType("mumps")
+        opts = PETSc.Options()
+        key = f"{self.prefix}st_mat_mumps_icntl_14"  # MUMPS workspace +100 %: room for
+        if not opts.hasName(key):                    # delayed pivots (a user value wins)
+            opts.setValue(key, 100)
         eps.setFromOptions()
-        eps.solve()
+        try:
+            eps.solve()
+        except PETSc.Error as exc:
+            eps.destroy()
+            raise ConvergenceError(f"SLEPc/PETSc failed at shift {target:.6e} (model "
+                                   f"{self.model.name}): {exc}") from None
         self.last_eps_type = eps.getType()
         nconv = eps.getConverged()
         reason = eps.getConvergedReason()
@@ -268,7 +328,8 @@ class StabilitySolver:
             if not np.isfinite(w) or abs(w) > 1e12:
                 continue
             x = vr.getArray().copy() + 1j * vi.getArray().copy()
-            cands.append((w, x[:-1] if self.settings.mass_constraint else x))
+            x = x[:-1] if self.settings.mass_constraint else x
+            cands.append((w, x * self._col_scale))
         eps.destroy()
         vr.destroy()
         vi.destroy()
@@ -302,18 +363,23 @@ class StabilitySolver:
         return out
 
     def _label(self, x: np.ndarray) -> int | None:
-        fields = self._fields(x)
-        wfields, wy = {}, None
-        # evaluate every field on the finest node set (that of u, v, T) by linear
-        # interpolation of ν: labels only need the dominant Fourier content
-        y = fields["u"][0]
+        """Dominant mode number of an eigenvector. Fields are compared in the
+        H-free scaled unknowns (see :meth:`matrices`); a field below 1e-8 of the
+        largest is rounding noise and left out (e.g. ν', u', v' of the n = 0
+        temperature mode)."""
+        xs = x / self._col_scale
+        parts = self._split(x)
+        sizes = [np.linalg.norm(xs[dofs]) for _, dofs in self._sub]
+        big = max(sizes)
+        # every field on the finest node set (that of u, v, T); ν by linear
+        # interpolation: labels only need the dominant Fourier content
+        y = parts[1][0]
         dy = np.diff(y)
         wts = np.zeros_like(y)
         wts[:-1] += dy / 2
         wts[1:] += dy / 2
-        for name, (yf, f) in fields.items():
-            wfields[name] = np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f))
-        del wy
+        wfields = {name: np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f))
+                   for name, (yf, f), size in zip(FIELDS, parts, sizes) if size > 1e-8 * big}
         nmax = max(4, self.cells * self.degree // 2)
         return dominant_mode_number(y, wts, wfields, nmax)
 
@@ -341,10 +407,20 @@ class StabilitySolver:
         return False
 
 
+def default_cells(H: float) -> int:
+    """Default mesh for gap H: the leading modes of uniform shear sit at a fixed
+    k/H, i.e. at mode numbers n ∝ H, so the mesh grows with H (20 cells up to
+    H = 160, then H/8: about 16 nodes of degree 6 per half-wave of the
+    leading modes of every model in the library)."""
+    return int(max(DEFAULT_CELLS, np.ceil(float(H) / 8.0)))
+
+
 def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
-             cells: int = DEFAULT_CELLS, vectors: bool = False) -> Spectrum:
-    """One-shot FEM spectrum of a uniform state (builds a solver; for sweeps
-    keep a :class:`StabilitySolver` and call its ``spectrum``)."""
+             cells: int | None = None, vectors: bool = False) -> Spectrum:
+    """One-shot FEM spectrum of a uniform state (``cells`` None: :func:`default_cells`).
+    Solvers are cached per (model, degree, cells); for sweeps keep a
+    :class:`StabilitySolver` and call its ``spectrum``."""
+    cells = default_cells(state.H) if cells is None else cells
     return solver_for(state.model, degree=degree, cells=cells).spectrum(state, nev, vectors=vectors)
 
 
@@ -367,5 +443,5 @@ def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int =
     return s
 
 
-__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "StabilitySolver", "interval_mesh",
+__all__ = ["DEFAULT_CELLS", "DEFAULT_DEGREE", "EigenSettings", "default_cells", "StabilitySolver", "interval_mesh",
            "solver_for", "spectrum"]

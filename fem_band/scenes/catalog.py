@@ -224,12 +224,12 @@ def line_key_numbers(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
 def _plot_line(ax: Any, H: np.ndarray, y: np.ndarray, n: np.ndarray, ylabel: str) -> None:
     import matplotlib.pyplot as plt
 
-    cmap = plt.get_cmap("tab10")
+    cmap = plt.get_cmap("tab20")
     ax.plot(H, y, "-", color="0.6", lw=0.8, zorder=1)
     for m in np.unique(n):
         sel = n == m
         lab = f"n = {m}" if m >= 0 else "n = ?"
-        ax.plot(H[sel], y[sel], ".", ms=3, color=cmap(int(m) % 10) if m >= 0 else "k", label=lab,
+        ax.plot(H[sel], y[sel], ".", ms=3, color=cmap(int(m) % 20) if m >= 0 else "k", label=lab,
                 zorder=2)
     ax.set_xlabel("$H$")
     ax.set_ylabel(ylabel)
@@ -366,7 +366,7 @@ def _beta_plot(models: tuple[str, ...], main: str, labels: dict[str, str]):
         ax.set_ylim(0, 1.15 * top)
         ax.legend(loc="upper right", fontsize=8)
         ax.set_title(f"dynamic friction of uniform shear, e = {E}", fontsize=10)
-        ins = ax.inset_axes([0.42, 0.12, 0.4, 0.36])
+        ins = ax.inset_axes([0.47, 0.07, 0.42, 0.3])
         d = data[f"{main}@{E}"]
         ins.plot(d["nu"], d["dbeta_d"], "k", lw=1.0)
         ins.axhline(0.0, color="0.5", lw=0.5)

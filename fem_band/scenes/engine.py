@@ -7,7 +7,7 @@ parameter grid, which quantity. The engine
   stationary neutral curve) -- no eigen-solver;
 * runs the eigen-solver (``ctx.method``: fem, chebyshev or analytic) only for
   growth rates, frequencies, mode numbers and eigenfunctions, asking for as
-  little as drawn: ``nev=1`` for the least-stable mode, eigenvectors only for
+  little as drawn: ``nev=2`` for the least-stable mode (a conjugate pair), eigenvectors only for
   :class:`Eigenfunctions`, mode labels only when the scene draws them; one
   StabilitySolver per (model, mesh) (:func:`scene_solver`), reused over the whole grid;
 * spreads grid points over MPI ranks (interleaved, each rank with its own
