@@ -10,6 +10,10 @@
 set -euo pipefail
 FEM_BAND_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export FEM_BAND_ROOT
+# One BLAS/OpenMP thread per process: every matrix here is small, and threads
+# contending for the shared cores cost 30-100x (measured: a 190x190 LU, a
+# 61x121 matvec). A value set by the caller wins.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}" OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 
 find_python() {
   # A Python >= 3.12: on PATH first, then under pyenv's versions folder.

@@ -385,16 +385,20 @@ class StabilitySolver:
 
     def _artefact(self, x: np.ndarray) -> bool:
         """True when the eigenvector is not resolved at this mesh and degree: some
-        field's part beyond one degree lower exceeds ``artefact_tol`` of it."""
+        field's part beyond one degree lower exceeds ``artefact_tol`` of it.
+        Fields are weighed in the H-free scaled unknowns; one below 1e-8 of the
+        largest is rounding noise (e.g. ν', u', v' of the n = 0 temperature mode)
+        and is not judged."""
         tol = self.settings.artefact_tol
-        nrm = np.linalg.norm(x)
+        xs = x / self._col_scale
+        big = max(np.linalg.norm(xs[dofs]) for _, dofs in self._sub)
         for (Vi, dofs), lo in zip(self._sub, self._lo):
-            if lo is None:
+            if lo is None or np.linalg.norm(xs[dofs]) <= 1e-8 * big:
                 continue
             for part in (x.real, x.imag):
                 fvals = part[dofs]
                 pn = np.linalg.norm(fvals)
-                if pn <= 1e-8 * nrm:
+                if pn <= 1e-8 * np.linalg.norm(x[dofs]):
                     continue
                 f = fem.Function(Vi)
                 f.x.array[:] = fvals
