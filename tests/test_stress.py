@@ -57,11 +57,8 @@ SPECTRUM_SUBSET = [(m, nu, 0.9, H) for m in ("A", "Ad", "C") for nu in (0.1, 0.5
 
 #: known silent failures of a route, reported to its owner (strict xfail: these tests
 #: start failing as soon as the route is fixed, so the mark cannot outlive the bug)
-KNOWN = {
-    ("fem", ("Ad", 0.1, 0.9, 100.0)): "FEM with nev=1 returns mode n=1 instead of the leading travelling "
-                                       "wave n=5 (found with nev>=3): shift/extra too small for nev=1",
-    ("fem", ("A0", 0.01, 0.999, 1e3)): "FEM drops the n=0 temperature mode (T' = const) as an artefact "
-                                        "and reports n=1 as leading",
+KNOWN: dict = {
+    # e.g. ("fem", ("Ad", 0.1, 0.9, 100.0)): "reason",  (both found by the bench were fixed in b53d70c)
 }
 
 

@@ -22,6 +22,18 @@ from typing import Any
 from ..cli import emit_json
 
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+SECTIONS = ("fem", "chebyshev", "analytic", "grid", "dedalus", "banded", "memory")
+
+
+def section_of(method: str) -> str:
+    """Which section a record's method belongs to."""
+    if method.startswith("fem"):
+        return "fem"
+    if method.startswith("dedalus"):
+        return "dedalus"
+    if method.startswith("analytic"):
+        return "analytic"
+    return method
 
 
 def add_parser(sub: Any) -> None:
@@ -35,6 +47,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--no-dedalus", action="store_true", help="skip the Dedalus peer")
     p.add_argument("--no-memory", action="store_true", help="skip the 120 x 120 FEM phase-diagram memory run")
     p.add_argument("--repeats", type=int, default=None, help="repeats per timing (default 5, quick 3)")
+    p.add_argument("--sections", default=",".join(SECTIONS),
+                   help=f"comma-separated subset of {','.join(SECTIONS)} to measure (default all)")
+    p.add_argument("--reuse", metavar="DIR", help="take the records of sections not measured now (and the "
+                   "stress grid unless --stress) from DIR/bench.json of an earlier run (their git/time are kept)")
     p.set_defaults(func=run_bench)
 
 
@@ -60,29 +76,54 @@ def run_bench(args: argparse.Namespace) -> int:
                               "points": [list(p) for p in M.POINTS], "records": []}
     recs = result["records"]
     t_start = time.perf_counter()
+    want = {x.strip() for x in args.sections.split(",") if x.strip()}
+    unknown = want - set(SECTIONS)
+    if unknown:
+        from ..errors import InputError
+
+        raise InputError(f"sections = {sorted(unknown)} is not a subset of {', '.join(SECTIONS)}")
+    old: dict[str, Any] = {}
+    if args.reuse:
+        import json
+
+        old = json.loads((Path(args.reuse) / "bench.json").read_text())
+        kept = [dict(r, reused_from=old["machine"].get("git"),
+                     **{k: float("inf") for k in ("err_lead", "err6") if k in r and r[k] is None})
+                for r in old.get("records", []) if section_of(r.get("method", "")) not in want]
+        recs += kept
+        result["reused"] = {"from": str(args.reuse), "git": old["machine"].get("git"), "records": len(kept)}
+        if not (args.stress or args.stress_only) and old.get("stress"):
+            result["stress"] = old["stress"]
     if not args.stress_only:
-        degrees = [2, 4, 6] if quick else [2, 3, 4, 5, 6, 7, 8]
-        cells = [5, 10, 20] if quick else [2, 5, 10, 20, 40]
-        log(f"bench: FEM degrees {degrees} x cells {cells}")
-        recs += M.fem_records(degrees, cells, reps)
-        log("bench: FEM with an empty JIT cache (default resolution)")
         from ..fem.eigen import DEFAULT_CELLS, DEFAULT_DEGREE
 
-        recs.append(M.fem_fresh_cache_record(DEFAULT_DEGREE, DEFAULT_CELLS))
-        Ns = [20, 32, 48] if quick else [12, 16, 20, 24, 32, 40, 48, 64, 96]
-        log(f"bench: Chebyshev N {Ns}")
-        recs += M.chebyshev_records(Ns, reps)
-        log("bench: analytic per point and on the 200 x 200 grid")
-        recs += M.analytic_records(reps)
-        recs += M.grid_records(200, 20, reps, ("A",) if quick else ("A", "Ad", "C"))
-        if args.no_dedalus:
-            recs.append({"method": "dedalus", "skipped": "--no-dedalus"})
-        else:
-            dN = [20, 32] if quick else [16, 20, 24, 32, 48, 64]
-            log(f"bench: Dedalus peer N {dN} (own venv and process)")
-            recs += M.dedalus_records(dN, reps)
-        recs += M.banded_records(reps)
-        if not args.no_memory:
+        if "fem" in want:
+            degrees = [2, 4, 6] if quick else [2, 3, 4, 5, 6, 7, 8]
+            cells = [5, 10, 20] if quick else [2, 5, 10, 20, 40]
+            log(f"bench: FEM degrees {degrees} x cells {cells}")
+            recs += M.fem_records(degrees, cells, reps)
+            log("bench: FEM with an empty JIT cache (default resolution)")
+            recs.append(M.fem_fresh_cache_record(DEFAULT_DEGREE, DEFAULT_CELLS))
+        if "chebyshev" in want:
+            Ns = [20, 32, 48] if quick else [12, 16, 20, 24, 32, 40, 48, 64, 96]
+            log(f"bench: Chebyshev N {Ns}")
+            recs += M.chebyshev_records(Ns, reps)
+        if "analytic" in want:
+            log("bench: analytic per point")
+            recs += M.analytic_records(reps)
+        if "grid" in want:
+            log("bench: least-stable growth rate on the 200 x 200 grid")
+            recs += M.grid_records(200, 20, reps, ("A",) if quick else ("A", "Ad", "C"))
+        if "dedalus" in want:
+            if args.no_dedalus:
+                recs.append({"method": "dedalus", "skipped": "--no-dedalus"})
+            else:
+                dN = [20, 32] if quick else [16, 20, 24, 32, 48, 64]
+                log(f"bench: Dedalus peer N {dN} (own venv and process)")
+                recs += M.dedalus_records(dN, reps)
+        if "banded" in want:
+            recs += M.banded_records(reps)
+        if "memory" in want and not args.no_memory:
             rows, cols = (120, 4) if quick else (120, 120)
             log(f"bench: memory of a {rows} x {cols} FEM phase diagram (subprocess)")
             recs.append(M.memory_record(rows, cols))
@@ -247,4 +288,4 @@ def _by_H(recs: list[dict[str, Any]], routes: list[str], errkey: dict[str, str])
     return list(rows.values())
 
 
-__all__ = ["add_parser", "recommend", "run_bench", "stress_run", "targets"]
+__all__ = ["SECTIONS", "add_parser", "recommend", "run_bench", "section_of", "stress_run", "targets"]

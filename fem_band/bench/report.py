@@ -173,6 +173,11 @@ def markdown(result: dict[str, Any]) -> str:
                  f"Times: median of {result['repeats']} repeats (spread = (max−min)/median in the JSON). "
                  "FEM 'new solver' = new StabilitySolver incl. form compilation with the JIT cache warm; "
                  "'fem-fresh-jit' = empty FFCx cache.")
+    if result.get("reused"):
+        u = result["reused"]
+        lines.append("")
+        lines.append(f"{u['records']} records (the sections not re-measured) come from the earlier run in {u['from']} "
+                     f"(git {u['git']}); each such record carries `reused_from` in the JSON.")
     lines.append("")
     for pt in result["points"]:
         pt = tuple(pt)
