@@ -218,14 +218,12 @@ def test_cli_registers_bench() -> None:
     assert args.quick and args.json and args.out == "x" and callable(args.func)
 
 
-def test_sections_and_bad_section_name(tmp_path, capsys) -> None:
+def test_sections_and_bad_section_name(tmp_path, capsys, monkeypatch) -> None:
     from fem_band.bench.cli import section_of
     from fem_band.cli import main
 
     assert [section_of(m) for m in ("fem", "fem-fresh-jit", "dedalus-sparse-oracle", "analytic-scaled", "grid")] == \
         ["fem", "fem", "dedalus", "analytic", "grid"]
-    import os
-
-    os.environ.setdefault("FEM_BAND_BENCH_CHILD", "1")  # no re-exec in the test process
+    monkeypatch.setenv("FEM_BAND_BENCH_CHILD", "1")  # no re-exec in the test process
     assert main(["bench", "--sections", "fem,nonsense", "--out", str(tmp_path)]) == 2
     assert "sections" in capsys.readouterr().err
