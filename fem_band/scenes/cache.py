@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 #: Bump when the engine changes what a quantity means (invalidates old entries).
-ENGINE_VERSION = 3
+ENGINE_VERSION = 4
 
 STATS: dict[str, int] = {"hits": 0, "misses": 0}
 

@@ -350,6 +350,16 @@ class StabilityGrid(Request):
                 "ref_growth": w.real, "ref_frequency": w.imag, "ref_mode": n}
 
 
+def normalise_profile(f: np.ndarray) -> np.ndarray:
+    """max |f| = 1 with f > 0 at the lower wall y = −1/2 (f[0] on ascending y): a
+    sign fixed by the geometry, not by which of two equal extrema rounding picks
+    (cos nπ(y+1/2) has |ν̂| = 1 at both walls), so serial and MPI runs agree."""
+    f = np.asarray(f, dtype=float)
+    scale = np.abs(f).max()
+    sign = 1.0 if f[0] >= 0 else -1.0
+    return sign * f / scale
+
+
 @dataclass(frozen=True)
 class Eigenfunctions(Request):
     """Density eigenfunctions Re ν̂(y) of mode ``modes[i]`` at gap ``H[i]`` (ν fixed)."""
@@ -386,7 +396,8 @@ class Eigenfunctions(Request):
         m = picks[0]
         y, f = m.vector["nu"]
         order = np.argsort(y)
-        return (np.asarray(y)[order], np.real(np.asarray(f)[order]), m.value)
+        y, f = np.asarray(y)[order], np.real(np.asarray(f)[order])
+        return (y, normalise_profile(f), m.value)
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:
         from ..analytic import mode_eigenvalues
