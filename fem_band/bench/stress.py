@@ -143,12 +143,12 @@ def reference_leading(m: str, nu: float, e: float, H: float, n_cap: int = 1 << 1
 
 
 def resolvable_n(route: str, sp: Any) -> int:
-    """Largest mode number a route's default resolution represents (its labelling range):
-    FEM cells·degree/2, Chebyshev N/2."""
+    """Largest mode number a route's resolution represents to spectral accuracy, by the
+    rule of π points per wavelength: FEM ⌊cells·degree/π⌋, Chebyshev ⌊N/π⌋."""
     info = sp.info
     if route == "fem":
-        return int(info.get("cells", 20)) * int(info.get("degree", 6)) // 2
-    return int(info.get("N", 48)) // 2
+        return int(int(info.get("cells", 20)) * int(info.get("degree", 6)) / math.pi)
+    return int(int(info.get("N", 48)) / math.pi)
 
 
 _FEM: dict[str, Any] = {}
@@ -200,6 +200,8 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                 rec[f"{route}_n"] = sp.modes[0].n
             rec[f"{route}_rel_err"] = float(err)
             nres = resolvable_n(route, sp)
+            rec[f"{route}_n_res"] = nres
+            rec[f"{route}_resolution"] = {k: sp.info.get(k) for k in ("N", "degree", "cells") if k in sp.info}
             if err <= tol:
                 rec[route] = "ok"
             elif not sp.complete:
