@@ -186,8 +186,11 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                 from ..stability import spectrum
 
                 sp = spectrum(state, 1, route)
-            if not sp.modes and getattr(sp, "accumulation", None) is None:
-                rec[route] = "flag:no eigenvalue converged"
+            acc = getattr(sp, "accumulation", None)
+            if not sp.modes and not (ref["accumulation"] and acc is not None):
+                # no eigenvalue: fine only if the route says it is incomplete
+                rec[route] = ("flag:no eigenvalue returned (incomplete)" if not sp.complete else
+                              f"WRONG:no eigenvalue yet 'complete' (accumulation={acc})")
                 continue
             if ref["accumulation"]:
                 rate = sp.growth_rate if hasattr(sp, "growth_rate") else sp.modes[0].value.real
