@@ -8,6 +8,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import importlib.util
 
 if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
@@ -21,7 +23,7 @@ from slepc4py import SLEPc  # noqa: E402
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 
-__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "dolfinx", "set_line_search"]
+__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "aij_from_scipy", "dolfinx", "set_line_search"]
 
 
 def collapse(subspace: "dolfinx.fem.FunctionSpace") -> tuple["dolfinx.fem.FunctionSpace", "np.ndarray"]:
@@ -51,3 +53,13 @@ def set_line_search(snes: "PETSc.SNES", kind: str) -> None:
     opts = PETSc.Options(snes.getOptionsPrefix() or "")
     if not opts.hasName("snes_linesearch_type"):
         opts.setValue("snes_linesearch_type", kind)
+
+
+def aij_from_scipy(M: "Any") -> "PETSc.Mat":
+    """A sequential PETSc AIJ matrix with the pattern and values of scipy sparse ``M``."""
+    M = M.tocsr()
+    M.sort_indices()
+    return PETSc.Mat().createAIJ(size=M.shape, csr=(M.indptr.astype(PETSc.IntType),
+                                                    M.indices.astype(PETSc.IntType),
+                                                    M.data.astype(PETSc.ScalarType)),
+                                 comm=PETSc.COMM_SELF)

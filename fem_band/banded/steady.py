@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from ..compat import MPI, PETSc, collapse, dolfinx, set_line_search
+from ..compat import MPI, PETSc, aij_from_scipy, collapse, dolfinx, set_line_search
 from ..errors import ConvergenceError, InputError
 from ..fem.eigen import DEFAULT_DEGREE, field_element
 from ..fem.forms import residual, transport
@@ -267,7 +267,7 @@ class SteadySolver:
         X_old = self.X.x.array.copy()
         pi_old, H_old, nu_old = float(self.pi.value), self.H, self.nu_bar
         Jsp = self.jacobian(z0, arc)
-        Jm = _petsc_mat(Jsp)
+        Jm = aij_from_scipy(Jsp)
         Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
         b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
         x = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
@@ -367,18 +367,9 @@ def _dense_block(C: np.ndarray) -> sp.coo_matrix:
     return sp.coo_matrix((C.ravel(), (r.ravel(), c.ravel())), shape=C.shape)
 
 
-def _petsc_mat(M: sp.csr_matrix) -> Any:
-    M = M.tocsr()
-    M.sort_indices()
-    return PETSc.Mat().createAIJ(size=M.shape, csr=(M.indptr.astype(PETSc.IntType),
-                                                    M.indices.astype(PETSc.IntType),
-                                                    M.data.astype(PETSc.ScalarType)),
-                                 comm=PETSc.COMM_SELF)
-
-
 def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     """x = M⁻¹ rhs by PETSc LU (KSP preonly, options prefix ``prefix``)."""
-    A = _petsc_mat(M)
+    A = aij_from_scipy(M)
     b = PETSc.Vec().createSeq(rhs.size, comm=PETSc.COMM_SELF)
     b.setArray(rhs)
     x = b.duplicate()

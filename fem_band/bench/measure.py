@@ -86,7 +86,9 @@ def _fem_core(solver: Any, state: UniformState, target: float) -> np.ndarray:
     timing shows what trimming those would give)."""
     solver.set_uniform(state)
     Ab, Bb = solver.matrices()
-    A, B = solver._petsc(Ab), solver._petsc(Bb)
+    from ..compat import aij_from_scipy
+
+    A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
     try:
         cands, _ = solver._eigs(A, B, NEV, float(target))
     finally:

@@ -35,7 +35,7 @@ import ufl
 
 import basix
 
-from ..compat import MPI, PETSc, SLEPc, collapse, dolfinx
+from ..compat import MPI, PETSc, SLEPc, aij_from_scipy, collapse, dolfinx
 from ..errors import ConvergenceError, InputError
 from ..models import NUMPY, Model, get_model
 from ..spectrum import Mode, Spectrum, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
@@ -217,15 +217,6 @@ class StabilitySolver:
         Bb = sp.bmat([[B, None], [None, sp.csr_matrix((1, 1))]], format="csr")
         return Ab, Bb
 
-    @staticmethod
-    def _petsc(M: sp.csr_matrix) -> Any:
-        M = M.tocsr()
-        M.sort_indices()
-        return PETSc.Mat().createAIJ(size=M.shape, csr=(M.indptr.astype(PETSc.IntType),
-                                                        M.indices.astype(PETSc.IntType),
-                                                        M.data.astype(PETSc.ScalarType)),
-                                     comm=PETSc.COMM_SELF)
-
     # ------------------------------------------------------------------ solve
     def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True) -> Spectrum:
         """The ``nev`` leading eigenvalues (largest real part first) of the current base state."""
@@ -233,7 +224,7 @@ class StabilitySolver:
             raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
         nev = int(nev)
         Ab, Bb = self.matrices()
-        A, B = self._petsc(Ab), self._petsc(Bb)
+        A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
         rho = self.rate_scale
         target = self.settings.target
         retargets = 0
