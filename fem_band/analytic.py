@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from . import quartic
 from .models import Model, _check_e, coefficients_and_derivatives, get_model
 from .spectrum import Mode, Spectrum, kind_of, sort_modes
 from .uniform import UniformState, accumulation_rate, thermal_mode_rate
@@ -83,11 +84,12 @@ def quartic_coefficients(A: np.ndarray) -> np.ndarray:
 
 
 def mode_eigenvalues(model: Model | str, nu: Any, H: Any, e: float, n: Any) -> np.ndarray:
-    """The four eigenvalues of mode n (k = nπ), shape (..., 4), sorted by decreasing real part."""
-    k = np.pi * np.asarray(n, dtype=float)
-    w = np.linalg.eigvals(dispersion_matrices(model, nu, H, e, k))
-    order = np.argsort(-w.real, axis=-1, kind="stable")
-    return np.take_along_axis(w, order, axis=-1)
+    """The four eigenvalues of mode n (k = nπ), shape (..., 4), sorted by decreasing
+    real part. Roots of the quartic written in K = k/H with (ν, e)-only
+    coefficients (:mod:`fem_band.quartic`), polished by Newton: relative accuracy
+    ~eps·cond at any H, where eigvals of the unscaled A_n loses the small
+    stationary root like H² (absolute error eps·‖A_n‖)."""
+    return quartic.mode_eigenvalues(model, nu, H, e, n)
 
 
 def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> Spectrum:
@@ -129,16 +131,19 @@ def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> S
 
 
 def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int = 40) -> np.ndarray:
-    """Least-stable eigenvalue (largest real part over n = 1..nmax and the 4
-    branches) on a grid: ``nu`` and ``H`` broadcast together. Vectorised."""
+    """Least-stable point of the spectrum on a grid (``nu`` and ``H`` broadcast):
+    the eigenvalue of largest real part over n = 1..nmax and the 4 branches, the
+    n = 0 temperature mode, and the accumulation point ω∞ (returned as ω∞ + 0j
+    where it is the supremum, i.e. at small gaps). Vectorised; (point, n) pairs
+    whose quartic is Hurwitz-stable with respect to the best so far are never
+    rooted (exact pruning, :func:`fem_band.quartic.least_stable_grid`)."""
     model = get_model(model)
     _check_e(e)
     nu, H = np.broadcast_arrays(np.asarray(nu, float), np.asarray(H, float))
-    k = np.pi * np.arange(1, nmax + 1)
-    A = dispersion_matrices(model, nu[..., None], H[..., None], e, k)  # (..., nmax, 4, 4)
-    w = np.linalg.eigvals(A).reshape(nu.shape + (4 * nmax,))
-    i = np.argmax(w.real, axis=-1)
-    return np.take_along_axis(w, i[..., None], axis=-1)[..., 0]
+    best = quartic.least_stable_grid(model, nu, H, e, nmax)
+    for w in (thermal_mode_rate(model, nu, e), accumulation_rate(model, nu, e)):
+        best = np.where(w > best.real, w + 0j, best)
+    return best
 
 
 __all__ = ["base_coefficients", "dispersion_matrices", "least_stable_grid", "mode_eigenvalues",

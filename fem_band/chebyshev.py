@@ -121,7 +121,7 @@ import scipy.linalg
 
 from .errors import ConvergenceError, InputError, check_range
 from .models import coefficients_and_derivatives
-from .spectrum import Mode, Spectrum, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
+from .spectrum import Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
 from .uniform import UniformState, accumulation_rate
 
 #: Default polynomial degree. Mode n has Chebyshev coefficients ~ J_k(nπ/2):
@@ -376,8 +376,12 @@ def tail_ratio(p: Pencil, X: np.ndarray) -> np.ndarray:
         tails.append(a[N + 1 - ntail:].max(axis=0))
     peaks_a, tails_a = np.array(peaks), np.array(tails)
     big = peaks_a.max(axis=0)
+    # a field far below the largest is judged against a floor set by the
+    # largest (1e-8 of it): its rounding noise, relative to its own tiny peak,
+    # is not under-resolution (fields differ by many orders near ν → 0, ν_max)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(peaks_a >= FIELD_FLOOR * big, tails_a / peaks_a, 0.0)
+        ratio = np.where(peaks_a >= FIELD_FLOOR * big,
+                         tails_a / np.maximum(peaks_a, 1e-8 * big), 0.0)
     return ratio.max(axis=0)
 
 
@@ -535,6 +539,7 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
     resolved = es.tail <= TAIL_THRESHOLD
     modes: list[Mode] = []
     dropped = 0
+    dropped_values: list[complex] = []
     tails: list[float] = []
     changes: list[float] = []
     berr: list[float] = []
@@ -557,6 +562,7 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
             tail1 = float(tail_ratio(p, x1[:, None])[0])
             if not tail1 <= TAIL_THRESHOLD:
                 dropped += pair
+                dropped_values.extend([w, w.conjugate()][:pair])
                 continue
             resolved[i] = True
             tail = tail1
@@ -570,8 +576,9 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
             xc = np.conj(x)
             modes.append(Mode(w.conjugate(), n, kind_of(w),
                               _normalised(p, xc) if vectors else None))
-    modes, acc = cut_at_accumulation(sort_modes(modes), nev,
-                                     float(accumulation_rate(state.model, state.nu, state.e)))
+    w_inf = float(accumulation_rate(state.model, state.nu, state.e))
+    modes, acc = cut_at_accumulation(sort_modes(modes), nev, w_inf, dropped_values)
+    holes = count_holes(modes, dropped_values, w_inf)
     info: dict[str, Any] = {
         "N": p.grid.N,
         "size": int(p.A.shape[0]),
@@ -584,7 +591,7 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
         "max_refinement": max(changes) if changes else float("nan"),
         "max_backward_error": max(berr) if berr else float("nan"),
     }
-    return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc)
+    return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc, holes=holes)
 
 
 __all__ = ["DEFAULT_N", "Eigensystem", "Grid", "Pencil", "TAIL_THRESHOLD", "backward_error", "grid",

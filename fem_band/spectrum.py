@@ -60,6 +60,9 @@ class Spectrum:
     #: reported eigenvalue; eigenvalues cluster there and no finite list of
     #: eigenfunctions represents that part of the spectrum.
     accumulation: float | None = None
+    #: eigenvalues dropped as under-resolved that lie above the last reported
+    #: one: the list has holes there and is not the leading part of the spectrum
+    holes: int = 0
 
     @property
     def converged(self) -> int:
@@ -67,9 +70,10 @@ class Spectrum:
 
     @property
     def complete(self) -> bool:
-        """All requested eigenvalues were delivered, or the shortfall is the
-        accumulation point (reported in ``accumulation``)."""
-        return self.converged >= self.requested or self.accumulation is not None
+        """All requested eigenvalues were delivered (or the shortfall is the
+        accumulation point, reported in ``accumulation``), with no under-resolved
+        eigenvalue dropped above the last one delivered."""
+        return (self.converged >= self.requested or self.accumulation is not None) and self.holes == 0
 
     @property
     def growth_rate(self) -> float:
@@ -94,6 +98,7 @@ class Spectrum:
     def as_dict(self) -> dict[str, Any]:
         return {"method": self.method, "requested": self.requested, "converged": self.converged,
                 "complete": self.complete, "accumulation_point": self.accumulation,
+                "unresolved_above": self.holes,
                 "eigenvalues": [m.as_dict() for m in self.modes]}
 
 
@@ -121,6 +126,17 @@ def cut_at_accumulation(modes: list[Mode], nev: int, w_inf: float | None,
     if len(modes) < nev and not reached:
         return modes[:nev], None
     return above[:nev], float(w_inf)
+
+
+def count_holes(modes: list[Mode], dropped: list[complex], w_inf: float | None) -> int:
+    """How many dropped (under-resolved) eigenvalues lie above the last reported
+    mode (and above the accumulation point, where unresolvable ones cluster)."""
+    if not dropped:
+        return 0
+    floor = modes[-1].value.real if modes else -np.inf
+    if w_inf is not None and np.isfinite(w_inf):
+        floor = max(floor, w_inf + 1e-2 * abs(w_inf))
+    return int(sum(1 for w in dropped if w.real > floor))
 
 
 def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, np.ndarray],
@@ -158,4 +174,4 @@ def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, n
     return best
 
 
-__all__ = ["Mode", "Spectrum", "cut_at_accumulation", "dominant_mode_number", "kind_of", "sort_modes"]
+__all__ = ["Mode", "Spectrum", "count_holes", "cut_at_accumulation", "dominant_mode_number", "kind_of", "sort_modes"]

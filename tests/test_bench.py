@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fem_band import analytic
-from fem_band.bench import dispersion as D
+from fem_band import quartic as D
+from fem_band.uniform import accumulation_rate, thermal_mode_rate
 from fem_band.bench import measure as M
 from fem_band.bench import report as R
 
@@ -89,10 +90,13 @@ def test_dense_model_stationary_root_scales_like_K4() -> None:
 
 
 def test_unscaled_eigvals_lose_the_stationary_root_at_large_H() -> None:
-    """The defect the scaled route fixes (documents the need for the analytic.py patch)."""
+    """The defect the scaled quartic fixes: eigvals of the unscaled A_n is off,
+    route 1 (analytic.mode_eigenvalues, now the scaled quartic) is not."""
     ws = float(D.stationary_root("Ad", 0.1, 1e5, 0.9, 1))
+    w_unscaled = np.linalg.eigvals(analytic.dispersion_matrices("Ad", 0.1, 1e5, 0.9, np.pi))
+    assert np.min(np.abs(w_unscaled - ws)) / abs(ws) > 1e-6
     w = analytic.mode_eigenvalues("Ad", 0.1, 1e5, 0.9, 1)
-    assert np.min(np.abs(w - ws)) / abs(ws) > 1e-6
+    assert np.min(np.abs(w - ws)) / abs(ws) < 1e-9
 
 
 def test_pruned_grid_equals_unpruned_maximum() -> None:
@@ -100,9 +104,16 @@ def test_pruned_grid_equals_unpruned_maximum() -> None:
     for model, top in (("A", 0.85), ("Ad", 0.85), ("C", 0.7)):
         nu = np.linspace(0.05, top, 23)[:, None]
         fast, stats = D.least_stable_grid(model, nu, H, 0.9, nmax=20, return_stats=True)
-        ref = analytic.least_stable_grid(model, nu, H, 0.9, nmax=20)
+        # unpruned maximum by eigvals of the unscaled 4x4 matrices (H <= 800: accurate)
+        k = np.pi * np.arange(1, 21)
+        ref = np.linalg.eigvals(analytic.dispersion_matrices(model, nu[..., None], H[..., None], 0.9, k))
+        ref = ref.reshape(ref.shape[:-2] + (-1,)).real.max(axis=-1)
         assert stats["solved"] < stats["quartics"]  # pruning did prune
-        assert np.max(np.abs(fast.real - ref.real)) < 1e-9
+        assert np.max(np.abs(fast.real - ref)) < 1e-9
+        # route 1's grid adds the n = 0 temperature mode and the accumulation point
+        full = analytic.least_stable_grid(model, nu, H, 0.9, nmax=20)
+        extra = np.maximum(thermal_mode_rate(model, nu + 0 * H, 0.9), accumulation_rate(model, nu + 0 * H, 0.9))
+        np.testing.assert_allclose(full.real, np.maximum(fast.real, extra), rtol=0, atol=1e-15)
         # and the brute force over every n of the scaled roots picks the same value
         brute = D.mode_eigenvalues(model, nu[..., None], H[..., None], 0.9, np.arange(1, 21))
         bmax = brute.reshape(brute.shape[:-2] + (-1,)).real.max(axis=-1)

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fem_band import analytic
-from fem_band.bench import dispersion as D
+from fem_band import quartic as D
 from fem_band.bench import stress as S
 from fem_band.models import get_model
 from fem_band.uniform import UniformState, neutral_gap
@@ -43,11 +43,9 @@ def test_scaled_route_is_accurate_or_flagged_in_every_cell() -> None:
 LARGE_H_FAILURES = [("Ad", 0.1, 0.9, 1e5), ("Ad", 0.1, 0.9, 1e4), ("A", 0.85, 0.9, 1e5), ("Ad", 0.85, 0.9, 1e3)]
 
 
-@pytest.mark.xfail(strict=True, reason="analytic.mode_eigenvalues uses unscaled 4x4 eigvals: the stationary root "
-                                       "loses relative accuracy like H^2 (patch to analytic.py proposed in the bench "
-                                       "report); strict: remove this mark once analytic.py uses the scaled quartic")
 @pytest.mark.parametrize("cell", LARGE_H_FAILURES)
-def test_analytic_route_at_large_H_pending_patch(cell) -> None:
+def test_analytic_route_at_large_H(cell) -> None:
+    """Cells where eigvals of the unscaled A_n failed: route 1 (now the scaled quartic) is ok."""
     assert S.mode_level(cell)["analytic"] == "ok"
 
 

@@ -33,7 +33,7 @@ import numpy as np
 from .. import analytic
 from ..spectrum import Spectrum
 from ..uniform import UniformState
-from . import dispersion
+from .. import quartic as dispersion
 
 #: (model, ν, H) benchmark points (e = 0.9): stationary-unstable A, C, and a travelling wave in Ad.
 POINTS: list[tuple[str, float, float]] = [("A", 0.5, 50.0), ("C", 0.6, 30.0), ("Ad", 0.1, 100.0)]

@@ -40,7 +40,7 @@ from .. import analytic
 from ..errors import ConvergenceError, InputError
 from ..models import coefficients_and_derivatives, get_model
 from ..uniform import UniformState
-from . import dispersion
+from .. import quartic as dispersion
 
 MODELS = ("A", "A0", "Ad", "B", "C", "D")
 NUS = (1e-3, 0.01, 0.1, 0.5, 0.85, None)  # None: the model's limit − 1e-3

@@ -38,7 +38,7 @@ import basix
 from ..compat import MPI, PETSc, SLEPc, aij_from_scipy, collapse, dolfinx
 from ..errors import ConvergenceError, InputError
 from ..models import NUMPY, Model, get_model
-from ..spectrum import Mode, Spectrum, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
+from ..spectrum import Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
 from ..uniform import UniformState, accumulation_rate
 from .forms import stability_forms
 
@@ -265,7 +265,8 @@ class StabilitySolver:
             modes.append(Mode(w, n, kind_of(w), vec))
         unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
         modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
-        return Spectrum("fem", modes, nev, accumulation=acc,
+        holes = count_holes(modes, unresolved, self.accumulation)
+        return Spectrum("fem", modes, nev, accumulation=acc, holes=holes,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho,
@@ -298,7 +299,7 @@ class StabilitySolver:
         eps.setFromOptions()
         try:
             eps.solve()
-        except PETSc.Error as exc:
+        except (PETSc.Error, SystemError) as exc:  # petsc4py re-raises some as SystemError
             eps.destroy()
             raise ConvergenceError(f"SLEPc/PETSc failed at shift {target:.6e} (model "
                                    f"{self.model.name}): {exc}") from None

@@ -1,8 +1,8 @@
 """Scaled, structure-exploiting form of the analytical dispersion relation.
 
-Proposed replacement for the hot paths of :mod:`fem_band.analytic`
-(``mode_eigenvalues`` at large H, ``least_stable_grid`` speed); it lives here
-until the owner of analytic.py adopts it (see the bench README section).
+The computational core of route 1 (:mod:`fem_band.analytic` delegates
+``mode_eigenvalues`` and ``least_stable_grid`` here): accurate at any H, and
+fast on grids.
 
 Why
 ---
@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from ..models import Model, _check_e, coefficients_and_derivatives, get_model
+from .models import Model, _check_e, coefficients_and_derivatives, get_model
 
 
 def scaled_entries(model: Model | str, nu: Any, e: float) -> dict[str, np.ndarray]:
