@@ -144,9 +144,20 @@ class StabilitySolver:
         self._dirichlet = np.concatenate([
             dofs[np.isclose(np.abs(xc), 0.5)] for (_, dofs), xc in
             ((self._sub[c], self._coords[c]) for c in (1, 2))])
-        # lower-degree spaces of the artefact check (one degree below each field)
-        self._lo = [fem.functionspace(msh, field_element(msh, Vi.ufl_element().basix_element.degree - 1))
-                    if Vi.ufl_element().basix_element.degree > 1 else None for Vi, _ in self._sub]
+        # artefact check: per field, the cell-local operator I − (interpolate to
+        # degree d − 1 and back), applied to cell dof values (built once)
+        self._tail = []
+        for Vi, dofs in self._sub:
+            d = Vi.ufl_element().basix_element.degree
+            if d < 2:
+                self._tail.append(None)
+                continue
+            hi, lo = (basix.create_element(basix.ElementFamily.P, basix.CellType.interval, k,
+                                           basix.LagrangeVariant.gll_warped) for k in (d, d - 1))
+            to_lo = hi.tabulate(0, lo.points)[0, :, :, 0]   # hi dofs -> values at lo nodes
+            to_hi = lo.tabulate(0, hi.points)[0, :, :, 0]   # lo dofs -> values at hi nodes
+            cell_dofs = dofs[np.asarray(Vi.dofmap.list)]    # (cells, d + 1) in the mixed space
+            self._tail.append((np.eye(d + 1) - to_hi @ to_lo, cell_dofs))
         self.nassemble = 0
         self.rate_scale = 1.0
         self.accumulation: float | None = None
@@ -233,7 +244,7 @@ class StabilitySolver:
                 cands, nconv = self._eigs(A, B, nev, target)
                 if not cands:
                     raise ConvergenceError(f"SLEPc converged no finite eigenvalue (model {self.model.name})")
-                flags = [self._artefact(x) for _, x in cands]
+                flags = list(self._artefacts(np.array([x for _, x in cands]).T))
                 resolved = [w.real for (w, _), bad in zip(cands, flags) if not bad]
                 if not resolved:
                     break
@@ -375,32 +386,35 @@ class StabilitySolver:
         nmax = max(4, self.cells * self.degree // 2)
         return dominant_mode_number(y, wts, wfields, nmax)
 
-    def _artefact(self, x: np.ndarray) -> bool:
-        """True when the eigenvector is not resolved at this mesh and degree: some
-        field's part beyond one degree lower exceeds ``artefact_tol`` of it.
-        Fields are weighed in the H-free scaled unknowns; one below 1e-8 of the
-        largest is rounding noise (e.g. ν', u', v' of the n = 0 temperature mode)
-        and is not judged."""
+    def _artefacts(self, X: np.ndarray) -> np.ndarray:
+        """Per eigenvector (columns of X): True when it is not resolved at this
+        mesh and degree, i.e. some field's part beyond one degree lower (the
+        cell-local interpolation residual) exceeds ``artefact_tol`` of that
+        field. Fields are weighed in the H-free scaled unknowns; one below 1e-8
+        of the largest is rounding noise (e.g. ν', u', v' of the n = 0
+        temperature mode) and is not judged."""
         tol = self.settings.artefact_tol
-        xs = x / self._col_scale
-        big = max(np.linalg.norm(xs[dofs]) for _, dofs in self._sub)
-        for (Vi, dofs), lo in zip(self._sub, self._lo):
-            if lo is None or np.linalg.norm(xs[dofs]) <= 1e-8 * big:
+        X = np.atleast_2d(X.T).T
+        Xs = X / self._col_scale[:, None]
+        sizes = np.array([np.linalg.norm(Xs[dofs], axis=0) for _, dofs in self._sub])  # (4, m)
+        big = sizes.max(axis=0)
+        bad = np.zeros(X.shape[1], dtype=bool)
+        for c, op in enumerate(self._tail):
+            if op is None:
                 continue
-            for part in (x.real, x.imag):
-                fvals = part[dofs]
-                pn = np.linalg.norm(fvals)
-                if pn <= 1e-8 * np.linalg.norm(x[dofs]):
-                    continue
-                f = fem.Function(Vi)
-                f.x.array[:] = fvals
-                g = fem.Function(lo)
-                g.interpolate(f)
-                h = fem.Function(Vi)
-                h.interpolate(g)
-                if np.linalg.norm(fvals - h.x.array) > tol * pn:
-                    return True
-        return False
+            R, cell_dofs = op
+            judged = sizes[c] > 1e-8 * big
+            for part in (X.real, X.imag):
+                F = part[cell_dofs]                          # (cells, d + 1, m)
+                res = np.einsum("ab,cbm->cam", R, F)
+                rn = np.sqrt((res**2).sum(axis=(0, 1)))
+                fn = np.sqrt((F**2).sum(axis=(0, 1)))
+                own = fn > 1e-8 * np.sqrt((np.abs(X[self._sub[c][1]]) ** 2).sum(axis=0))
+                bad |= judged & own & (rn > tol * fn)
+        return bad
+
+    def _artefact(self, x: np.ndarray) -> bool:
+        return bool(self._artefacts(x[:, None])[0])
 
 
 def default_cells(H: float) -> int:
