@@ -193,39 +193,84 @@ class StabilitySolver:
         self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
 
     # --------------------------------------------------------------- matrices
-    def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """Bordered (A, B) of the current base state as scipy CSR."""
-        A = fem.assemble_matrix(self._a).to_scipy().tocsr()
-        B = fem.assemble_matrix(self._b).to_scipy().tocsr()
-        r = fem.assemble_vector(self._r).array.copy()
-        self.nassemble += 1
-        n = A.shape[0]
-        keep = np.ones(n)
-        keep[self._dirichlet] = 0.0
-        P = sp.diags(keep)
-        A = P @ A @ P + sp.diags(1.0 - keep)
-        B = P @ B @ P
-        # Diagonal similarity by the natural scales (SPEC §2: T0 ∝ 1/H²,
-        # velocity perturbations ∝ 1/H at fixed k/H): unknowns u', v' = U/H,
-        # T' = Θ/H², rows of the momentum equations × H, energy × H². The
-        # scaled pencil is H-free at fixed k/H, so LU pivoting stays sound at
-        # large gaps; eigenvalues are unchanged, eigenvectors are unscaled back.
+    def _scales(self) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column scales of the diagonal similarity (see :meth:`matrices`)."""
         H = float(self.H.value)
+        n = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
         R, S = np.ones(n), np.ones(n)
         for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (H * H, 1 / (H * H)))):
             R[self._sub[c][1]] = rs
             S[self._sub[c][1]] = cs
         R[self._dirichlet] = 1.0
         S[self._dirichlet] = 1.0
+        return R, S
+
+    def _build_pattern(self, A: sp.csr_matrix, B: sp.csr_matrix) -> None:
+        """Sparsity of the bordered pencil, built once: where each entry of A, B
+        and the border lands in the bordered CSR arrays."""
+        n = A.shape[0]
+        keep = np.ones(n)
+        keep[self._dirichlet] = 0.0
+        rowsA = np.repeat(np.arange(n), np.diff(A.indptr))
+        rowsB = np.repeat(np.arange(n), np.diff(B.indptr))
+        diag = np.nonzero((rowsA == A.indices) & (keep[rowsA] == 0.0))[0]
+        if diag.size != self._dirichlet.size:  # pragma: no cover - structural
+            raise RuntimeError("Dirichlet dofs without a diagonal entry in the pattern")
+        nu_dofs = np.sort(self._sub[0][1])
+        nA, nr = A.nnz, nu_dofs.size
+        tagA = sp.csr_matrix((np.arange(1, nA + 1, dtype=float), A.indices, A.indptr), shape=A.shape)
+        col = sp.csr_matrix((np.arange(nA + 1, nA + nr + 1, dtype=float), (nu_dofs, np.zeros(nr, int))),
+                            shape=(n, 1))
+        row = sp.csr_matrix((np.arange(nA + nr + 1, nA + 2 * nr + 1, dtype=float),
+                             (np.zeros(nr, int), nu_dofs)), shape=(1, n))
+        tmpl = sp.bmat([[tagA, col], [row, None]], format="csr")
+        tmpl.sort_indices()
+        self._pattern = {
+            "n": n, "nnzA": nA, "nnzB": B.nnz, "keep": keep, "rowsA": rowsA, "rowsB": rowsB,
+            "diag": diag, "nu_dofs": nu_dofs, "src": tmpl.data.astype(np.int64) - 1,
+            "indptr": tmpl.indptr, "indices": tmpl.indices,
+            "B_indptr": np.append(B.indptr, B.indptr[-1]), "B_indices": B.indices.copy(),
+            "A_indices": A.indices.copy(),
+        }
+
+    def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """Bordered (A, B) of the current base state as scipy CSR.
+
+        Dirichlet rows/columns zeroed (A gets 1, B gets 0 on the diagonal), the
+        diagonal similarity by the natural scales applied (SPEC §2: T0 ∝ 1/H²,
+        velocity perturbations ∝ 1/H at fixed k/H: unknowns u', v' = U/H,
+        T' = Θ/H², momentum rows × H, energy × H²; the scaled pencil is H-free at
+        fixed k/H, so LU pivoting stays sound at large gaps; eigenvalues are
+        unchanged, eigenvectors are unscaled back), and the mass-constraint
+        border added. The sparsity is fixed by the forms: it is worked out on
+        the first call and only the values are refreshed afterwards.
+        """
+        A = fem.assemble_matrix(self._a).to_scipy().tocsr()
+        B = fem.assemble_matrix(self._b).to_scipy().tocsr()
+        r = fem.assemble_vector(self._r).array
+        self.nassemble += 1
+        pat = getattr(self, "_pattern", None)
+        if (pat is None or pat["nnzA"] != A.nnz or pat["nnzB"] != B.nnz
+                or not np.array_equal(pat["A_indices"], A.indices)):
+            self._build_pattern(A, B)
+            pat = self._pattern
+        keep = pat["keep"]
+        R, S = self._scales()
         self._col_scale = S
-        A = (sp.diags(R) @ A @ sp.diags(S)).tocsr()
-        B = (sp.diags(R) @ B @ sp.diags(S)).tocsr()
+        rowsA, rowsB = pat["rowsA"], pat["rowsB"]
+        dA = A.data * (keep[rowsA] * keep[A.indices] * R[rowsA] * S[A.indices])
+        dA[pat["diag"]] = 1.0
+        dB = B.data * (keep[rowsB] * keep[B.indices] * R[rowsB] * S[B.indices])
+        n = pat["n"]
         if not self.settings.mass_constraint:
-            return A.tocsr(), B.tocsr()
-        r = r * keep / np.linalg.norm(r)
-        rc = sp.csr_matrix(r[:, None])
-        Ab = sp.bmat([[A, rc], [rc.T, None]], format="csr")
-        Bb = sp.bmat([[B, None], [None, sp.csr_matrix((1, 1))]], format="csr")
+            As = sp.csr_matrix((dA, A.indices, A.indptr), shape=(n, n))
+            Bs = sp.csr_matrix((dB, B.indices, B.indptr), shape=(n, n))
+            return As, Bs
+        rv = r[pat["nu_dofs"]]
+        rv = rv / np.linalg.norm(rv)
+        src = np.concatenate([dA, rv, rv])
+        Ab = sp.csr_matrix((src[pat["src"]], pat["indices"], pat["indptr"]), shape=(n + 1, n + 1))
+        Bb = sp.csr_matrix((dB, pat["B_indices"], pat["B_indptr"]), shape=(n + 1, n + 1))
         return Ab, Bb
 
     # ------------------------------------------------------------------ solve
@@ -263,19 +308,24 @@ class StabilitySolver:
         finally:
             A.destroy()
             B.destroy()
-        modes: list[Mode] = []
+        kept: list[tuple[complex, np.ndarray]] = []
         dropped = 0
         for (w, x), bad in zip(cands, flags):
-            if len(modes) == nev + 2:
+            if len(kept) == nev + 2:
                 break
             if bad:
                 dropped += 1
                 continue
-            n = self._label(x) if label else None
-            vec = self._fields(x) if vectors else None
-            modes.append(Mode(w, n, kind_of(w), vec))
+            kept.append((w, x))
+        order = sorted(range(len(kept)), key=lambda i: (-kept[i][0].real, -kept[i][0].imag))
+        kept = [kept[i] for i in order]
+        modes = [Mode(w, None, kind_of(w)) for w, _ in kept]
         unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
-        modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
+        cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
+        # labels and eigenfunctions only for the modes reported
+        vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
+        modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
+                      self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
         return Spectrum("fem", modes, nev, accumulation=acc, holes=holes,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
