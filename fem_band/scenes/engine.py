@@ -556,9 +556,14 @@ class ModelSummary(Request):
 
 # ------------------------------------------------------------------- engine
 def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | None:
-    """Solve points 0..n-1, interleaved over ranks; the ordered list on rank 0."""
+    """Solve points 0..n-1 spread over the ranks; the ordered list on rank 0.
+
+    Rank r takes every size-th point of a fixed pseudo-random permutation: costs
+    vary along the grid (small gaps are slow), and plain interleaving would hand
+    a whole slow column to one rank whenever the row length is a multiple of size."""
     comm = ctx.comm
-    mine = list(range(comm.rank, n, comm.size))
+    perm = np.random.default_rng(12345).permutation(n) if comm.size > 1 else np.arange(n)
+    mine = sorted(int(i) for i in perm[comm.rank::comm.size])
     show = ctx.progress and comm.rank == 0 and sys.stderr.isatty() and n > 20
     bar = None
     if show:

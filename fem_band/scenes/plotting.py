@@ -34,7 +34,13 @@ def growth_levels(g: np.ndarray) -> list[float]:
     g = g[np.isfinite(g)]
     gmax, gmin = float(g.max()), float(g.min())
     levels: list[float] = []
-    if gmax > 0:
+    pos = g[g > 0]
+    if gmax > 0 and gmax > 20 * float(np.median(pos)):
+        # positive rates spanning decades (models C, B^p near their divergence): 1-2-5 steps
+        lo = math.floor(math.log10(float(np.percentile(pos, 10))))
+        steps = [m * 10.0**k for k in range(lo, lo + 10) for m in (1, 2, 5) if m * 10.0**k < gmax]
+        levels += steps[-8:]
+    elif gmax > 0:
         levels += [gmax * f for f in (0.25, 0.5, 0.75, 0.95)]
     if gmin < 0:
         s0 = gmax if gmax > 0 else abs(gmin) * 1e-3
@@ -66,11 +72,15 @@ def phase_diagram(ax: Any, H: np.ndarray, nu: np.ndarray, g: np.ndarray, *, titl
     finite = np.isfinite(g)
     if np.any(g[finite] > 0):
         ax.contourf(H, nu, np.where(finite, g, np.nan), levels=[0.0, np.inf], colors=["#f6c9b0"])
-    lines = [v for v in levels if v != 0]
-    if lines:
-        cs = ax.contour(H, nu, g, levels=lines, cmap="coolwarm", linewidths=0.8,
-                        norm=_centred_norm(lines))
-        ax.clabel(cs, fmt=_fmt, fontsize=6, inline=True)
+    import matplotlib.pyplot as plt
+
+    neg = [v for v in levels if v < 0]
+    pos = [v for v in levels if v > 0]
+    for lv, cmap, span in ((neg, plt.cm.Blues, (1.0, 0.35)), (pos, plt.cm.Reds, (0.45, 1.0))):
+        if lv:
+            cols = [cmap(x) for x in np.linspace(*span, len(lv))]
+            cs = ax.contour(H, nu, g, levels=lv, colors=cols, linewidths=0.8)
+            ax.clabel(cs, fmt=_fmt, fontsize=6, inline=True)
     if np.nanmin(g) < 0 < np.nanmax(g):
         c0 = ax.contour(H, nu, g, levels=[0.0], colors="k", linewidths=1.8)
         ax.clabel(c0, fmt=lambda v: "0", fontsize=9, inline=True)
@@ -102,15 +112,6 @@ def frequency_diagram(ax: Any, H: np.ndarray, nu: np.ndarray, f: np.ndarray, g: 
     ax.set_xlabel("$H$")
     ax.set_ylabel(r"$\nu$")
     ax.set_title(title, fontsize=10)
-
-
-def _centred_norm(levels: list[float]) -> Any:
-    from matplotlib.colors import TwoSlopeNorm
-
-    lo, hi = min(levels), max(levels)
-    if lo < 0 < hi:
-        return TwoSlopeNorm(0.0, lo, hi)
-    return None
 
 
 __all__ = ["figure", "frequency_diagram", "growth_levels", "neutral_lines", "phase_diagram"]

@@ -178,7 +178,8 @@ def write_index(out: Path, records: list[dict[str, Any]], rows: list[dict[str, A
              f"<p>method {html.escape(ctx.method)}, grid level {html.escape(ctx.level)}, "
              f"{ctx.comm.size} MPI rank(s), total {total:.1f} s.</p>",
              "<h2>Key numbers of every model (e = 0.9)</h2>",
-             "<table><tr><th>model</th><th>description</th><th>ν_cr (dβ_d/dν = 0)</th>"
+             "<table><tr><th>model</th><th>description</th><th>ν_cr (dβ_d/dν = 0; none: one sign "
+             "throughout)</th>"
              "<th>H_cr stationary (closed form, min over ν of H_1)</th><th>at ν</th>"
              "<th>H_cr on analytic grid (incl. travelling)</th><th>β_d at ν = 0.5</th>"
              "<th>instability</th><th>travelling up to ν</th></tr>"]
