@@ -98,8 +98,14 @@ def run_eig(args: argparse.Namespace) -> int:
               f"growth rate {lead.value.real:.6e}")
     if h1 == h1:
         print(f"closed-form neutral gap of the stationary mode n = 1: H_1 = {h1:.6f}")
+    for w in spec.warnings:
+        print(f"WARNING: {w}")
+    if spec.holes:
+        print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the "
+              f"resolution")
     if not spec.complete:
-        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+        if spec.converged < spec.requested and spec.accumulation is None:
+            print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
         return 3
     return 0
 

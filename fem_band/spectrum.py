@@ -63,6 +63,9 @@ class Spectrum:
     #: eigenvalues dropped as under-resolved that lie above the last reported
     #: one: the list has holes there and is not the leading part of the spectrum
     holes: int = 0
+    #: reasons not to trust the numbers (e.g. ill-conditioning); any makes the
+    #: result incomplete
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def converged(self) -> int:
@@ -72,8 +75,9 @@ class Spectrum:
     def complete(self) -> bool:
         """All requested eigenvalues were delivered (or the shortfall is the
         accumulation point, reported in ``accumulation``), with no under-resolved
-        eigenvalue dropped above the last one delivered."""
-        return (self.converged >= self.requested or self.accumulation is not None) and self.holes == 0
+        eigenvalue dropped above the last one delivered, and no warning."""
+        return ((self.converged >= self.requested or self.accumulation is not None)
+                and self.holes == 0 and not self.warnings)
 
     @property
     def growth_rate(self) -> float:
@@ -98,7 +102,7 @@ class Spectrum:
     def as_dict(self) -> dict[str, Any]:
         return {"method": self.method, "requested": self.requested, "converged": self.converged,
                 "complete": self.complete, "accumulation_point": self.accumulation,
-                "unresolved_above": self.holes,
+                "unresolved_above": self.holes, "warnings": list(self.warnings),
                 "eigenvalues": [m.as_dict() for m in self.modes]}
 
 

@@ -101,6 +101,9 @@ class EigenSettings:
     ``artefact_tol``: an eigenvector whose part beyond degree p − 1 exceeds this
     fraction is an artefact of the discretisation. ``mass_constraint=False``
     drops the border (diagnostics only: the neutral mass mode then appears).
+    ``cond_tol``: above this estimated relative rounding error of the leading
+    eigenvalue the result carries an "ill-conditioned" warning (and is not
+    ``complete``).
     """
 
     target: float = 0.1
@@ -111,6 +114,7 @@ class EigenSettings:
     max_it: int = 500
     artefact_tol: float = 0.1
     mass_constraint: bool = True
+    cond_tol: float = 1e-8
 
 
 class StabilitySolver:
@@ -196,9 +200,10 @@ class StabilitySolver:
     def _scales(self) -> tuple[np.ndarray, np.ndarray]:
         """Row and column scales of the diagonal similarity (see :meth:`matrices`)."""
         H = float(self.H.value)
+        T = float(np.mean(self.U0.x.array[self._sub[3][1]]))  # the base temperature scale
         n = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
         R, S = np.ones(n), np.ones(n)
-        for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (H * H, 1 / (H * H)))):
+        for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (1 / T, T))):
             R[self._sub[c][1]] = rs
             S[self._sub[c][1]] = cs
         R[self._dirichlet] = 1.0
@@ -237,10 +242,12 @@ class StabilitySolver:
         """Bordered (A, B) of the current base state as scipy CSR.
 
         Dirichlet rows/columns zeroed (A gets 1, B gets 0 on the diagonal), the
-        diagonal similarity by the natural scales applied (SPEC §2: T0 ∝ 1/H²,
-        velocity perturbations ∝ 1/H at fixed k/H: unknowns u', v' = U/H,
-        T' = Θ/H², momentum rows × H, energy × H²; the scaled pencil is H-free at
-        fixed k/H, so LU pivoting stays sound at large gaps; eigenvalues are
+        diagonal similarity by the natural scales applied (SPEC §2: velocity
+        perturbations ∝ 1/H at fixed k/H, temperature perturbations ∝ the base
+        temperature T0 = f2/(f5 H²), which also carries the 1/(1 − e²) of nearly
+        elastic grains: unknowns u', v' = U/H, T' = T0 Θ, momentum rows × H,
+        energy × 1/T0; the scaled pencil depends on ν, e and k/H only, so LU
+        pivoting stays sound at large gaps and e → 1; eigenvalues are
         unchanged, eigenvectors are unscaled back), and the mass-constraint
         border added. The sparsity is fixed by the forms: it is worked out on
         the first call and only the values are refreshed afterwards.
@@ -327,7 +334,20 @@ class StabilitySolver:
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
-        return Spectrum("fem", modes, nev, accumulation=acc, holes=holes,
+        # Conditioning: the pencil's fastest rates are ~ρ (cells·p)², with ρ the
+        # n = 1 shear-diffusion rate; an eigenvalue far below them carries a
+        # relative rounding error of about eps·ρ (cells·p)²/|ω| (measured: the
+        # n = 0 mode of A at ν = 1e-3, H = 1, e = 0.99999 is 3 % off, where this
+        # estimate is 0.2).
+        warnings = []
+        cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
+        if modes:
+            est = cond / max(abs(modes[0].value), 1e-300)
+            if est > self.settings.cond_tol:
+                warnings.append(f"ill-conditioned: estimated relative rounding error {est:.1e} of the "
+                                f"leading eigenvalue (fastest rates ~{rho * (self.cells * self.degree) ** 2:.1e} "
+                                f"vs |w| = {abs(modes[0].value):.1e})")
+        return Spectrum("fem", modes, nev, accumulation=acc, holes=holes, warnings=warnings,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho,
