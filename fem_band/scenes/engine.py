@@ -248,6 +248,10 @@ class Request:
     def solve_point(self, i: int, ctx: Context) -> Any:
         raise NotImplementedError
 
+    def point_order(self, n: int) -> np.ndarray:
+        """Points sorted by expected cost (for dealing them out over ranks)."""
+        return np.arange(n)
+
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
         raise NotImplementedError
 
@@ -318,6 +322,11 @@ class StabilityGrid(Request):
 
     def points(self, ctx: Context) -> int:
         return 0 if ctx.method == "analytic" else len(self.nu) * len(self.H)
+
+    def point_order(self, n: int) -> np.ndarray:
+        """By H (small gaps are the slow solves), then ν."""
+        nus, Hs = self._pts()
+        return np.lexsort((nus, Hs))
 
     def solve_point(self, i: int, ctx: Context) -> Any:
         nus, Hs = self._pts()
@@ -558,12 +567,13 @@ class ModelSummary(Request):
 def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | None:
     """Solve points 0..n-1 spread over the ranks; the ordered list on rank 0.
 
-    Rank r takes every size-th point of a fixed pseudo-random permutation: costs
-    vary along the grid (small gaps are slow), and plain interleaving would hand
-    a whole slow column to one rank whenever the row length is a multiple of size."""
+    Rank r takes every size-th point in the request's cost order
+    (:meth:`Request.point_order`): costs vary by orders of magnitude along the
+    grid (a point at H = 2 costs ~50 points at large H), so each cost class is
+    dealt out evenly instead of landing on one rank."""
     comm = ctx.comm
-    perm = np.random.default_rng(12345).permutation(n) if comm.size > 1 else np.arange(n)
-    mine = sorted(int(i) for i in perm[comm.rank::comm.size])
+    order = np.asarray(req.point_order(n)) if comm.size > 1 else np.arange(n)
+    mine = sorted(int(i) for i in order[comm.rank::comm.size])
     show = ctx.progress and comm.rank == 0 and sys.stderr.isatty() and n > 20
     bar = None
     if show:
