@@ -145,3 +145,130 @@ def bands_D(**kw: Any) -> dict[str, Any]:
 
 __all__ = ["bands_A", "bands_B", "bands_C", "bands_D", "bands_data", "fig11_data", "plot_bands",
            "plot_fig11"]
+
+
+# ------------------------------------------------------------------ scene registry
+def _encode(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return {"__nd__": obj.tolist(), "dtype": "object" if obj.dtype == object else str(obj.dtype)}
+    if isinstance(obj, dict):
+        return {str(k): _encode(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, complex):
+        return {"__complex__": [obj.real, obj.imag]}
+    return obj
+
+
+def _decode(obj: Any, *, float_keys: bool = False) -> Any:
+    if isinstance(obj, dict):
+        if "__nd__" in obj:
+            return np.array(obj["__nd__"], dtype=object if obj["dtype"] == "object" else obj["dtype"])
+        if "__complex__" in obj:
+            return complex(*obj["__complex__"])
+        return {(float(k) if float_keys and _is_number(k) else k): _decode(v, float_keys=k == "profiles")
+                for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _cached(ctx: Any, quantity: str, model: str, inputs: dict[str, Any], make: Any) -> dict[str, Any]:
+    """``make()`` through the scene cache (keyed by every input and the package version)."""
+    import json
+
+    from .. import __version__
+    from ..scenes.cache import STATS, key_of
+
+    key = key_of({"quantity": quantity, "model": model, "version": __version__, **inputs})
+    hit = ctx.cache.load(quantity, model, key)
+    if hit is not None:
+        STATS["hits"] += 1
+        return _decode(json.loads(str(hit["json"])))
+    STATS["misses"] += 1
+    data = make()
+    ctx.cache.save(quantity, model, key, {"json": np.array(json.dumps(_encode(data)))})
+    return _decode(json.loads(json.dumps(_encode(data))))
+
+
+def _mesh_for(ctx: Any) -> str | None:
+    return "wall12" if ctx.level == "coarse" else None
+
+
+def _fig11_compute(ctx: Any) -> dict[str, Any] | None:
+    if not ctx.root:
+        return None
+    mesh = _mesh_for(ctx)
+    raw = _cached(ctx, "fig11", "A", {"nu": 0.5, "e": 0.9, "H": [50.0, 75.0, 125.0], "mesh": mesh},
+                  lambda: fig11_data("A", 0.5, 0.9, (50.0, 75.0, 125.0), 1, mesh))
+    out: dict[str, Any] = {"raw": raw}
+    for H, p in raw["profiles"].items():
+        out[f"H{H:g}"] = {k: np.asarray(v) for k, v in p.items()}
+    return out
+
+
+def _fig11_keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
+    raw = data["raw"]
+    return {"H": raw["H"], "beta_d": raw["beta_d"], "beta_d_uniform": raw["beta_d_uniform"],
+            "H_bifurcation": raw["H_bifurcation"], "nu_max": raw["nu_max"], "T_min": raw["T_min"],
+            "stable": raw["stable"], "mesh": _mesh_for(ctx) or "default"}
+
+
+def _bands_compute(model: str):
+    def compute(ctx: Any) -> dict[str, Any] | None:
+        if not ctx.root:
+            return None
+        mesh = _mesh_for(ctx)
+        Hmax = 60.0 if ctx.level == "coarse" else 125.0
+        raw = _cached(ctx, "bands", model, {"nu": 0.5, "e": 0.9, "Hmax": Hmax, "mesh": mesh},
+                      lambda: bands_data(model, 0.5, 0.9, Hmax, (1, 2), mesh))
+        out: dict[str, Any] = {"raw": raw}
+        for label, tab in raw["branches"].items():
+            out[f"branch {label}"] = {k: np.asarray(tab[k], dtype=float) for k in ("H", "beta_d")}
+        return out
+
+    return compute
+
+
+def _bands_keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
+    raw = data["raw"]
+    sel = raw["selected"]
+    states = list(dict.fromkeys(str(s) for s in sel["state"]))
+    keys: dict[str, Any] = {"beta_d_uniform": raw["beta_d_uniform"], "H_neutral": raw["H_neutral"],
+                            "errors": raw["errors"], "lowest_beta_d_states": states}
+    for label, tab in raw["branches"].items():
+        b = np.asarray(tab["beta_d"], dtype=float)
+        keys[f"branch {label}"] = {"H_bifurcation": tab["H_bifurcation"], "H_end": float(np.asarray(tab["H"])[-1]),
+                                   "beta_d_min": float(np.nanmin(b)) if b.size else None,
+                                   "folds": np.asarray(tab["folds"], dtype=float).tolist(),
+                                   "stopped": tab["stopped"]}
+    return keys
+
+
+def _register_scenes() -> None:
+    from ..scenes.registry import register_custom
+
+    register_custom("fig11", "Model A, ν̄ = 0.5, e = 0.9: banded steady profiles ν(y), T(y), u(y) at "
+                    "H = 50, 75, 125 (mode n = 1), from the bifurcation point by continuation.",
+                    _fig11_compute, lambda fig, data, ctx: plot_fig11(data["raw"], fig), _fig11_keys,
+                    size=(11.0, 3.8))
+    for model in ("A", "B", "C", "D"):
+        register_custom(f"bands-{model}",
+                        f"Model {model}, ν̄ = 0.5, e = 0.9: bifurcation diagram β_d(H) of the banded "
+                        "branches n = 1, 2 beside uniform shear (solid: stable, dashed: unstable or "
+                        "undetermined); the key numbers say which state has the lowest β_d.",
+                        _bands_compute(model), lambda fig, data, ctx: plot_bands(data["raw"], fig),
+                        _bands_keys, size=(7.0, 4.8))
+
+
+_register_scenes()
