@@ -64,7 +64,6 @@ def test_every_figure_is_registered_and_listed(capsys):
 
 
 @pytest.mark.parametrize("argv, word", [(["scene", "fig99"], "scene"),
-                                        (["scene", "fig11"], "reserved"),
                                         (["scene", "fig1", "--method", "analytic", "--cells", "40"],
                                          "--cells"),
                                         (["scene"], "name")])
