@@ -60,17 +60,9 @@ def number(name: str, *, lo: float = -math.inf, hi: float = math.inf, lo_open: b
 
 def emit_json(obj: Any) -> None:
     """One JSON object on stdout (NaN/inf written as null)."""
+    from .jsonsafe import json_safe
 
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-
-    json.dump(clean(obj), sys.stdout, indent=2)
+    json.dump(json_safe(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")
 
 

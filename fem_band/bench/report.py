@@ -4,6 +4,7 @@ with targets, ratios and the recommended FEM defaults."""
 
 from __future__ import annotations
 
+
 import csv
 import json
 import math
@@ -15,6 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..jsonsafe import json_safe
 
 #: floor of the error axis (an exact match plots here)
 ERR_FLOOR = 1e-16
@@ -76,18 +79,7 @@ def flatten(rec: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_json_csv(result: dict[str, Any], out: Path) -> None:
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        if isinstance(v, (np.floating, np.integer)):
-            return v.item()
-        return v
-
-    (out / "bench.json").write_text(json.dumps(clean(result), indent=1))
+    (out / "bench.json").write_text(json.dumps(json_safe(result), indent=1))
     rows = [flatten(r) for r in result["records"]]
     keys: list[str] = []
     for r in rows:

@@ -7,6 +7,7 @@ table of the key numbers of every model).
 
 from __future__ import annotations
 
+
 import html
 import json
 import math
@@ -18,29 +19,10 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from ..jsonsafe import json_safe
 from .cache import STATS
 from .engine import Context, ModelSummary, compute, compute_all, deviation
 from .registry import RESERVED, get_scene, scene_names
-
-
-def _clean(v: Any) -> Any:
-    """JSON-able: numpy scalars/arrays to Python, NaN/inf to None."""
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _clean(v.tolist())
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (np.floating, float)):
-        x = float(v)
-        return x if math.isfinite(x) else None
-    if isinstance(v, (np.bool_,)):
-        return bool(v)
-    if isinstance(v, complex):
-        return {"real": _clean(v.real), "imag": _clean(v.imag)}
-    return v
 
 
 def _summarise_inputs(req: Any) -> dict[str, Any]:
@@ -113,7 +95,7 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
         "key_numbers": keys,
         "files": [f"{name}.png", f"{name}.pdf", f"{name}.npz", f"{name}.json"],
     }
-    record = _clean(record)
+    record = json_safe(record)
     (out / f"{name}.json").write_text(json.dumps(record, indent=1))
     return record
 
@@ -131,7 +113,7 @@ def model_table(ctx: Context, models: tuple[str, ...]) -> list[dict[str, Any]] |
         ns, nt = int(d["n_stationary"]), int(d["n_travelling"])
         char = ("stable" if ns + nt == 0 else "stationary" if nt == 0 else "travelling" if ns == 0
                 else "stationary and travelling")
-        rows.append(_clean({
+        rows.append(json_safe({
             "model": m, "description": desc.get(m, ""), "nu_limit": get_model(m).nu_limit,
             "nu_cr": [float(x) for x in d["nu_cr"]],
             "H_cr_stationary_closed_form": float(d["H_cr_stationary"]),
