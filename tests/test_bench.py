@@ -211,9 +211,19 @@ def test_dedalus_peer_solves_the_same_problem() -> None:
     assert by["dedalus-dense"]["mass_filtered"] == 1  # the mass mode was there and removed
 
 
-def test_banded_hook_reports_or_skips() -> None:
+def test_banded_hook_measures_beta_d_error_vs_time(monkeypatch) -> None:
+    """The hook times banded states per mesh/degree option against a finer
+    reference; a light configuration here (the bench runs BENCH_OPTIONS at H = 125)."""
+    import fem_band.banded as banded
+
+    real = banded.bench_cases
+    monkeypatch.setattr(banded, "bench_cases",
+                        lambda: real(H=45.0, options=[("wall8", 6), ("wall12", 6)], reference=("wall24", 6)))
     recs = M.banded_records(1)
-    assert recs and all(("skipped" in r and "banded" in r["skipped"]) or "err_lead" in r for r in recs)
+    assert [r["method"] for r in recs] == ["banded", "banded"]
+    assert all(r["t_amortised"]["median"] > 0 for r in recs)
+    assert recs[1]["err_lead"] < recs[0]["err_lead"] < 1e-4  # finer option, smaller error
+    assert recs[1]["err_lead"] < 1e-8
 
 
 def test_memory_probe_runs_in_a_subprocess() -> None:

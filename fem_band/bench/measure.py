@@ -368,8 +368,14 @@ def banded_records(repeats: int) -> list[dict[str, Any]]:
         return [{"method": "banded", "skipped": "fem_band.banded has no bench_cases() hook yet "
                  "(expected: iterable of (label, callable returning beta_d, reference beta_d))"}]
     out = []
+    from ..errors import ConvergenceError
+
     for label, run, ref in fn():
-        beta, t = timed(run, repeats)
+        try:
+            beta, t = timed(run, repeats)
+        except ConvergenceError as exc:  # an option that cannot reach the gap is a result too
+            out.append({"method": "banded", "resolution": str(label), "error": str(exc)})
+            continue
         out.append({"method": "banded", "resolution": str(label), "err_lead": abs(beta - ref) / abs(ref),
                     "t_amortised": t})
     return out
