@@ -144,6 +144,7 @@ class StabilitySolver:
         # per-field collapsed spaces, their dofs in the mixed space, coordinates
         self._sub = [collapse(self.V.sub(c)) for c in range(4)]
         self._coords = [Vi.tabulate_dof_coordinates()[:, 0] for Vi, _ in self._sub]
+        self._by_y = [np.argsort(xc) for xc in self._coords]  # dof order along the gap
         # Dirichlet dofs of u' and v' at both walls
         self._dirichlet = np.concatenate([
             dofs[np.isclose(np.abs(xc), 0.5)] for (_, dofs), xc in
@@ -162,6 +163,10 @@ class StabilitySolver:
             to_hi = lo.tabulate(0, hi.points)[0, :, :, 0]   # lo dofs -> values at hi nodes
             cell_dofs = dofs[np.asarray(Vi.dofmap.list)]    # (cells, d + 1) in the mixed space
             self._tail.append((np.eye(d + 1) - to_hi @ to_lo, cell_dofs))
+        opts = PETSc.Options()
+        key = f"{self.prefix}st_mat_mumps_icntl_14"  # MUMPS workspace +100 %: room for
+        if not opts.hasName(key):                    # delayed pivots (a user value wins)
+            opts.setValue(key, 100)
         self.nassemble = 0
         self.rate_scale = 1.0
         self.accumulation: float | None = None
@@ -323,9 +328,7 @@ class StabilitySolver:
             if bad:
                 dropped += 1
                 continue
-            kept.append((w, x))
-        order = sorted(range(len(kept)), key=lambda i: (-kept[i][0].real, -kept[i][0].imag))
-        kept = [kept[i] for i in order]
+            kept.append((w, x))  # cands come sorted, largest real part first
         modes = [Mode(w, None, kind_of(w)) for w, _ in kept]
         unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
@@ -373,10 +376,6 @@ class StabilitySolver:
         pc = ksp.getPC()
         pc.setType(PETSc.PC.Type.LU)
         pc.setFactorSolverType("mumps")
-        opts = PETSc.Options()
-        key = f"{self.prefix}st_mat_mumps_icntl_14"  # MUMPS workspace +100 %: room for
-        if not opts.hasName(key):                    # delayed pivots (a user value wins)
-            opts.setValue(key, 100)
         eps.setFromOptions()
         try:
             eps.solve()
@@ -417,11 +416,8 @@ class StabilitySolver:
     # ----------------------------------------------------------- eigenvectors
     def _split(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per field: (sorted dof coordinates, dof values) of a mixed-space vector."""
-        out = []
-        for (_, dofs), xc in zip(self._sub, self._coords):
-            order = np.argsort(xc)
-            out.append((xc[order], x[dofs][order]))
-        return out
+        return [(xc[order], x[dofs][order])
+                for (_, dofs), xc, order in zip(self._sub, self._coords, self._by_y)]
 
     def _fields(self, x: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Eigenfunction fields, normalised so that max |ν'| = 1 with real ν' there."""
@@ -482,9 +478,6 @@ class StabilitySolver:
                 own = fn > 1e-8 * np.sqrt((np.abs(X[self._sub[c][1]]) ** 2).sum(axis=0))
                 bad |= judged & own & (rn > tol * fn)
         return bad
-
-    def _artefact(self, x: np.ndarray) -> bool:
-        return bool(self._artefacts(x[:, None])[0])
 
 
 def default_cells(H: float) -> int:
