@@ -118,6 +118,24 @@ def _stats(ts: list[float]) -> dict[str, float]:
     return {"median": statistics.median(ts), "min": min(ts), "max": max(ts), "repeats": len(ts)}
 
 
+def _sparse_times(coef: Any, N: int, k: int, target: Any, R: int) -> tuple[list[float], list[float], Any, Any]:
+    """Sparse solve timings at ``target``: R cold ones (a new problem and solver
+    each, build not timed) and R warm re-solves of the last solver; returns
+    (cold, warm, solver, nu)."""
+    cold, warm = [], []
+    for _ in range(R):
+        problem, nu = _problem(coef, N)
+        solver = problem.build_solver()
+        t0 = time.perf_counter()
+        solver.solve_sparse(solver.subproblems[0], N=k, target=target)
+        cold.append(time.perf_counter() - t0)
+    for _ in range(R):
+        t0 = time.perf_counter()
+        solver.solve_sparse(solver.subproblems[0], N=k, target=target)
+        warm.append(time.perf_counter() - t0)
+    return cold, warm, solver, nu
+
+
 def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     import dedalus.public as d3
 
@@ -127,7 +145,7 @@ def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
     for N in case["N"]:
         rec: dict[str, Any] = {"label": case.get("label"), "N": int(N)}
         try:
-            tb, td, tdw, ts, tsw = [], [], [], [], []
+            tb, td, tdw = [], [], []
             for _ in range(R):
                 t0 = time.perf_counter()
                 problem, nu = _problem(case["coef"], int(N))
@@ -145,30 +163,11 @@ def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
             rec.update(dense=[[z.real, z.imag] for z in dense], mass_filtered_dense=filt)
             k = nev + int(case.get("sparse_extra", 8))
             target = float(case.get("target", 0.1))
-            for _ in range(R):
-                problem, nu = _problem(case["coef"], int(N))
-                solver = problem.build_solver()
-                t0 = time.perf_counter()
-                solver.solve_sparse(solver.subproblems[0], N=k, target=target)
-                ts.append(time.perf_counter() - t0)
-            for _ in range(R):
-                t0 = time.perf_counter()
-                solver.solve_sparse(solver.subproblems[0], N=k, target=target)
-                tsw.append(time.perf_counter() - t0)
+            ts, tsw, solver, nu = _sparse_times(case["coef"], int(N), k, target, R)
             sparse, filt_s = _leading(solver, nu, nev)
             if case.get("oracle_target") is not None:
                 ot = complex(*case["oracle_target"])
-                to, tow = [], []
-                for _ in range(R):
-                    problem, nu = _problem(case["coef"], int(N))
-                    solver = problem.build_solver()
-                    t0 = time.perf_counter()
-                    solver.solve_sparse(solver.subproblems[0], N=k, target=ot)
-                    to.append(time.perf_counter() - t0)
-                for _ in range(R):
-                    t0 = time.perf_counter()
-                    solver.solve_sparse(solver.subproblems[0], N=k, target=ot)
-                    tow.append(time.perf_counter() - t0)
+                to, tow, solver, nu = _sparse_times(case["coef"], int(N), k, ot, R)
                 oracle, _ = _leading(solver, nu, nev)
                 rec.update(oracle=[[z.real, z.imag] for z in oracle], t_oracle=_stats(to),
                            t_oracle_warm=_stats(tow), oracle_target=[ot.real, ot.imag])
