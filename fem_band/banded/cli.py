@@ -20,7 +20,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="mesh name: a file meshes/<name>.json, uniform<N> or wall<N>[-<a>] "
                         "(default: the package's DEFAULT_MESH)")
     p.add_argument("--degree", type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
-                   help="polynomial degree of u, T (nu has one less; default 6)")
+                   help="polynomial degree of s, nu = nu_lim sigmoid(s) (default 6)")
 
 
 def add_parser(sub: Any) -> None:
@@ -53,7 +53,7 @@ def run_band(args: argparse.Namespace) -> int:
                           mesh=args.mesh, degree=args.degree)
     pb = problem(model, args.e, args.mesh, args.degree)
     prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
-    prof = pb.evaluator.profile(st.z)
+    prof = pb.evaluator.profile(st.z, H=st.H)
     files = write_profile(prefix, prof, header=f"model {model.name} nu_bar {st.nu_bar:g} H {st.H:g} "
                                                f"e {st.e:g} mode {args.mode} sign {args.sign}")
     bif = br.bifurcation
@@ -67,7 +67,8 @@ def run_band(args: argparse.Namespace) -> int:
            "mesh": pb.mesh_name, "degree": pb.degree, "cells": pb.eig.cells,
            "continuation_steps": br.steps, "newton_iterations": br.newton_iterations,
            "checks": {"mass_error": st.mass_error, "p_variation": st.p_variation,
-                      "stress_variation": st.stress_variation, "wall_u_error": st.wall_u_error},
+                      "stress_variation": st.stress_variation, "wall_u_error": st.wall_u_error,
+                      "energy_balance_error": st.energy_balance_error},
            "wall_time": time.perf_counter() - tic}
     if args.json:
         emit_json(out)

@@ -2,8 +2,9 @@
 
 * **Bifurcation point** of mode n: closed form H_n = uniform.neutral_gap, refined
   by the FEM eigen-solver (secant on H until the stationary eigenvalue of mode n
-  vanishes), whose eigenvector φ = (ν', u', T') at H_n, mapped to the solver's
-  variables (s' = ν'/(ν(1 − ν/ν_lim)), θ' = T'/T), is the branch direction.
+  vanishes), whose eigenvector's density part ν' at H_n, mapped to the solver's
+  variable (s' = ν'/(ν(1 − ν/ν_lim))) and completed by the perturbations of
+  ln P, ln S (least squares of the steady Jacobian), is the branch direction.
   ``sign`` = ±1 picks the member of the symmetric pair (for n = 1: the dense
   band at one wall or the other).
 * **Pseudo-arclength continuation** in λ = H (at fixed ν̄) or λ = ν̄ (at fixed H):
@@ -12,7 +13,8 @@
   changes of dλ/ds, and an exact stop at a requested λ (natural-parameter
   corrector at λ = target from the interpolated predictor).
 * **Stability** of every state with the FEM eigen-solver about the banded base
-  state (StabilitySolver.set_base), leading eigenvalue and verdict.
+  state (StabilitySolver.set_base; ν, u, T built from s, P, S by
+  :meth:`Evaluator.on_space`), leading eigenvalue and verdict.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 from ..errors import ConvergenceError, InputError
 from ..fem.eigen import DEFAULT_DEGREE, StabilitySolver
-from ..models import NUMPY, Model, get_model
+from ..models import Model, coefficients_and_derivatives, get_model
 from ..spectrum import Spectrum
 from ..uniform import UniformState, beta_d, neutral_gap
 from .meshes import DEFAULT_MESH, load_mesh
@@ -37,11 +39,11 @@ from .steady import Arclength, SteadySolver
 class BandedState:
     """One converged steady state with its diagnostics (all plain numbers/arrays)."""
 
-    z: np.ndarray                      #: solver vector (field dofs, π)
+    z: np.ndarray                      #: solver vector (dofs of s, π = ln P, σ = ln S)
     H: float
     nu_bar: float
     e: float
-    beta_d: float                      #: τ/P, τ = ∫ μ u_y dy (gap length 1)
+    beta_d: float                      #: S/P (both constant across the gap)
     beta_d_uniform: float
     amplitude: float                   #: 2∫(ν − ν̄) cos(nπ(y + 1/2)) dy (signed)
     nu_min: float
@@ -49,11 +51,12 @@ class BandedState:
     T_min: float
     T_max: float
     P: float
-    tau: float
+    tau: float                         #: shear stress S = μ u_y (exactly constant)
     mass_error: float                  #: ∫ν dy − ν̄
-    p_variation: float                 #: max |p − P|/P over Gauss points
-    stress_variation: float            #: max |μ u_y − τ|/τ over Gauss points
-    wall_u_error: float                #: max |u(±1/2) ∓ 1/2|
+    p_variation: float                 #: max |p − P|/P over nodes and Gauss points
+    stress_variation: float            #: max |μ u_y − τ|/τ over nodes and Gauss points
+    wall_u_error: float                #: max |u(±1/2) ∓ 1/2| of the reconstructed u
+    energy_balance_error: float        #: max |q − ∫(D − μu_y²)| / ∫D (integrated energy balance)
     newton_iterations: int
     residual_norm: float
     leading_eigenvalue: complex | None = None
@@ -69,6 +72,7 @@ class BandedState:
                 "T_max": self.T_max, "P": self.P, "tau": self.tau,
                 "mass_error": self.mass_error, "p_variation": self.p_variation,
                 "stress_variation": self.stress_variation, "wall_u_error": self.wall_u_error,
+                "energy_balance_error": self.energy_balance_error,
                 "newton_iterations": self.newton_iterations,
                 "leading_eigenvalue": None if ev is None else {"real": ev.real, "imag": ev.imag},
                 "stable": self.stable}
@@ -82,7 +86,7 @@ class Bifurcation:
     H_closed_form: float
     H: float                           #: refined by the FEM eigen-solver
     eigenvalue: complex                #: of mode n at H (≈ 0)
-    direction: np.ndarray              #: in solver variables, unit W-norm, π' = 0
+    direction: np.ndarray              #: (s', π', σ', H' = 0), unit W-norm
 
 
 @dataclass
@@ -163,18 +167,31 @@ class BandedProblem:
         return m.value, m
 
     def _direction(self, vec: dict[str, Any], nu_bar: float, H: float) -> np.ndarray:
-        S = self.steady
-        st = UniformState(self.model, nu_bar, H, self.e)
-        d = np.zeros(S.N + 2)
-        scale = {"s": 1.0 / (st.nu * (1.0 - st.nu / S.nu_lim)), "u": 1.0, "theta": 1.0 / st.T0}
-        for name, src in (("s", "nu"), ("u", "u"), ("theta", "T")):
-            c = ("s", "u", "theta").index(name)
-            xc, dofs = S._coords[c], S._sub[c][1]
-            y, vals = vec[src]
-            order = np.argsort(xc)
-            if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
-                raise ConvergenceError("eigenvector and steady spaces do not match")
-            d[dofs[order]] = np.real(vals) * scale[name]
+        """Branch direction in the solver's variables from the FEM eigenvector at H_n.
+
+        s' = ν'/(ν̄(1 − ν̄/ν_lim)), with the eigenvector's ν' ∈ P_{p−1} evaluated at the
+        nodes of s ∈ P_p (exact: P_{p−1} ⊂ P_p); π', σ' (the perturbations of ln P, ln S)
+        by least squares of the steady Jacobian at the uniform state,
+        min ‖J_s s' + J_π π' + J_σ σ'‖ with rows scaled to unit max-norm."""
+        S, E = self.steady, self.eig
+        y, vals = vec["nu"]
+        dofs, xc = E._sub[0][1], E._coords[0]
+        if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
+            raise ConvergenceError("eigenvector and steady meshes do not match")
+        parent = np.zeros(E.V.dofmap.index_map.size_local * E.V.dofmap.index_map_bs)
+        parent[dofs[E._by_y[0]]] = np.real(vals)
+        src = _cell_dofs(E.V.sub(0))
+        tab = _basix_element(E.V.sub(0)).tabulate(0, _basix_element(S.W).points)[0, :, :, 0]
+        dst = _cell_dofs(S.W)
+        d = np.zeros(S.N + S.NGLOBAL + 1)
+        d[dst.ravel()] = (parent[src] @ tab.T).ravel()
+        d[:S.N] /= nu_bar * (1.0 - nu_bar / S.nu_lim)
+        S.set_parameters(H=H, nu_bar=nu_bar)
+        z0 = S.uniform(nu_bar, H)
+        J = S.jacobian(z0).toarray()
+        J /= np.abs(J).max(axis=1, keepdims=True)
+        rhs = -J[:, :S.N] @ d[:S.N]
+        d[S.N:S.N + 2] = np.linalg.lstsq(J[:, S.N:S.N + 2], rhs, rcond=None)[0]
         d /= S.norm(d)
         return d
 
@@ -183,28 +200,27 @@ class BandedProblem:
               res: float = 0.0, stability: bool | None = None) -> BandedState:
         """Diagnostics (and, if asked, stability) of a converged solver vector z."""
         S = self.steady
-        g = self._gauss(z)
-        f1, f2 = self.model.f1(g["nu"], self.e, NUMPY), self.model.f2(g["nu"], self.e, NUMPY)
-        p = f1 * g["T"]
-        stress = f2 * np.sqrt(g["T"]) / H * g["u_y"]
-        P = float(np.exp(z[S.N]))
-        tau = float(np.sum(g["w"] * stress))
+        g = self._gauss(z, H)
+        nodes = self.evaluator.at(z, _basix_element(S.W).points[:, 0], H)
+        P, tau = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
         mass = float(np.sum(g["w"] * g["nu"]))
         amp = float(2.0 * np.sum(g["w"] * (g["nu"] - nu_bar) * np.cos(n * np.pi * (g["y"] + 0.5))))
-        yu, uu = S.field(z, "u")
-        _, ss = S.field(z, "s")
-        _, th = S.field(z, "theta")
-        nu_nodes = S.nu_of(ss)
+        u_lo, u_hi = self.evaluator.wall_velocity(z, H)
+        p = np.concatenate([g["p"], nodes["p"]])
+        stress = np.concatenate([g["stress"], nodes["stress"]])
+        escale = float(np.sum(g["w"] * g["D"]))
+        ebal = np.concatenate([g["energy_balance"], nodes["energy_balance"]])
         st = BandedState(
             z=z.copy(), H=float(H), nu_bar=float(nu_bar), e=self.e, beta_d=tau / P,
             beta_d_uniform=float(beta_d(self.model, nu_bar, self.e)), amplitude=amp,
-            nu_min=float(min(g["nu"].min(), nu_nodes.min())),
-            nu_max=float(max(g["nu"].max(), nu_nodes.max())),
-            T_min=float(min(g["T"].min(), np.exp(th).min())),
-            T_max=float(max(g["T"].max(), np.exp(th).max())), P=P, tau=tau,
+            nu_min=float(min(g["nu"].min(), nodes["nu"].min())),
+            nu_max=float(max(g["nu"].max(), nodes["nu"].max())),
+            T_min=float(min(g["T"].min(), nodes["T"].min())),
+            T_max=float(max(g["T"].max(), nodes["T"].max())), P=P, tau=tau,
             mass_error=mass - nu_bar, p_variation=float(np.max(np.abs(p - P)) / P),
-            stress_variation=float(np.max(np.abs(stress - tau)) / abs(tau)),
-            wall_u_error=float(max(abs(uu[0] + 0.5), abs(uu[-1] - 0.5))),
+            stress_variation=float(np.max(np.abs(stress - tau)) / tau),
+            wall_u_error=float(max(abs(u_lo + 0.5), abs(u_hi - 0.5))),
+            energy_balance_error=float(np.max(np.abs(ebal)) / escale),
             newton_iterations=int(its), residual_norm=float(res))
         if stability if stability is not None else self.want_stability:
             try:
@@ -213,25 +229,22 @@ class BandedProblem:
                 pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
 
-    def base_function(self, z: np.ndarray) -> Any:
-        """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T)."""
-        S, E = self.steady, self.eig
+    def base_function(self, z: np.ndarray, H: float | None = None) -> Any:
+        """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T):
+        ν interpolated into its P_{p−1}, u (reconstructed) and T = P/f1(ν) into P_p."""
+        E = self.eig
         from ..compat import dolfinx
 
         U = dolfinx.fem.Function(E.V)
         U.x.array[:] = 0.0
-        for c_mine, c_eig, fun in ((0, 0, S.nu_of), (1, 1, lambda a: a), (2, 3, np.exp)):
-            xm, dm = S._coords[c_mine], S._sub[c_mine][1]
-            xe, de = E._coords[c_eig], E._sub[c_eig][1]
-            om, oe = np.argsort(xm), np.argsort(xe)
-            if xm.size != xe.size or not np.allclose(xm[om], xe[oe], atol=1e-12):
-                raise ConvergenceError("steady and eigen-solver spaces do not match")
-            U.x.array[de[oe]] = fun(z[dm[om]])
+        for c, name in ((0, "nu"), (1, "u"), (3, "T")):
+            dofs, vals = self.evaluator.on_space(z, E.V.sub(c), name, H)
+            U.x.array[dofs] = vals
         return U
 
     def add_stability(self, st: BandedState, nev: int = 4) -> None:
         """Leading eigenvalue of the banded base state (FEM eigen-solver, mass mode bordered out)."""
-        self.eig.set_base(self.base_function(st.z), st.H, self.e)
+        self.eig.set_base(self.base_function(st.z, st.H), st.H, self.e)
         spec = self.eig.solve(nev, vectors=False)
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
@@ -361,7 +374,7 @@ class BandedProblem:
         S.set_parameters(H=st.H, nu_bar=st.nu_bar)
         z0 = np.concatenate([st.z, [st.nu_bar]])
         S.lam_weight = 1.0 / 0.01**2
-        arc = Arclength("nu", np.concatenate([np.zeros(S.N + 1), [1.0]]), z0)
+        arc = Arclength("nu", np.concatenate([np.zeros(S.N + S.NGLOBAL), [1.0]]), z0)
         t0 = S.tangent(z0, arc)
         if t0[-1] * (nu_target - st.nu_bar) < 0:
             t0 = -t0
@@ -371,51 +384,127 @@ class BandedProblem:
 
 
 # ------------------------------------------------------------------ evaluation
+def _cell_dofs(V: Any) -> np.ndarray:
+    """(cells, dofs per cell) dof indices of V (a sub-space's are its parent's indices)."""
+    ncell = V.mesh.topology.index_map(1).size_local
+    dm = V.dofmaps(0) if callable(getattr(V, "dofmaps", None)) else V.dofmap
+    return np.array([dm.cell_dofs(k) for k in range(ncell)])
+
+
+def _basix_element(V: Any) -> Any:
+    ue = V.ufl_element()
+    return ue.basix_element if hasattr(ue, "basix_element") else ue
+
+
 class Evaluator:
-    """Evaluate ν, T, u, u_y of a solver vector at reference points of every cell
-    (numpy, from basix tabulation): independent of dolfinx's point evaluation."""
+    """Evaluate the fields of a solver vector z = (s dofs, π, σ) at reference points of
+    every cell (numpy, from basix tabulation; the constitutive laws from the numpy
+    backend): independent of dolfinx's point evaluation and of the UFL forms.
 
-    def __init__(self, S: SteadySolver):
+    ν = ν_lim sigmoid(s), T = P/f1(ν), u_y = S/μ, and the velocity
+    u(y) = −1/2 + ∫_{−1/2}^{y} S/μ dy' by Gauss–Legendre quadrature of ``nquad``
+    points on [cell start, y] (default 2p + 8, more than the forms' 3p + 2 degree
+    rule: u(1/2) = 1/2 is then a check of the forms' quadrature, not an identity).
+    The same primitive gives the integrated energy balance
+    E(y) = q(y) − ∫_{−1/2}^{y} (D − μ u_y²) dy', q = κ T_y the heat flux: zero for
+    an exact steady state with adiabatic walls.
+    """
+
+    def __init__(self, S: SteadySolver, nquad: int | None = None):
         self.S = S
-        ncell = S.mesh.topology.index_map(1).size_local
-        coord = np.empty(S.N)
-        for c in range(3):
-            coord[S._sub[c][1]] = S._coords[c]
-        self.elements, self.dofs = [], []
-        for c in range(3):
-            ue = S.W.sub(c).ufl_element()
-            self.elements.append(ue.basix_element if hasattr(ue, "basix_element") else ue)
-            self.dofs.append(np.array([S.W.sub(c).dofmap.cell_dofs(k) for k in range(ncell)]))
-        ud = self.dofs[1]
-        self.x0 = coord[ud[:, 0]]
-        self.h = coord[ud[:, 1]] - self.x0
-        order = np.argsort(self.x0)
-        self.order = order
+        coord = S._coords[0]
+        self.element = _basix_element(S.W)
+        self.dofs = _cell_dofs(S.W)
+        self.x0 = coord[self.dofs[:, 0]]
+        self.h = coord[self.dofs[:, 1]] - self.x0
+        if np.any(self.h <= 0):
+            raise InputError("mesh cells must run in the +y direction (vertex 0 below vertex 1)")
+        self.order = np.argsort(self.x0)
+        tg, wg = np.polynomial.legendre.leggauss(int(nquad or 2 * S.degree + 8))
+        self._tg, self._wg = 0.5 * (tg + 1.0), 0.5 * wg
 
-    def at(self, z: np.ndarray, xi: np.ndarray) -> dict[str, np.ndarray]:
-        """Fields at reference points xi ∈ [0, 1] of every cell, cells in ascending y."""
-        o = self.order
-        tabs = [el.tabulate(1, np.asarray(xi, dtype=float)[:, None])[:, :, :, 0] for el in self.elements]
-        vals = [z[d[o]] @ t[0].T for d, t in zip(self.dofs, tabs)]
-        uy = (z[self.dofs[1][o]] @ tabs[1][1].T) / self.h[o][:, None]
-        thy = (z[self.dofs[2][o]] @ tabs[2][1].T) / self.h[o][:, None]
-        y = self.x0[o][:, None] + np.asarray(xi)[None, :] * self.h[o][:, None]
-        return {"y": y.ravel(), "nu": self.S.nu_of(vals[0].ravel()), "u": vals[1].ravel(),
-                "T": np.exp(vals[2].ravel()), "u_y": uy.ravel(), "s": vals[0].ravel(),
-                "theta": vals[2].ravel(), "theta_y": thy.ravel()}
+    def _pointwise(self, z: np.ndarray, xi: np.ndarray, H: float) -> dict[str, np.ndarray]:
+        """Fields at reference points xi of every cell: arrays (cells ascending, len(xi))."""
+        S, o = self.S, self.order
+        xi = np.asarray(xi, dtype=float)
+        tab = self.element.tabulate(1, xi[:, None])[:, :, :, 0]
+        c = z[self.dofs[o]]
+        s = c @ tab[0].T
+        s_y = (c @ tab[1].T) / self.h[o][:, None]
+        P, Sh = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
+        nu = S.nu_of(s)
+        nu_y = nu * (1.0 - nu / S.nu_lim) * s_y
+        f, df = coefficients_and_derivatives(S.model, nu.ravel(), float(S.e.value))
+        f1, f2, f4, f5 = (f[i].reshape(s.shape) for i in (0, 1, 3, 4))
+        df1 = df[0].reshape(s.shape)
+        T = P / f1
+        sT = np.sqrt(T)
+        theta_y = -df1 * nu_y / f1
+        mu, kappa, D = f2 * sT / H, f4 * sT / H, H * f5 * T * sT
+        u_y = Sh / mu
+        y = self.x0[o][:, None] + xi[None, :] * self.h[o][:, None]
+        return {"y": y, "s": s, "s_y": s_y, "nu": nu, "nu_y": nu_y, "T": T, "theta": np.log(T),
+                "theta_y": theta_y, "u_y": u_y, "p": f1 * T, "stress": mu * u_y,
+                "q": kappa * T * theta_y, "source": D - mu * u_y**2, "D": D}
 
-    def profile(self, z: np.ndarray, per_cell: int | None = None) -> dict[str, np.ndarray]:
+    def _primitive(self, z: np.ndarray, xi: np.ndarray, H: float, keys: tuple[str, ...]
+                   ) -> dict[str, np.ndarray]:
+        """∫_{−1/2}^{y} g dy' at the points xi of every cell, for g = each field in ``keys``."""
+        xi = np.asarray(xi, dtype=float)
+        pts = (xi[:, None] * self._tg[None, :]).ravel()
+        g = self._pointwise(z, np.concatenate([pts, self._tg]), H)
+        h = self.h[self.order][:, None]
+        k, ng = xi.size, self._tg.size
+        out = {}
+        for key in keys:
+            vals = g[key]
+            part = h * xi[None, :] * (vals[:, :k * ng].reshape(-1, k, ng) @ self._wg)
+            full = h[:, 0] * (vals[:, k * ng:] @ self._wg)
+            start = np.concatenate([[0.0], np.cumsum(full)[:-1]])
+            out[key] = start[:, None] + part
+        return out
+
+    def at(self, z: np.ndarray, xi: np.ndarray, H: float | None = None) -> dict[str, np.ndarray]:
+        """Fields at reference points xi ∈ [0, 1] of every cell, cells in ascending y (flat)."""
+        H = self.S.H if H is None else float(H)
+        g = self._pointwise(z, xi, H)
+        prim = self._primitive(z, xi, H, ("u_y", "source"))
+        g["u"] = -0.5 + prim["u_y"]
+        g["energy_balance"] = g["q"] - prim["source"]
+        return {key: v.ravel() for key, v in g.items()}
+
+    def wall_velocity(self, z: np.ndarray, H: float | None = None) -> tuple[float, float]:
+        """u(−1/2), u(1/2) of the reconstruction (exactly −1/2 at the first wall)."""
+        g = self.at(z, np.array([0.0, 1.0]), H)
+        return float(g["u"][0]), float(g["u"][-1])
+
+    def profile(self, z: np.ndarray, per_cell: int | None = None, H: float | None = None
+                ) -> dict[str, np.ndarray]:
         """Fields on ascending points (per_cell equispaced per cell, shared vertices once)."""
         k = per_cell or 2 * self.S.degree
         xi = np.linspace(0.0, 1.0, k + 1)
-        g = self.at(z, xi)
+        g = self.at(z, xi, H)
         ncell = self.h.size
         keep = np.ones(ncell * (k + 1), dtype=bool)
         keep[(k + 1) * np.arange(1, ncell)] = False  # first point of every cell but the first
         return {key: v[keep] for key, v in g.items()}
 
+    def on_space(self, z: np.ndarray, V: Any, name: str, H: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """(dof indices, values) of field ``name`` interpolated into the (sub-)space V of
+        the same mesh: the fields evaluated at V's nodes, cell by cell."""
+        dofs = _cell_dofs(V)[self.order]
+        pts = _basix_element(V).points[:, 0]
+        return dofs.ravel(), self._at_cells(z, pts, H)[name].ravel()
 
-def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
+    def _at_cells(self, z: np.ndarray, xi: np.ndarray, H: float | None) -> dict[str, np.ndarray]:
+        H = self.S.H if H is None else float(H)
+        g = self._pointwise(z, xi, H)
+        g["u"] = -0.5 + self._primitive(z, xi, H, ("u_y",))["u_y"]
+        return g
+
+
+def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[..., dict[str, np.ndarray]]:
     """Fields at Gauss points of every cell, with quadrature weights ("w")."""
     ev = Evaluator(S)
     npts = npts or (S.degree + 4)
@@ -423,8 +512,8 @@ def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[[np.n
     xi = 0.5 * (xg + 1.0)
     w = (np.abs(ev.h[ev.order])[:, None] * (0.5 * wg)[None, :]).ravel()
 
-    def evaluate(z: np.ndarray) -> dict[str, np.ndarray]:
-        g = ev.at(z, xi)
+    def evaluate(z: np.ndarray, H: float | None = None) -> dict[str, np.ndarray]:
+        g = ev.at(z, xi, H)
         g["w"] = w
         return g
 

@@ -25,7 +25,7 @@ def fig11_data(model: str = "A", nu: float = 0.5, e: float = 0.9,
                            "leading_eigenvalue": [], "nu_max": [], "T_min": []}
     for H in Hs:
         st, br = banded_state(model, nu, H, e, mode=mode, mesh=mesh)
-        prof = pb.evaluator.profile(st.z)
+        prof = pb.evaluator.profile(st.z, H=st.H)
         out["profiles"][float(H)] = {k: prof[k] for k in ("y", "nu", "T", "u")}
         out["beta_d"].append(st.beta_d)
         out["beta_d_uniform"] = st.beta_d_uniform

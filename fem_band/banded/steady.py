@@ -1,57 +1,86 @@
 """Steady shear-banded states (SPEC §6): the one residual with ∂t = 0 and v = 0, by PETSc SNES.
 
-Unknowns. Steady, fully developed flow has v = 0, so the fields reduce to
-(ν, u, T) plus the constant pressure P. They are carried in variables that keep
-the physics admissible *by construction*, right into the crystalline limit:
+Why the first integrals. With v = 0 the steady y-momentum equation says
+(p)' = 0 and the x-momentum equation (μ u')' = 0: p = f1(ν)T ≡ P and
+μ u' ≡ S are constants of the gap. Imposing them in Galerkin form (as this
+module did before) makes them constant only to discretisation accuracy
+(1e-9 at H = 50, 1e-6 at H = 125 on the default mesh). Here they are
+*eliminated* instead, so that they hold exactly at every point:
 
-    ν = ν_lim · sigmoid(s),   T = exp(θ),   P = exp(π),
+    T  = P / f1(ν)                       (p = f1 T = P identically)
+    u' = S / μ(ν, T),   μ = f2 √T / H    (μ u' = S identically)
 
-s ∈ P_{p−1}, u, θ ∈ P_p (Gauss–Lobatto–Legendre nodes, the element pairing of
-the eigen-solver); ν_lim is the model's limit density (ν_m, or ν_μ for C, D).
-Whatever Newton does, 0 < ν < ν_lim and T, P > 0 at every quadrature point.
+with P = exp(π) and S = exp(σ) global unknowns. T > 0 by construction and
+T → 0 by itself in a crystalline zone where f1 → ∞. The velocity is not an
+unknown any more: no slip u(±1/2) = ±1/2 becomes the global constraint
 
-Equations. The x-momentum and energy equations are those of
-:func:`fem_band.fem.forms.residual`, called with these UFL expressions, rates
-None, v = 0, and the mass and y-momentum tests set to zero. With v = 0 the mass
-equation is void and the y-momentum equation says p = f1(ν)T is constant; it is
-imposed as ∫ (ln p − π) q dy = 0 for every q ∈ P_{p−1} (one equation per ν
-dof). The constant π is the extra global unknown matched by the mass constraint
-∫ ν dy = ν̄. No-slip u = ±1/2 enters as Dirichlet rows; zero heat flux is
-natural. The result is a square system of N + 1 unknowns (N field dofs plus π),
-assembled natively by dolfinx and bordered by hand into one PETSc AIJ matrix
-(serial, COMM_SELF: these are 1D problems of ~10³ dofs).
+    ∫_{−1/2}^{1/2} S/μ dy = 1,
+
+and u(y) = −1/2 + ∫_{−1/2}^{y} S/μ is reconstructed by quadrature (the
+Evaluator of :mod:`.continuation`) for output and stability.
+
+Unknowns and equations. The one field left is s (ν = ν_lim·sigmoid(s), so
+0 < ν < ν_lim whatever Newton does; ν_lim is the model's limit density, ν_m
+or ν_μ for C, D) in *continuous* P_p with Gauss–Lobatto–Legendre nodes: ν must
+be H¹ now, because the heat flux κ T' = −κ P f1'(ν) ν'/f1² involves ν'. The
+equations are
+
+* the steady energy balance in weak form, for every test r ∈ P_p,
+  ∫ κ T' r' − (μ u'² − D) r dy = 0, μ u'² = S²/μ, zero heat flux natural —
+  this is :func:`fem_band.fem.forms.residual` itself (energy row; every
+  other test zero), called with T = P/f1(ν), v = 0 and a placeholder
+  velocity whose gradient is replaced by S/μ (:func:`ufl.replace`): the
+  residual and the constitutive laws are still written once;
+* the mass constraint ∫ ν dy = ν̄ (for π);
+* the velocity constraint ∫ S/μ dy = 1 (for σ).
+
+A square system of N + 2 unknowns (N dofs of s, π, σ), assembled natively by
+dolfinx and bordered by hand into one PETSc AIJ matrix (serial, COMM_SELF:
+1D problems of ~10² dofs). π, σ and H are DG0 Functions in the forms, so
+every border column/row (∂F/∂π, ∂F/∂σ, ∂F/∂H, ∂(∫S/μ)/∂·) is
+``ufl.derivative`` in them: the Jacobian is exact.
+
+What it costs. Nothing in accuracy that was not already lost: the
+discretisation error moves from p, μu' (now exact) into the pointwise energy
+balance (whose Galerkin residual is still zero to solver tolerance) and into
+the quadrature of ∫S/μ. The system is about 1/3 of the previous one (one
+field of degree p instead of three), and there are no Dirichlet rows. The
+price is that ν is one degree higher and continuous while the eigen-solver
+carries ν in P_{p−1}: the stability base state interpolates ν there (and
+u, T into P_p), so it is an exact steady state of this discretisation, not of
+the eigen-solver's (the difference is the discretisation error).
 
 Continuation adds one more global unknown λ (H or ν̄) and one more equation,
-the pseudo-arclength condition ⟨t, z − z_pred⟩_W = 0. ∂F/∂H is exact:
-H is a DG0 Function in the forms and the column is ufl.derivative in it.
+the pseudo-arclength condition ⟨t, z − z_pred⟩_W = 0.
 
 Newton: SNES ``newtonls`` with backtracking line search, options prefix
 ``fem_band_snes_`` (its KSP/PC inherit it; the tangent solver has
 ``fem_band_tangent_``). Convergence is declared on the Newton step
-(max-norm ≤ ``step_tol`` in the variables s, u, θ, π, λ, all O(1)); failure
-raises :class:`~fem_band.errors.ConvergenceError` and leaves the solver's
-state as it was.
+(max-norm ≤ ``step_tol`` in the variables s, π, σ, λ, all O(1) or, for λ = H,
+in the units of H); failure raises :class:`~fem_band.errors.ConvergenceError`
+and leaves the solver's state as it was.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from ..compat import MPI, PETSc, aij_from_scipy, collapse, dolfinx, set_line_search
+from ..compat import PETSc, aij_from_scipy, dolfinx, set_line_search
 from ..errors import ConvergenceError, InputError
 from ..fem.eigen import DEFAULT_DEGREE, field_element
 from ..fem.forms import residual, transport
-from ..models import Model, get_model
+from ..models import NUMPY, UFL, Model, get_model
 from ..uniform import temperature
 
 fem = dolfinx.fem
 
-FIELDS = ("s", "u", "theta")
+FIELDS = ("s",)
+GLOBALS = ("pi", "sigma")  #: z[N] = π = ln P, z[N + 1] = σ = ln S
 
 
 @dataclass
@@ -69,7 +98,7 @@ class Arclength:
     """The pseudo-arclength condition ⟨t, z − z_pred⟩_W = 0 of a corrector step.
 
     ``free``: "H" or "nu" (the continuation parameter λ, last entry of z);
-    ``tangent`` and ``predictor`` are full vectors (N field dofs, π, λ).
+    ``tangent`` and ``predictor`` are full vectors (N dofs of s, π, σ, λ).
     """
 
     free: str
@@ -81,9 +110,11 @@ class SteadySolver:
     """Steady states of ``model`` at restitution ``e`` on one mesh and degree.
 
     The forms compile once; H, ν̄ and the iterate change without recompiling.
-    The iterate is the global vector z = (field dofs, π) or, in continuation,
-    (field dofs, π, λ); :meth:`solve` and :meth:`correct` work on copies of it.
+    The iterate is the global vector z = (dofs of s, π, σ) or, in continuation,
+    (dofs of s, π, σ, λ); :meth:`solve` and :meth:`correct` work on copies of it.
     """
+
+    NGLOBAL = 2
 
     def __init__(self, model: Model | str, mesh: Any, *, e: float = 0.9,
                  degree: int = DEFAULT_DEGREE, prefix: str = "fem_band_snes_",
@@ -99,53 +130,56 @@ class SteadySolver:
         self.nu_lim = float(self.model.nu_limit)
         p = self.degree
         msh = mesh
-        import basix.ufl
 
-        el = basix.ufl.mixed_element([field_element(msh, p - 1), field_element(msh, p),
-                                      field_element(msh, p)])
-        self.W = fem.functionspace(msh, el)
-        self.X = fem.Function(self.W, name="steady")
+        self.W = fem.functionspace(msh, field_element(msh, p))
+        self.X = fem.Function(self.W, name="s")
         self.N = self.X.x.array.size
         R0 = fem.functionspace(msh, ("DG", 0))
         self.Hf = fem.Function(R0, name="H")
+        self.pif = fem.Function(R0, name="pi")
+        self.sigf = fem.Function(R0, name="sigma")
         self.Hf.x.array[:] = 1.0
         one = fem.Function(R0)
         one.x.array[:] = 1.0
         self.e = fem.Constant(msh, PETSc.ScalarType(e))
-        self.pi = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.nu_bar = 0.5
         self.quadrature_degree = 3 * p + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
         self.dx = dx
 
-        s, u, th = ufl.split(self.X)
-        q, w, r = ufl.TestFunctions(self.W)
-        dX = ufl.TrialFunction(self.W)
-        nu, T = self.nu_of(s), ufl.exp(th)
-        self._nu_expr, self._T_expr = nu, T
-        # v = 0 and the void mass / y-momentum tests: a Constant 0 (not UFL's Zero, which
-        # would erase the integrals' domain); those terms vanish identically.
+        s = self.X
+        r = ufl.TestFunction(self.W)
+        ds_ = ufl.TrialFunction(self.W)
+        nu = self.nu_of(s)
+        P, S = ufl.exp(self.pif), ufl.exp(self.sigf)
+        T = P / self.model.f1(nu, self.e, UFL)
+        mu = transport(self.model, nu, T, self.Hf, self.e)["mu"]
+        u_y = S / mu
+        # The one residual (forms.residual), energy row only: a placeholder velocity whose
+        # gradient is replaced by S/μ, v = 0 and the other tests a Constant 0 (not UFL's
+        # Zero, which would erase the integrals' domain); those terms vanish identically.
         zero = fem.Constant(msh, PETSc.ScalarType(0.0))
-        F = residual(self.model, (nu, u, zero, T), None, (zero * w, w, zero * w, r), self.Hf,
-                     self.e, self.quadrature_degree)
-        pres = transport(self.model, nu, T, self.Hf, self.e)["p"]
-        F += (ufl.ln(pres) - self.pi) * q * dx
+        u_ph = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u_placeholder")
+        F = residual(self.model, (nu, u_ph, zero, T), None, (zero * r, zero * r, zero * r, r),
+                     self.Hf, self.e, self.quadrature_degree)
+        F = ufl.replace(F, {ufl.grad(u_ph): ufl.as_vector([u_y])})
+        self._energy_ufl = F
+        vel = u_y * dx
+        mass = nu * dx
         self._F = fem.form(F)
-        self._J = fem.form(ufl.derivative(F, self.X, dX))
+        self._J = fem.form(ufl.derivative(F, self.X, ds_))
+        self._cols = [fem.form(ufl.derivative(F, g, one)) for g in (self.pif, self.sigf)]
         self._dFdH = fem.form(ufl.derivative(F, self.Hf, one))
-        self._mass = fem.form(nu * dx)
-        self._dmass = fem.form(ufl.derivative(nu * dx, self.X, ufl.TestFunction(self.W)))
-        self._col_pi = -fem.assemble_vector(fem.form(q * dx)).array.copy()
-        # L2 (mass-matrix) inner product of the field part, for arclength norms
-        Xt = ufl.TestFunction(self.W)
-        self.M = fem.assemble_matrix(fem.form(ufl.inner(dX, Xt) * ufl.dx)).to_scipy().tocsr()
-        # sub-spaces, coordinates, Dirichlet dofs of u
-        self._sub = [collapse(self.W.sub(c)) for c in range(3)]
-        self._coords = [Vi.tabulate_dof_coordinates()[:, 0] for Vi, _ in self._sub]
-        ud = self._sub[1][1]
-        wall = np.isclose(np.abs(self._coords[1]), 0.5)
-        self._bc_dofs = ud[wall]
-        self._bc_vals = np.sign(self._coords[1][wall]) * 0.5
+        self._mass = fem.form(mass)
+        self._dmass = fem.form(ufl.derivative(mass, self.X, r))
+        self._vel = fem.form(vel)
+        self._dvel = fem.form(ufl.derivative(vel, self.X, r))
+        self._dvel_g = [fem.form(ufl.derivative(vel, g, one)) for g in (self.pif, self.sigf)]
+        self._dvel_H = fem.form(ufl.derivative(vel, self.Hf, one))
+        # L2 (mass-matrix) inner product of s, for arclength norms
+        self.M = fem.assemble_matrix(fem.form(ds_ * r * ufl.dx)).to_scipy().tocsr()
+        self._coords = [self.W.tabulate_dof_coordinates()[:, 0]]
+        self._sub = [(self.W, np.arange(self.N, dtype=np.int32))]
         self.lam_weight = 1.0  #: weight of λ in the arclength norm (set by the continuation)
         self.nsnes = 0
         self.newton_its: list[int] = []
@@ -162,31 +196,37 @@ class SteadySolver:
         x = np.asarray(nu, dtype=float) / self.nu_lim
         return np.log(x / (1.0 - x))
 
-    def field(self, z: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """(sorted node coordinates, nodal values) of one of s, u, theta in z."""
-        c = FIELDS.index(name)
-        xc, dofs = self._coords[c], self._sub[c][1]
+    def temperature_of(self, nu: np.ndarray, P: float) -> np.ndarray:
+        """T = P/f1(ν) (numpy)."""
+        return P / np.asarray(self.model.f1(nu, float(self.e.value), NUMPY), dtype=float)
+
+    def field(self, z: np.ndarray, name: str = "s") -> tuple[np.ndarray, np.ndarray]:
+        """(sorted node coordinates, nodal values) of s in z."""
+        if name != "s":
+            raise InputError(f"field = {name!r}: the steady solver carries only s")
+        xc = self._coords[0]
         order = np.argsort(xc)
-        return xc[order], z[dofs][order]
+        return xc[order], z[:self.N][order]
 
     def uniform(self, nu_bar: float, H: float) -> np.ndarray:
-        """z of uniform shear (ν̄, u = y, T0, P = f1 T0): an exact discrete solution."""
-        T0 = float(temperature(self.model, nu_bar, H, float(self.e.value)))
-        z = np.zeros(self.N + 1)
-        z[self._sub[0][1]] = self.s_of(nu_bar)
-        z[self._sub[1][1]] = self._coords[1]
-        z[self._sub[2][1]] = np.log(T0)
-        z[self.N] = np.log(float(self.model.f1(nu_bar, float(self.e.value))) * T0)
+        """z of uniform shear (ν̄, T0, P = f1 T0, S = μ0 = f2 √T0/H): an exact discrete solution."""
+        e = float(self.e.value)
+        T0 = float(temperature(self.model, nu_bar, H, e))
+        z = np.zeros(self.N + self.NGLOBAL)
+        z[:self.N] = self.s_of(nu_bar)
+        z[self.N] = np.log(float(self.model.f1(nu_bar, e)) * T0)
+        z[self.N + 1] = np.log(float(self.model.f2(nu_bar, e)) * np.sqrt(T0) / H)
         return z
 
     # --------------------------------------------------------------- assembly
     def _set(self, z: np.ndarray, free: str | None) -> None:
         self.X.x.array[:] = z[:self.N]
-        self.pi.value = z[self.N]
+        self.pif.x.array[:] = z[self.N]
+        self.sigf.x.array[:] = z[self.N + 1]
         if free == "H":
-            self.Hf.x.array[:] = z[self.N + 1]
+            self.Hf.x.array[:] = z[self.N + 2]
         elif free == "nu":
-            self.nu_bar = float(z[self.N + 1])
+            self.nu_bar = float(z[self.N + 2])
 
     def set_parameters(self, H: float | None = None, nu_bar: float | None = None,
                        e: float | None = None) -> None:
@@ -202,22 +242,22 @@ class SteadySolver:
         return float(self.Hf.x.array[0])
 
     def residual_vector(self, z: np.ndarray, arc: Arclength | None = None) -> np.ndarray:
-        """[F; ∫ν − ν̄; (arclength)] at z, with Dirichlet rows u − g."""
+        """[energy rows; ∫ν − ν̄; ∫S/μ − 1; (arclength)] at z."""
         free = arc.free if arc else None
         self._set(z, free)
         F = fem.assemble_vector(self._F).array.copy()
-        F[self._bc_dofs] = z[self._bc_dofs] - self._bc_vals
         mass = fem.assemble_scalar(self._mass) - self.nu_bar
-        out = [F, [mass]]
+        vel = fem.assemble_scalar(self._vel) - 1.0
+        out = [F, [mass, vel]]
         if arc is not None:
             out.append([self._inner(arc.tangent, z - arc.predictor)])
         return np.concatenate(out)
 
     def _weights(self, a: np.ndarray) -> np.ndarray:
-        """W a: the M-weighted field part, π and λ with unit weight."""
+        """W a: the M-weighted s part, π and σ with unit weight, λ with ``lam_weight``."""
         out = a.copy()
         out[:self.N] = self.M @ a[:self.N]
-        out[self.N + 1:] *= self.lam_weight
+        out[self.N + self.NGLOBAL:] *= self.lam_weight
         return out
 
     def _inner(self, a: np.ndarray, b: np.ndarray) -> float:
@@ -226,34 +266,36 @@ class SteadySolver:
     def norm(self, a: np.ndarray) -> float:
         return float(np.sqrt(max(self._inner(a, a), 0.0)))
 
+    def columns(self, z: np.ndarray) -> np.ndarray:
+        """(N + 2) × 2 block [∂G/∂π, ∂G/∂σ] of the unbordered system at z (no λ)."""
+        self._set(z, None)
+        C = np.column_stack([fem.assemble_vector(c).array.copy() for c in self._cols])
+        corner = np.array([[0.0, 0.0], [fem.assemble_scalar(f) for f in self._dvel_g]])
+        return np.vstack([C, corner])
+
     def jacobian(self, z: np.ndarray, arc: Arclength | None = None) -> sp.csr_matrix:
         """Bordered Jacobian of :meth:`residual_vector` (scipy CSR)."""
         free = arc.free if arc else None
         self._set(z, free)
         A = fem.assemble_matrix(self._J).to_scipy().tocsr()
-        A.sort_indices()
-        cpi = self._col_pi.copy()
+        cols = [fem.assemble_vector(c).array.copy() for c in self._cols]
         rmass = fem.assemble_vector(self._dmass).array.copy()
-        for i in self._bc_dofs:  # Dirichlet rows: identity
-            lo, hi = A.indptr[i], A.indptr[i + 1]
-            cols = A.indices[lo:hi]
-            A.data[lo:hi] = np.where(cols == i, 1.0, 0.0)
-        cpi[self._bc_dofs] = 0.0
-        N = self.N
-        cols = [cpi]
-        corner = [0.0]
+        rvel = fem.assemble_vector(self._dvel).array.copy()
+        cmass = [0.0, 0.0]
+        cvel = [fem.assemble_scalar(f) for f in self._dvel_g]
         if arc is not None:
             if arc.free == "H":
-                cH = fem.assemble_vector(self._dFdH).array.copy()
-                cH[self._bc_dofs] = 0.0
-                cols.append(cH)
-                corner.append(0.0)
+                cols.append(fem.assemble_vector(self._dFdH).array.copy())
+                cmass.append(0.0)
+                cvel.append(fem.assemble_scalar(self._dvel_H))
             else:
-                cols.append(np.zeros(N))
-                corner.append(-1.0)
+                cols.append(np.zeros(self.N))
+                cmass.append(-1.0)
+                cvel.append(0.0)
         C = np.column_stack(cols)
         top = sp.hstack([A, sp.csr_matrix(_dense_block(C))])
-        rows = [top, sp.csr_matrix(_dense_block(np.concatenate([rmass, corner])[None, :]))]
+        border = np.vstack([np.concatenate([rmass, cmass]), np.concatenate([rvel, cvel])])
+        rows = [top, sp.csr_matrix(_dense_block(border))]
         if arc is not None:
             rows.append(sp.csr_matrix(_dense_block(self._weights(arc.tangent)[None, :])))
         J = sp.vstack(rows).tocsr()
@@ -261,11 +303,21 @@ class SteadySolver:
         return J
 
     # ---------------------------------------------------------------- Newton
+    def _state(self) -> tuple[np.ndarray, float, float, float, float]:
+        return (self.X.x.array.copy(), float(self.pif.x.array[0]), float(self.sigf.x.array[0]),
+                self.H, self.nu_bar)
+
+    def _restore(self, st: tuple[np.ndarray, float, float, float, float]) -> None:
+        self.X.x.array[:] = st[0]
+        self.pif.x.array[:] = st[1]
+        self.sigf.x.array[:] = st[2]
+        self.Hf.x.array[:] = st[3]
+        self.nu_bar = st[4]
+
     def solve(self, z0: np.ndarray, arc: Arclength | None = None) -> tuple[np.ndarray, SolveInfo]:
         """Newton (PETSc SNES, line search) from z0; returns (z, info) or raises ConvergenceError."""
         n = z0.size
-        X_old = self.X.x.array.copy()
-        pi_old, H_old, nu_old = float(self.pi.value), self.H, self.nu_bar
+        saved = self._state()
         Jsp = self.jacobian(z0, arc)
         Jm = aij_from_scipy(Jsp)
         Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
@@ -336,11 +388,7 @@ class SteadySolver:
             self.newton_its.append(its)
             res = self.residual_vector(z, arc)
             return z, SolveInfo(its, reason, float(np.linalg.norm(res)), last["step"])
-        # restore the state and report
-        self.X.x.array[:] = X_old
-        self.pi.value = pi_old
-        self.Hf.x.array[:] = H_old
-        self.nu_bar = nu_old
+        self._restore(saved)
         raise ConvergenceError(
             f"steady Newton (SNES) did not converge for model {self.model.name}: reason {reason}, "
             f"{its} iterations, last step {last['step']:.3e}, residual {last['fnorm']:.3e}")
@@ -398,4 +446,4 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     return out
 
 
-__all__ = ["Arclength", "SolveInfo", "SteadySolver", "solve_sparse"]
+__all__ = ["Arclength", "GLOBALS", "SolveInfo", "SteadySolver", "solve_sparse"]
