@@ -104,6 +104,9 @@ class EigenSettings:
     ``cond_tol``: above this estimated relative rounding error of the leading
     eigenvalue the result carries an "ill-conditioned" warning (and is not
     ``complete``).
+    ``polish``: refine each reported eigenvalue by the two-sided Rayleigh
+    quotient of its forms (:meth:`StabilitySolver.polish`), ``polish_steps``
+    inverse iterations for the right and left vectors.
     """
 
     target: float = 0.1
@@ -115,6 +118,8 @@ class EigenSettings:
     artefact_tol: float = 0.1
     mass_constraint: bool = True
     cond_tol: float = 1e-8
+    polish: bool = True
+    polish_steps: int = 2
 
 
 class StabilitySolver:
@@ -139,6 +144,11 @@ class StabilitySolver:
         a, b = stability_forms(self.model, self.U0, self.H, self.e, self.quadrature_degree)
         self._a = fem.form(a)
         self._b = fem.form(b)
+        # the same forms as functionals a(X, Y), b(X, Y) of two Functions, for the
+        # Rayleigh quotient of :meth:`polish` (evaluated pointwise, not through A)
+        self._X, self._Y = fem.Function(self.V), fem.Function(self.V)
+        self._a_xy = fem.form(ufl.action(ufl.action(a, self._X), self._Y))
+        self._b_xy = fem.form(ufl.action(ufl.action(b, self._X), self._Y))
         W = ufl.TestFunction(self.V)
         self._r = fem.form(W[0] * ufl.dx)
         # per-field collapsed spaces, their dofs in the mixed space, coordinates
@@ -332,19 +342,23 @@ class StabilitySolver:
         modes = [Mode(w, None, kind_of(w)) for w, _ in kept]
         unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
-        # labels and eigenfunctions only for the modes reported
         vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
+        # Conditioning of SLEPc's values: the pencil's fastest rates are
+        # ~ρ (cells·p)², with ρ the n = 1 shear-diffusion rate; an eigenvalue far
+        # below them carries a relative rounding error of about
+        # eps·ρ (cells·p)²/|ω| (measured: the n = 0 mode of A at ν = 1e-3, H = 1,
+        # e = 0.99999 is 3 % off, where this estimate is 0.2). Polishing removes
+        # most of it; the polished value is judged by how far it still moves.
+        warnings = []
+        cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
+        polished = []
+        if self.settings.polish:
+            cut, polished = self._polish_modes(cut, vecs, Ab, Bb, cond, warnings)
+        # labels and eigenfunctions only for the modes reported
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
-        # Conditioning: the pencil's fastest rates are ~ρ (cells·p)², with ρ the
-        # n = 1 shear-diffusion rate; an eigenvalue far below them carries a
-        # relative rounding error of about eps·ρ (cells·p)²/|ω| (measured: the
-        # n = 0 mode of A at ν = 1e-3, H = 1, e = 0.99999 is 3 % off, where this
-        # estimate is 0.2).
-        warnings = []
-        cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
-        if modes:
+        if modes and not self.settings.polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: estimated relative rounding error {est:.1e} of the "
@@ -354,6 +368,8 @@ class StabilitySolver:
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho,
+                              "polish_change": max((c for c, _ in polished), default=0.0),
+                              "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
 
     def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
@@ -407,6 +423,118 @@ class StabilitySolver:
         vi.destroy()
         cands.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return cands, nconv
+
+    def _polish_modes(self, cut: list[Mode], vecs: dict[int, np.ndarray], Ab: sp.csr_matrix,
+                      Bb: sp.csr_matrix, cond: float, warnings: list[str]
+                      ) -> tuple[list[Mode], list[tuple[float, float]]]:
+        """:meth:`polish` every reported mode (a conjugate partner takes the
+        conjugate); re-sort. A quotient that moves ω by more than 10× the
+        rounding estimate of SLEPc's value (+1e-9) has converged to another
+        eigenvalue: the SLEPc value is kept and a warning says so; one that
+        still moves by more than ``cond_tol`` between the last two steps is
+        reported with an "ill-conditioned" warning."""
+        out: list[Mode] = []
+        stats: list[tuple[float, float]] = []
+        done: dict[int, Mode] = {}
+        for m in cut:
+            w = m.value
+            partner = next((q for q in done.values() if w.imag != 0.0
+                            and abs(q.value.conjugate() - w) <= 1e-6 * abs(w)), None)
+            if partner is not None:
+                new = Mode(partner.value.conjugate(), None, m.kind)
+                vecs[id(new)] = vecs[id(m)]
+                out.append(new)
+                continue
+            est = cond / max(abs(w), 1e-300)
+            value, x, change, spread = self.polish(w, vecs[id(m)], Ab, Bb)
+            if change > 10.0 * est + 1e-9:
+                warnings.append(f"polish rejected: the Rayleigh quotient moved w = {w:.6e} by "
+                                f"{change:.1e} (relative), beyond SLEPc's rounding estimate {est:.1e}")
+                value, spread = w, est
+            elif spread > self.settings.cond_tol:
+                warnings.append(f"ill-conditioned: the polished w = {value:.6e} still moves by "
+                                f"{spread:.1e} (relative) in the last inverse iteration")
+            stats.append((change, spread))
+            new = Mode(value, None, kind_of(value))
+            vecs[id(new)] = vecs[id(m)]
+            done[id(new)] = new
+            out.append(new)
+        out.sort(key=lambda q: (-q.value.real, -q.value.imag))
+        return out, stats
+
+    def _form_value(self, form: Any, x: np.ndarray, y: np.ndarray) -> complex:
+        """form(X = x, Y = y) of a bilinear functional, complex vectors by linearity."""
+        out = 0j
+        for xp, cx in ((x.real, 1.0), (x.imag, 1j)):
+            if not xp.any():
+                continue
+            for yp, cy in ((y.real, 1.0), (y.imag, 1j)):
+                if not yp.any():
+                    continue
+                self._X.x.array[:] = xp
+                self._Y.x.array[:] = yp
+                out += cx * cy * fem.assemble_scalar(form)
+        return complex(out)
+
+    def polish(self, w: complex, x: np.ndarray, Ab: sp.csr_matrix, Bb: sp.csr_matrix
+               ) -> tuple[complex, np.ndarray, float, float]:
+        """Two-sided Rayleigh quotient of one eigenpair, its forms evaluated pointwise.
+
+        Why: SLEPc's eigenvalue is backward stable for the *assembled* pencil,
+        whose entries reach ~ρ(cells·p)² (ρ the n = 1 rate); an eigenvalue far
+        below that carries a relative rounding error ~eps·ρ(cells·p)²/|ω|
+        (measured 3e-8 for the n = 0 mode of A at ν = 0.01, H = 2, 20 cells of
+        degree 6), however exact the discretisation. The quotient
+        ω = a(x, y)/b(x, y) with the right and left eigenvectors is stationary
+        in both (its error is second order in theirs), and evaluating the two
+        functionals at quadrature points — derivatives of the smooth x, y,
+        times the coefficients — does not form the large cancelling sums A·x:
+        measured 5e-14 at that point.
+
+        The vectors: ``polish_steps`` inverse iterations with A − ωB (bordered,
+        scaled; SuperLU, its transpose for the left vector, real arithmetic for
+        real ω), from x and from B x. Returns (ω_RQ, x, change = |ω_RQ − ω|/|ω|,
+        spread = |ω_RQ − ω_RQ(one step fewer)|/|ω|, an a-posteriori measure of
+        how far the quotient still moves).
+        """
+        import scipy.sparse.linalg as spla
+
+        real = w.imag == 0.0
+        dtype = float if real else complex
+        n = Ab.shape[0]
+        m = x.size                          # field dofs (n − 1 with the border)
+        xs = np.zeros(n, dtype=dtype)
+        x0 = x / self._col_scale
+        if real:  # a real eigenvalue has a real eigenvector up to a phase
+            k = int(np.argmax(np.abs(x0)))
+            x0 = (x0 * np.conj(x0[k]) / abs(x0[k])).real
+        xs[:m] = x0
+        K = (Ab - (w.real if real else w) * Bb).astype(dtype).tocsc()
+        try:
+            lu = spla.splu(K)
+        except RuntimeError:  # exactly singular in floating point: ω is exact there
+            return w, x, 0.0, 0.0
+        R, _ = self._scales()
+        keep = np.ones(m)
+        keep[self._dirichlet] = 0.0
+        ys = Bb.T @ xs
+        values = []
+        for _ in range(max(1, self.settings.polish_steps)):
+            xs = lu.solve(Bb @ xs)
+            xs[m:] = 0.0                    # multiplier of a mode with ω ≠ 0
+            xs /= np.linalg.norm(xs)
+            ys = lu.solve(Bb.T @ ys, trans="T")
+            ys /= np.linalg.norm(ys)
+            xf = xs[:m] * self._col_scale * keep
+            yf = ys[:m] * R * keep
+            values.append(self._form_value(self._a_xy, xf, yf) / self._form_value(self._b_xy, xf, yf))
+        new = values[-1]
+        if real:
+            new = complex(new.real, 0.0)
+        scale = max(abs(w), 1e-300)
+        change = abs(new - w) / scale
+        spread = abs(values[-1] - values[-2]) / scale if len(values) > 1 else np.inf
+        return new, xs[:m] * self._col_scale, change, spread
 
     def spectrum(self, state: UniformState, nev: int = 6, **kw: Any) -> Spectrum:
         """Leading eigenvalues of the uniform state ``state`` (forms are reused)."""
