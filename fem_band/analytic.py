@@ -130,20 +130,29 @@ def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> S
     return Spectrum("analytic", sort_modes(modes), nev, info={"nmax": int(n_hi)}, accumulation=acc)
 
 
-def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int = 40) -> np.ndarray:
+def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int = 40, *,
+                      accumulation: bool = True, modes: bool = False, newton: int = 1) -> Any:
     """Least-stable point of the spectrum on a grid (``nu`` and ``H`` broadcast):
     the eigenvalue of largest real part over n = 1..nmax and the 4 branches, the
-    n = 0 temperature mode, and the accumulation point ω∞ (returned as ω∞ + 0j
-    where it is the supremum, i.e. at small gaps). Vectorised; (point, n) pairs
-    whose quartic is Hurwitz-stable with respect to the best so far are never
-    rooted (exact pruning, :func:`fem_band.quartic.least_stable_grid`)."""
+    n = 0 temperature mode, and (``accumulation``) the accumulation point ω∞
+    (returned as ω∞ + 0j where it is the supremum, i.e. at small gaps).
+    Vectorised; (point, n) pairs whose quartic is Hurwitz-stable with respect to
+    the best so far are never rooted (exact pruning,
+    :func:`fem_band.quartic.least_stable_grid`). ``newton``: Newton steps on each
+    root (1 is ~eps relative away from near-double roots; a reference takes 3).
+    ``modes``: also return the mode number (0: temperature mode, −1: ω∞)."""
     model = get_model(model)
     _check_e(e)
     nu, H = np.broadcast_arrays(np.asarray(nu, float), np.asarray(H, float))
-    best = quartic.least_stable_grid(model, nu, H, e, nmax)
-    for w in (thermal_mode_rate(model, nu, e), accumulation_rate(model, nu, e)):
-        best = np.where(w > best.real, w + 0j, best)
-    return best
+    best, n = quartic.least_stable_grid(model, nu, H, e, nmax, newton=newton, return_modes=True)
+    extra = [(thermal_mode_rate(model, nu, e), 0)]
+    if accumulation:
+        extra.append((accumulation_rate(model, nu, e), -1))
+    for w, label in extra:
+        top = w > best.real
+        best = np.where(top, w + 0j, best)
+        n = np.where(top, label, n)
+    return (best, n) if modes else best
 
 
 __all__ = ["base_coefficients", "dispersion_matrices", "least_stable_grid", "mode_eigenvalues",

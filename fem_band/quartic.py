@@ -194,12 +194,14 @@ def has_root_right_of(c: np.ndarray, b: Any) -> np.ndarray:
 
 
 def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int = 40,
-                      *, newton: int = 1, return_stats: bool = False) -> Any:
+                      *, newton: int = 1, return_stats: bool = False,
+                      return_modes: bool = False) -> Any:
     """Drop-in for ``analytic.least_stable_grid``: the eigenvalue of largest real part
     over n = 1..nmax and the 4 branches, on the grid ``nu`` × ``H`` (broadcast).
 
     Roots are computed for n = 1 and then only for the (point, n) whose quartic
     has a root right of the current best (exact Hurwitz test), in increasing n.
+    ``return_modes`` also returns the mode number n of each point's eigenvalue;
     ``return_stats`` also returns {"quartics": tested, "solved": rooted}.
     """
     model = get_model(model)
@@ -211,6 +213,7 @@ def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int =
     nu_u, inv = np.unique(nu_f, return_inverse=True)
     P = {k: v[inv] for k, v in k_polynomials(scaled_entries(model, nu_u, e)).items()}
     best = quartic_roots(quartic(P, np.pi / H_f), newton=newton)[:, 0]
+    mode = np.ones(nu_f.size, dtype=int)
     solved = nu_f.size
     # increasing n: the best so far only grows, so later n are pruned harder
     for n in range(2, int(nmax) + 1):
@@ -221,10 +224,13 @@ def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int =
             solved += idx.size
             better = w.real > best[idx].real
             best[idx[better]] = w[better]
-    out = best.reshape(shape)
+            mode[idx[better]] = n
+    out: tuple[Any, ...] = (best.reshape(shape),)
+    if return_modes:
+        out += (mode.reshape(shape),)
     if return_stats:
-        return out, {"quartics": int(nu_f.size * nmax), "solved": int(solved)}
-    return out
+        out += ({"quartics": int(nu_f.size * nmax), "solved": int(solved)},)
+    return out[0] if len(out) == 1 else out
 
 
 __all__ = ["has_root_right_of", "k_polynomials", "least_stable_grid", "mode_eigenvalues", "quartic",

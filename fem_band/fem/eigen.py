@@ -267,8 +267,12 @@ class StabilitySolver:
         border added. The sparsity is fixed by the forms: it is worked out on
         the first call and only the values are refreshed afterwards.
         """
-        A = fem.assemble_matrix(self._a).to_scipy().tocsr()
-        B = fem.assemble_matrix(self._b).to_scipy().tocsr()
+        if getattr(self, "_csr", None) is None:  # sparsity worked out once per solver
+            self._csr = (fem.create_matrix(self._a), fem.create_matrix(self._b))
+        for M, form in zip(self._csr, (self._a, self._b)):
+            M.set_value(0.0)
+            fem.assemble_matrix(M, form)
+        A, B = (M.to_scipy() for M in self._csr)
         r = fem.assemble_vector(self._r).array
         self.nassemble += 1
         pat = getattr(self, "_pattern", None)
@@ -302,7 +306,7 @@ class StabilitySolver:
             raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
         nev = int(nev)
         Ab, Bb = self.matrices()
-        A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
+        A, B = self._petsc_pencil(Ab, Bb)
         rho = self.rate_scale
         target = self.settings.target
         retargets = 0
@@ -327,9 +331,9 @@ class StabilitySolver:
                         f"the eigenvalue of largest real part ({top:.6e}) kept moving right of the "
                         f"shift after {retargets - 1} re-targets (model {self.model.name})")
                 target = top + max(abs(top), 2.0 * margin)
-        finally:
-            A.destroy()
-            B.destroy()
+        except BaseException:
+            self._release()  # a failed solve leaves nothing half set up for the next one
+            raise
         kept: list[tuple[complex, np.ndarray]] = []
         dropped = 0
         for (w, x), bad in zip(cands, flags):
@@ -353,7 +357,7 @@ class StabilitySolver:
         cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
         polished = []
         if self.settings.polish:
-            cut, polished = self._polish_modes(cut, vecs, Ab, Bb, cond, warnings)
+            cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], warnings)
         # labels and eigenfunctions only for the modes reported
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
@@ -372,17 +376,35 @@ class StabilitySolver:
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
 
-    def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
-        """Converged finite eigenpairs (ω, x without the multiplier), largest Re ω first."""
+    def _petsc_pencil(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> tuple[Any, Any]:
+        """The bordered pencil as PETSc matrices, created once per sparsity and
+        refilled in place afterwards (so SLEPc's factorisation keeps its
+        symbolic analysis between base states)."""
+        pm = getattr(self, "_pmats", None)
+        if pm is not None and pm[2] == (Ab.nnz, Bb.nnz, Ab.shape):
+            A, B = pm[0], pm[1]
+            for P, M in ((A, Ab), (B, Bb)):
+                P.zeroEntries()
+                P.setValuesCSR(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType),
+                               M.data.astype(PETSc.ScalarType))
+                P.assemble()
+            return A, B
+        self._release()
+        A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
+        self._pmats = (A, B, (Ab.nnz, Bb.nnz, Ab.shape))
+        return A, B
+
+    def _eps_object(self) -> Any:
+        """The solver's SLEPc EPS (Krylov–Schur, shift-and-invert, MUMPS LU), made
+        once with options prefix ``prefix`` and reused for every solve."""
+        eps = getattr(self, "_eps", None)
+        if eps is not None:
+            return eps
         s = self.settings
         eps = SLEPc.EPS().create(PETSc.COMM_SELF)
         eps.setOptionsPrefix(self.prefix)
-        eps.setOperators(A, B)
         eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
         eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
-        nreq = nev + s.extra
-        eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
-        eps.setTarget(target)
         eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
         eps.setTolerances(s.tol, s.max_it)
         st = eps.getST()
@@ -393,17 +415,47 @@ class StabilitySolver:
         pc.setType(PETSc.PC.Type.LU)
         pc.setFactorSolverType("mumps")
         eps.setFromOptions()
+        self._eps = eps
+        return eps
+
+    def _release(self) -> None:
+        """Destroy the PETSc/SLEPc objects kept between solves (made anew on demand)."""
+        for name in ("_eps",):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.destroy()
+            setattr(self, name, None)
+        pm = getattr(self, "_pmats", None)
+        if pm is not None:
+            pm[0].destroy()
+            pm[1].destroy()
+        self._pmats = None
+
+    def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
+        try:
+            self._release()
+        except Exception:
+            pass
+
+    def _eigs(self, A: Any, B: Any, nev: int, target: float) -> tuple[list[tuple[complex, np.ndarray]], int]:
+        """Converged finite eigenpairs (ω, x without the multiplier), largest Re ω first."""
+        s = self.settings
+        eps = self._eps_object()
+        eps.setOperators(A, B)  # values changed: SLEPc sets up (refactors) again
+        nreq = nev + s.extra
+        eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
+        eps.setTarget(target)
+        eps.setFromOptions()  # command-line options win over these settings, as always
         try:
             eps.solve()
         except (PETSc.Error, SystemError) as exc:  # petsc4py re-raises some as SystemError
-            eps.destroy()
+            self._release()
             raise ConvergenceError(f"SLEPc/PETSc failed at shift {target:.6e} (model "
                                    f"{self.model.name}): {exc}") from None
         self.last_eps_type = eps.getType()
         nconv = eps.getConverged()
         reason = eps.getConvergedReason()
         if nconv == 0:
-            eps.destroy()
             raise ConvergenceError(f"SLEPc found no eigenpair (reason {reason}) for model "
                                    f"{self.model.name}")
         vr, vi = A.createVecs()
@@ -418,21 +470,20 @@ class StabilitySolver:
             x = vr.getArray().copy() + 1j * vi.getArray().copy()
             x = x[:-1] if self.settings.mass_constraint else x
             cands.append((w, x * self._col_scale))
-        eps.destroy()
         vr.destroy()
         vi.destroy()
         cands.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return cands, nconv
 
     def _polish_modes(self, cut: list[Mode], vecs: dict[int, np.ndarray], Ab: sp.csr_matrix,
-                      Bb: sp.csr_matrix, cond: float, warnings: list[str]
+                      Bb: sp.csr_matrix, found: list[complex], warnings: list[str]
                       ) -> tuple[list[Mode], list[tuple[float, float]]]:
         """:meth:`polish` every reported mode (a conjugate partner takes the
-        conjugate); re-sort. A quotient that moves ω by more than 10× the
-        rounding estimate of SLEPc's value (+1e-9) has converged to another
-        eigenvalue: the SLEPc value is kept and a warning says so; one that
-        still moves by more than ``cond_tol`` between the last two steps is
-        reported with an "ill-conditioned" warning."""
+        conjugate); re-sort. A quotient that moves ω by more than half the
+        distance to the nearest other eigenvalue SLEPc found may have converged
+        to that one: the SLEPc value is kept and a "polish rejected" warning
+        says so; one that still moves by more than ``cond_tol`` between the
+        last two steps gets an "ill-conditioned" warning."""
         out: list[Mode] = []
         stats: list[tuple[float, float]] = []
         done: dict[int, Mode] = {}
@@ -445,12 +496,14 @@ class StabilitySolver:
                 vecs[id(new)] = vecs[id(m)]
                 out.append(new)
                 continue
-            est = cond / max(abs(w), 1e-300)
+            others = [abs(q - w) for q in found if q != w and q != w.conjugate()]
+            gap = min(others, default=np.inf)
             value, x, change, spread = self.polish(w, vecs[id(m)], Ab, Bb)
-            if change > 10.0 * est + 1e-9:
+            if change * abs(w) > 0.5 * gap or not np.isfinite(value):
                 warnings.append(f"polish rejected: the Rayleigh quotient moved w = {w:.6e} by "
-                                f"{change:.1e} (relative), beyond SLEPc's rounding estimate {est:.1e}")
-                value, spread = w, est
+                                f"{change * abs(w):.1e}, beyond half the distance {gap:.1e} to the "
+                                f"nearest other eigenvalue")
+                value = w
             elif spread > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: the polished w = {value:.6e} still moves by "
                                 f"{spread:.1e} (relative) in the last inverse iteration")

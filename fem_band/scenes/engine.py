@@ -115,7 +115,8 @@ def route_digest(method: str) -> str:
         pkg = Path(__file__).resolve().parent.parent
         files = {"fem": sorted((pkg / "fem").glob("*.py")), "chebyshev": [pkg / "chebyshev.py"],
                  "analytic": []}[method]
-        files += [pkg / "analytic.py", pkg / "models.py", pkg / "uniform.py", pkg / "spectrum.py"]
+        files += [pkg / "analytic.py", pkg / "quartic.py", pkg / "models.py", pkg / "uniform.py",
+                  pkg / "spectrum.py", pkg / "scenes" / "engine.py"]
         h = hashlib.sha256()
         for f in files:
             if f.exists():
@@ -142,41 +143,22 @@ def analytic_least_stable(model: Any, nu: Any, H: Any, e: float, nmax: int | Non
                           ) -> tuple[np.ndarray, np.ndarray]:
     """Least-stable eigenvalue and its mode number by the analytical route, on a grid.
 
-    Over n = 1..nmax (4 branches each) *and* n = 0: the spatially uniform
-    temperature mode ω0 = (μ_T − D_T)/ν0 = A_0[3,3] (ν̂ = 0, T̂ = const), an
-    eigenmode of the PDE that FEM and Chebyshev find and that dominates at small
-    H; ``nmax`` defaults to :func:`nmax_for` of each chunk's largest H. (The
-    k = 0 matrix's other eigenvalues are the mass mode and two amplitudes of
-    sin 0 = 0, not modes.) Frequency is returned ≥ 0 (the upper
-    member of a conjugate pair), as the solvers report it.
+    :func:`fem_band.analytic.least_stable_grid` (scaled quartic, 3 Newton steps
+    per root: ~eps relative also next to the neutral curve, where the growth
+    rate passes through 0 and the 4×4 ``eigvals`` loses ~1e-8 of it) over
+    n = 1..nmax *and* n = 0, the spatially uniform temperature mode; not the
+    accumulation point ω∞, which is no eigenvalue (the solvers report modes).
+    ``nmax`` defaults to :func:`nmax_for` of the largest H. Frequency is returned
+    ≥ 0 (the upper member of a conjugate pair), as the solvers report it.
     """
-    from ..analytic import dispersion_matrices
+    from ..analytic import least_stable_grid
     from ..models import get_model
 
     model = get_model(model)
     nu, H = np.broadcast_arrays(np.asarray(nu, float), np.asarray(H, float))
-    shape = nu.shape
-    nu, H = nu.ravel(), H.ravel()
-    out = np.empty(nu.size, complex)
-    nout = np.empty(nu.size, int)
-    order = np.argsort(H, kind="stable")  # chunks of similar H share one nmax
-    chunk = 512
-    for s in range(0, nu.size, chunk):
-        idx = order[s:s + chunk]
-        nm = int(nmax) if nmax is not None else nmax_for(float(H[idx].max()))
-        ks = np.pi * np.arange(1, nm + 1)
-        a, h = nu[idx, None], H[idx, None]
-        w = np.linalg.eigvals(dispersion_matrices(model, a, h, e, ks))  # (m, nm, 4)
-        w0 = dispersion_matrices(model, nu[idx], H[idx], e, 0.0)[..., 3, 3]
-        flat = w.reshape(w.shape[0], -1)
-        i = np.argmax(flat.real, axis=1)
-        best = flat[np.arange(flat.shape[0]), i]
-        n = i // 4 + 1
-        zero = w0.real > best.real
-        best = np.where(zero, w0 + 0j, best)
-        out[idx] = best.real + 1j * np.abs(best.imag)
-        nout[idx] = np.where(zero, 0, n)
-    return out.reshape(shape), nout.reshape(shape)
+    nm = int(nmax) if nmax is not None else nmax_for(float(np.max(H)) if H.size else 1.0)
+    best, n = least_stable_grid(model, nu, H, e, nm, accumulation=False, modes=True, newton=3)
+    return best.real + 1j * np.abs(best.imag), np.asarray(n, int)
 
 
 def deviation(omega: np.ndarray, ref: np.ndarray, *, neutral: bool = False) -> dict[str, Any]:
