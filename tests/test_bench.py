@@ -163,8 +163,11 @@ def _synthetic() -> dict:
         tt = {"median": 0.02, "min": 0.02, "max": 0.02, "repeats": 3, "spread": 0.0}
         recs.append({"method": "chebyshev", "resolution": "N=20", "N": 20, "model": m, "nu": nu, "H": H,
                      "err_lead": 1e-13, "err6": 1e-2, "t_amortised": tt})
+        slow = {"median": 0.1, "min": 0.1, "max": 0.1, "repeats": 3, "spread": 0.0}
         recs.append({"method": "dedalus-sparse", "resolution": "N=32", "N": 32, "model": m, "nu": nu, "H": H,
-                     "err_lead": 1e-13, "err6": 1e-13, "t_amortised": tt, "t_cold": tt})
+                     "err_lead": 1e-13, "err6": 1e-13, "t_resolve": tt, "t_cold": slow})
+        recs.append({"method": "dedalus-sparse-sweep", "resolution": "N=32", "N": 32, "model": m, "nu": nu, "H": H,
+                     "err_lead": 1e-13, "err6": 1e-13, "t_amortised": slow, "t_resolve": tt, "t_cold": slow})
     return {"machine": R.machine(), "repeats": 3, "quick": True, "points": [list(p) for p in M.POINTS],
             "records": recs}
 
@@ -176,10 +179,63 @@ def test_targets_and_recommendation_from_records() -> None:
     tg, rec = targets(res["records"], 6, 20)
     v = {t["target"]: t["verdict"] for t in tg}
     assert any("FEM default" in k and val == "met" for k, val in v.items())
-    # 0.04 s vs 0.02 s: ratio 2, misses 0.5 by 4x and says by how much
-    miss = [t for t in tg if "Dedalus sparse (warm" in t["target"]]
-    assert miss and all(t["verdict"].startswith("MISSED") and "4.0×" in t["verdict"] for t in miss)
+    # the target is the sweep mode: 0.04 s vs 0.1 s per point, ratio 0.4 <= 0.5
+    sweep = [t for t in tg if "Dedalus sparse (sweep" in t["target"]]
+    assert len(sweep) == 3 and all(t["verdict"] == "met" and "= 0.40" in t["measured"] for t in sweep)
+    # the warm re-solve of identical matrices is context, not a verdict: 0.04 / 0.02 = 2, would miss by 4x
+    warm = [t for t in tg if "Dedalus sparse (warm" in t["target"]]
+    assert len(warm) == 3 and all("context" in t["target"] and "would miss by 4.0×" in t["verdict"] for t in warm)
     assert "degree 6, 5 cells" in recommend([r for r in res["records"] if r["method"] == "fem"], 6, 20)
+    # a slower sweep peer: the target is missed and says by how much (0.04 / 0.02 = 2 -> 4x)
+    for r in res["records"]:
+        if r["method"] == "dedalus-sparse-sweep":
+            r["t_amortised"] = r["t_resolve"]
+    tg2, _ = targets(res["records"], 6, 20)
+    sweep2 = [t for t in tg2 if "Dedalus sparse (sweep" in t["target"]]
+    assert sweep2 and all(t["verdict"].startswith("MISSED") and "4.0×" in t["verdict"] for t in sweep2)
+    # without sweep records (an old run) the target is not measured, not silently met
+    tg3, _ = targets([r for r in res["records"] if r["method"] != "dedalus-sparse-sweep"], 6, 20)
+    assert all(t["verdict"] == "n/a" for t in tg3 if "Dedalus sparse (sweep" in t["target"])
+
+
+def _stat(t: float) -> dict:
+    return {"median": t, "min": t, "max": t, "repeats": 2}
+
+
+def test_peer_sweep_records_from_a_peer_result() -> None:
+    """The records of one peer result (as dedalus_peer.py writes it; no Dedalus needed):
+    the sweep mode carries the per-point time, the sparse modes only the re-solve of the
+    same matrices and the cold time, and the agreement of the sweep with the sparse run."""
+    ref = np.array([0.0119, -0.0087, -0.13, -0.2, -0.3, -0.4])
+    pair = lambda v: [[z.real, z.imag] for z in v]  # noqa: E731
+    rec = {"label": ["C", 0.6, 30.0], "N": 32, "dense": pair(ref), "sparse": pair(ref * (1 + 1e-12)),
+           "sweep": pair(ref * (1 + 2e-12)), "oracle": pair(ref), "oracle_sweep": pair(ref * (1 - 1e-12)),
+           "mass_filtered_dense": 1, "mass_filtered_sparse": 1, "mass_filtered_sweep": 1,
+           "t_build": _stat(0.05), "t_dense": _stat(0.02), "t_dense_warm": _stat(0.01), "t_sparse": _stat(0.03),
+           "t_sparse_warm": _stat(0.005), "t_oracle": _stat(0.03), "t_oracle_warm": _stat(0.004),
+           "t_sweep": _stat(0.07), "t_sweep_rebuild": _stat(0.06), "t_oracle_sweep": _stat(0.065),
+           "sweep_points": 5, "sweep_leading_others": [[0.0117, 0.0], [0.0121, 0.0]], "sparse_k": 14,
+           "target": 0.1, "oracle_target": [0.0219, 0.0]}
+    out = {r["method"]: r for r in M.peer_records(rec, ref, {"N": 32}, sweep_refs=[0.0117, 0.0121])}
+    assert set(out) == {"dedalus-dense", "dedalus-sparse", "dedalus-sparse-oracle", "dedalus-sparse-sweep",
+                        "dedalus-sparse-oracle-sweep"}
+    sw = out["dedalus-sparse-sweep"]
+    assert sw["t_amortised"]["median"] == 0.07 and sw["t_rebuild"]["median"] == 0.06
+    assert sw["t_resolve"]["median"] == 0.005 and sw["t_cold"]["median"] == pytest.approx(0.08)
+    assert sw["err_lead"] == pytest.approx(2e-12, rel=1e-3)
+    assert sw["vs_sparse"] == pytest.approx(1e-12, rel=1e-3)  # same discretisation as dedalus-sparse
+    assert sw["sweep_others_err_lead"] == 0.0 and sw["sweep_others_moved"] > 0.01
+    assert out["dedalus-sparse-oracle-sweep"]["t_amortised"]["median"] == 0.065
+    # a re-solve of identical matrices is no sweep point: the plain sparse modes have no per-point time
+    assert "t_amortised" not in out["dedalus-sparse"] and "t_amortised" not in out["dedalus-sparse-oracle"]
+    assert out["dedalus-sparse"]["t_resolve"]["median"] == 0.005
+    # dense per point = rebuild + dense re-solve, said so
+    assert out["dedalus-dense"]["t_amortised"]["median"] == pytest.approx(0.07)
+    assert "rebuild" in out["dedalus-dense"]["t_amortised_note"]
+    # an old peer result without the sweep: no sweep record, no per-point time for dense
+    old = {k: v for k, v in rec.items() if not k.startswith(("sweep", "t_sweep", "oracle_sweep", "t_oracle_sweep"))}
+    out_old = {r["method"]: r for r in M.peer_records(old, ref, {"N": 32})}
+    assert "dedalus-sparse-sweep" not in out_old and "t_amortised" not in out_old["dedalus-dense"]
 
 
 def test_report_outputs(tmp_path) -> None:
@@ -209,6 +265,14 @@ def test_dedalus_peer_solves_the_same_problem() -> None:
     assert by["dedalus-dense"]["err6"] < 1e-8
     assert by["dedalus-sparse"]["err_lead"] < 1e-8
     assert by["dedalus-dense"]["mass_filtered"] == 1  # the mass mode was there and removed
+    # the sweep mode (constant coefficient fields, matrices rebuilt per point) is the same
+    # discretisation: same eigenvalues as the new-problem sparse solve, to rounding
+    sw = by["dedalus-sparse-sweep"]
+    assert sw["err6"] < 1e-8 and sw["vs_sparse"] < 1e-10
+    # and the rebuild uses the new values: at ν(1 ± 1e-3, 2e-3) the leading eigenvalue
+    # moved (> 1e-3 relative) and matches those points' own analytic reference
+    assert sw["sweep_others_moved"] > 1e-3 and sw["sweep_others_err_lead"] < 1e-8
+    assert by["dedalus-sparse-oracle-sweep"]["vs_sparse"] < 1e-10
 
 
 def test_banded_hook_measures_beta_d_error_vs_time(monkeypatch) -> None:

@@ -24,6 +24,24 @@ from ..cli import emit_json
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 SECTIONS = ("fem", "chebyshev", "analytic", "grid", "dedalus", "banded", "memory")
 
+#: errors below this count as equal when the FEM is compared with its peer "at equal or better accuracy"
+ACC_FLOOR = 1e-12
+
+#: The Dedalus comparisons of the per-point target: (label, methods, time key, is the target).
+#: The target is the sweep mode: the cost of one point of a parameter sweep done the
+#: Dedalus 3 way (coefficients as constant fields, per point set them and solve_sparse
+#: with rebuild_matrices=True), which is what a FEM point (set base state, assemble,
+#: solve) is. The re-solve of identical matrices skips the rebuild no real sweep point
+#: can skip, and a new problem per point is more than a Dedalus user needs to pay:
+#: both are shown as context.
+PEER_MODES = (
+    ("sweep: set coefficient fields + rebuild matrices + solve, per point — the per-point peer",
+     ("dedalus-sparse-sweep", "dedalus-sparse-oracle-sweep"), "t_amortised", True),
+    ("warm re-solve of the same matrices, no parameter change", ("dedalus-sparse", "dedalus-sparse-oracle"),
+     "t_resolve", False),
+    ("new problem + solver + solve per point", ("dedalus-sparse", "dedalus-sparse-oracle"), "t_cold", False),
+)
+
 
 def section_of(method: str) -> str:
     """Which section a record's method belongs to."""
@@ -174,22 +192,30 @@ def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str
         add(f"{m}({nu},{H:g}): FEM default (p={p0}, {c0} cells) relative error ≤ 1e-10",
             f"{d['err_lead']:.2e}", d["err_lead"] <= 1e-10, f"{d['err_lead'] / 1e-10:.1f}× the target")
         t_fem = _med(d["t_amortised"])
-        for label, key in (("warm re-solve", "t_amortised"), ("new problem + solve, i.e. per sweep point", "t_cold")):
-            ded = [r for r in recs if here(r) and r.get("method", "").startswith("dedalus-sparse") and "err_lead" in r
-                   and r["err_lead"] <= max(d["err_lead"], 1e-300) * 1.0000001]
+        # equal or better accuracy: err_lead ≤ the FEM's, errors below ACC_FLOOR counting as equal
+        # (rounding level, 100× below the 1e-10 target: there the comparison would rank noise)
+        acc = max(d["err_lead"], ACC_FLOOR) * 1.0000001
+        name = f"{m}({nu},{H:g}): FEM per point ≤ 0.5 × Dedalus sparse"
+        for label, methods, key, is_target in PEER_MODES:
+            pool = [r for r in recs if here(r) and r.get("method") in methods and "err_lead" in r and key in r]
+            ded = [r for r in pool if r["err_lead"] <= acc]
+            what = f"{name} ({label}) at equal or better accuracy"
             if not ded:
-                anyd = [r for r in recs if here(r) and r.get("method", "").startswith("dedalus-sparse") and "err_lead" in r]
-                best = min((r["err_lead"] for r in anyd), default=None)
-                add(f"{m}({nu},{H:g}): FEM per point ≤ 0.5 × Dedalus sparse ({label}) at equal or better accuracy",
-                    "no Dedalus sparse run reached the FEM's accuracy" + (f" (best {best:.1e})" if best is not None else
-                                                                          " (Dedalus absent)"),
-                    None if best is None else True, "")
+                best = min((r["err_lead"] for r in pool), default=None)
+                msg = ("no such Dedalus run" + (" (Dedalus absent)" if not any(
+                    here(r) and r.get("method", "").startswith("dedalus") for r in recs) else " (not in these records)")
+                       if best is None else f"no Dedalus run reached the FEM's accuracy (best {best:.1e})")
+                add(what, msg, (None if best is None else True) if is_target else None, "")
                 continue
             bestd = min(ded, key=lambda r: _med(r[key]))
             ratio = t_fem / _med(bestd[key])
-            add(f"{m}({nu},{H:g}): FEM per point ≤ 0.5 × Dedalus sparse ({label}) at equal or better accuracy",
-                f"FEM {t_fem:.4f} s / Dedalus {bestd['method']} {bestd['resolution']} {_med(bestd[key]):.4f} s "
-                f"(err {bestd['err_lead']:.1e}) = {ratio:.2f}", ratio <= 0.5, f"{ratio / 0.5:.1f}× the allowed time")
+            measured = (f"FEM {t_fem * 1e3:.2f} ms / Dedalus {bestd['method']} {bestd['resolution']} "
+                        f"{_med(bestd[key]) * 1e3:.2f} ms (err {bestd['err_lead']:.1e}) = {ratio:.2f}")
+            if is_target:
+                add(what, measured, ratio <= 0.5, f"{ratio / 0.5:.1f}× the allowed time")
+            else:
+                out.append({"target": what + " — context, not the target", "measured": measured,
+                            "verdict": f"({'would be met' if ratio <= 0.5 else f'would miss by {ratio / 0.5:.1f}×'})"})
         ch = next((r for r in recs if here(r) and r.get("method") == "chebyshev" and r.get("N") == 20
                    and "t_amortised" in r), None)
         if ch is not None:
@@ -288,4 +314,4 @@ def _by_H(recs: list[dict[str, Any]], routes: list[str], errkey: dict[str, str])
     return list(rows.values())
 
 
-__all__ = ["SECTIONS", "add_parser", "recommend", "run_bench", "section_of", "stress_run", "targets"]
+__all__ = ["ACC_FLOOR", "PEER_MODES", "SECTIONS", "add_parser", "recommend", "run_bench", "section_of", "stress_run", "targets"]

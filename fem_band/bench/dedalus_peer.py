@@ -5,7 +5,7 @@ Open MPI there, MPICH in dolfinx's wheel: never one process); it imports
 nothing from fem_band. Input: one JSON object on stdin,
 
     {"cases": [{"label": ..., "coef": {...}, "N": [..], "nev": 6, "target": 0.1,
-                "sparse_extra": 8, "repeats": 3}, ...]}
+                "sparse_extra": 8, "repeats": 3, "sweep": [{...}, ...]}, ...]}
 
 with the coefficients of the linearised equations (SPEC §5, the same numbers
 fem_band's analytic route uses: ``analytic.base_coefficients``). Output: one
@@ -36,6 +36,11 @@ matrices already built: the amortised cost of a point in a sweep of this
 one point); ``sparse`` = solve_sparse(N = nev + extra, target) on a fresh solver.
 ``oracle`` = the same with the target placed just right of the known leading
 eigenvalue (an upper bound on what a well-chosen target gives the peer).
+``sweep`` (and ``oracle_sweep``) = the per-point cost of a parameter sweep
+done the Dedalus 3 way: coefficients as constant fields of one problem and
+solver, per point set the fields and ``solve_sparse(..., rebuild_matrices=True)``
+over the points ``case["sweep"]`` (nearby states) and the bench point; the
+warm re-solve above re-solves *identical* matrices and is no sweep point.
 """
 
 from __future__ import annotations
@@ -49,7 +54,32 @@ from typing import Any
 import numpy as np
 
 
-def _problem(coef: dict[str, float], N: int) -> tuple[Any, Any]:
+#: the linearised equations' coefficients, by their names in the equations
+#: (SPEC §5; ``zm`` = ζ0 + μ0, ``q_*`` = μ_* − D_*): the fields of the sweep mode
+PARAMS = ("n0", "mu0", "mu_nu", "mu_T", "p_nu", "p_T", "zm", "kappa0", "p0", "q_nu", "q_T")
+
+
+def _param_values(coef: dict[str, float]) -> dict[str, float]:
+    """The equations' coefficients (names of :data:`PARAMS`) from fem_band's base coefficients."""
+    c = {k: float(x) for k, x in coef.items()}
+    return {"n0": c["nu"], "mu0": c["mu"], "mu_nu": c["mu_nu"], "mu_T": c["mu_T"], "p_nu": c["p_nu"],
+            "p_T": c["p_T"], "zm": c["zeta"] + c["mu"], "kappa0": c["kappa"], "p0": c["p"],
+            "q_nu": c["mu_nu"] - c["D_nu"], "q_T": c["mu_T"] - c["D_T"]}
+
+
+def _problem(coef: dict[str, float], N: int, fields: bool = False) -> tuple[Any, Any, dict[str, Any]]:
+    """The EVP at resolution N: (problem, the density field, the parameter fields).
+
+    ``fields=False``: the coefficients enter as Python numbers (baked into the
+    matrices: a new point needs a new problem). ``fields=True``: each coefficient
+    is a constant ``dist.Field`` without bases (an NCC of the products it appears
+    in), so one problem and solver serve a sweep: set the fields' values and
+    solve with ``rebuild_matrices=True`` (the idiom of Dedalus 3 parameter
+    sweeps). Solvers for it must be built with ``ncc_cutoff=0``: Dedalus drops
+    an NCC whose coefficients are below ``ncc_cutoff`` (1e-6, absolute) in
+    magnitude, and at large H several of these coefficients are ~1e-6 or less
+    (Ad, ν = 0.1, H = 100: μ0 = 1.3e-6, μ_ν − D_ν ≈ 0).
+    """
     import dedalus.public as d3
 
     coords = d3.Coordinate("y")
@@ -68,12 +98,15 @@ def _problem(coef: dict[str, float], N: int) -> tuple[Any, Any]:
     uy = dy(u) + lift(tau_u1)
     vy = dy(v) + lift(tau_v1)
     Ty = dy(T) + lift(tau_T1)
-    c = {k: float(x) for k, x in coef.items()}
+    vals = _param_values(coef)
+    params: dict[str, Any] = {}
+    if fields:
+        for k in PARAMS:
+            params[k] = dist.Field(name=k)  # no bases: a constant
+        _set_params(params, vals)
     ns = {"omega": omega, "nu": nu, "u": u, "v": v, "T": T, "uy": uy, "vy": vy, "Ty": Ty,
           "dy": dy, "lift": lift, "tau_u2": tau_u2, "tau_v2": tau_v2, "tau_T2": tau_T2,
-          "n0": c["nu"], "mu0": c["mu"], "mu_nu": c["mu_nu"], "mu_T": c["mu_T"], "p_nu": c["p_nu"],
-          "p_T": c["p_T"], "zm": c["zeta"] + c["mu"], "kappa0": c["kappa"], "p0": c["p"],
-          "q_nu": c["mu_nu"] - c["D_nu"], "q_T": c["mu_T"] - c["D_T"]}
+          **(params if fields else vals)}
     problem = d3.EVP([nu, u, v, T] + taus, eigenvalue=omega, namespace=ns)
     problem.add_equation("omega*nu + n0*vy = 0")
     problem.add_equation("n0*(omega*u + v) - dy(mu0*uy + mu_nu*nu + mu_T*T) + lift(tau_u2) = 0")
@@ -86,7 +119,13 @@ def _problem(coef: dict[str, float], N: int) -> tuple[Any, Any]:
     problem.add_equation("v(y=0.5) = 0")
     problem.add_equation("Ty(y=-0.5) = 0")
     problem.add_equation("Ty(y=0.5) = 0")
-    return problem, nu
+    return problem, nu, params
+
+
+def _set_params(params: dict[str, Any], vals: dict[str, float]) -> None:
+    """Set the constant coefficient fields of the sweep mode to ``vals``."""
+    for k, f in params.items():
+        f["g"] = vals[k]
 
 
 def _leading(solver: Any, nu: Any, nev: int) -> tuple[list[complex], int]:
@@ -124,7 +163,7 @@ def _sparse_times(coef: Any, N: int, k: int, target: Any, R: int) -> tuple[list[
     (cold, warm, solver, nu)."""
     cold, warm = [], []
     for _ in range(R):
-        problem, nu = _problem(coef, N)
+        problem, nu, _ = _problem(coef, N)
         solver = problem.build_solver()
         t0 = time.perf_counter()
         solver.solve_sparse(solver.subproblems[0], N=k, target=target)
@@ -134,6 +173,44 @@ def _sparse_times(coef: Any, N: int, k: int, target: Any, R: int) -> tuple[list[
         solver.solve_sparse(solver.subproblems[0], N=k, target=target)
         warm.append(time.perf_counter() - t0)
     return cold, warm, solver, nu
+
+
+def _sweep_times(case: dict[str, Any], N: int, k: int, target: Any, R: int
+                 ) -> tuple[list[float], list[float], list[complex], int, list[list[complex]]]:
+    """The sweep idiom: one problem with constant coefficient fields, one solver
+    (``ncc_cutoff=0``, see :func:`_problem`); per point the fields are set and
+    ``solve_sparse(..., rebuild_matrices=True)`` is called (timed together, per
+    point). The points: ``case["sweep"]`` (coefficients of nearby states, e.g. ν
+    perturbed) then the bench point itself, ``R`` times over, so every solve
+    follows a parameter change and the bench point's eigenvalues are those of
+    matrices rebuilt from other values. Also times ``build_matrices`` alone (the
+    rebuild's share). Returns (per-point times, rebuild times, leading eigenvalues
+    at the bench point, mass modes filtered, leading eigenvalue at each sweep point)."""
+    others = [_param_values(c) for c in case.get("sweep", [])]
+    here = _param_values(case["coef"])
+    problem, nu, params = _problem(case["coef"], N, fields=True)
+    solver = problem.build_solver(ncc_cutoff=0)
+    sp = solver.subproblems[0]
+    solver.solve_sparse(sp, N=k, target=target, rebuild_matrices=True)  # first build: not timed
+    per, rebuild = [], []
+    lead, filt, at_others = [], 0, []
+    for rep in range(R):
+        for j, vals in enumerate(others + [here]):
+            t0 = time.perf_counter()
+            _set_params(params, vals)
+            solver.solve_sparse(sp, N=k, target=target, rebuild_matrices=True)
+            per.append(time.perf_counter() - t0)
+            if rep == R - 1:
+                got, f = _leading(solver, nu, 1 if j < len(others) else int(case.get("nev", 6)))
+                if j < len(others):
+                    at_others.append(got)
+                else:
+                    lead, filt = got, f
+    for _ in range(R):
+        t0 = time.perf_counter()
+        solver.build_matrices([sp], ["M", "L"])
+        rebuild.append(time.perf_counter() - t0)
+    return per, rebuild, lead, filt, at_others
 
 
 def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
@@ -148,7 +225,7 @@ def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
             tb, td, tdw = [], [], []
             for _ in range(R):
                 t0 = time.perf_counter()
-                problem, nu = _problem(case["coef"], int(N))
+                problem, nu, _ = _problem(case["coef"], int(N))
                 solver = problem.build_solver()
                 t1 = time.perf_counter()
                 solver.solve_dense(solver.subproblems[0])
@@ -171,6 +248,13 @@ def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 oracle, _ = _leading(solver, nu, nev)
                 rec.update(oracle=[[z.real, z.imag] for z in oracle], t_oracle=_stats(to),
                            t_oracle_warm=_stats(tow), oracle_target=[ot.real, ot.imag])
+            tsw_s, tsw_b, sw, filt_sw, sw_others = _sweep_times(case, int(N), k, target, R)
+            rec.update(sweep=[[z.real, z.imag] for z in sw], mass_filtered_sweep=filt_sw, t_sweep=_stats(tsw_s),
+                       t_sweep_rebuild=_stats(tsw_b), sweep_points=len(case.get("sweep", [])) + 1,
+                       sweep_leading_others=[[z.real, z.imag] for g in sw_others for z in g[:1]])
+            if case.get("oracle_target") is not None:
+                to_s, _, osw, _, _ = _sweep_times(case, int(N), k, ot, R)
+                rec.update(oracle_sweep=[[z.real, z.imag] for z in osw], t_oracle_sweep=_stats(to_s))
             rec.update(sparse=[[z.real, z.imag] for z in sparse], mass_filtered_sparse=filt_s,
                        t_build=_stats(tb), t_dense=_stats(td), t_dense_warm=_stats(tdw),
                        t_sparse=_stats(ts), t_sparse_warm=_stats(tsw), sparse_k=k, target=target)

@@ -39,6 +39,8 @@ from .. import quartic as dispersion
 POINTS: list[tuple[str, float, float]] = [("A", 0.5, 50.0), ("C", 0.6, 30.0), ("Ad", 0.1, 100.0)]
 E = 0.9
 NEV = 6
+#: relative ν offsets of the other points of the Dedalus sweep (each point of it sets new values)
+SWEEP_DNU = (-2e-3, -1e-3, 1e-3, 2e-3)
 
 
 def timed(fn: Callable[[], Any], repeats: int) -> tuple[Any, dict[str, float]]:
@@ -81,19 +83,13 @@ def _point(m: str, nu: float, H: float) -> dict[str, Any]:
 # ------------------------------------------------------------------ FEM
 def _fem_core(solver: Any, state: UniformState, target: float) -> np.ndarray:
     """The FEM work a sweep point cannot avoid: set the base state, assemble and border
-    (A, B), one shift-invert Krylov–Schur solve at the shift the full solve settled on;
-    no re-targeting, artefact check or labels (private API of StabilitySolver: the
-    timing shows what trimming those would give)."""
+    (A, B), refill the solver's PETSc pencil, one shift-invert Krylov–Schur solve at the
+    shift the full solve settled on; no re-targeting, artefact check, polish or labels
+    (private API of StabilitySolver: the timing shows what trimming those would give)."""
     solver.set_uniform(state)
     Ab, Bb = solver.matrices()
-    from ..compat import aij_from_scipy
-
-    A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
-    try:
-        cands, _ = solver._eigs(A, B, NEV, float(target))
-    finally:
-        A.destroy()
-        B.destroy()
+    A, B = solver._petsc_pencil(Ab, Bb)
+    cands, _ = solver._eigs(A, B, NEV, float(target))
     return np.array([w for w, _ in cands[:NEV]])
 
 
@@ -254,15 +250,18 @@ def dedalus_records(Ns: list[int], repeats: int, points: list[tuple[str, float, 
     if py is None:
         return [{"method": "dedalus", "skipped": "Dedalus venv absent: run scripts/bench-setup-dedalus "
                  "(or set FEM_BAND_DEDALUS_VENV)"}]
-    cases, refs = [], {}
+    cases, refs, sweep_refs = [], {}, {}
     for m, nu, H in points:
         state = UniformState(m, nu, H, E)
         refs[(m, nu, H)] = reference(state)[0]
         c = analytic.base_coefficients(state.model, nu, H, E)
         lead = refs[(m, nu, H)][0]
+        sweep = [{k: float(v) for k, v in analytic.base_coefficients(state.model, nu * (1 + d), H, E).items()}
+                 for d in SWEEP_DNU]
         cases.append({"label": [m, nu, H], "coef": {k: float(v) for k, v in c.items()}, "N": list(Ns),
                       "nev": NEV, "target": 0.1, "oracle_target": [lead.real + 0.01, lead.imag],
-                      "sparse_extra": 8, "repeats": repeats})
+                      "sparse_extra": 8, "repeats": repeats, "sweep": sweep})
+        sweep_refs[(m, nu, H)] = [reference(UniformState(m, nu * (1 + d), H, E))[0][0] for d in SWEEP_DNU]
     script = Path(__file__).with_name("dedalus_peer.py")
     env = dict(os.environ)
     for k in ("PYTHONPATH", "PYTHONHOME"):
@@ -282,20 +281,68 @@ def dedalus_records(Ns: list[int], repeats: int, points: list[tuple[str, float, 
         if "error" in rec:
             out.append({"method": "dedalus-dense", **base, "error": rec["error"]})
             continue
-        dense = np.array([complex(a, b) for a, b in rec["dense"]])
-        sparse = np.array([complex(a, b) for a, b in rec["sparse"]])
-        out.append({"method": "dedalus-dense", **base, **errors(dense, ref), "t_cold": _add(rec["t_build"], rec["t_dense"]),
-                    "t_amortised": rec["t_dense_warm"], "mass_filtered": rec["mass_filtered_dense"]})
-        out.append({"method": "dedalus-sparse", **base, **errors(sparse, ref),
-                    "t_cold": _add(rec["t_build"], rec["t_sparse"]), "t_amortised": rec["t_sparse_warm"],
-                    "t_sparse_fresh": rec["t_sparse"], "mass_filtered": rec["mass_filtered_sparse"],
-                    "sparse_k": rec["sparse_k"], "target": rec["target"]})
-        if "oracle" in rec:
-            o = np.array([complex(a, b) for a, b in rec["oracle"]])
-            out.append({"method": "dedalus-sparse-oracle", **base, **errors(o, ref),
-                        "t_cold": _add(rec["t_build"], rec["t_oracle"]), "t_amortised": rec["t_oracle_warm"],
-                        "target": rec["oracle_target"]})
+        out += peer_records(rec, ref, base, sweep_refs.get((m, nu, float(H))))
     return out
+
+
+def peer_records(rec: dict[str, Any], ref: np.ndarray, base: dict[str, Any],
+                 sweep_refs: list[complex] | None = None) -> list[dict[str, Any]]:
+    """Bench records of one peer result (one point, one N). Time keys:
+
+    * ``t_amortised`` = per point of a parameter sweep: only the ``*-sweep`` modes
+      (coefficients as constant fields, values set and matrices rebuilt per point);
+      for dense, rebuild + dense solve (sum of the two medians, ``t_amortised_note``);
+    * ``t_resolve`` = re-solve of the *identical* matrices (no parameter change:
+      what no sweep point costs, kept for comparison with earlier runs);
+    * ``t_cold`` = new problem + solver + solve.
+    """
+    dense = np.array([complex(a, b) for a, b in rec["dense"]])
+    sparse = np.array([complex(a, b) for a, b in rec["sparse"]])
+    out = []
+    d = {"method": "dedalus-dense", **base, **errors(dense, ref), "t_cold": _add(rec["t_build"], rec["t_dense"]),
+         "t_resolve": rec["t_dense_warm"], "mass_filtered": rec["mass_filtered_dense"]}
+    if "t_sweep_rebuild" in rec:
+        d.update(t_amortised=_add(rec["t_sweep_rebuild"], rec["t_dense_warm"]),
+                 t_amortised_note="matrix rebuild + dense re-solve (sum of medians)")
+    out.append(d)
+    out.append({"method": "dedalus-sparse", **base, **errors(sparse, ref),
+                "t_cold": _add(rec["t_build"], rec["t_sparse"]), "t_resolve": rec["t_sparse_warm"],
+                "t_sparse_fresh": rec["t_sparse"], "mass_filtered": rec["mass_filtered_sparse"],
+                "sparse_k": rec["sparse_k"], "target": rec["target"]})
+    if "oracle" in rec:
+        o = np.array([complex(a, b) for a, b in rec["oracle"]])
+        out.append({"method": "dedalus-sparse-oracle", **base, **errors(o, ref),
+                    "t_cold": _add(rec["t_build"], rec["t_oracle"]), "t_resolve": rec["t_oracle_warm"],
+                    "target": rec["oracle_target"]})
+    if "sweep" in rec:
+        sw = np.array([complex(a, b) for a, b in rec["sweep"]])
+        r = {"method": "dedalus-sparse-sweep", **base, **errors(sw, ref), "t_amortised": rec["t_sweep"],
+             "t_rebuild": rec["t_sweep_rebuild"], "t_cold": _add(rec["t_build"], rec["t_sparse"]),
+             "t_resolve": rec["t_sparse_warm"], "sweep_points": rec["sweep_points"],
+             "mass_filtered": rec["mass_filtered_sweep"], "target": rec["target"],
+             # the same discretisation as dedalus-sparse: the sweep must reproduce its eigenvalues
+             "vs_sparse": _agreement(sw, sparse)}
+        others = [complex(a, b) for a, b in rec.get("sweep_leading_others", [])]
+        if sweep_refs is not None and len(others) == len(sweep_refs):
+            # leading eigenvalue at the other sweep points against their own reference:
+            # shows the rebuilt matrices carry the new values
+            r["sweep_others_err_lead"] = max((abs(w - z) / abs(z) for w, z in zip(others, sweep_refs)), default=0.0)
+            r["sweep_others_moved"] = max((abs(w - ref[0]) / abs(ref[0]) for w in others), default=0.0)
+        out.append(r)
+    if "oracle_sweep" in rec:
+        osw = np.array([complex(a, b) for a, b in rec["oracle_sweep"]])
+        o = np.array([complex(a, b) for a, b in rec["oracle"]]) if "oracle" in rec else osw
+        out.append({"method": "dedalus-sparse-oracle-sweep", **base, **errors(osw, ref),
+                    "t_amortised": rec["t_oracle_sweep"], "t_cold": _add(rec["t_build"], rec["t_oracle"]),
+                    "t_resolve": rec["t_oracle_warm"], "target": rec["oracle_target"], "vs_sparse": _agreement(osw, o)})
+    return out
+
+
+def _agreement(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest relative distance from each of ``b`` to the nearest of ``a`` (inf if either is empty)."""
+    if a.size == 0 or b.size == 0:
+        return float("inf")
+    return max(float(np.min(np.abs(a - z)) / max(abs(z), 1e-300)) for z in b)
 
 
 def _add(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
@@ -383,4 +430,4 @@ def banded_records(repeats: int) -> list[dict[str, Any]]:
 
 __all__ = ["E", "NEV", "POINTS", "analytic_records", "banded_records", "chebyshev_records",
            "dedalus_records", "errors", "fem_fresh_cache_record", "fem_records", "grid_records",
-           "memory_record", "reference", "timed"]
+           "memory_record", "peer_records", "reference", "timed"]

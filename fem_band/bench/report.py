@@ -22,6 +22,16 @@ from ..jsonsafe import json_safe
 #: floor of the error axis (an exact match plots here)
 ERR_FLOOR = 1e-16
 
+#: what the Dedalus columns mean (bench.md and README)
+PEER_NOTE = ("Dedalus: 'per point in a sweep' = dedalus-sparse-sweep, the Dedalus 3 sweep idiom (the "
+             "coefficients are constant fields of one problem and solver; per point: set them, "
+             "solve_sparse(rebuild_matrices=True); timed over the bench point and 4 points at ν(1 ± 1e-3, 2e-3)) "
+             "— the per-point peer of the target, because a FEM point too sets a new base state, assembles and "
+             "solves; 're-solve, same matrices' re-solves identical matrices (no parameter changed: no sweep "
+             "point is that cheap), 'cold' builds a new problem per point (more than a sweep needs): both shown "
+             "as context. dedalus-dense 'per point' = rebuild + dense re-solve (sum of medians). '-oracle' = "
+             "target placed just right of the known leading eigenvalue; otherwise target 0.1.")
+
 
 def machine() -> dict[str, Any]:
     """Machine, versions and thread settings of this run."""
@@ -164,7 +174,7 @@ def markdown(result: dict[str, Any]) -> str:
                  f"OPENBLAS_NUM_THREADS={m.get('OPENBLAS_NUM_THREADS')}; git {m.get('git')}. "
                  f"Times: median of {result['repeats']} repeats (spread = (max−min)/median in the JSON). "
                  "FEM 'new solver' = new StabilitySolver incl. form compilation with the JIT cache warm; "
-                 "'fem-fresh-jit' = empty FFCx cache.")
+                 "'fem-fresh-jit' = empty FFCx cache. " + PEER_NOTE)
     if result.get("reused"):
         u = result["reused"]
         lines.append("")
@@ -174,19 +184,20 @@ def markdown(result: dict[str, Any]) -> str:
     for pt in result["points"]:
         pt = tuple(pt)
         lines += [f"## {pt[0]}, ν = {pt[1]}, H = {pt[2]:g} (e = 0.9, 6 leading eigenvalues)", "",
-                  "| method | resolution | err (leading) | err (6 leading) | new solver / cold [s] | per point in a sweep [s] | core [s] |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| method | resolution | err (leading) | err (6 leading) | new solver / cold [s] | per point in a sweep [s] | "
+                  "re-solve, same matrices [s] | core [s] |",
+                  "|---|---|---|---|---|---|---|---|"]
         for r in recs:
             if (r.get("model"), r.get("nu"), r.get("H")) != pt or r.get("method") in ("grid", "memory"):
                 continue
             if "error" in r:
-                lines.append(f"| {r['method']} | {r.get('resolution', '')} | error: {r['error'][:60]} | | | | |")
+                lines.append(f"| {r['method']} | {r.get('resolution', '')} | error: {r['error'][:60]} | | | | | |")
                 continue
             if "err_lead" not in r:
                 continue
             lines.append(f"| {r['method']} | {r.get('resolution', '')} | {_fmt(r['err_lead'])} | {_fmt(r.get('err6'))} | "
                          f"{_fmt(_med(r.get('t_cold')), '.4f')} | {_fmt(_med(r.get('t_amortised')), '.4f')} | "
-                         f"{_fmt(_med(r.get('t_core')), '.4f')} |")
+                         f"{_fmt(_med(r.get('t_resolve')), '.4f')} | {_fmt(_med(r.get('t_core')), '.4f')} |")
         lines.append("")
     for r in recs:
         if r.get("skipped"):
