@@ -173,3 +173,34 @@ def test_small_gap_thermal_mode_and_accumulation_point_on_every_route() -> None:
         assert s.complete and s.modes[0].n == 0
         assert rel(s.modes[0].value, w_T) <= 1e-9
         assert all(m.value.real > w_inf for m in s.modes)
+
+
+# Points where SLEPc's value on the assembled pencil carries a rounding error far
+# above 1e-8 (its entries reach ~rho (cells p)^2 while |w| is small): measured before
+# polishing 2.9e-8, 4.3e-8, 5.5e-8 and 3 % relative; after it 2e-13, 1e-11, 4e-13, 1.3e-9.
+ILL_CONDITIONED = [("A", 0.01, 2.0, 0.9, 1e-10), ("Bk", 0.89, 100.0, 0.9, 1e-10),
+                   ("Ad", 0.35451612903225804, 242.0, 0.9, 1e-10), ("A", 1e-3, 1.0, 0.99999, 1e-8)]
+
+
+@pytest.mark.parametrize("model, nu, H, e, tol", ILL_CONDITIONED)
+def test_polished_leading_eigenvalue_is_accurate_where_the_pencil_is_ill_conditioned(
+        model: str, nu: float, H: float, e: float, tol: float) -> None:
+    """The two-sided Rayleigh quotient of the forms restores the leading eigenvalue
+    to the analytical one (route 1), and reports how far it still moved."""
+    state = UniformState(model, nu, H, e)
+    ref = analytic.spectrum(state, 1).modes[0].value
+    spec = StabilitySolver(model, degree=6, cells=20).spectrum(state, 2)
+    w = spec.modes[0].value
+    assert abs(w - ref) <= tol * abs(ref)
+    assert spec.info["polish_spread"] <= 1e-8
+    assert not any(m.startswith("polish rejected") for m in spec.warnings)
+
+
+def test_polish_can_be_switched_off_and_then_the_rounding_is_flagged() -> None:
+    """Without polishing the same point carries SLEPc's rounding, and the a-priori
+    estimate eps rho (cells p)^2/|w| attaches an ill-conditioned warning."""
+    state = UniformState("A", 1e-3, 1.0, 0.99999)
+    spec = StabilitySolver("A", degree=6, cells=20,
+                           settings=EigenSettings(polish=False)).spectrum(state, 1)
+    assert any(m.startswith("ill-conditioned") for m in spec.warnings)
+    assert not spec.complete

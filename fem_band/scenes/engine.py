@@ -262,8 +262,10 @@ def scene_solver(model: Any, degree: int, cells: int) -> Any:
 
 
 def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float, label: bool,
-                        i: int | None = None) -> tuple[float, float, int]:
-    """(Re ω, Im ω, n or −1) of the least-stable mode at one point.
+                        i: int | None = None) -> tuple[float, float, int, int]:
+    """(Re ω, Im ω, n or −1, flagged) of the least-stable mode at one point;
+    flagged = 1 when the solver attached a warning (ill-conditioned, polish
+    rejected); a solver failure gives (NaN, NaN, −2, 1), never a number.
 
     nev = 2: the least-stable mode may be a conjugate pair, and the solver's
     acceptance test is on the whole requested list."""
@@ -282,8 +284,8 @@ def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float,
             spec = chebyshev.spectrum(state, 2, N=ctx.resolution()["N"], vectors=False)
         m = spec.least_stable
     except (ConvergenceError, LookupError):
-        return (math.nan, math.nan, -2)
-    return (m.value.real, abs(m.value.imag), -1 if m.n is None else int(m.n))
+        return (math.nan, math.nan, -2, 1)
+    return (m.value.real, abs(m.value.imag), -1 if m.n is None else int(m.n), int(bool(spec.warnings)))
 
 
 @dataclass(frozen=True)
@@ -334,10 +336,10 @@ class StabilityGrid(Request):
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
         shape = (len(self.nu), len(self.H))
-        r = np.asarray(results, dtype=float).reshape(shape + (3,))
+        r = np.asarray(results, dtype=float).reshape(shape + (4,))
         w, n = self._reference()
         return {"nu": np.asarray(self.nu), "H": np.asarray(self.H), "growth": r[..., 0],
-                "frequency": r[..., 1], "mode": r[..., 2].astype(int),
+                "frequency": r[..., 1], "mode": r[..., 2].astype(int), "flagged": r[..., 3].astype(bool),
                 "ref_growth": w.real, "ref_frequency": w.imag, "ref_mode": n}
 
 
@@ -510,8 +512,8 @@ class NeutralCheck(Request):
         r = np.asarray(results, dtype=float)
         w, n = self._ref()
         return {"nu": np.asarray(self.nu), "H": self._H(), "growth": r[:, 0], "frequency": r[:, 1],
-                "mode": r[:, 2].astype(int), "ref_growth": w.real, "ref_frequency": w.imag,
-                "ref_mode": n}
+                "mode": r[:, 2].astype(int), "flagged": r[:, 3].astype(bool), "ref_growth": w.real,
+                "ref_frequency": w.imag, "ref_mode": n}
 
 
 @dataclass(frozen=True)

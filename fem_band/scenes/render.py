@@ -73,6 +73,9 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
             neutral = lab.startswith("check:")
             acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"],
                             neutral=neutral)
+            if "flagged" in d:  # solver warnings and failures (NaN) over the grid
+                acc["flagged_points"] = int(np.count_nonzero(d["flagged"]))
+                acc["failed_points"] = int(np.count_nonzero(~np.isfinite(d["growth"])))
             if ctx.method == "analytic":
                 acc["note"] = "method is the analytical route itself: no independent cross-check"
             accuracy[lab] = acc
