@@ -55,18 +55,79 @@ def test_jacobian_is_the_derivative_of_the_residual(pb, branch):
 
 
 def test_every_state_satisfies_the_steady_equations(branch):
-    """p and μ u_y constant, mass, walls: on every state of the branch.
+    """p = f1(ν)T and μ u_y constant across the gap, mass, walls: on every state of the branch.
 
-    The discrete equations hold to solver tolerance (residual); pointwise
-    constancy at Gauss points is a discretisation error, bounded here and
-    shrinking with the mesh (test_pointwise_constancy_converges)."""
+    p and μ u_y are eliminated by the first integrals (T = P/f1(ν), u_y = S/μ), so their
+    constancy at nodes and Gauss points is an identity of the reconstruction, checked
+    to 1e-12 relative. What can fail: the reconstructed velocity u = −1/2 + ∫S/μ (by a
+    Gauss rule richer than the forms') meets the second wall, u(1/2) = 1/2, to 1e-12
+    (the forms' quadrature of the velocity constraint is converged)."""
     assert len(branch.states) > 10
     for st in branch.states:
         assert st.residual_norm < 1e-12
         assert abs(st.mass_error) < 1e-13
-        assert st.wall_u_error < 1e-14
-        assert st.p_variation < 1e-6 and st.stress_variation < 1e-6
+        assert st.p_variation <= 1e-12 and st.stress_variation <= 1e-12
+        assert st.wall_u_error <= 1e-12
         assert st.T_min > 0 and st.nu_max < 0.9069
+
+
+def test_energy_rows_are_the_energy_balance(pb, branch):
+    """The energy rows (forms.residual with the velocity gradient replaced by S/μ) equal the
+    weak energy balance ∫ κ T' r' − (S²/μ − D) r written directly from forms.transport."""
+    import ufl
+
+    from fem_band.compat import dolfinx
+    from fem_band.fem.forms import transport
+    from fem_band.models import UFL
+
+    S = pb.steady
+    st = branch.states[-1]
+    S.set_parameters(H=st.H, nu_bar=NU)
+    r_mine = S.residual_vector(st.z)[:S.N]
+    s, r = S.X, ufl.TestFunction(S.W)
+    nu = S.nu_of(s)
+    P, Sh = ufl.exp(S.pif), ufl.exp(S.sigf)
+    T = P / S.model.f1(nu, S.e, UFL)
+    c = transport(S.model, nu, T, S.Hf, S.e)
+    flux = c["kappa"] * T.dx(0) * r.dx(0) * S.dx
+    source = (Sh**2 / c["mu"] - c["D"]) * r * S.dx
+    F = flux - source
+
+    def vec(form):
+        return dolfinx.fem.assemble_vector(dolfinx.fem.form(form)).array.copy()
+
+    r_direct, scale = vec(F), np.abs(vec(source)).max()
+    assert np.abs(r_direct).max() < 1e-10 * scale  # steady to solver tolerance (Newton step 1e-10)
+    assert np.abs(r_mine - r_direct).max() <= 1e-14 * scale
+    # and at a perturbed (non-steady) iterate, where the rows are far from zero
+    z = st.z + 0.01 * np.random.default_rng(2).standard_normal(st.z.size)
+    r_mine = S.residual_vector(z)[:S.N]
+    r_direct = vec(F)
+    assert np.abs(r_mine - r_direct).max() <= 1e-13 * np.abs(r_direct).max()
+
+
+def test_pointwise_energy_balance_converges():
+    """The integrated energy balance E(y) = q(y) − ∫_{−1/2}^{y} (D − S²/μ), with the heat
+    flux q = κT' and the source both from the independent route's numpy formulas
+    (fem_band.banded.bvp.ReducedODE), is zero for an exact steady state with adiabatic
+    walls; on FEM states (A, ν̄ = 0.5, H = 50) max|E|/D0 falls under refinement at an
+    observed rate > 4.5 per cell count (a flux, ν' ∈ P_{p−1}: p − 1 = 5 expected), and is
+    < 1e-9 on the default mesh."""
+    from fem_band.banded.bvp import ReducedODE
+
+    ode = ReducedODE(MODEL, NU, 50.0, E)
+    errs = []
+    for mesh in ("wall8", "wall12", "wall16", DEFAULT_MESH):
+        q = problem(MODEL, E, mesh)
+        st = q.branch_from_bifurcation(NU, 50.0, record=False).states[-1]
+        xi = np.linspace(0.0, 1.0, 9)
+        g = q.evaluator.at(st.z, xi, st.H)
+        src = q.evaluator.primitive(st.z, xi, lambda f: ode.source(f["nu"], st.P, st.tau), st.H)
+        errs.append(np.abs(ode.flux(g["nu"], g["nu_y"], st.P) - src).max())
+    n = np.array([8, 12, 16])
+    rate = -np.polyfit(np.log(n), np.log(errs[:3]), 1)[0]
+    assert np.all(np.diff(errs) < 0) and rate > 4.5
+    assert errs[-1] < 1e-9
 
 
 def test_zero_heat_flux_at_the_walls(pb, branch):
@@ -185,3 +246,69 @@ def test_cli_band_json(tmp_path, capsys):
     data = np.loadtxt(out["profile_csv"], delimiter=",")
     assert data.shape[1] == 5 and np.isclose(data[0, 3], -0.5) and np.isclose(data[-1, 3], 0.5)
     assert (tmp_path / "prof.xdmf").is_file()
+
+
+# ---------------------------------------------------------------- independent route (solve_bvp)
+BVP_BETA_RTOL = 1e-8   #: β_d, FEM (default mesh) vs the reduced BVP, relative
+BVP_NU_ATOL = 1e-7     #: ν_min, ν_max, absolute (B's interior layer at ν ≈ ν_f: 3e-8 on wall24)
+
+
+def _guess(pb, st):
+    prof = pb.evaluator.profile(st.z, H=st.H)
+    return {"y": prof["y"], "nu": prof["nu"], "nu_y": prof["nu_y"], "u": prof["u"], "P": st.P,
+            "S": st.tau}
+
+
+def _agree(st, b):
+    assert abs(b.beta_d - st.beta_d) <= BVP_BETA_RTOL * st.beta_d
+    assert abs(b.nu_max - st.nu_max) <= BVP_NU_ATOL and abs(b.nu_min - st.nu_min) <= BVP_NU_ATOL
+
+
+@pytest.mark.parametrize("model,H", [("A", 50.0), ("B", 14.0), ("C", 24.0), ("D", 12.9)])
+def test_banded_states_agree_with_the_reduced_bvp(model, H):
+    """β_d, ν_min, ν_max of the FEM state (default mesh, degree 6) against solve_bvp of the
+    reduced ODE (fem_band.banded.bvp, numpy constitutive laws). ν̄ = 0.5, e = 0.9, mode 1;
+    B, C, D at a gap below H_1, on the branch after its fold (B subcritical; C, D fold back
+    towards ν_μ). D at H = 12.9 is also reached only when the corrector, not the predictor,
+    crosses the target."""
+    from fem_band.banded.bvp import solve_banded
+
+    pb = problem(model, E)
+    st = pb.branch_from_bifurcation(NU, H, record=False, subcritical=True).states[-1]
+    assert st.H == H and abs(st.amplitude) > 0.1  # a banded state, not the uniform one
+    _agree(st, solve_banded(model, NU, H, E, _guess(pb, st)))
+
+
+@pytest.mark.parametrize("model", ["C", "D"])
+def test_end_of_the_branch_at_the_viscosity_divergence(model):
+    """C, D: the branch ends where ν_max reaches ν_μ = 0.71. It stops with that reason,
+    discarding the state that overshot ν_μ(1 − 1e-7); the last kept state (within 3e-5 of
+    ν_μ) still agrees with the reduced BVP to the tolerances above, and there is exactly
+    one fold (no spurious fold from a state beyond the margin)."""
+    from fem_band.banded.bvp import solve_banded
+
+    pb = problem(model, E)
+    br = pb.branch_from_bifurcation(NU, 125.0, record=True, require_target=False)
+    assert br.stopped.startswith("nu_max reached the model's limit density")
+    assert len(br.folds) == 1
+    st = br.states[-1]
+    assert 0.71 * (1 - 1e-4) < st.nu_max < 0.71
+    # solve_bvp's residual floors near ν_μ (rounding of ν_μ − ν): tolerance 1e-8, else 1e-6
+    _agree(st, solve_banded(model, NU, st.H, E, _guess(pb, st), tols=(1e-8, 1e-6)))
+
+
+def test_reduced_bvp_from_a_sketch_finds_the_fem_state(pb):
+    """The BVP started from a cosine sketch of the band (not from the FEM state) and the
+    uniform P, S converges to the FEM state of H = 50 (below H_2 ≈ 74.4: mode 1 is the
+    only banded state there)."""
+    from fem_band.banded.bvp import solve_banded
+
+    st = pb.branch_from_bifurcation(NU, 50.0, record=False).states[-1]
+    y = np.linspace(-0.5, 0.5, 201)
+    a = st.amplitude
+    k = np.pi * (y + 0.5)
+    u0 = UniformState(MODEL, NU, st.H, E)
+    f1, f2 = (float(f(NU, E)) for f in (u0.model.f1, u0.model.f2))
+    guess = {"y": y, "nu": NU + a * np.cos(k), "nu_y": -a * np.pi * np.sin(k), "u": y,
+             "P": f1 * u0.T0, "S": f2 * np.sqrt(u0.T0) / st.H}
+    _agree(st, solve_banded(MODEL, NU, st.H, E, guess))

@@ -11,7 +11,8 @@
   predictor along the tangent, SNES corrector with the arclength condition,
   step size adapted to the Newton iteration count, folds detected as sign
   changes of dλ/ds, and an exact stop at a requested λ (natural-parameter
-  corrector at λ = target from the interpolated predictor).
+  corrector at λ = target from the interpolated predictor, or from the state
+  interpolated between the last two when the corrector crossed the target).
 * **Stability** of every state with the FEM eigen-solver about the banded base
   state (StabilitySolver.set_base; ν, u, T built from s, P, S by
   :meth:`Evaluator.on_space`), leading eigenvalue and verdict.
@@ -255,12 +256,14 @@ class BandedProblem:
     def continuation(self, z0: np.ndarray, t0: np.ndarray, free: str, *, lam_target: float | None,
                      lam_fixed: float, n: int, ds: float, ds_max: float, ds_min: float = 1e-6,
                      max_steps: int = 200, lam_scale: float = 1.0, stop: Callable[[BandedState], str] | None = None,
-                     record: bool = True, raise_on_stall: bool = True) -> Branch:
+                     record: bool = True, raise_on_stall: bool = True,
+                     reject: Callable[[np.ndarray], str] | None = None) -> Branch:
         """Pseudo-arclength continuation from (z0, t0) in ``free`` ∈ {"H", "nu"}.
 
         z0 = (field dofs, π, λ) is a solution; t0 the initial direction (unit W-norm).
         Stops at λ = lam_target exactly (if given), after max_steps, or when
-        ``stop(state)`` returns a non-empty reason. ``lam_fixed`` is the other
+        ``stop(state)`` returns a non-empty reason, or before a corrected solution z is
+        accepted when ``reject(z)`` does (z is then discarded). ``lam_fixed`` is the other
         parameter (ν̄ when free = "H", H when free = "nu").
         """
         S = self.steady
@@ -292,6 +295,15 @@ class BandedProblem:
                     znew = np.concatenate([zn, [lam_target]])
                 else:
                     znew, info = S.solve(zp, Arclength(free, t, zp))
+                    if lam_target is not None and (znew[-1] - lam_target) * (lam0 - lam_target) < 0:
+                        # the corrector (not the predictor) crossed the target: solve at the
+                        # target from the state interpolated between the two
+                        frac = (lam_target - lam0) / (znew[-1] - lam0)
+                        guess = z + frac * (znew - z)
+                        H, nu = Hnu(lam_target)
+                        S.set_parameters(H=H, nu_bar=nu)
+                        zn, info = S.solve(guess[:-1])
+                        znew, hit = np.concatenate([zn, [lam_target]]), True
             except ConvergenceError:
                 ds *= 0.5
                 if abs(ds) < ds_min:
@@ -301,6 +313,11 @@ class BandedProblem:
                     raise ConvergenceError(
                         f"continuation in {free} stalled at {free} = {z[-1]:.6g} (step below {ds_min:g})")
                 continue
+            if reject is not None:
+                why = reject(znew)
+                if why:
+                    stopped = why
+                    break
             steps += 1
             tnew = S.tangent(znew, Arclength(free, t, znew))
             if tnew[-1] * t[-1] < 0 and not hit:
@@ -329,15 +346,19 @@ class BandedProblem:
     def branch_from_bifurcation(self, nu_bar: float, H_target: float, *, n: int = 1, sign: int = 1,
                                 ds: float = 0.05, ds_max: float = 1.0, record: bool = True,
                                 max_steps: int = 400, bif: Bifurcation | None = None,
-                                require_target: bool = True, nu_margin: float = 1e-7) -> Branch:
+                                require_target: bool = True, nu_margin: float = 1e-7,
+                                subcritical: bool = False) -> Branch:
         """The banded branch of mode n from its bifurcation point to H = H_target.
 
-        The run stops at H_target, or earlier when the dense band reaches the model's
-        limit density (e.g. ν_μ of models C, D: the branch ends there) or the branch
+        ``subcritical``: allow H_target < H_n (a branch that turns back at a fold,
+        e.g. model B; the run stops where it first reaches H_target). The run
+        stops at H_target, or earlier when the dense band reaches the model's
+        limit density (a state with ν_max > ν_lim(1 − ``nu_margin``) at a node is
+        discarded; e.g. ν_μ of models C, D: the branch ends there) or the branch
         returns to the uniform state; with ``require_target`` an early stop raises
         ConvergenceError, otherwise the partial branch is returned (``stopped`` says why)."""
         bif = bif or self.bifurcation(nu_bar, n)
-        if H_target <= bif.H:
+        if H_target <= bif.H and not (subcritical and H_target < bif.H):
             raise InputError(f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
                              f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})")
         S = self.steady
@@ -346,9 +367,15 @@ class BandedProblem:
         t0 = float(np.sign(sign) or 1.0) * bif.direction
         lim = S.nu_lim
 
+        def reject(z: np.ndarray) -> str:
+            if S.nu_of(z[:S.N]).max() > lim * (1.0 - nu_margin):
+                return (f"nu_max reached the model's limit density: the next state had "
+                        f"nu_max > nu_lim (1 - {nu_margin:g}), nu_lim = {lim:.6g} (discarded: the "
+                        f"branch ends at nu_lim, and closer to it rounding of nu_lim - nu "
+                        f"spoils the constitutive laws)")
+            return ""
+
         def stop(st: BandedState) -> str:
-            if st.nu_max > lim * (1.0 - nu_margin):
-                return "nu_max reached the model's limit density"
             if st.H < 0.25 * bif.H:
                 return "H fell below H_n/4"
             if len(branch_amps) > 3 and st.H < bif.H and abs(st.amplitude) < 1e-3:
@@ -359,7 +386,7 @@ class BandedProblem:
         branch_amps: list[float] = []
         br = self.continuation(z0, t0, "H", lam_target=H_target, lam_fixed=nu_bar, n=n, ds=ds,
                                ds_max=ds_max, lam_scale=0.1 * bif.H, stop=stop, record=record,
-                               max_steps=max_steps, raise_on_stall=require_target)
+                               max_steps=max_steps, raise_on_stall=require_target, reject=reject)
         br.bifurcation = bif
         if require_target and br.stopped != "target":
             raise ConvergenceError(f"the banded branch of mode {n} did not reach H = {H_target:g} "
@@ -452,7 +479,10 @@ class Evaluator:
         """∫_{−1/2}^{y} g dy' at the points xi of every cell, for g = each field in ``keys``."""
         xi = np.asarray(xi, dtype=float)
         pts = (xi[:, None] * self._tg[None, :]).ravel()
-        g = self._pointwise(z, np.concatenate([pts, self._tg]), H)
+        return self._integrate(self._pointwise(z, np.concatenate([pts, self._tg]), H), xi, keys)
+
+    def _integrate(self, g: dict[str, np.ndarray], xi: np.ndarray, keys: tuple[str, ...]
+                   ) -> dict[str, np.ndarray]:
         h = self.h[self.order][:, None]
         k, ng = xi.size, self._tg.size
         out = {}
@@ -463,6 +493,17 @@ class Evaluator:
             start = np.concatenate([[0.0], np.cumsum(full)[:-1]])
             out[key] = start[:, None] + part
         return out
+
+    def primitive(self, z: np.ndarray, xi: np.ndarray, integrand: Callable[[dict[str, np.ndarray]], np.ndarray],
+                  H: float | None = None) -> np.ndarray:
+        """∫_{−1/2}^{y} integrand(fields) dy' at the points xi of every cell (flat, ascending),
+        ``integrand`` mapping the dict of :meth:`at`'s pointwise fields to values."""
+        H = self.S.H if H is None else float(H)
+        xi = np.asarray(xi, dtype=float)
+        pts = np.concatenate([(xi[:, None] * self._tg[None, :]).ravel(), self._tg])
+        g = self._pointwise(z, pts, H)
+        g["user"] = integrand(g)
+        return self._integrate(g, xi, ("user",))["user"].ravel()
 
     def at(self, z: np.ndarray, xi: np.ndarray, H: float | None = None) -> dict[str, np.ndarray]:
         """Fields at reference points xi ∈ [0, 1] of every cell, cells in ascending y (flat)."""
