@@ -99,7 +99,8 @@ def run_branch(args: argparse.Namespace) -> int:
     states = [{"H": s.H, "beta_d": s.beta_d, "beta_d_uniform": s.beta_d_uniform,
                "amplitude": s.amplitude, "nu_min": s.nu_min, "nu_max": s.nu_max, "T_min": s.T_min,
                "stable": s.stable, "leading_eigenvalue": _eig(s.leading_eigenvalue),
-               "newton_iterations": s.newton_iterations} for s in br.states]
+               "newton_iterations": s.newton_iterations,
+               "energy_balance_error": s.energy_balance_error} for s in br.states]
     out = {"model": model.name, "nu": args.nu, "e": args.e, "mode": args.mode, "sign": args.sign,
            "Hmax": args.Hmax, "H_bifurcation": bif.H, "H_bifurcation_closed_form": bif.H_closed_form,
            "beta_d_uniform": float(tab["beta_d_uniform"][0]), "folds": br.folds,
