@@ -111,7 +111,7 @@ class SteadySolver:
 
     The forms compile once; H, ν̄ and the iterate change without recompiling.
     The iterate is the global vector z = (dofs of s, π, σ) or, in continuation,
-    (dofs of s, π, σ, λ); :meth:`solve` and :meth:`correct` work on copies of it.
+    (dofs of s, π, σ, λ); :meth:`solve` works on a copy of it.
     """
 
     NGLOBAL = 2
