@@ -7,7 +7,9 @@ markdown table. Nothing here plots or prints.
 
 Error of a spectrum against the reference (the 6 leading eigenvalues):
 
-* ``err_lead`` = |ω₁ − ω₁*| / |ω₁*| (the leading eigenvalue);
+* ``err_lead`` = |ω₁ − ω₁*| / |ω₁*| (the leading eigenvalue; ω₁ or its conjugate,
+  whichever is nearer: the two members of a leading pair tie in real part, and the
+  one listed first is decided by rounding);
 * ``err6``     = max over the 6 reference ω_k* of min_j |ω_j − ω_k*| / |ω_k*|
   (a missed eigenvalue therefore counts, with the distance to the nearest one
   returned).
@@ -71,7 +73,8 @@ def errors(values: np.ndarray, ref: np.ndarray) -> dict[str, float]:
     values = np.asarray(values, dtype=complex)
     if values.size == 0:
         return {"err_lead": float("inf"), "err6": float("inf"), "returned": 0}
-    lead = float(abs(values[0] - ref[0]) / abs(ref[0]))
+    # a leading conjugate pair is a tie in real part: either member listed first is the leading one
+    lead = float(min(abs(values[0] - ref[0]), abs(np.conj(values[0]) - ref[0])) / abs(ref[0]))
     e6 = max(float(np.min(np.abs(values - r)) / abs(r)) for r in ref)
     return {"err_lead": lead, "err6": e6, "returned": int(values.size)}
 
