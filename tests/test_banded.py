@@ -243,6 +243,7 @@ def test_cli_band_json(tmp_path, capsys):
               "stable", "leading_eigenvalue", "profile"):
         assert k in out
     assert out["stable"] is True and out["beta_d"] < out["beta_d_uniform"]
+    assert out["resolved"] is True and out["beta_d_change"] <= 1e-9 and out["cells"] == 24
     data = np.loadtxt(out["profile_csv"], delimiter=",")
     assert data.shape[1] == 5 and np.isclose(data[0, 3], -0.5) and np.isclose(data[-1, 3], 0.5)
     assert (tmp_path / "prof.xdmf").is_file()
@@ -312,3 +313,103 @@ def test_reduced_bvp_from_a_sketch_finds_the_fem_state(pb):
     guess = {"y": y, "nu": NU + a * np.cos(k), "nu_y": -a * np.pi * np.sin(k), "u": y,
              "P": f1 * u0.T0, "S": f2 * np.sqrt(u0.T0) / st.H}
     _agree(st, solve_banded(MODEL, NU, st.H, E, guess))
+
+
+# ---------------------------------------------------------------- resolution verdict and adaptivity
+def test_refinement_helpers_are_exact():
+    """refine_nodes adds exactly the flagged midpoints; a state moved to the bisected mesh
+    (transfer) is the same polynomial: s agrees at random points to rounding, and on the
+    uniform state the transferred vector is again an exact discrete solution."""
+    from fem_band.banded.adapt import bisect_all, evaluate_s, mark, refine_nodes, transfer
+
+    y = mesh_nodes("wall8")
+    flags = np.zeros(8, dtype=bool)
+    flags[[2, 5]] = True
+    r = refine_nodes(y, flags)
+    assert r.size == 11 and np.all(np.diff(r) > 0)
+    assert np.allclose(np.setdiff1d(r, y), 0.5 * (y[[2, 5]] + y[[3, 6]]), atol=1e-16)
+    assert bisect_all(y).size == 17
+    assert mark(np.array([1.0, 0.1, 0.3, 0.2])).tolist() == [True, False, True, False]
+
+    coarse, fine = problem(MODEL, E, "wall8"), problem(MODEL, E, "wall16")
+    st = coarse.branch_from_bifurcation(NU, 50.0, record=False).states[-1]
+    zf = transfer(st.disc.evaluator, st.z, fine.base.steady)
+    pts = np.random.default_rng(3).uniform(-0.5, 0.5, 200)
+    a = evaluate_s(st.disc.evaluator, st.z, pts)
+    b = evaluate_s(fine.base.evaluator, zf, pts)
+    assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+    S = fine.base.steady
+    S.set_parameters(H=50.0, nu_bar=NU)
+    u = transfer(coarse.base.evaluator, coarse.base.steady.uniform(NU, 50.0), S)
+    assert np.abs(S.residual_vector(u)).max() < 1e-13
+
+
+def test_model_A_states_are_resolved_and_adaptivity_changes_nothing(branch):
+    """Model A (ν̄ = 0.5, e = 0.9) on the default mesh: every state of the branch to H = 75
+    passes the verdict (β_d change under uniform refinement ≤ 1e-9; measured ≤ 1e-13) on
+    the 24 cells, and with adapt=True the same states come out on the same mesh, with the
+    same β_d bit for bit."""
+    for st in branch.states:
+        assert st.resolved is True and st.cells == 24 and st.resolution.beta_d_change <= 1e-12
+    pa = problem(MODEL, E, adapt=True)
+    ba = pa.branch_from_bifurcation(NU, 75.0, record=True, bif=branch.bifurcation)
+    assert [s.H for s in ba.states] == [s.H for s in branch.states]
+    assert [s.beta_d for s in ba.states] == [s.beta_d for s in branch.states]
+    assert all(s.cells == 24 and s.resolution.refinements == 0 for s in ba.states)
+
+
+B_H = 12.5  #: model B, ν̄ = 0.5: on the lower part of the subcritical branch (fold at 15.44)
+
+
+@pytest.fixture(scope="module")
+def b_states():
+    """Model B at H = 12.5 after the fold: default mesh without and with adaptivity, and the
+    reduced BVP (solve_bvp, tol 1e-10) started from the adaptive profile."""
+    from fem_band.banded.bvp import solve_banded
+
+    plain = problem("B", E).branch_from_bifurcation(NU, B_H, record=False, subcritical=True).states[-1]
+    pa = problem("B", E, adapt=True)
+    adapted = pa.branch_from_bifurcation(NU, B_H, record=False, subcritical=True).states[-1]
+    ref = solve_banded("B", NU, B_H, E, _guess_on(adapted))
+    return plain, adapted, ref
+
+
+def _guess_on(st):
+    prof = st.disc.evaluator.profile(st.z, H=st.H)
+    return {"y": prof["y"], "nu": prof["nu"], "nu_y": prof["nu_y"], "u": prof["u"], "P": st.P,
+            "S": st.tau}
+
+
+def test_unresolved_state_is_marked_and_its_indicator_is_its_error(b_states):
+    """Model B below the fold on wall24 without adaptivity: the interior layer at ν_f is not
+    resolved, β_d is ~1e-6 off the BVP, and the state says so (resolved False, a reason);
+    its indicator (β_d change under one uniform refinement) is its actual error vs the BVP
+    to within a factor 1.5 (measured: 0.9–1.2 on B's whole branch, wall24 to wall192)."""
+    plain, _, ref = b_states
+    err = abs(plain.beta_d - ref.beta_d) / ref.beta_d
+    assert plain.H == B_H and plain.cells == 24 and err > 1e-7
+    assert plain.resolved is False and "under uniform refinement" in plain.resolution.reason
+    assert plain.summary()["resolved"] is False
+    assert err / 1.5 <= plain.resolution.beta_d_change <= 1.5 * err
+
+
+def test_adaptive_refinement_resolves_the_layer(b_states):
+    """The same state with adapt=True: refined where ν changes under refinement, it passes
+    the verdict (≤ 1e-9) and agrees with the BVP to 1e-9 relative in β_d (the task's bar is
+    1e-8), with fewer cells than the 192-cell graded mesh that resolves it as well."""
+    _, st, ref = b_states
+    assert st.resolved is True and st.resolution.beta_d_change <= 1e-9
+    assert abs(st.beta_d - ref.beta_d) <= 1e-9 * ref.beta_d
+    assert abs(st.nu_max - ref.nu_max) <= BVP_NU_ATOL and abs(st.nu_min - ref.nu_min) <= BVP_NU_ATOL
+    assert 24 < st.cells < 96
+    y = st.disc.nodes
+    assert np.all(np.isin(mesh_nodes(DEFAULT_MESH), y))  # a refinement of the default mesh
+
+
+def test_cell_cap_leaves_the_state_unresolved_with_the_reason():
+    """A cap on cells the layer needs more than: the state is returned unresolved, and says why."""
+    from fem_band.banded.continuation import BandedProblem
+
+    pb = BandedProblem("B", e=E, adapt=True, max_cells=26, stability=False)
+    st = pb.branch_from_bifurcation(NU, B_H, record=False, subcritical=True).states[-1]
+    assert st.resolved is False and st.cells <= 26 and "max_cells = 26" in st.resolution.reason

@@ -32,7 +32,9 @@ from ..fem.eigen import DEFAULT_DEGREE, StabilitySolver
 from ..models import Model, coefficients_and_derivatives, get_model
 from ..spectrum import Spectrum
 from ..uniform import UniformState, beta_d, neutral_gap
-from .meshes import DEFAULT_MESH, load_mesh
+from .adapt import (DEFAULT_MAX_CELLS, DEFAULT_THETA, DEFAULT_TOL, Resolution, bisect_all,
+                    cell_indicator, mark, refine_nodes, transfer)
+from .meshes import DEFAULT_MESH, mesh_from_nodes, mesh_nodes
 from .steady import Arclength, SteadySolver
 
 
@@ -63,6 +65,23 @@ class BandedState:
     leading_eigenvalue: complex | None = None
     stable: bool | None = None
     spectrum: Spectrum | None = field(default=None, repr=False)
+    resolution: Resolution | None = None   #: the resolution verdict (None: not checked)
+    disc: Any = field(default=None, repr=False)  #: the Discretisation (mesh) z lives on
+
+    @property
+    def cells(self) -> int:
+        return int(self.disc.cells) if self.disc is not None else 0
+
+    @property
+    def resolved(self) -> bool | None:
+        """True/False by the verdict of :mod:`.adapt`; None when it was not checked."""
+        return None if self.resolution is None else self.resolution.resolved
+
+    def resolution_summary(self) -> dict[str, Any]:
+        if self.resolution is None:
+            return {"resolved": None, "beta_d_change": None, "cells": self.cells,
+                    "resolution_note": "not checked"}
+        return self.resolution.summary()
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready key numbers."""
@@ -76,7 +95,7 @@ class BandedState:
                 "energy_balance_error": self.energy_balance_error,
                 "newton_iterations": self.newton_iterations,
                 "leading_eigenvalue": None if ev is None else {"real": ev.real, "imag": ev.imag},
-                "stable": self.stable}
+                "stable": self.stable, **self.resolution_summary()}
 
 
 @dataclass
@@ -103,34 +122,161 @@ class Branch:
     bifurcation: Bifurcation | None = None
     stopped: str = ""
 
+    @property
+    def unresolved(self) -> int:
+        """How many states failed the resolution verdict."""
+        return sum(1 for s in self.states if s.resolved is False)
 
-class BandedProblem:
-    """Banded steady states of one model, e, mesh and degree (forms compile once)."""
 
-    def __init__(self, model: Model | str, *, e: float = 0.9, mesh: str | Any = None,
-                 degree: int = DEFAULT_DEGREE, stability: bool = True):
-        self.model = get_model(model)
-        self.e = float(e)
-        UniformState(self.model, 0.5 * self.model.nu_limit, 1.0, self.e)  # validates e
-        self.mesh_name, self.mesh = (mesh, None) if not isinstance(mesh, (str, type(None))) else \
-            (mesh or DEFAULT_MESH, None)
-        if isinstance(self.mesh_name, str):
-            self.mesh = load_mesh(self.mesh_name)
-        else:
-            self.mesh, self.mesh_name = self.mesh_name, "custom"
-        self.degree = int(degree)
-        self.steady = SteadySolver(self.model, self.mesh, e=self.e, degree=self.degree)
-        self.want_stability = stability
-        self._eig: StabilitySolver | None = None
-        self._gauss = _gauss_evaluator(self.steady)
+class Discretisation:
+    """One mesh of the gap (ascending ``nodes``) with its steady solver, evaluators and,
+    made when first needed, its eigen-solver."""
+
+    def __init__(self, model: Model, nodes: np.ndarray, e: float, degree: int, mesh: Any = None):
+        self.nodes = np.asarray(nodes, dtype=float)
+        self.model, self.degree = model, int(degree)
+        self.mesh = mesh if mesh is not None else mesh_from_nodes(self.nodes)
+        self.steady = SteadySolver(model, self.mesh, e=e, degree=self.degree)
         self.evaluator = Evaluator(self.steady)
+        self.gauss = _gauss_evaluator(self.steady)
+        self._eig: StabilitySolver | None = None
 
-    # ---------------------------------------------------------------- pieces
+    @property
+    def cells(self) -> int:
+        return int(self.nodes.size - 1)
+
     @property
     def eig(self) -> StabilitySolver:
         if self._eig is None:
             self._eig = StabilitySolver(self.model, degree=self.degree, mesh=self.mesh)
         return self._eig
+
+
+class BandedProblem:
+    """Banded steady states of one model, e, base mesh and degree (forms compile once per mesh).
+
+    Every state made by :meth:`state` carries a resolution verdict (:mod:`.adapt`: the β_d
+    change under one uniform refinement against ``tol``) unless ``verify=False``. With
+    ``adapt=True`` a state that fails is refined (cells of large local indicator
+    bisected) and re-solved until it passes or the mesh would exceed ``max_cells``; a
+    continuation then goes on on the refined mesh. ``self.disc`` is the current
+    discretisation (``self.steady``, ``self.evaluator``, ``self.eig`` are its); branches
+    start on the base mesh ``self.base``; a state's own mesh is ``state.disc``."""
+
+    def __init__(self, model: Model | str, *, e: float = 0.9, mesh: str | Any = None,
+                 degree: int = DEFAULT_DEGREE, stability: bool = True, adapt: bool = False,
+                 tol: float = DEFAULT_TOL, max_cells: int = DEFAULT_MAX_CELLS,
+                 theta: float = DEFAULT_THETA, verify: bool = True):
+        self.model = get_model(model)
+        self.e = float(e)
+        UniformState(self.model, 0.5 * self.model.nu_limit, 1.0, self.e)  # validates e
+        self.degree = int(degree)
+        if isinstance(mesh, (str, type(None))):
+            self.mesh_name = mesh or DEFAULT_MESH
+            nodes, msh = mesh_nodes(self.mesh_name), None
+        else:
+            self.mesh_name, msh = "custom", mesh
+            nodes = np.sort(np.asarray(mesh.geometry.x[:, 0], dtype=float))
+        if not (tol > 0 and math.isfinite(tol)):
+            raise InputError(f"tol = {tol} is outside the allowed range (0, inf)")
+        if int(max_cells) < 1:
+            raise InputError(f"max_cells = {max_cells} is outside the allowed range max_cells >= 1")
+        if not 0.0 < theta <= 1.0:
+            raise InputError(f"theta = {theta} is outside the allowed range (0, 1]")
+        self.adapt, self.tol, self.max_cells, self.theta = bool(adapt), float(tol), int(max_cells), float(theta)
+        self.verify = bool(verify)
+        self.base = Discretisation(self.model, nodes, self.e, self.degree, msh)
+        self.disc = self.base
+        self._discs: dict[bytes, Discretisation] = {nodes.tobytes(): self.base}
+        self.want_stability = stability
+
+    # ---------------------------------------------------------------- pieces
+    @property
+    def steady(self) -> SteadySolver:
+        return self.disc.steady
+
+    @property
+    def evaluator(self) -> "Evaluator":
+        return self.disc.evaluator
+
+    @property
+    def mesh(self) -> Any:
+        return self.disc.mesh
+
+    @property
+    def eig(self) -> StabilitySolver:
+        return self.disc.eig
+
+    @property
+    def _gauss(self) -> Callable[..., dict[str, np.ndarray]]:
+        return self.disc.gauss
+
+    def discretisation(self, nodes: np.ndarray) -> Discretisation:
+        """The (cached) discretisation of the mesh with these nodes."""
+        nodes = np.asarray(nodes, dtype=float)
+        key = nodes.tobytes()
+        d = self._discs.get(key)
+        if d is None:
+            if len(self._discs) > 64:  # keep memory bounded on long adaptive runs
+                for k in [k for k, v in self._discs.items() if v is not self.base and v is not self.disc][:32]:
+                    del self._discs[k]
+            d = self._discs[key] = Discretisation(self.model, nodes, self.e, self.degree)
+        return d
+
+    # ------------------------------------------------------------- resolution
+    def resolution(self, z: np.ndarray, disc: Discretisation, H: float, nu_bar: float
+                   ) -> tuple[Resolution, np.ndarray | None, np.ndarray | None, Discretisation]:
+        """The verdict of state z on ``disc`` (β_d change under one uniform refinement), the
+        local indicator η_K, and the solution on the refined mesh (None if Newton failed)."""
+        S = disc.steady
+        fine = self.discretisation(bisect_all(disc.nodes))
+        Sf = fine.steady
+        Sf.set_parameters(H=H, nu_bar=nu_bar)
+        zf0 = transfer(disc.evaluator, z[:S.N + S.NGLOBAL], Sf)
+        try:
+            zf, _ = Sf.solve(zf0)
+        except ConvergenceError as exc:
+            return (Resolution(False, None, self.tol, disc.cells,
+                               reason=f"Newton failed on the uniformly refined mesh "
+                                      f"({fine.cells} cells): {exc}"), None, None, fine)
+        b = float(np.exp(z[S.N + 1] - z[S.N]))
+        bf = float(np.exp(zf[Sf.N + 1] - zf[Sf.N]))
+        change = abs(bf - b) / b
+        eta = cell_indicator(disc.evaluator, fine.evaluator, Sf.nu_of(zf[:Sf.N]) - Sf.nu_of(zf0[:Sf.N]))
+        ok = change <= self.tol
+        why = "" if ok else (f"beta_d changes by {change:.2e} relative (> tol {self.tol:g}) under "
+                             f"uniform refinement of the {disc.cells}-cell mesh")
+        return Resolution(ok, change, self.tol, disc.cells, reason=why), eta, zf, fine
+
+    def resolve(self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation | None = None
+                ) -> tuple[np.ndarray, Discretisation, Resolution]:
+        """The verdict of state z (on ``disc``, default the current one) and, with
+        ``adapt``, adaptive refinement until it passes (see :mod:`.adapt`). Returns the
+        (possibly re-solved) state, its discretisation and its verdict."""
+        disc = disc or self.disc
+        res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
+        passes = 0
+        while self.adapt and not res.resolved:
+            if eta is None:
+                res.reason += "; adaptive refinement cannot mark cells without the refined solution"
+                break
+            new_nodes = refine_nodes(disc.nodes, mark(eta, self.theta))
+            if new_nodes.size - 1 > self.max_cells:
+                res.reason += (f"; adaptive refinement stopped: the next mesh would have "
+                               f"{new_nodes.size - 1} cells > max_cells = {self.max_cells}")
+                break
+            new = self.discretisation(new_nodes)
+            new.steady.set_parameters(H=H, nu_bar=nu_bar)
+            try:
+                znew, _ = new.steady.solve(transfer(fine.evaluator, zf, new.steady))
+            except ConvergenceError as exc:
+                res.reason += f"; Newton failed on the adapted mesh ({new.cells} cells): {exc}"
+                break
+            passes += 1
+            z, disc = znew, new
+            res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
+        res.refinements = passes
+        return z, disc, res
 
     def check(self, nu_bar: float, n: int) -> float:
         """Validate (ν̄, n); return the closed-form H_n, or InputError if mode n never bifurcates."""
@@ -146,6 +292,7 @@ class BandedProblem:
     def bifurcation(self, nu_bar: float, n: int = 1) -> Bifurcation:
         """Bifurcation point of mode n, refined by the FEM eigen-solver, and its direction."""
         hn = self.check(nu_bar, n)
+        self.disc = self.base
         H, w = hn, self._mode_eigenvalue(nu_bar, hn, n)[0]
         H1 = hn * (1.0 + 1e-4)
         for _ in range(8):  # secant on ω_n(H) = 0
@@ -198,15 +345,20 @@ class BandedProblem:
 
     # ------------------------------------------------------------ diagnostics
     def state(self, z: np.ndarray, H: float, nu_bar: float, n: int, its: int = 0,
-              res: float = 0.0, stability: bool | None = None) -> BandedState:
-        """Diagnostics (and, if asked, stability) of a converged solver vector z."""
-        S = self.steady
-        g = self._gauss(z, H)
-        nodes = self.evaluator.at(z, _basix_element(S.W).points[:, 0], H)
+              res: float = 0.0, stability: bool | None = None, resolution: Resolution | None = None,
+              disc: Discretisation | None = None) -> BandedState:
+        """Diagnostics, resolution verdict (``resolution``, or computed here when
+        ``self.verify``) and, if asked, stability of a converged solver vector z on
+        ``disc`` (default: the current discretisation)."""
+        disc = disc or self.disc
+        S, ev = disc.steady, disc.evaluator
+        z = z[:S.N + S.NGLOBAL]
+        g = disc.gauss(z, H)
+        nodes = ev.at(z, _basix_element(S.W).points[:, 0], H)
         P, tau = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
         mass = float(np.sum(g["w"] * g["nu"]))
         amp = float(2.0 * np.sum(g["w"] * (g["nu"] - nu_bar) * np.cos(n * np.pi * (g["y"] + 0.5))))
-        u_lo, u_hi = self.evaluator.wall_velocity(z, H)
+        u_lo, u_hi = ev.wall_velocity(z, H)
         p = np.concatenate([g["p"], nodes["p"]])
         stress = np.concatenate([g["stress"], nodes["stress"]])
         escale = float(np.sum(g["w"] * g["D"]))
@@ -222,7 +374,10 @@ class BandedProblem:
             stress_variation=float(np.max(np.abs(stress - tau)) / tau),
             wall_u_error=float(max(abs(u_lo + 0.5), abs(u_hi - 0.5))),
             energy_balance_error=float(np.max(np.abs(ebal)) / escale),
-            newton_iterations=int(its), residual_norm=float(res))
+            newton_iterations=int(its), residual_norm=float(res), disc=disc)
+        if resolution is None and self.verify:
+            resolution = self.resolution(z, disc, H, nu_bar)[0]
+        st.resolution = resolution
         if stability if stability is not None else self.want_stability:
             try:
                 self.add_stability(st)
@@ -230,23 +385,27 @@ class BandedProblem:
                 pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
 
-    def base_function(self, z: np.ndarray, H: float | None = None) -> Any:
+    def base_function(self, z: np.ndarray, H: float | None = None,
+                      disc: Discretisation | None = None) -> Any:
         """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T):
         ν interpolated into its P_{p−1}, u (reconstructed) and T = P/f1(ν) into P_p."""
-        E = self.eig
+        disc = disc or self.disc
+        E = disc.eig
         from ..compat import dolfinx
 
         U = dolfinx.fem.Function(E.V)
         U.x.array[:] = 0.0
         for c, name in ((0, "nu"), (1, "u"), (3, "T")):
-            dofs, vals = self.evaluator.on_space(z, E.V.sub(c), name, H)
+            dofs, vals = disc.evaluator.on_space(z, E.V.sub(c), name, H)
             U.x.array[dofs] = vals
         return U
 
     def add_stability(self, st: BandedState, nev: int = 4) -> None:
-        """Leading eigenvalue of the banded base state (FEM eigen-solver, mass mode bordered out)."""
-        self.eig.set_base(self.base_function(st.z, st.H), st.H, self.e)
-        spec = self.eig.solve(nev, vectors=False)
+        """Leading eigenvalue of the banded base state (FEM eigen-solver on the state's own
+        mesh, mass mode bordered out)."""
+        disc = st.disc or self.disc
+        disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
+        spec = disc.eig.solve(nev, vectors=False)
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
@@ -266,15 +425,20 @@ class BandedProblem:
         accepted when ``reject(z)`` does (z is then discarded). ``lam_fixed`` is the other
         parameter (ν̄ when free = "H", H when free = "nu").
         """
-        S = self.steady
-        S.lam_weight = 1.0 / lam_scale**2
-        tic = time.perf_counter()
-        its0 = len(S.newton_its)
         Hnu = (lambda lam: (lam, lam_fixed)) if free == "H" else (lambda lam: (lam_fixed, lam))
-        if free == "H":
-            S.set_parameters(nu_bar=lam_fixed)
-        else:
-            S.set_parameters(H=lam_fixed)
+
+        def setup() -> SteadySolver:
+            S = self.steady
+            S.lam_weight = 1.0 / lam_scale**2
+            if free == "H":
+                S.set_parameters(nu_bar=lam_fixed)
+            else:
+                S.set_parameters(H=lam_fixed)
+            return S
+
+        S = setup()
+        tic = time.perf_counter()
+        its_log: list[int] = []
         z, t = z0.copy(), t0.copy()
         states: list[BandedState] = []
         folds: list[float] = []
@@ -292,9 +456,11 @@ class BandedProblem:
                     H, nu = Hnu(lam_target)
                     S.set_parameters(H=H, nu_bar=nu)
                     zn, info = S.solve(guess[:-1])
+                    its_log.append(info.iterations)
                     znew = np.concatenate([zn, [lam_target]])
                 else:
                     znew, info = S.solve(zp, Arclength(free, t, zp))
+                    its_log.append(info.iterations)
                     if lam_target is not None and (znew[-1] - lam_target) * (lam0 - lam_target) < 0:
                         # the corrector (not the predictor) crossed the target: solve at the
                         # target from the state interpolated between the two
@@ -303,6 +469,7 @@ class BandedProblem:
                         H, nu = Hnu(lam_target)
                         S.set_parameters(H=H, nu_bar=nu)
                         zn, info = S.solve(guess[:-1])
+                        its_log.append(info.iterations)
                         znew, hit = np.concatenate([zn, [lam_target]]), True
             except ConvergenceError:
                 ds *= 0.5
@@ -326,8 +493,20 @@ class BandedProblem:
                 folds.append(float(z[-1] + a * (znew[-1] - z[-1])))
             z, t = znew, tnew
             H, nu = Hnu(z[-1])
+            verdict = None
+            if self.adapt:
+                old = self.disc
+                zs, disc, verdict = self.resolve(z[:-1], H, nu)
+                if disc is not old:  # go on on the adapted mesh: state and tangent move with it
+                    t_moved = transfer(old.evaluator, t, disc.steady, extra=1)
+                    self.disc = disc
+                    S = setup()
+                    z = np.concatenate([zs, [z[-1]]])
+                    S.set_parameters(H=H, nu_bar=nu)
+                    t = S.tangent(z, Arclength(free, t_moved, z))
             if record or hit:
-                st = self.state(z[:-1], H, nu, n, info.iterations, info.residual_norm)
+                st = self.state(z[:-1], H, nu, n, info.iterations, info.residual_norm,
+                                resolution=verdict)
                 states.append(st)
                 if stop is not None:
                     why = stop(st)
@@ -340,7 +519,7 @@ class BandedProblem:
             k = info.iterations
             factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.2 if k <= 4 else 1.0 if k <= 5 else 0.6
             ds = math.copysign(min(abs(ds) * factor, ds_max), ds)
-        return Branch(free, states, folds, steps, S.newton_its[its0:], time.perf_counter() - tic,
+        return Branch(free, states, folds, steps, its_log, time.perf_counter() - tic,
                       stopped=stopped)
 
     def branch_from_bifurcation(self, nu_bar: float, H_target: float, *, n: int = 1, sign: int = 1,
@@ -361,13 +540,17 @@ class BandedProblem:
         if H_target <= bif.H and not (subcritical and H_target < bif.H):
             raise InputError(f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
                              f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})")
+        self.disc = self.base
         S = self.steady
         S.set_parameters(H=bif.H, nu_bar=nu_bar)
         z0 = np.concatenate([S.uniform(nu_bar, bif.H), [bif.H]])
         t0 = float(np.sign(sign) or 1.0) * bif.direction
+        if t0.size != z0.size:
+            raise InputError("the bifurcation's direction was computed on another mesh")
         lim = S.nu_lim
 
         def reject(z: np.ndarray) -> str:
+            S = self.steady
             if S.nu_of(z[:S.N]).max() > lim * (1.0 - nu_margin):
                 return (f"nu_max reached the model's limit density: the next state had "
                         f"nu_max > nu_lim (1 - {nu_margin:g}), nu_lim = {lim:.6g} (discarded: the "
@@ -397,6 +580,8 @@ class BandedProblem:
                             ds: float = 0.05, ds_max: float = 0.5, max_steps: int = 200) -> Branch:
         """Pseudo-arclength continuation of a banded state in ν̄ at fixed H, to ν̄ = nu_target."""
         self.model.check_nu(nu_target)
+        if st.disc is not None:
+            self.disc = st.disc
         S = self.steady
         S.set_parameters(H=st.H, nu_bar=st.nu_bar)
         z0 = np.concatenate([st.z, [st.nu_bar]])
@@ -561,4 +746,4 @@ def _gauss_evaluator(S: SteadySolver, npts: int | None = None) -> Callable[..., 
     return evaluate
 
 
-__all__ = ["BandedProblem", "BandedState", "Bifurcation", "Branch", "Evaluator"]
+__all__ = ["BandedProblem", "BandedState", "Bifurcation", "Branch", "Discretisation", "Evaluator"]

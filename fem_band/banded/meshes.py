@@ -62,9 +62,16 @@ def mesh_nodes(name: str) -> np.ndarray:
 
 def load_mesh(name: str, comm: Any = None) -> Any:
     """A dolfinx interval mesh with the nodes of ``name``."""
+    return mesh_from_nodes(mesh_nodes(name), comm)
+
+
+def mesh_from_nodes(y: np.ndarray, comm: Any = None) -> Any:
+    """A dolfinx interval mesh with the ascending node coordinates y (y[0] = −1/2, y[-1] = 1/2)."""
     from ..fem.eigen import interval_mesh
 
-    y = mesh_nodes(name)
+    y = np.asarray(y, dtype=float)
+    if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
+        raise InputError("mesh nodes must ascend strictly from -0.5 to 0.5")
     cells = y.size - 1
     xi = np.linspace(-0.5, 0.5, cells + 1)
     return interval_mesh(cells, comm, grading=lambda x: np.interp(x, xi, y))
@@ -75,4 +82,5 @@ def available_meshes() -> list[str]:
     return sorted(p.stem for p in MESH_DIR.glob("*.json"))
 
 
-__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_nodes", "wall_nodes"]
+__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_from_nodes", "mesh_nodes",
+           "wall_nodes"]

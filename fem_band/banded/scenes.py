@@ -17,15 +17,16 @@ from .api import banded_branch, banded_state, branch_table, problem
 
 def fig11_data(model: str = "A", nu: float = 0.5, e: float = 0.9,
                Hs: tuple[float, ...] = (50.0, 75.0, 125.0), mode: int = 1,
-               mesh: str | None = None) -> dict[str, Any]:
-    """Banded profiles ν(y), T(y), u(y) at several gaps (paper fig. 11)."""
-    pb = problem(model, e, mesh)
+               mesh: str | None = None, adapt: bool = False) -> dict[str, Any]:
+    """Banded profiles ν(y), T(y), u(y) at several gaps (paper fig. 11), each with its
+    resolution verdict (``resolved``, ``beta_d_change``, ``cells``)."""
     out: dict[str, Any] = {"model": model, "nu_bar": nu, "e": e, "mode": mode, "H": list(Hs),
                            "profiles": {}, "beta_d": [], "beta_d_uniform": None, "stable": [],
-                           "leading_eigenvalue": [], "nu_max": [], "T_min": []}
+                           "leading_eigenvalue": [], "nu_max": [], "T_min": [], "resolved": [],
+                           "beta_d_change": [], "cells": []}
     for H in Hs:
-        st, br = banded_state(model, nu, H, e, mode=mode, mesh=mesh)
-        prof = pb.evaluator.profile(st.z, H=st.H)
+        st, br = banded_state(model, nu, H, e, mode=mode, mesh=mesh, adapt=adapt)
+        prof = st.disc.evaluator.profile(st.z, H=st.H)
         out["profiles"][float(H)] = {k: prof[k] for k in ("y", "nu", "T", "u")}
         out["beta_d"].append(st.beta_d)
         out["beta_d_uniform"] = st.beta_d_uniform
@@ -34,6 +35,10 @@ def fig11_data(model: str = "A", nu: float = 0.5, e: float = 0.9,
                                          else st.leading_eigenvalue.real)
         out["nu_max"].append(st.nu_max)
         out["T_min"].append(st.T_min)
+        rs = st.resolution_summary()
+        out["resolved"].append(rs["resolved"])
+        out["beta_d_change"].append(rs["beta_d_change"])
+        out["cells"].append(st.cells)
         out["H_bifurcation"] = br.bifurcation.H
     return out
 
@@ -55,14 +60,16 @@ def plot_fig11(data: dict[str, Any], fig: Any) -> Any:
 
 
 def bands_data(model: str, nu: float = 0.5, e: float = 0.9, Hmax: float = 125.0,
-               modes: tuple[int, ...] = (1, 2), mesh: str | None = None) -> dict[str, Any]:
+               modes: tuple[int, ...] = (1, 2), mesh: str | None = None,
+               adapt: bool = False) -> dict[str, Any]:
     """Bifurcation diagram β_d(H) of the banded branches of ``modes`` beside uniform shear.
 
     Per branch: H, beta_d, stable (leading eigenvalue < 0; NaN growth where the
-    eigen-solver did not converge), folds and why it stopped. ``selected``: at
+    eigen-solver did not converge), resolved / beta_d_change / cells (the resolution
+    verdict of every state, :mod:`.adapt`), folds and why it stopped. ``selected``: at
     each H of a common grid, which state (uniform or branch label) has the lowest β_d.
     """
-    pb = problem(model, e, mesh)
+    pb = problem(model, e, mesh, adapt=adapt)
     out: dict[str, Any] = {"model": model, "nu_bar": nu, "e": e, "Hmax": Hmax, "branches": {},
                            "beta_d_uniform": None, "errors": {}}
     for n in modes:
@@ -76,12 +83,13 @@ def bands_data(model: str, nu: float = 0.5, e: float = 0.9, Hmax: float = 125.0,
         for sign in ((1,) if n % 2 else (1, -1)):  # odd n: the partner is the mirror image
             label = f"n={n}" + ("" if n % 2 else f",{'+' if sign > 0 else '-'}")
             try:
-                br = banded_branch(model, nu, Hmax, e, mode=n, sign=sign, mesh=mesh)
+                br = banded_branch(model, nu, Hmax, e, mode=n, sign=sign, mesh=mesh, adapt=adapt)
             except ConvergenceError as exc:
                 out["errors"][label] = str(exc)
                 continue
             tab = branch_table(br)
-            tab.update(folds=np.array(br.folds), stopped=br.stopped, H_bifurcation=br.bifurcation.H)
+            tab.update(folds=np.array(br.folds), stopped=br.stopped, H_bifurcation=br.bifurcation.H,
+                       unresolved=int(br.unresolved))
             out["branches"][label] = tab
             out["beta_d_uniform"] = float(tab["beta_d_uniform"][0]) if len(tab["H"]) else None
     # lowest β_d on a common H grid (uniform is always available)

@@ -94,6 +94,28 @@ class SolveInfo:
 
 
 @dataclass
+class _Template:
+    """Compiled forms of one (model, degree) and the coefficients/constants they were made with."""
+
+    model: Model
+    coefficients: list[Any]
+    constants: list[Any]
+    forms: dict[str, Any]
+
+
+_TEMPLATES: dict[tuple[str, int, int], _Template] = {}
+
+
+def _same_model(a: Model, b: Model) -> bool:
+    if a is b:
+        return True
+    try:
+        return bool(a == b)
+    except Exception:  # pragma: no cover - a model without a usable ==
+        return False
+
+
+@dataclass
 class Arclength:
     """The pseudo-arclength condition ⟨t, z − z_pred⟩_W = 0 of a corrector step.
 
@@ -142,11 +164,44 @@ class SteadySolver:
         one = fem.Function(R0)
         one.x.array[:] = 1.0
         self.e = fem.Constant(msh, PETSc.ScalarType(e))
+        zero = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.nu_bar = 0.5
         self.quadrature_degree = 3 * p + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
         self.dx = dx
 
+        # The forms compile once per (model, degree) (compile_form, the slow part: UFL
+        # signatures and JIT) and are bound to each new mesh by create_form, so that the
+        # meshes of adaptive refinement cost ~10 ms each instead of ~200 ms.
+        coeffs, consts = [self.X, self.Hf, self.pif, self.sigf, one], [self.e, zero]
+        key = (self.model.name, p, self.quadrature_degree)
+        tpl = _TEMPLATES.get(key)
+        if tpl is None or not _same_model(tpl.model, self.model):
+            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts,
+                                              self._compile(self._ufl_forms(one, zero)))
+        cmap = dict(zip(tpl.coefficients, coeffs))
+        kmap = dict(zip(tpl.constants, consts))
+
+        def bind(name: str, rank: int) -> Any:
+            cf = tpl.forms[name]
+            make = lambda c: fem.create_form(c, [self.W] * rank, msh, {}, cmap, kmap)  # noqa: E731
+            return [make(c) for c in cf] if isinstance(cf, list) else make(cf)
+
+        self._F, self._J = bind("F", 1), bind("J", 2)
+        self._cols, self._dFdH = bind("cols", 1), bind("dFdH", 1)
+        self._mass, self._dmass = bind("mass", 0), bind("dmass", 1)
+        self._vel, self._dvel = bind("vel", 0), bind("dvel", 1)
+        self._dvel_g, self._dvel_H = bind("dvel_g", 0), bind("dvel_H", 0)
+        self.M = fem.assemble_matrix(bind("M", 2)).to_scipy().tocsr()
+        self._coords = [self.W.tabulate_dof_coordinates()[:, 0]]
+        self._sub = [(self.W, np.arange(self.N, dtype=np.int32))]
+        self.lam_weight = 1.0  #: weight of λ in the arclength norm (set by the continuation)
+        self.nsnes = 0
+        self.newton_its: list[int] = []
+
+    def _ufl_forms(self, one: Any, zero: Any) -> dict[str, Any]:
+        """The UFL forms of the system on this solver's mesh (see the module docstring)."""
+        msh, dx = self.mesh, self.dx
         s = self.X
         r = ufl.TestFunction(self.W)
         ds_ = ufl.TrialFunction(self.W)
@@ -158,31 +213,27 @@ class SteadySolver:
         # The one residual (forms.residual), energy row only: a placeholder velocity whose
         # gradient is replaced by S/μ, v = 0 and the other tests a Constant 0 (not UFL's
         # Zero, which would erase the integrals' domain); those terms vanish identically.
-        zero = fem.Constant(msh, PETSc.ScalarType(0.0))
         u_ph = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u_placeholder")
         F = residual(self.model, (nu, u_ph, zero, T), None, (zero * r, zero * r, zero * r, r),
                      self.Hf, self.e, self.quadrature_degree)
         F = ufl.replace(F, {ufl.grad(u_ph): ufl.as_vector([u_y])})
-        self._energy_ufl = F
         vel = u_y * dx
         mass = nu * dx
-        self._F = fem.form(F)
-        self._J = fem.form(ufl.derivative(F, self.X, ds_))
-        self._cols = [fem.form(ufl.derivative(F, g, one)) for g in (self.pif, self.sigf)]
-        self._dFdH = fem.form(ufl.derivative(F, self.Hf, one))
-        self._mass = fem.form(mass)
-        self._dmass = fem.form(ufl.derivative(mass, self.X, r))
-        self._vel = fem.form(vel)
-        self._dvel = fem.form(ufl.derivative(vel, self.X, r))
-        self._dvel_g = [fem.form(ufl.derivative(vel, g, one)) for g in (self.pif, self.sigf)]
-        self._dvel_H = fem.form(ufl.derivative(vel, self.Hf, one))
-        # L2 (mass-matrix) inner product of s, for arclength norms
-        self.M = fem.assemble_matrix(fem.form(ds_ * r * ufl.dx)).to_scipy().tocsr()
-        self._coords = [self.W.tabulate_dof_coordinates()[:, 0]]
-        self._sub = [(self.W, np.arange(self.N, dtype=np.int32))]
-        self.lam_weight = 1.0  #: weight of λ in the arclength norm (set by the continuation)
-        self.nsnes = 0
-        self.newton_its: list[int] = []
+        return {"F": F, "J": ufl.derivative(F, self.X, ds_),
+                "cols": [ufl.derivative(F, g, one) for g in (self.pif, self.sigf)],
+                "dFdH": ufl.derivative(F, self.Hf, one), "mass": mass,
+                "dmass": ufl.derivative(mass, self.X, r), "vel": vel,
+                "dvel": ufl.derivative(vel, self.X, r),
+                "dvel_g": [ufl.derivative(vel, g, one) for g in (self.pif, self.sigf)],
+                "dvel_H": ufl.derivative(vel, self.Hf, one),
+                # L2 (mass-matrix) inner product of s, for arclength norms
+                "M": ds_ * r * ufl.dx(domain=msh)}
+
+    @staticmethod
+    def _compile(forms: dict[str, Any]) -> dict[str, Any]:
+        comm = PETSc.COMM_SELF.tompi4py()
+        return {k: [fem.compile_form(comm, f) for f in v] if isinstance(v, list) else fem.compile_form(comm, v)
+                for k, v in forms.items()}
 
     # ------------------------------------------------------------ variables
     def nu_of(self, s: Any) -> Any:
