@@ -19,6 +19,8 @@ Status of a route in a cell:
   incomplete spectrum), or the reference is ill-conditioned there
   (ε κ > RTOL), or the least-stable mode number n* exceeds what the route's
   resolution can represent (stated);
+* ``SKIPPED:<why>`` — the route is not run in this cell (FEM beyond
+  :data:`FEM_MAX_H`, with the measured reason);
 * ``ERROR:<exc>``  — an exception outside the contract (not InputError /
   ConvergenceError), e.g. a raw PETSc error: no number, but not the promised one;
 * ``UNRESOLVED:<n*>`` — the least-stable mode number n* exceeds what the route's
@@ -48,8 +50,9 @@ ES = (0.5, 0.9, 0.99, 0.999, 0.99999)
 HS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
 #: relative agreement required between routes (mode level)
 RTOL = 1e-8
-#: relative agreement required of FEM / Chebyshev leading eigenvalues (spectrum level)
-RTOL_SPECTRUM = 1e-6
+#: relative agreement required of FEM / Chebyshev leading eigenvalues (spectrum level);
+#: both routes polish their eigenvalues by a two-sided Rayleigh quotient
+RTOL_SPECTRUM = 1e-8
 #: relative agreement of the growth rate where the accumulation point ω∞ leads
 RTOL_ACCUMULATION = 1e-3
 EPS = np.finfo(float).eps
@@ -151,20 +154,35 @@ def resolvable_n(route: str, sp: Any) -> int:
     return int(int(info.get("N", 48)) / math.pi)
 
 
-_FEM: dict[str, Any] = {}
+#: Largest gap at which the stress run calls the FEM. At H = 1e4 the leading
+#: eigenvalues form a near-continuum (n* ~ 200–500, growth ~1e-4…1e-2, neighbours
+#: 1e-10 apart) far left of the default shift 0.1, where shift-and-invert maps
+#: them all onto one cluster: measured, SLEPc ends without a converged pair after
+#: 87–102 s per cell (A ν = 0.5 and Ad ν = 0.1, 1250 cells; a ConvergenceError,
+#: i.e. a flag) — and H = 1e5 (12 500 cells) ran > 10 min. With a shift near the
+#: answer (1e-3) the same A cell converges in 16 s to 2e-15. Cells beyond this
+#: gap are recorded as SKIPPED with this reason, not run for hours.
+FEM_MAX_H = 1e3
+
+_FEM: dict[tuple[str, int], Any] = {}
 
 
 def _fem_spectrum(state: UniformState) -> Any:
-    """FEM default resolution, one solver per model, rebuilt after a failure."""
-    from ..fem.eigen import StabilitySolver
+    """FEM at its default resolution for this gap (degree 6, ``default_cells(H)``
+    cells: the mesh grows with H as the leading mode numbers do), one solver per
+    (model, cells) kept while the model is the same, rebuilt after a failure."""
+    from ..fem.eigen import StabilitySolver, default_cells
 
     m = state.model.name
-    if m not in _FEM:
-        _FEM[m] = StabilitySolver(state.model)
+    key = (m, default_cells(state.H))
+    for k in [k for k in _FEM if k[0] != m]:  # cells run model by model: free the last one's
+        _FEM.pop(k)._release()
+    if key not in _FEM:
+        _FEM[key] = StabilitySolver(state.model, cells=key[1])
     try:
-        return _FEM[m].spectrum(state, 1)
+        return _FEM[key].spectrum(state, 1)
     except Exception:
-        _FEM.pop(m, None)
+        _FEM.pop(key, None)
         raise
 
 
@@ -179,6 +197,10 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                ref_checked=ref["checked"], w_inf=ref["w_inf"], accumulation=ref["accumulation"])
     state = UniformState(m, nu, H, e)
     for route in routes:
+        if route == "fem" and H > FEM_MAX_H:
+            rec[route] = (f"SKIPPED:H = {H:g} > {FEM_MAX_H:g}: near-continuum of leading modes far left "
+                          "of the default shift (SLEPc did not converge in ~100 s at H = 1e4)")
+            continue
         try:
             if route == "fem":
                 sp = _fem_spectrum(state)
@@ -227,7 +249,7 @@ def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, di
     """Counts of ok / flag / WRONG per route."""
     out: dict[str, dict[str, int]] = {}
     for r in routes:
-        cnt = {"ok": 0, "flag": 0, "UNRESOLVED": 0, "WRONG": 0, "ERROR": 0}
+        cnt = {"ok": 0, "flag": 0, "SKIPPED": 0, "UNRESOLVED": 0, "WRONG": 0, "ERROR": 0}
         for rec in recs:
             s = rec.get(r)
             if s is None:
@@ -238,5 +260,5 @@ def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, di
     return out
 
 
-__all__ = ["ES", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
+__all__ = ["ES", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
            "reference_leading", "resolvable_n", "root_condition", "spectrum_level", "summarise"]
