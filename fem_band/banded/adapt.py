@@ -31,8 +31,9 @@ plus the midpoints of the cells with η_K ≥ ``theta`` · max η (the solution 
 M/2, restricted exactly, is the starting guess), re-solved by Newton at the same
 (H, ν̄), and checked again, until it passes or the mesh would exceed
 ``max_cells`` (the state is then unresolved, and the reason says so). Meshes only
-ever gain vertices along a continuation (no coarsening: measured, the layer of
-model B sweeps a narrow range of y and the finished branch has 50–70 cells).
+ever gain vertices along a continuation (no coarsening; measured on model B from
+wall24: 25 cells at H = 14, 33 at 12, 44 at 10, 47 from 8 to 5.7, then 72 and,
+at the last state with ν_max within 1e-6 of ν_m, the cap).
 """
 
 from __future__ import annotations

@@ -209,6 +209,11 @@ def _cached(ctx: Any, quantity: str, model: str, inputs: dict[str, Any], make: A
     return _decode(json.loads(json.dumps(_encode(data))))
 
 
+#: bifurcation diagrams computed with adaptive refinement (B: the interior layer at ν_f
+#: below the fold is not resolved by the graded meshes; see the README's banded section)
+ADAPTIVE_SCENES = ("B",)
+
+
 def _mesh_for(ctx: Any) -> str | None:
     return "wall12" if ctx.level == "coarse" else None
 
@@ -217,7 +222,8 @@ def _fig11_compute(ctx: Any) -> dict[str, Any] | None:
     if not ctx.root:
         return None
     mesh = _mesh_for(ctx)
-    raw = _cached(ctx, "fig11", "A", {"nu": 0.5, "e": 0.9, "H": [50.0, 75.0, 125.0], "mesh": mesh},
+    raw = _cached(ctx, "fig11", "A", {"nu": 0.5, "e": 0.9, "H": [50.0, 75.0, 125.0], "mesh": mesh,
+                                      "verdict": 1},
                   lambda: fig11_data("A", 0.5, 0.9, (50.0, 75.0, 125.0), 1, mesh))
     out: dict[str, Any] = {"raw": raw}
     for H, p in raw["profiles"].items():
@@ -229,7 +235,8 @@ def _fig11_keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
     raw = data["raw"]
     return {"H": raw["H"], "beta_d": raw["beta_d"], "beta_d_uniform": raw["beta_d_uniform"],
             "H_bifurcation": raw["H_bifurcation"], "nu_max": raw["nu_max"], "T_min": raw["T_min"],
-            "stable": raw["stable"], "mesh": _mesh_for(ctx) or "default"}
+            "stable": raw["stable"], "resolved": raw["resolved"], "beta_d_change": raw["beta_d_change"],
+            "cells": raw["cells"], "mesh": _mesh_for(ctx) or "default"}
 
 
 def _bands_compute(model: str):
@@ -238,8 +245,10 @@ def _bands_compute(model: str):
             return None
         mesh = _mesh_for(ctx)
         Hmax = 60.0 if ctx.level == "coarse" else 125.0
-        raw = _cached(ctx, "bands", model, {"nu": 0.5, "e": 0.9, "Hmax": Hmax, "mesh": mesh},
-                      lambda: bands_data(model, 0.5, 0.9, Hmax, (1, 2), mesh))
+        adapt = model in ADAPTIVE_SCENES
+        raw = _cached(ctx, "bands", model, {"nu": 0.5, "e": 0.9, "Hmax": Hmax, "mesh": mesh,
+                                            "verdict": 1, "adapt": adapt},
+                      lambda: bands_data(model, 0.5, 0.9, Hmax, (1, 2), mesh, adapt))
         out: dict[str, Any] = {"raw": raw}
         for label, tab in raw["branches"].items():
             out[f"branch {label}"] = {k: np.asarray(tab[k], dtype=float) for k in ("H", "beta_d")}
@@ -259,7 +268,10 @@ def _bands_keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
         keys[f"branch {label}"] = {"H_bifurcation": tab["H_bifurcation"], "H_end": float(np.asarray(tab["H"])[-1]),
                                    "beta_d_min": float(np.nanmin(b)) if b.size else None,
                                    "folds": np.asarray(tab["folds"], dtype=float).tolist(),
-                                   "stopped": tab["stopped"]}
+                                   "stopped": tab["stopped"], "states": int(b.size),
+                                   "unresolved_states": int(tab["unresolved"]),
+                                   "max_beta_d_change": float(np.nanmax(tab["beta_d_change"]))
+                                   if b.size else None, "max_cells": int(np.max(tab["cells"])) if b.size else None}
     return keys
 
 
