@@ -106,7 +106,10 @@ class EigenSettings:
     ``complete``).
     ``polish``: refine each reported eigenvalue by the two-sided Rayleigh
     quotient of its forms (:meth:`StabilitySolver.polish`), ``polish_steps``
-    inverse iterations for the right and left vectors.
+    inverse iterations for the right and left vectors, for every mode whose
+    a-priori rounding estimate eps·ρ(cells·p)²/|ω| exceeds ``polish_above``
+    (below it SLEPc's value is already good to ~1e-12: measured errors are
+    at most ~20× the estimate, and polishing costs ~1–2 ms per mode).
     """
 
     target: float = 0.1
@@ -120,6 +123,7 @@ class EigenSettings:
     cond_tol: float = 1e-8
     polish: bool = True
     polish_steps: int = 2
+    polish_above: float = 1e-13
 
 
 class StabilitySolver:
@@ -357,7 +361,7 @@ class StabilitySolver:
         cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
         polished = []
         if self.settings.polish:
-            cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], warnings)
+            cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], cond, warnings)
         # labels and eigenfunctions only for the modes reported
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
@@ -476,10 +480,10 @@ class StabilitySolver:
         return cands, nconv
 
     def _polish_modes(self, cut: list[Mode], vecs: dict[int, np.ndarray], Ab: sp.csr_matrix,
-                      Bb: sp.csr_matrix, found: list[complex], warnings: list[str]
+                      Bb: sp.csr_matrix, found: list[complex], cond: float, warnings: list[str]
                       ) -> tuple[list[Mode], list[tuple[float, float]]]:
-        """:meth:`polish` every reported mode (a conjugate partner takes the
-        conjugate); re-sort. A quotient that moves ω by more than half the
+        """:meth:`polish` every reported mode that needs it (see ``polish_above``;
+        a conjugate partner takes the conjugate); re-sort. A quotient that moves ω by more than half the
         distance to the nearest other eigenvalue SLEPc found may have converged
         to that one: the SLEPc value is kept and a "polish rejected" warning
         says so; one that still moves by more than ``cond_tol`` between the
@@ -489,6 +493,9 @@ class StabilitySolver:
         done: dict[int, Mode] = {}
         for m in cut:
             w = m.value
+            if cond <= self.settings.polish_above * abs(w):  # already accurate
+                out.append(m)
+                continue
             partner = next((q for q in done.values() if w.imag != 0.0
                             and abs(q.value.conjugate() - w) <= 1e-6 * abs(w)), None)
             if partner is not None:
