@@ -204,3 +204,19 @@ def test_polish_can_be_switched_off_and_then_the_rounding_is_flagged() -> None:
                            settings=EigenSettings(polish=False)).spectrum(state, 1)
     assert any(m.startswith("ill-conditioned") for m in spec.warnings)
     assert not spec.complete
+
+
+def test_isolated_eigenvalue_far_right_of_the_shift_is_found() -> None:
+    """Model C near its viscosity divergence at a small gap: n = 1 grows at 6.61,
+    n = 2 at 0.10 (route 1). Shift-and-invert at sigma = 0.1 alone returns the
+    eigenvalues of real part nearest sigma and reported 0.10 as leading; the
+    low-mode Ritz probe starts sigma right of 6.61."""
+    state = UniformState("C", 0.709, 1.0, 0.5)
+    ref = analytic.spectrum(state, 2).modes
+    spec = StabilitySolver("C", degree=6, cells=20).spectrum(state, 2)
+    assert [m.n for m in spec.modes] == [1, 2]
+    for m, r in zip(spec.modes, ref):
+        assert abs(m.value - r.value) <= 1e-10 * abs(r.value)
+    assert spec.info["probe"] == pytest.approx(ref[0].value.real, rel=1e-3)
+    unprobed = StabilitySolver("C", degree=6, cells=20, settings=EigenSettings(probe_modes=0)).spectrum(state, 1)
+    assert unprobed.modes[0].n == 2  # the failure the probe exists for

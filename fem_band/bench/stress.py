@@ -168,13 +168,13 @@ _FEM: dict[tuple[str, int], Any] = {}
 
 
 def _fem_spectrum(state: UniformState) -> Any:
-    """FEM at its default resolution for this gap (degree 6, ``default_cells(H)``
+    """FEM at its default resolution for this gap (degree 6, ``default_cells(H, e)``
     cells: the mesh grows with H as the leading mode numbers do), one solver per
     (model, cells) kept while the model is the same, rebuilt after a failure."""
     from ..fem.eigen import StabilitySolver, default_cells
 
     m = state.model.name
-    key = (m, default_cells(state.H))
+    key = (m, default_cells(state.H, state.e))
     for k in [k for k in _FEM if k[0] != m]:  # cells run model by model: free the last one's
         _FEM.pop(k)._release()
     if key not in _FEM:

@@ -104,6 +104,9 @@ class EigenSettings:
     ``cond_tol``: above this estimated relative rounding error of the leading
     eigenvalue the result carries an "ill-conditioned" warning (and is not
     ``complete``).
+    ``probe_modes``: before SLEPc, the pencil is projected on the first
+    ``probe_modes`` wall-compatible modes of each field (:meth:`ritz_probe`);
+    if a Ritz value lies right of σ, σ starts right of it (0: no probe).
     ``polish``: refine each reported eigenvalue by the two-sided Rayleigh
     quotient of its forms (:meth:`StabilitySolver.polish`), ``polish_steps``
     inverse iterations for the right and left vectors, for every mode whose
@@ -124,6 +127,7 @@ class EigenSettings:
     polish: bool = True
     polish_steps: int = 2
     polish_above: float = 1e-13
+    probe_modes: int = 6
 
 
 class StabilitySolver:
@@ -313,6 +317,9 @@ class StabilitySolver:
         A, B = self._petsc_pencil(Ab, Bb)
         rho = self.rate_scale
         target = self.settings.target
+        probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
+        if probe > target - self.settings.margin * abs(target):
+            target = probe + max(abs(probe), 2.0 * self.settings.margin * abs(target))
         retargets = 0
         try:
             while True:
@@ -375,10 +382,53 @@ class StabilitySolver:
         return Spectrum("fem", modes, nev, accumulation=acc, holes=holes, warnings=warnings,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
-                              "retargets": retargets, "rate_scale": rho,
+                              "retargets": retargets, "rate_scale": rho, "probe": probe,
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
+
+    def ritz_probe(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
+        """Largest real part of the pencil projected on low modes (Galerkin, dense).
+
+        Why: shift-and-invert returns the eigenvalues whose real part is
+        nearest σ; an isolated eigenvalue far right of σ is farther from it
+        than the many left of σ (the density branch accumulates at ω∞), so it
+        is never among them, and the re-targeting, which only reacts to what
+        was found, cannot see it (measured: model C, ν = 0.709, e = 0.5, H = 1
+        has ω = 6.61 for n = 1 and 0.10 for n = 2; σ = 0.1 reported 0.10 as
+        leading). Such outliers are low modes; the basis ν, T ∝ cos kπ(y + ½),
+        u, v ∝ sin kπ(y + ½), k ≤ ``probe_modes`` (T also k = 0; zero at the
+        Dirichlet dofs, ∫ν = 0), contains the uniform state's low eigenvectors
+        up to interpolation, so their Ritz values are close to exact; for other
+        base states they are estimates. Only σ is taken from this, never an
+        eigenvalue. Cost: two sparse-dense products and one small dense QZ.
+        """
+        import scipy.linalg
+
+        V = getattr(self, "_probe_basis", None)
+        if V is None or V.shape[0] != Ab.shape[0]:
+            K = int(self.settings.probe_modes)
+            n = Ab.shape[0]
+            cols = []
+            for c, (_, dofs) in enumerate(self._sub):
+                y = self._coords[c] + 0.5
+                ks = range(0, K + 1) if c == 3 else range(1, K + 1)
+                for k in ks:
+                    v = np.zeros(n)
+                    v[dofs] = np.sin(k * np.pi * y) if c in (1, 2) else np.cos(k * np.pi * y)
+                    v[self._dirichlet] = 0.0
+                    if self.settings.mass_constraint:
+                        v[-1] = 0.0
+                    cols.append(v / np.linalg.norm(v))
+            V = np.column_stack(cols)
+            self._probe_basis = V
+        Ap, Bp = V.T @ (Ab @ V), V.T @ (Bb @ V)
+        try:
+            w = scipy.linalg.eigvals(Ap, Bp, check_finite=False)
+        except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - degenerate projection
+            return -np.inf
+        w = w[np.isfinite(w) & (np.abs(w) < 1e12)]
+        return float(w.real.max()) if w.size else -np.inf
 
     def _petsc_pencil(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> tuple[Any, Any]:
         """The bordered pencil as PETSc matrices, created once per sparsity and
@@ -668,12 +718,15 @@ class StabilitySolver:
         return bad
 
 
-def default_cells(H: float) -> int:
-    """Default mesh for gap H: the leading modes of uniform shear sit at a fixed
-    k/H, i.e. at mode numbers n ∝ H, so the mesh grows with H (20 cells up to
-    H = 160, then H/8: about 16 nodes of degree 6 per half-wave of the
-    leading modes of every model in the library)."""
-    return int(max(DEFAULT_CELLS, np.ceil(float(H) / 8.0)))
+def default_cells(H: float, e: float = 0.9) -> int:
+    """Default mesh for gap H and restitution e. The leading modes of uniform
+    shear sit at a fixed k/H that scales like √(1 − e²) (the instability length
+    of SPEC §4, H* = H√(1 − e²)), so their mode number is n* ≈ c·H√(1 − e²)
+    with c ≤ 0.23 over the library's models (measured by the stress grid: C at
+    ν = 0.709, e = 0.5, H = 1e3 has n* = 196); degree 6 needs ~2n cells for
+    1e-10 (12 nodes per half-wave). Hence max(20, ⌈H√(1 − e²)/2⌉) cells."""
+    hstar = float(H) * np.sqrt(max(1.0 - float(e) ** 2, 0.0))
+    return int(max(DEFAULT_CELLS, np.ceil(hstar / 2.0)))
 
 
 def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
@@ -681,7 +734,7 @@ def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
     """One-shot FEM spectrum of a uniform state (``cells`` None: :func:`default_cells`).
     Solvers are cached per (model, degree, cells); for sweeps keep a
     :class:`StabilitySolver` and call its ``spectrum``."""
-    cells = default_cells(state.H) if cells is None else cells
+    cells = default_cells(state.H, state.e) if cells is None else cells
     return solver_for(state.model, degree=degree, cells=cells).spectrum(state, nev, vectors=vectors)
 
 
