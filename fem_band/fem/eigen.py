@@ -720,13 +720,15 @@ class StabilitySolver:
 
 def default_cells(H: float, e: float = 0.9) -> int:
     """Default mesh for gap H and restitution e. The leading modes of uniform
-    shear sit at a fixed k/H that scales like √(1 − e²) (the instability length
-    of SPEC §4, H* = H√(1 − e²)), so their mode number is n* ≈ c·H√(1 − e²)
-    with c ≤ 0.23 over the library's models (measured by the stress grid: C at
-    ν = 0.709, e = 0.5, H = 1e3 has n* = 196); degree 6 needs ~2n cells for
-    1e-10 (12 nodes per half-wave). Hence max(20, ⌈H√(1 − e²)/2⌉) cells."""
-    hstar = float(H) * np.sqrt(max(1.0 - float(e) ** 2, 0.0))
-    return int(max(DEFAULT_CELLS, np.ceil(hstar / 2.0)))
+    shear sit at a fixed k/H, so their mode number n* grows ∝ H, and more
+    slowly as e → 1: measured over the stress grid (models A, A0, Ad, B, C, D,
+    ν up to the limit, e = 0.5 … 0.99999, H ≤ 1e3), n* ≤ 0.21·H·(1 − e²)^{1/4}
+    (C, D at ν = 0.709: n* = 192, 134, 72, 43 at H = 1e3 and e = 0.5, 0.9,
+    0.99, 0.999; the √(1 − e²) of SPEC's H* falls faster than these). Degree 6
+    needs ~2 cells per mode number for 1e-10 (12 nodes per half-wave), hence
+    max(20, ⌈H (1 − e²)^{1/4}/2⌉) cells."""
+    scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
+    return int(max(DEFAULT_CELLS, np.ceil(scale / 2.0)))
 
 
 def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
