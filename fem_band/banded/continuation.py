@@ -20,6 +20,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass, field
@@ -151,6 +152,16 @@ class Discretisation:
             self._eig = StabilitySolver(self.model, degree=self.degree, mesh=self.mesh)
         return self._eig
 
+    def release(self) -> None:
+        """Drop the eigen-solver (remade when next needed). Every dolfinx mesh, space and
+        solver holds duplicated MPI communicators, of which MPICH has only 2048 per
+        process: adaptive runs must not keep one eigen-solver per visited mesh."""
+        self._eig = None
+
+
+#: discretisations kept per problem besides the base and the current one (see release)
+DISC_CACHE = 6
+
 
 class BandedProblem:
     """Banded steady states of one model, e, base mesh and degree (forms compile once per mesh).
@@ -215,12 +226,16 @@ class BandedProblem:
         """The (cached) discretisation of the mesh with these nodes."""
         nodes = np.asarray(nodes, dtype=float)
         key = nodes.tobytes()
-        d = self._discs.get(key)
+        d = self._discs.pop(key, None)
         if d is None:
-            if len(self._discs) > 64:  # keep memory bounded on long adaptive runs
-                for k in [k for k, v in self._discs.items() if v is not self.base and v is not self.disc][:32]:
-                    del self._discs[k]
-            d = self._discs[key] = Discretisation(self.model, nodes, self.e, self.degree)
+            old = [k for k, v in self._discs.items() if v is not self.base and v is not self.disc]
+            if len(old) >= DISC_CACHE:  # least recently used first (dict order)
+                for k in old[:len(old) - DISC_CACHE + 1]:
+                    gone = self._discs.pop(k)
+                    gone.release()
+                gc.collect()  # free their MPI communicators now (see Discretisation.release)
+            d = Discretisation(self.model, nodes, self.e, self.degree)
+        self._discs[key] = d
         return d
 
     # ------------------------------------------------------------- resolution
@@ -406,6 +421,8 @@ class BandedProblem:
         disc = st.disc or self.disc
         disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
         spec = disc.eig.solve(nev, vectors=False)
+        if disc is not self.disc and disc is not self.base:
+            disc.release()
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
@@ -499,6 +516,8 @@ class BandedProblem:
                 zs, disc, verdict = self.resolve(z[:-1], H, nu)
                 if disc is not old:  # go on on the adapted mesh: state and tangent move with it
                     t_moved = transfer(old.evaluator, t, disc.steady, extra=1)
+                    if old is not self.base:
+                        old.release()
                     self.disc = disc
                     S = setup()
                     z = np.concatenate([zs, [z[-1]]])

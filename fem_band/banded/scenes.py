@@ -209,8 +209,8 @@ def _cached(ctx: Any, quantity: str, model: str, inputs: dict[str, Any], make: A
     return _decode(json.loads(json.dumps(_encode(data))))
 
 
-#: bifurcation diagrams computed with adaptive refinement (B: the interior layer at ν_f
-#: below the fold is not resolved by the graded meshes; see the README's banded section)
+#: bifurcation diagrams computed with adaptive refinement at the full level (B: the interior
+#: layer at ν_f below the fold is not resolved by the graded meshes; README, banded section)
 ADAPTIVE_SCENES = ("B",)
 
 
@@ -245,7 +245,9 @@ def _bands_compute(model: str):
             return None
         mesh = _mesh_for(ctx)
         Hmax = 60.0 if ctx.level == "coarse" else 125.0
-        adapt = model in ADAPTIVE_SCENES
+        # adaptive at the full level only: the coarse preview (wall12, Hmax = 60) stays cheap
+        # (B adaptive there: ~35 s) and its unresolved states are counted in the key numbers
+        adapt = model in ADAPTIVE_SCENES and ctx.level != "coarse"
         raw = _cached(ctx, "bands", model, {"nu": 0.5, "e": 0.9, "Hmax": Hmax, "mesh": mesh,
                                             "verdict": 1, "adapt": adapt},
                       lambda: bands_data(model, 0.5, 0.9, Hmax, (1, 2), mesh, adapt))
