@@ -220,3 +220,27 @@ def test_isolated_eigenvalue_far_right_of_the_shift_is_found() -> None:
     assert spec.info["probe"] == pytest.approx(ref[0].value.real, rel=1e-3)
     unprobed = StabilitySolver("C", degree=6, cells=20, settings=EigenSettings(probe_modes=0)).spectrum(state, 1)
     assert unprobed.modes[0].n == 2  # the failure the probe exists for
+
+
+def test_polish_survives_an_exactly_singular_factorisation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SuperLU reports a zero pivot for A − wB at SLEPc's w (seen in the stress run,
+    D, nu = 0.01, e = 0.99, H = 1: the value went out unpolished, 1.1e-7 off and
+    unflagged); the polish nudges the shift and still converges."""
+    import scipy.sparse.linalg as spla
+
+    real_splu = spla.splu
+    calls = {"n": 0}
+
+    def flaky(K, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise RuntimeError("Factor is exactly singular")
+        return real_splu(K, *a, **k)
+
+    monkeypatch.setattr(spla, "splu", flaky)
+    state = UniformState("D", 0.01, 1.0, 0.99)
+    ref = analytic.spectrum(state, 1).modes[0].value
+    spec = StabilitySolver("D", degree=6, cells=20).spectrum(state, 1)
+    assert calls["n"] >= 2
+    assert abs(spec.modes[0].value - ref) <= 1e-11 * abs(ref)
+    assert not spec.warnings

@@ -561,6 +561,9 @@ class StabilitySolver:
                                 f"{change * abs(w):.1e}, beyond half the distance {gap:.1e} to the "
                                 f"nearest other eigenvalue")
                 value = w
+            elif not np.isfinite(spread):
+                warnings.append(f"ill-conditioned: w = {w:.6e} not polished (A − wB exactly singular "
+                                f"at three nearby shifts); SLEPc's rounding estimate is {cond / abs(w):.1e}")
             elif spread > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: the polished w = {value:.6e} still moves by "
                                 f"{spread:.1e} (relative) in the last inverse iteration")
@@ -619,11 +622,18 @@ class StabilitySolver:
             k = int(np.argmax(np.abs(x0)))
             x0 = (x0 * np.conj(x0[k]) / abs(x0[k])).real
         xs[:m] = x0
-        K = (Ab - (w.real if real else w) * Bb).astype(dtype).tocsc()
-        try:
-            lu = spla.splu(K)
-        except RuntimeError:  # exactly singular in floating point: ω is exact there
-            return w, x, 0.0, 0.0
+        lu = None
+        # A − ωB can be exactly singular in floating point (a zero pivot); the
+        # inverse iteration needs only a shift near ω, so nudge it and retry
+        for shift in (w, w * (1.0 + 1e-10), w * (1.0 - 1e-8)):
+            K = (Ab - (shift.real if real else shift) * Bb).astype(dtype).tocsc()
+            try:
+                lu = spla.splu(K)
+                break
+            except RuntimeError:
+                continue
+        if lu is None:  # reported as not polished: the caller warns
+            return w, x, 0.0, np.inf
         R, _ = self._scales()
         keep = np.ones(m)
         keep[self._dirichlet] = 0.0
