@@ -244,3 +244,13 @@ def test_polish_survives_an_exactly_singular_factorisation(monkeypatch: pytest.M
     assert calls["n"] >= 2
     assert abs(spec.modes[0].value - ref) <= 1e-11 * abs(ref)
     assert not spec.warnings
+
+
+def test_no_false_flag_at_a_neutral_point() -> None:
+    """At the closed-form neutral gap the leading eigenvalue is 0 to rounding; its
+    relative polish movement is meaningless there and must not flag the result."""
+    H = float(neutral_gap("A", 0.5, 0.9, 1))
+    solver = StabilitySolver("A", degree=6, cells=20)
+    spec = solver.spectrum(UniformState("A", 0.5, H, 0.9), 2)
+    assert abs(spec.modes[0].value) <= 1e-12 * solver.rate_scale
+    assert not spec.warnings and spec.complete

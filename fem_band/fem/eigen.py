@@ -564,7 +564,10 @@ class StabilitySolver:
             elif not np.isfinite(spread):
                 warnings.append(f"ill-conditioned: w = {w:.6e} not polished (A − wB exactly singular "
                                 f"at three nearby shifts); SLEPc's rounding estimate is {cond / abs(w):.1e}")
-            elif spread > self.settings.cond_tol:
+            elif spread * abs(w) > max(self.settings.cond_tol * abs(w),
+                                       10.0 * np.finfo(float).eps * self.rate_scale):
+                # relative to |w|, but a movement below rounding of the n = 1 rate
+                # is noise: at a neutral point w ~ 1e-17 and "relative" means nothing
                 warnings.append(f"ill-conditioned: the polished w = {value:.6e} still moves by "
                                 f"{spread:.1e} (relative) in the last inverse iteration")
             stats.append((change, spread))
