@@ -500,6 +500,16 @@ class StabilitySolver:
         eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
         eps.setTarget(target)
         eps.setFromOptions()  # command-line options win over these settings, as always
+        # The same start vector for every solve: a reused EPS would otherwise draw
+        # it from a random stream that depends on the solves before, and a point's
+        # result on which other points its MPI rank did (1e-10 in a growth rate
+        # of a travelling wave, seen when the EPS became reusable).
+        v0 = getattr(self, "_v0", None)
+        if v0 is None or v0.getSize() != A.getSize()[0]:
+            v0 = A.createVecRight()
+            v0.setArray(np.random.default_rng(20081208).standard_normal(A.getSize()[0]))
+            self._v0 = v0
+        eps.setInitialSpace([v0])
         try:
             eps.solve()
         except (PETSc.Error, SystemError) as exc:  # petsc4py re-raises some as SystemError
