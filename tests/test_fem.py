@@ -254,3 +254,15 @@ def test_no_false_flag_at_a_neutral_point() -> None:
     spec = solver.spectrum(UniformState("A", 0.5, H, 0.9), 2)
     assert abs(spec.modes[0].value) <= 1e-12 * solver.rate_scale
     assert not spec.warnings and spec.complete
+
+
+def test_a_solve_does_not_depend_on_the_solves_before_it() -> None:
+    """The solver reuses its PETSc/SLEPc objects between base states; the result at
+    a point must not depend on what was solved before (MPI ranks see different
+    sequences). Ad travelling wave: its growth rate is 2.5e-4 of |w| = 0.1."""
+    solver = StabilitySolver("Ad", degree=6, cells=20)
+    a = UniformState("Ad", 0.3258064516129032, 106.0, 0.9)
+    first = solver.spectrum(a, 2).modes[0].value
+    solver.spectrum(UniformState("Ad", 0.3, 100.0, 0.9), 2)
+    solver.spectrum(UniformState("Ad", 0.6, 20.0, 0.9), 2)
+    assert solver.spectrum(a, 2).modes[0].value == first
