@@ -508,8 +508,14 @@ def label(p: Pencil, x: np.ndarray) -> int | None:
     return n
 
 
+#: relative agreement between N and N + crosscheck that a cross-checked spectrum needs:
+#: 100× below the 1e-8 it vouches for (at the n = 0 mode near e → 1 both N carry
+#: nearly the same rounding: 2e-8 off with N, N + 8 differing by 6e-10)
+CROSSCHECK_TOL = 1e-10
+
+
 def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
-             vectors: bool = False) -> Spectrum:
+             vectors: bool = False, crosscheck: int | None = None) -> Spectrum:
     """The ``nev`` leading resolved eigenvalues of ``state`` by Chebyshev collocation.
 
     Largest real part first, each labelled with its mode number n and kind.
@@ -527,6 +533,17 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
     (|ω| of the discarded infinite pair over the largest finite |ω|: >> 1 or inf
     means they were unambiguous); ``max_refinement`` (largest relative change
     by polishing) and ``max_backward_error`` of the reported pairs.
+
+    ``crosscheck = m``: also solve at N + m and compare the reported
+    eigenvalues; a relative difference above :data:`CROSSCHECK_TOL` gives an
+    "inconsistent" warning (the Spectrum is then not complete). Why: the
+    collocation pencil's rounding (‖A‖ ~ N⁴) and under-resolution both change
+    with N, while a correct eigenvalue does not; the a-priori bound
+    eps‖A‖κ/|ω| of the polished values is far too pessimistic to flag with
+    (measured on the stress grid: it exceeds 1e-8 in 105 of 120 cells that
+    agree with route 1 to 1e-8). ``info["crosscheck"]`` records the largest
+    difference. Off by default (it costs a second solve); the dispatcher
+    :func:`fem_band.stability.spectrum` turns it on.
     """
     if isinstance(nev, bool) or int(nev) != nev or nev < 1:
         raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
@@ -591,8 +608,20 @@ def spectrum(state: UniformState, nev: int = 6, *, N: int = DEFAULT_N,
         "max_refinement": max(changes) if changes else float("nan"),
         "max_backward_error": max(berr) if berr else float("nan"),
     }
-    return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc, holes=holes)
+    warnings_: list[str] = []
+    if crosscheck:
+        other = spectrum(state, nev, N=N + int(crosscheck), vectors=False)
+        k = min(len(modes), len(other.modes))
+        diffs = [abs(a.value - b.value) / max(abs(b.value), 1e-300)
+                 for a, b in zip(modes[:k], other.modes[:k])]
+        worst = max(diffs, default=0.0)
+        info["crosscheck"] = {"N2": N + int(crosscheck), "max_rel_diff": worst}
+        if worst > CROSSCHECK_TOL or len(other.modes) != len(modes):
+            warnings_.append(f"inconsistent: N = {N} and N = {N + int(crosscheck)} differ by {worst:.1e} "
+                             f"(relative) in the leading eigenvalues ({len(modes)} vs {len(other.modes)} found)")
+    return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc, holes=holes,
+                    warnings=warnings_)
 
 
-__all__ = ["DEFAULT_N", "Eigensystem", "Grid", "Pencil", "TAIL_THRESHOLD", "backward_error", "grid",
+__all__ = ["CROSSCHECK_TOL", "DEFAULT_N", "Eigensystem", "Grid", "Pencil", "TAIL_THRESHOLD", "backward_error", "grid",
            "label", "pencil", "refine", "scaled_coefficients", "solve", "spectrum", "tail_ratio"]

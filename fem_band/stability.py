@@ -38,7 +38,8 @@ def spectrum(state: UniformState, nev: int = 6, method: str = "fem", *, vectors:
         unknown = set(res) - {"N"}
         if unknown:
             raise InputError(f"resolution {sorted(unknown)} does not apply to method chebyshev (use N)")
-        return chebyshev.spectrum(state, nev, vectors=vectors, **res)
+        # with the N + 8 cross-check: route 2 alone cannot tell its rounding
+        return chebyshev.spectrum(state, nev, vectors=vectors, crosscheck=8, **res)
     if method == "fem":
         from . import fem
 

@@ -294,3 +294,26 @@ def test_conjugate_pairs_exact() -> None:
 def test_bad_input(kw: dict) -> None:
     with pytest.raises(InputError):
         chebyshev.spectrum(UniformState("A", 0.5, 50.0), **kw)
+
+
+@pytest.mark.parametrize("model, nu, H, e", [("A", 0.01, 1.0, 0.99999), ("B", 0.85, 1.0, 0.99999)])
+def test_crosscheck_flags_the_rounding_of_the_collocation_pencil(model, nu, H, e) -> None:
+    """Stress cells where N = 48 is silently off route 1 (3e-4 and 1.6e-8 relative,
+    the n = 0 mode at e -> 1): the N + 8 cross-check of the dispatcher flags them."""
+    from fem_band import analytic
+    from fem_band.stability import spectrum as routed
+
+    state = UniformState(model, nu, H, e)
+    ref = analytic.spectrum(state, 1).modes[0].value
+    plain = chebyshev.spectrum(state, 1)
+    assert abs(plain.modes[0].value - ref) > 1e-8 * abs(ref) and plain.complete  # the silent failure
+    checked = routed(state, 1, "chebyshev")
+    assert not checked.complete and any(w.startswith("inconsistent") for w in checked.warnings)
+
+
+def test_crosscheck_passes_where_route_2_is_right() -> None:
+    state = UniformState("A", 0.5, 50.0, 0.9)
+    from fem_band.stability import spectrum as routed
+
+    sp = routed(state, 6, "chebyshev")
+    assert sp.complete and sp.info["crosscheck"]["max_rel_diff"] <= chebyshev.CROSSCHECK_TOL
