@@ -23,7 +23,8 @@ from slepc4py import SLEPc  # noqa: E402
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 
-__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "collapse", "aij_from_scipy", "dolfinx", "set_line_search"]
+__all__ = ["DOLFINX_VERSION", "MPI", "PETSc", "SLEPc", "aij_from_scipy", "bind_form", "collapse", "dolfinx",
+           "set_line_search"]
 
 
 def collapse(subspace: "dolfinx.fem.FunctionSpace") -> tuple["dolfinx.fem.FunctionSpace", "np.ndarray"]:
@@ -63,3 +64,16 @@ def aij_from_scipy(M: "Any") -> "PETSc.Mat":
                                                     M.indices.astype(PETSc.IntType),
                                                     M.data.astype(PETSc.ScalarType)),
                                  comm=PETSc.COMM_SELF)
+
+
+def bind_form(compiled: "Any", spaces: list, mesh: "Any", coefficients: dict, constants: dict) -> "Any":
+    """``dolfinx.fem.create_form`` of a compiled form with only the coefficients and
+    constants that occur in it: dolfinx 0.9 looks every map entry up in the form
+    and raises ValueError for one it does not contain; 0.11 ignores extras."""
+    import ufl
+
+    form = compiled.ufl_form
+    present = set(ufl.algorithms.extract_coefficients(form))
+    cmap = {k: v for k, v in coefficients.items() if k in present}
+    kmap = {k: v for k, v in constants.items() if k in set(ufl.algorithms.analysis.extract_constants(form))}
+    return dolfinx.fem.create_form(compiled, spaces, mesh, {}, cmap, kmap)

@@ -298,17 +298,22 @@ def test_bad_input(kw: dict) -> None:
 
 @pytest.mark.parametrize("model, nu, H, e", [("A", 0.01, 1.0, 0.99999), ("B", 0.85, 1.0, 0.99999)])
 def test_crosscheck_flags_the_rounding_of_the_collocation_pencil(model, nu, H, e) -> None:
-    """Stress cells where N = 48 is silently off route 1 (3e-4 and 1.6e-8 relative,
-    the n = 0 mode at e -> 1): the N + 8 cross-check of the dispatcher flags them."""
+    """Stress cells where N = 48 was silently off route 1 with the wheel's LAPACK (3e-4
+    and 1.6e-8 relative, the n = 0 mode at e -> 1; Debian's LAPACK returns no mode at
+    the first): through the dispatcher, with the N + 8 cross-check, the result agrees
+    to 1e-8 or is flagged, and where the plain route was silently wrong it is flagged."""
     from fem_band import analytic
     from fem_band.stability import spectrum as routed
 
     state = UniformState(model, nu, H, e)
     ref = analytic.spectrum(state, 1).modes[0].value
     plain = chebyshev.spectrum(state, 1)
-    assert abs(plain.modes[0].value - ref) > 1e-8 * abs(ref) and plain.complete  # the silent failure
     checked = routed(state, 1, "chebyshev")
-    assert not checked.complete and any(w.startswith("inconsistent") for w in checked.warnings)
+    if checked.complete:
+        assert abs(checked.modes[0].value - ref) <= 1e-8 * abs(ref)
+    silent = plain.complete and plain.modes and abs(plain.modes[0].value - ref) > 1e-8 * abs(ref)
+    if silent:
+        assert not checked.complete and any(w.startswith("inconsistent") for w in checked.warnings)
 
 
 def test_crosscheck_passes_where_route_2_is_right() -> None:

@@ -266,3 +266,15 @@ def test_a_solve_does_not_depend_on_the_solves_before_it() -> None:
     solver.spectrum(UniformState("Ad", 0.3, 100.0, 0.9), 2)
     solver.spectrum(UniformState("Ad", 0.6, 20.0, 0.9), 2)
     assert solver.spectrum(a, 2).modes[0].value == first
+
+
+def test_polished_value_of_a_badly_conditioned_pencil_is_flagged() -> None:
+    """C, nu = 0.709, e = 0.99999, H = 1: SLEPc's rounding estimate is 2.2e-5 and the
+    polished n = 0 mode is 1.6e-8 off route 1 while its last step moves only 3e-9:
+    the estimate times POLISHED_SHARE (1e-3) flags it rather than the movement."""
+    state = UniformState("C", 0.709, 1.0, 0.99999)
+    ref = analytic.spectrum(state, 1).modes[0].value
+    spec = StabilitySolver("C", degree=6, cells=20).spectrum(state, 1)
+    err = abs(spec.modes[0].value - ref) / abs(ref)
+    assert err <= 1e-8 or (not spec.complete and any("ill-conditioned" in w for w in spec.warnings))
+    assert any("ill-conditioned" in w for w in spec.warnings)

@@ -70,7 +70,7 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from ..compat import PETSc, aij_from_scipy, dolfinx, set_line_search
+from ..compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
 from ..errors import ConvergenceError, InputError
 from ..fem.eigen import DEFAULT_DEGREE, field_element
 from ..fem.forms import residual, transport
@@ -184,7 +184,7 @@ class SteadySolver:
 
         def bind(name: str, rank: int) -> Any:
             cf = tpl.forms[name]
-            make = lambda c: fem.create_form(c, [self.W] * rank, msh, {}, cmap, kmap)  # noqa: E731
+            make = lambda c: bind_form(c, [self.W] * rank, msh, cmap, kmap)  # noqa: E731
             return [make(c) for c in cf] if isinstance(cf, list) else make(cf)
 
         self._F, self._J = bind("F", 1), bind("J", 2)

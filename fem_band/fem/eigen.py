@@ -48,6 +48,11 @@ fem = dolfinx.fem
 DEFAULT_DEGREE = 6
 DEFAULT_CELLS = 20
 FIELDS = ("nu", "u", "v", "T")
+#: Polished error over SLEPc's a-priori rounding estimate eps·ρ(cells·p)²/|ω|,
+#: worst measured on the stress grid: 7e-4 (model C, ν = 0.709, e = 0.99999,
+#: H = 1: estimate 2.2e-5, polished 1.6e-8 off, the last step moving 3e-9);
+#: a polished value whose estimate times this exceeds ``cond_tol`` is flagged.
+POLISHED_SHARE = 1e-3
 
 
 def field_element(msh: Any, degree: int) -> Any:
@@ -580,6 +585,12 @@ class StabilitySolver:
                 # is noise: at a neutral point w ~ 1e-17 and "relative" means nothing
                 warnings.append(f"ill-conditioned: the polished w = {value:.6e} still moves by "
                                 f"{spread:.1e} (relative) in the last inverse iteration")
+            elif POLISHED_SHARE * cond > self.settings.cond_tol * max(abs(w), 1e-6 * gap):
+                # (relative to |w|; at a neutral point, |w| far below the spacing of
+                # the spectrum, relative to a millionth of the distance to the next)
+                warnings.append(f"ill-conditioned: polished w = {value:.6e}, but SLEPc's rounding "
+                                f"estimate {cond / abs(w):.1e} is so large that the polished value may "
+                                f"be off by ~{POLISHED_SHARE * cond / abs(w):.1e} (relative)")
             stats.append((change, spread))
             new = Mode(value, None, kind_of(value))
             vecs[id(new)] = vecs[id(m)]
