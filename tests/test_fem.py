@@ -278,3 +278,20 @@ def test_polished_value_of_a_badly_conditioned_pencil_is_flagged() -> None:
     err = abs(spec.modes[0].value - ref) / abs(ref)
     assert err <= 1e-8 or (not spec.complete and any("ill-conditioned" in w for w in spec.warnings))
     assert any("ill-conditioned" in w for w in spec.warnings)
+
+
+def test_a_user_shift_starts_the_search_and_re_targeting_still_moves_it() -> None:
+    """-fem_band_eps_target left of the leading eigenvalue: the solver starts there and
+    moves right (before, the option overrode every re-target and the solve gave up)."""
+    from fem_band.compat import PETSc
+
+    opts = PETSc.Options()
+    opts.setValue("fem_band_eps_target", 1e-5)
+    try:
+        state = UniformState("A", 0.5, 50.0, 0.9)
+        spec = StabilitySolver("A", degree=6, cells=20).spectrum(state, 1)
+    finally:
+        opts.delValue("fem_band_eps_target")
+    ref = analytic.spectrum(state, 1).modes[0].value
+    assert spec.info["target"] > 3e-4  # moved right of the leading eigenvalue (probe or re-target)
+    assert abs(spec.modes[0].value - ref) <= 1e-10 * abs(ref)

@@ -321,7 +321,10 @@ class StabilitySolver:
         Ab, Bb = self.matrices()
         A, B = self._petsc_pencil(Ab, Bb)
         rho = self.rate_scale
-        target = self.settings.target
+        opts = PETSc.Options()
+        key = f"{self.prefix}eps_target"
+        # a user's shift is where the search starts; re-targeting still moves it
+        target = float(opts.getReal(key)) if opts.hasName(key) else self.settings.target
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
         if probe > target - self.settings.margin * abs(target):
             target = probe + max(abs(probe), 2.0 * self.settings.margin * abs(target))
@@ -503,8 +506,8 @@ class StabilitySolver:
         eps.setOperators(A, B)  # values changed: SLEPc sets up (refactors) again
         nreq = nev + s.extra
         eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
-        eps.setTarget(target)
-        eps.setFromOptions()  # command-line options win over these settings, as always
+        eps.setFromOptions()  # command-line options win over these settings, as always,
+        eps.setTarget(target)  # except the shift: a user's -eps_target is the first one (solve)
         # The same start vector for every solve: a reused EPS would otherwise draw
         # it from a random stream that depends on the solves before, and a point's
         # result on which other points its MPI rank did (1e-10 in a growth rate
