@@ -226,8 +226,9 @@ def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str
     for g in (r for r in recs if r.get("method") == "grid"):
         t = _med(g["t_scaled"])
         add(f"200 × 200 least-stable grid ≤ 1 s (model {g['model']}, nmax {g['nmax']})",
-            f"scaled+pruned {t:.3f} s (analytic.least_stable_grid {_med(g['t_analytic']):.3f} s; "
-            f"max |Δ growth| {g['max_abs_diff_growth']:.1e})", t <= 1.0, f"{t:.1f}× the allowed time")
+            f"scaled+pruned {t:.3f} s (analytic.least_stable_grid {_med(g['t_analytic']):.3f} s, which also "
+            f"takes the n = 0 mode and ω∞ into account: max |Δ growth| {g['max_abs_diff_growth']:.1e} where "
+            f"those lead)", t <= 1.0, f"{t:.1f}× the allowed time")
     for mrec in (r for r in recs if r.get("method") == "memory"):
         if "error" in mrec:
             add("120 × 120 FEM phase diagram peak RSS ≤ 500 MB", f"failed: {mrec['error']}", False)

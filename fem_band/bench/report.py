@@ -229,6 +229,18 @@ def markdown(result: dict[str, Any]) -> str:
     lines.append("")
     if result.get("recommendation"):
         lines += ["## Recommended FEM defaults", "", result["recommendation"], ""]
+    banded = [r for r in result.get("records", []) if r.get("method") == "banded"]
+    if banded:
+        lines += ["## Banded states: β_d error vs time", "",
+                  "Whole continuation from H_n to the stated H (model A, ν̄ = 0.5, e = 0.9), error "
+                  "against the finest option; an option that did not converge says so.", "",
+                  "| option | β_d error | time [s] |", "|---|---|---|"]
+        for r in banded:
+            err = (("0 (the reference)" if r["err_lead"] == 0 else _fmt(r["err_lead"]))
+                   if "err_lead" in r else r.get("error", "–"))
+            t = f"{r['t_amortised']['median']:.3f}" if "t_amortised" in r else "–"
+            lines.append(f"| {r.get('resolution', '')} | {err} | {t} |")
+        lines.append("")
     if result.get("stress"):
         lines += stress_markdown(result["stress"])
     return "\n".join(lines) + "\n"
@@ -240,10 +252,11 @@ def stress_markdown(st: dict[str, Any]) -> list[str]:
         summ = st.get(f"{level}_summary")
         if not summ:
             continue
-        lines += [f"### {level} level", "", "| route | ok | flag | UNRESOLVED | WRONG | ERROR |", "|---|---|---|---|---|---|"]
+        lines += [f"### {level} level", "", "| route | ok | flag | SKIPPED | UNRESOLVED | WRONG | ERROR |",
+                  "|---|---|---|---|---|---|---|"]
         for route, c in summ.items():
-            lines.append(f"| {route} | {c.get('ok', 0)} | {c.get('flag', 0)} | {c.get('UNRESOLVED', 0)} | "
-                         f"{c.get('WRONG', 0)} | {c.get('ERROR', 0)} |")
+            lines.append(f"| {route} | {c.get('ok', 0)} | {c.get('flag', 0)} | {c.get('SKIPPED', 0)} | "
+                         f"{c.get('UNRESOLVED', 0)} | {c.get('WRONG', 0)} | {c.get('ERROR', 0)} |")
         lines.append("")
         tab = st.get(f"{level}_by_H")
         if tab:
