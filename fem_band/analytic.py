@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, check_range
 from . import quartic
 from .models import Model, _check_e, coefficients_and_derivatives, get_model
 from .spectrum import Mode, Spectrum, kind_of, sort_modes
@@ -144,6 +144,11 @@ def least_stable_grid(model: Model | str, nu: Any, H: Any, e: float, nmax: int =
     model = get_model(model)
     _check_e(e)
     nu, H = np.broadcast_arrays(np.asarray(nu, float), np.asarray(H, float))
+    if nu.size:  # the grid's extremes, so that a bad grid is the CLI's one-line error
+        lim = float(model.nu_limit)
+        check_range("nu", float(np.min(nu)), 0.0, lim, where=f"(model {model.name}: 0 < nu < {lim:g})")
+        check_range("nu", float(np.max(nu)), 0.0, lim, where=f"(model {model.name}: 0 < nu < {lim:g})")
+        check_range("H", float(np.min(H)), 0.0, np.inf, where="(the gap in particle diameters)")
     best, n = quartic.least_stable_grid(model, nu, H, e, nmax, newton=newton, return_modes=True)
     extra = [(thermal_mode_rate(model, nu, e), 0)]
     if accumulation:

@@ -53,3 +53,17 @@ def test_least_stable_grid_matches_pointwise() -> None:
     for i in range(3):
         s = analytic.spectrum(UniformState("A", nu[i], H[i], 0.9), 1)
         assert g[i] == pytest.approx(s.modes[0].value, rel=1e-12)
+
+
+def test_least_stable_grid_rejects_a_grid_beyond_the_model_limit() -> None:
+    """A density grid reaching past the model's limit (C: nu_mu = 0.71) is the
+    InputError of the CLI conventions, not numpy's LinAlgError from NaN coefficients."""
+    import numpy as np
+    import pytest
+
+    from fem_band.errors import InputError
+
+    with pytest.raises(InputError, match="nu"):
+        analytic.least_stable_grid("C", np.linspace(0.1, 0.85, 5), 50.0, 0.9)
+    with pytest.raises(InputError, match="H"):
+        analytic.least_stable_grid("A", 0.5, np.array([10.0, -1.0]), 0.9)
