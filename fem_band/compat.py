@@ -75,5 +75,6 @@ def bind_form(compiled: "Any", spaces: list, mesh: "Any", coefficients: dict, co
     form = compiled.ufl_form
     present = set(ufl.algorithms.extract_coefficients(form))
     cmap = {k: v for k, v in coefficients.items() if k in present}
-    kmap = {k: v for k, v in constants.items() if k in set(ufl.algorithms.analysis.extract_constants(form))}
+    present = set(ufl.algorithms.analysis.extract_constants(form))
+    kmap = {k: v for k, v in constants.items() if k in present}
     return dolfinx.fem.create_form(compiled, spaces, mesh, {}, cmap, kmap)

@@ -176,7 +176,7 @@ def _fem_spectrum(state: UniformState) -> Any:
     m = state.model.name
     key = (m, default_cells(state.H, state.e))
     for k in [k for k in _FEM if k[0] != m]:  # cells run model by model: free the last one's
-        _FEM.pop(k)._release()
+        _FEM.pop(k).release()
     if key not in _FEM:
         _FEM[key] = StabilitySolver(state.model, cells=key[1])
     try:

@@ -295,7 +295,7 @@ class StabilitySolver:
             pat = self._pattern
         keep = pat["keep"]
         R, S = self._scales()
-        self._col_scale = S
+        self._row_scale, self._col_scale = R, S
         rowsA, rowsB = pat["rowsA"], pat["rowsB"]
         dA = A.data * (keep[rowsA] * keep[A.indices] * R[rowsA] * S[A.indices])
         dA[pat["diag"]] = 1.0
@@ -327,7 +327,7 @@ class StabilitySolver:
         target = float(opts.getReal(key)) if opts.hasName(key) else self.settings.target
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
         if probe > target - self.settings.margin * abs(target):
-            target = probe + max(abs(probe), 2.0 * self.settings.margin * abs(target))
+            target = self._right_of(probe, target)
         retargets = 0
         try:
             while True:
@@ -349,9 +349,9 @@ class StabilitySolver:
                     raise ConvergenceError(
                         f"the eigenvalue of largest real part ({top:.6e}) kept moving right of the "
                         f"shift after {retargets - 1} re-targets (model {self.model.name})")
-                target = top + max(abs(top), 2.0 * margin)
+                target = self._right_of(top, target)
         except BaseException:
-            self._release()  # a failed solve leaves nothing half set up for the next one
+            self.release()  # a failed solve leaves nothing half set up for the next one
             raise
         kept: list[tuple[complex, np.ndarray]] = []
         dropped = 0
@@ -394,6 +394,10 @@ class StabilitySolver:
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
+
+    def _right_of(self, w: float, target: float) -> float:
+        """The shift moved right of the real part ``w`` found at or right of ``target``."""
+        return w + max(abs(w), 2.0 * self.settings.margin * abs(target))
 
     def ritz_probe(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
         """Largest real part of the pencil projected on low modes (Galerkin, dense).
@@ -451,7 +455,7 @@ class StabilitySolver:
                                M.data.astype(PETSc.ScalarType))
                 P.assemble()
             return A, B
-        self._release()
+        self.release()
         A, B = aij_from_scipy(Ab), aij_from_scipy(Bb)
         self._pmats = (A, B, (Ab.nnz, Bb.nnz, Ab.shape))
         return A, B
@@ -480,9 +484,9 @@ class StabilitySolver:
         self._eps = eps
         return eps
 
-    def _release(self) -> None:
+    def release(self) -> None:
         """Destroy the PETSc/SLEPc objects kept between solves (made anew on demand)."""
-        for name in ("_eps",):
+        for name in ("_eps", "_v0"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()
@@ -495,7 +499,7 @@ class StabilitySolver:
 
     def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
         try:
-            self._release()
+            self.release()
         except Exception:
             pass
 
@@ -521,7 +525,7 @@ class StabilitySolver:
         try:
             eps.solve()
         except (PETSc.Error, SystemError) as exc:  # petsc4py re-raises some as SystemError
-            self._release()
+            self.release()
             raise ConvergenceError(f"SLEPc/PETSc failed at shift {target:.6e} (model "
                                    f"{self.model.name}): {exc}") from None
         self.last_eps_type = eps.getType()
@@ -661,7 +665,7 @@ class StabilitySolver:
                 continue
         if lu is None:  # reported as not polished: the caller warns
             return w, x, 0.0, np.inf
-        R, _ = self._scales()
+        R = self._row_scale
         keep = np.ones(m)
         keep[self._dirichlet] = 0.0
         ys = Bb.T @ xs
