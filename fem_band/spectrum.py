@@ -143,19 +143,25 @@ def count_holes(modes: list[Mode], dropped: list[complex], w_inf: float | None) 
     return int(sum(1 for w in dropped if w.real > floor))
 
 
+def mode_basis(y: np.ndarray, nmax: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos(nπ(y+1/2)) and sin(nπ(y+1/2)) for n = 0..nmax on nodes ``y`` (rows n):
+    the basis of :func:`dominant_mode_number`, to be built once per node set."""
+    arg = np.pi * np.outer(np.arange(0, nmax + 1), np.asarray(y) + 0.5)
+    return np.cos(arg), np.sin(arg)
+
+
 def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, np.ndarray],
-                         nmax: int) -> int | None:
+                         nmax: int, basis: tuple[np.ndarray, np.ndarray] | None = None) -> int | None:
     """Mode number n of an eigenfunction of the uniform state: the n whose
     cos(nπ(y+1/2)) (for ν, T) and sin(nπ(y+1/2)) (for u, v) capture the most of
     its energy, by quadrature with ``weights`` on nodes ``y``. Fields are scaled
     to unit norm first so that none dominates by its units. n = 0 is the
     temperature mode (T' = const). Returns None when no n in 0..nmax captures
-    a clear majority (a non-uniform base state).
+    a clear majority (a non-uniform base state). ``basis``: :func:`mode_basis`
+    of (y, nmax), when the caller labels many vectors on one node set.
     """
-    s = y + 0.5
     n = np.arange(0, nmax + 1)
-    cos = np.cos(np.pi * np.outer(n, s))
-    sin = np.sin(np.pi * np.outer(n, s))
+    cos, sin = basis if basis is not None else mode_basis(y, nmax)
     energy = np.zeros(nmax + 1)
     total = 0.0
     for name, f in fields.items():
@@ -178,4 +184,5 @@ def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, n
     return best
 
 
-__all__ = ["Mode", "Spectrum", "count_holes", "cut_at_accumulation", "dominant_mode_number", "kind_of", "sort_modes"]
+__all__ = ["Mode", "Spectrum", "count_holes", "cut_at_accumulation", "dominant_mode_number", "kind_of", "mode_basis",
+           "sort_modes"]

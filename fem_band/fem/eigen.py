@@ -38,7 +38,8 @@ import basix
 from ..compat import MPI, PETSc, SLEPc, aij_from_scipy, collapse, dolfinx
 from ..errors import ConvergenceError, InputError
 from ..models import NUMPY, Model, get_model
-from ..spectrum import Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number, kind_of, sort_modes
+from ..spectrum import (Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number, kind_of, mode_basis,
+                        sort_modes)
 from ..uniform import UniformState, accumulation_rate
 from .forms import stability_forms
 
@@ -264,6 +265,10 @@ class StabilitySolver:
             "indptr": tmpl.indptr, "indices": tmpl.indices,
             "B_indptr": np.append(B.indptr, B.indptr[-1]), "B_indices": B.indices.copy(),
             "A_indices": A.indices.copy(),
+            # A and B come from forms on one space: dolfinx gives them one sparsity,
+            # so B's entries sit at A's positions of the bordered pattern and
+            # A − ωB (the polish) is a difference of two data arrays
+            "same": bool(np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)),
         }
 
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -310,6 +315,8 @@ class StabilitySolver:
         src = np.concatenate([dA, rv, rv])
         Ab = sp.csr_matrix((src[pat["src"]], pat["indices"], pat["indptr"]), shape=(n + 1, n + 1))
         Bb = sp.csr_matrix((dB, pat["B_indices"], pat["B_indptr"]), shape=(n + 1, n + 1))
+        self._B_on_A = (np.concatenate([dB, np.zeros(2 * rv.size)])[pat["src"]]
+                        if pat["same"] else None)
         return Ab, Bb
 
     # ------------------------------------------------------------------ solve
@@ -654,27 +661,53 @@ class StabilitySolver:
             x0 = (x0 * np.conj(x0[k]) / abs(x0[k])).real
         xs[:m] = x0
         lu = None
+        B_on_A = getattr(self, "_B_on_A", None)
+        if B_on_A is not None and B_on_A.size != Ab.nnz:  # pragma: no cover - stale
+            B_on_A = None
         # A − ωB can be exactly singular in floating point (a zero pivot); the
         # inverse iteration needs only a shift near ω, so nudge it and retry
+        layout = self._band_layout(Ab) if B_on_A is not None else None
         for shift in (w, w * (1.0 + 1e-10), w * (1.0 - 1e-8)):
-            K = (Ab - (shift.real if real else shift) * Bb).astype(dtype).tocsc()
+            s = shift.real if real else shift
             try:
-                lu = spla.splu(K)
+                if layout is not None:
+                    # one pattern: K = A − sB from the data arrays, rows and columns in
+                    # the order of the dofs along the gap (border last), where K is
+                    # banded and SuperLU needs no fill-reducing ordering of its own
+                    perm, src, indices, indptr = layout
+                    Kp = sp.csr_matrix(((Ab.data - s * B_on_A)[src].astype(dtype), indices, indptr),
+                                       shape=Ab.shape)
+                    # the CSR arrays of Kp are the CSC arrays of Kpᵀ: factorise that
+                    # without a conversion; trans="T" then solves with Kp itself
+                    lu = spla.splu(Kp.T, permc_spec="NATURAL")
+                else:
+                    perm = None
+                    lu = spla.splu((Ab - s * Bb).astype(dtype).T.tocsc())
                 break
             except RuntimeError:
                 continue
         if lu is None:  # reported as not polished: the caller warns
             return w, x, 0.0, np.inf
+
+        def solve(b: np.ndarray, trans: str) -> np.ndarray:
+            """K z = b (trans "T" on the factor of Kᵀ) or Kᵀ z = b (trans "N")."""
+            if perm is None:
+                return lu.solve(b, trans=trans)
+            z = np.empty_like(b, dtype=np.result_type(b, dtype))
+            z[perm] = lu.solve(b[perm], trans=trans)
+            return z
+
         R = self._row_scale
         keep = np.ones(m)
         keep[self._dirichlet] = 0.0
-        ys = Bb.T @ xs
+        Bt = Bb.T  # CSC view, no copy
+        ys = Bt @ xs
         values = []
         for _ in range(max(1, self.settings.polish_steps)):
-            xs = lu.solve(Bb @ xs)
-            xs[m:] = 0.0                    # multiplier of a mode with ω ≠ 0
+            xs = solve(Bb @ xs, "T")            # K x = B x_old
+            xs[m:] = 0.0                        # multiplier of a mode with ω ≠ 0
             xs /= np.linalg.norm(xs)
-            ys = lu.solve(Bb.T @ ys, trans="T")
+            ys = solve(Bt @ ys, "N")            # Kᵀ y = Bᵀ y_old
             ys /= np.linalg.norm(ys)
             xf = xs[:m] * self._col_scale * keep
             yf = ys[:m] * R * keep
@@ -686,6 +719,26 @@ class StabilitySolver:
         change = abs(new - w) / scale
         spread = abs(values[-1] - values[-2]) / scale if len(values) > 1 else np.inf
         return new, xs[:m] * self._col_scale, change, spread
+
+    def _band_layout(self, Ab: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The bordered pattern with rows and columns in the order of the dofs
+        along the gap (the border last): (perm, src, indices, indptr) such that
+        the permuted matrix is csr((data[src], indices, indptr)). Built once per
+        sparsity; in this order A − ωB is banded (cells couple only neighbours),
+        so its LU fills only the band and the border row and column."""
+        lay = getattr(self, "_band", None)
+        if lay is not None and lay[0] == (Ab.nnz, Ab.shape):
+            return lay[1]
+        y = np.empty(Ab.shape[0] - 1)
+        for (_, dofs), xc in zip(self._sub, self._coords):
+            y[dofs] = xc
+        perm = np.append(np.argsort(y, kind="stable"), Ab.shape[0] - 1)
+        tag = sp.csr_matrix((np.arange(1, Ab.nnz + 1, dtype=float), Ab.indices, Ab.indptr), shape=Ab.shape)
+        tp = tag[perm][:, perm].tocsr()
+        tp.sort_indices()
+        out = (perm, tp.data.astype(np.int64) - 1, tp.indices.copy(), tp.indptr.copy())
+        self._band = ((Ab.nnz, Ab.shape), out)
+        return out
 
     def spectrum(self, state: UniformState, nev: int = 6, **kw: Any) -> Spectrum:
         """Leading eigenvalues of the uniform state ``state`` (forms are reused)."""
@@ -722,14 +775,18 @@ class StabilitySolver:
         # every field on the finest node set (that of u, v, T); ν by linear
         # interpolation: labels only need the dominant Fourier content
         y = parts[1][0]
-        dy = np.diff(y)
-        wts = np.zeros_like(y)
-        wts[:-1] += dy / 2
-        wts[1:] += dy / 2
-        wfields = {name: np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f))
+        cache = getattr(self, "_label_basis", None)
+        if cache is None:  # node set, trapezoid weights and Fourier basis: once per solver
+            dy = np.diff(y)
+            wts = np.zeros_like(y)
+            wts[:-1] += dy / 2
+            wts[1:] += dy / 2
+            nmax = max(4, self.cells * self.degree // 2)
+            cache = self._label_basis = (wts, nmax, mode_basis(y, nmax))
+        wts, nmax, basis = cache
+        wfields = {name: (f if yf.size == y.size else np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f)))
                    for name, (yf, f), size in zip(FIELDS, parts, sizes) if size > 1e-8 * big}
-        nmax = max(4, self.cells * self.degree // 2)
-        return dominant_mode_number(y, wts, wfields, nmax)
+        return dominant_mode_number(y, wts, wfields, nmax, basis)
 
     def _artefacts(self, X: np.ndarray) -> np.ndarray:
         """Per eigenvector (columns of X): True when it is not resolved at this
