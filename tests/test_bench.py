@@ -154,12 +154,16 @@ def test_error_metric_counts_missed_eigenvalues() -> None:
 
 
 def _synthetic() -> dict:
+    from fem_band.fem.eigen import default_cells
+
     recs = []
     for m, nu, H in M.POINTS:
-        for p, c, err, t in ((6, 20, 1e-12, 0.04), (6, 5, 1e-12, 0.01), (2, 5, 1e-4, 0.005)):
+        c0 = default_cells(H, M.E, 6)  # the default mesh of the point at degree 6 (20 or 34 cells)
+        for p, c, err, t in ((6, c0, 1e-12, 0.04), (6, 5, 1e-12, 0.01), (2, 5, 1e-4, 0.005)):
             tt = {"median": t, "min": t, "max": t, "repeats": 3, "spread": 0.0}
             recs.append({"method": "fem", "resolution": f"p={p},cells={c}", "degree": p, "cells": c, "model": m,
-                         "nu": nu, "H": H, "e": 0.9, "err_lead": err, "err6": err, "t_cold": tt, "t_amortised": tt})
+                         "nu": nu, "H": H, "e": 0.9, "err_lead": err, "err6": err, "t_cold": tt, "t_amortised": tt,
+                         "default": c == c0 and p == 6})
         tt = {"median": 0.02, "min": 0.02, "max": 0.02, "repeats": 3, "spread": 0.0}
         recs.append({"method": "chebyshev", "resolution": "N=20", "N": 20, "model": m, "nu": nu, "H": H,
                      "err_lead": 1e-13, "err6": 1e-2, "t_amortised": tt})
@@ -176,7 +180,7 @@ def test_targets_and_recommendation_from_records() -> None:
     from fem_band.bench.cli import recommend, targets
 
     res = _synthetic()
-    tg, rec = targets(res["records"], 6, 20)
+    tg, rec = targets(res["records"], 6)
     v = {t["target"]: t["verdict"] for t in tg}
     assert any("FEM default" in k and val == "met" for k, val in v.items())
     # the target is the sweep mode: 0.04 s vs 0.1 s per point, ratio 0.4 <= 0.5
@@ -185,16 +189,16 @@ def test_targets_and_recommendation_from_records() -> None:
     # the warm re-solve of identical matrices is context, not a verdict: 0.04 / 0.02 = 2, would miss by 4x
     warm = [t for t in tg if "Dedalus sparse (warm" in t["target"]]
     assert len(warm) == 3 and all("context" in t["target"] and "would miss by 4.0×" in t["verdict"] for t in warm)
-    assert "degree 6, 5 cells" in recommend([r for r in res["records"] if r["method"] == "fem"], 6, 20)
+    assert "degree 6, 5 cells" in recommend([r for r in res["records"] if r["method"] == "fem"], 6)
     # a slower sweep peer: the target is missed and says by how much (0.04 / 0.02 = 2 -> 4x)
     for r in res["records"]:
         if r["method"] == "dedalus-sparse-sweep":
             r["t_amortised"] = r["t_resolve"]
-    tg2, _ = targets(res["records"], 6, 20)
+    tg2, _ = targets(res["records"], 6)
     sweep2 = [t for t in tg2 if "Dedalus sparse (sweep" in t["target"]]
     assert sweep2 and all(t["verdict"].startswith("MISSED") and "4.0×" in t["verdict"] for t in sweep2)
     # without sweep records (an old run) the target is not measured, not silently met
-    tg3, _ = targets([r for r in res["records"] if r["method"] != "dedalus-sparse-sweep"], 6, 20)
+    tg3, _ = targets([r for r in res["records"] if r["method"] != "dedalus-sparse-sweep"], 6)
     assert all(t["verdict"] == "n/a" for t in tg3 if "Dedalus sparse (sweep" in t["target"])
 
 
@@ -247,7 +251,10 @@ def test_report_outputs(tmp_path) -> None:
     assert (tmp_path / "pareto.png").stat().st_size > 1000
     assert json.loads((tmp_path / "bench.json").read_text())["records"][0]["method"] == "fem"
     assert (tmp_path / "bench.csv").read_text().splitlines()[0].startswith("method")
-    assert md.count("| fem | p=6,cells=20 |") == 3 and "| x | y | met |" in md
+    from fem_band.fem.eigen import default_cells
+
+    rows = sum(md.count(f"| fem | p=6,cells={c} |") for c in {default_cells(H, M.E, 6) for _, _, H in M.POINTS})
+    assert rows == 3 and "| x | y | met |" in md
 
 
 def test_dedalus_absent_is_said_clearly(tmp_path) -> None:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fem.eigen import DEFAULT_DEGREE
+from .steady import DEFAULT_DEGREE
 from ..models import Model, get_model
 from .continuation import BandedProblem, BandedState, Branch
 from .meshes import DEFAULT_MESH

@@ -29,14 +29,14 @@ from typing import Any, Callable
 import numpy as np
 
 from ..errors import ConvergenceError, InputError
-from ..fem.eigen import DEFAULT_DEGREE, StabilitySolver
+from ..fem.eigen import StabilitySolver
 from ..models import Model, coefficients_and_derivatives, get_model
 from ..spectrum import Spectrum
 from ..uniform import UniformState, beta_d, neutral_gap
 from .adapt import (DEFAULT_MAX_CELLS, DEFAULT_THETA, DEFAULT_TOL, Resolution, bisect_all,
                     cell_indicator, mark, refine_nodes, transfer)
 from .meshes import DEFAULT_MESH, mesh_from_nodes, mesh_nodes
-from .steady import Arclength, SteadySolver
+from .steady import DEFAULT_DEGREE, Arclength, SteadySolver
 
 
 @dataclass

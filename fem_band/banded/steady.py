@@ -72,7 +72,12 @@ import ufl
 
 from ..compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
 from ..errors import ConvergenceError, InputError
-from ..fem.eigen import DEFAULT_DEGREE, field_element
+from ..fem.eigen import field_element
+
+#: Degree of the banded-state discretisation (its meshes, wall24 …, and the
+#: resolution verdicts of the README were measured at it); the uniform-state
+#: default of route 3 is chosen separately (fem.eigen.DEFAULT_DEGREE).
+DEFAULT_DEGREE = 6
 from ..fem.forms import residual, transport
 from ..models import NUMPY, UFL, Model, get_model
 from ..uniform import temperature

@@ -113,7 +113,8 @@ def run_bench(args: argparse.Namespace) -> int:
         if not (args.stress or args.stress_only) and old.get("stress"):
             result["stress"] = old["stress"]
     if not args.stress_only:
-        from ..fem.eigen import DEFAULT_CELLS, DEFAULT_DEGREE
+        from ..fem.eigen import DEFAULT_DEGREE, default_cells
+        from .measure import E as E_BENCH, POINTS
 
         if "fem" in want:
             degrees = [2, 4, 6] if quick else [2, 3, 4, 5, 6, 7, 8]
@@ -121,7 +122,8 @@ def run_bench(args: argparse.Namespace) -> int:
             log(f"bench: FEM degrees {degrees} x cells {cells}")
             recs += M.fem_records(degrees, cells, reps)
             log("bench: FEM with an empty JIT cache (default resolution)")
-            recs.append(M.fem_fresh_cache_record(DEFAULT_DEGREE, DEFAULT_CELLS))
+            m0, nu0, H0 = POINTS[0]
+            recs.append(M.fem_fresh_cache_record(DEFAULT_DEGREE, default_cells(H0, E_BENCH, DEFAULT_DEGREE)))
         if "chebyshev" in want:
             Ns = [20, 32, 48] if quick else [12, 16, 20, 24, 32, 40, 48, 64, 96]
             log(f"bench: Chebyshev N {Ns}")
@@ -145,7 +147,7 @@ def run_bench(args: argparse.Namespace) -> int:
             rows, cols = (120, 4) if quick else (120, 120)
             log(f"bench: memory of a {rows} x {cols} FEM phase diagram (subprocess)")
             recs.append(M.memory_record(rows, cols))
-        result["targets"], result["recommendation"] = targets(recs, DEFAULT_DEGREE, DEFAULT_CELLS)
+        result["targets"], result["recommendation"] = targets(recs, DEFAULT_DEGREE)
     if args.stress or args.stress_only:
         log("bench: stress grid")
         result["stress"] = stress_run(quick, log)
@@ -171,9 +173,12 @@ def _med(t: Any) -> float:
     return float(t["median"]) if isinstance(t, dict) else float("inf")
 
 
-def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str, str]], str]:
-    """The issue's targets, each measured in this run, and the recommended defaults."""
-    from .measure import POINTS
+def targets(recs: list[dict[str, Any]], p0: int) -> tuple[list[dict[str, str]], str]:
+    """The issue's targets, each measured in this run, and the recommended defaults.
+    The FEM default of a point is degree ``p0`` on that point's default mesh
+    (:func:`fem_band.fem.eigen.default_cells`): what a user gets without options."""
+    from ..fem.eigen import default_cells
+    from .measure import E, POINTS
 
     out: list[dict[str, str]] = []
 
@@ -185,6 +190,7 @@ def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str
     for m, nu, H in POINTS:
         pt = (m, nu, H)
         here = lambda r: (r.get("model"), r.get("nu"), r.get("H")) == pt  # noqa: E731
+        c0 = default_cells(H, E, p0)
         d = next((r for r in fem if here(r) and r["degree"] == p0 and r["cells"] == c0), None)
         if d is None:
             add(f"{m}({nu},{H:g}): FEM default error ≤ 1e-10", "not measured", None)
@@ -236,12 +242,13 @@ def targets(recs: list[dict[str, Any]], p0: int, c0: int) -> tuple[list[dict[str
         v = mrec.get("extrapolated_peak_rss_mb_120x120", mrec["peak_rss_mb"]) if mrec.get("extrapolated") else mrec["peak_rss_mb"]
         how = f"extrapolated from {mrec['grid']}" if mrec.get("extrapolated") else "measured in full"
         add("120 × 120 FEM phase diagram peak RSS ≤ 500 MB", f"{v:.0f} MB ({how})", v <= 500, f"{v / 500:.2f}× the limit")
-    return out, recommend(fem, p0, c0)
+    return out, recommend(fem, p0)
 
 
-def recommend(fem: list[dict[str, Any]], p0: int, c0: int, tol: float = 1e-10) -> str:
-    """Cheapest (degree, cells) whose worst leading error over the points is ≤ tol and
-    whose 6 leading eigenvalues are all found (err6 ≤ 1e-8), by worst amortised time."""
+def recommend(fem: list[dict[str, Any]], p0: int, tol: float = 1e-10) -> str:
+    """Cheapest fixed (degree, cells) whose worst leading error over the points is ≤ tol
+    and whose 6 leading eigenvalues are all found (err6 ≤ 1e-8), by worst amortised time,
+    set against the default (degree ``p0`` on each point's default mesh)."""
     from .measure import POINTS
 
     cfgs: dict[tuple[int, int], list[dict[str, Any]]] = {}
@@ -256,22 +263,24 @@ def recommend(fem: list[dict[str, Any]], p0: int, c0: int, tol: float = 1e-10) -
         worst_t = max(_med(r["t_amortised"]) for r in rs)
         if worst_e <= tol and worst_e6 <= 1e-8:
             ok.append((worst_t, p, c, worst_e, worst_e6))
+    cur = [r for r in fem if r.get("default")]
+    cur_t = max((_med(r["t_amortised"]) for r in cur), default=float("nan"))
+    cur_e = max((r["err_lead"] for r in cur), default=float("nan"))
+    cur_e6 = max((r["err6"] for r in cur), default=float("nan"))
+    cells = ", ".join(f"{r['model']} {r['cells']}" for r in cur)
+    default = (f"the default, degree {p0} on each point's default mesh ({cells} cells: worst error {cur_e:.1e}, "
+               f"worst err6 {cur_e6:.1e}, worst {cur_t * 1e3:.1f} ms/point)")
     if not ok:
-        return f"No measured (degree, cells) reaches {tol:g} at every point: keep p={p0}, {c0} cells and raise the degree."
+        return f"No fixed (degree, cells) measured reaches {tol:g} at every point; {default}."
     ok.sort()
     t, p, c, e, e6 = ok[0]
-    cur = cfgs.get((p0, c0))
-    cur_t = max(_med(r["t_amortised"]) for r in cur) if cur else float("nan")
-    cur_e = max(r["err_lead"] for r in cur) if cur else float("nan")
-    return (f"Pareto choice for ≤ {tol:g} at every point with all 6 leading eigenvalues: degree {p}, {c} cells "
-            f"(worst error {e:.1e}, worst err6 {e6:.1e}, worst {t * 1e3:.1f} ms/point) against the current default "
-            f"degree {p0}, {c0} cells (worst error {cur_e:.1e}, {cur_t * 1e3:.1f} ms/point). Cheaper meshes at high "
-            "degree win because the per-point cost grows with the dofs (SLEPc/MUMPS solves, and the polish: one "
-            "sparse LU and inverse iterations per reported mode), while the spectral error falls exponentially in the degree; more cells "
-            "beyond that add round-off (the leading eigenvalue is small, ~1e-3 .. 1e-2) rather than accuracy. "
-            "Note that the FEM must also resolve the least-stable mode number n* (~H/H_1): the stress table shows "
-            "where a fixed small mesh stops doing so, so the default should scale cells with n* (e.g. cells ≥ n*/2 at "
-            "degree 6) rather than be a constant.")
+    return (f"Cheapest fixed mesh for ≤ {tol:g} at these points with all 6 leading eigenvalues: degree {p}, {c} "
+            f"cells (worst error {e:.1e}, worst err6 {e6:.1e}, worst {t * 1e3:.1f} ms/point); {default}. The default "
+            "is not a fixed mesh because the least-stable mode number n* grows with H: default_cells scales the "
+            "cells with H (1 − e²)^{1/4} by a rule measured over models A, Ad, B, C, D and H = 1 … 300 (all 6 leading "
+            "eigenvalues ≤ 1e-10 with a 15 % margin), and degree 8 wins there because it needs 8 cells where degree 6 "
+            "needed 20 at small gaps, while the per-point cost grows with the dofs (SLEPc/MUMPS solves, and the "
+            "polish: one sparse LU and two inverse iterations per reported mode whose rounding estimate needs it).")
 
 
 # ---------------------------------------------------------------------- stress

@@ -100,8 +100,10 @@ def fem_records(degrees: list[int], cells: list[int], repeats: int,
                 points: list[tuple[str, float, float]] = POINTS, core: bool = True) -> list[dict[str, Any]]:
     """FEM: per (point, degree, cells) a new-solver solve (JIT cache warm) and the
     amortised per-point time of a reused solver (``t_amortised``); ``t_core`` is the
-    assemble + eigensolve part alone (see :func:`_fem_core`)."""
-    from ..fem.eigen import StabilitySolver
+    assemble + eigensolve part alone (see :func:`_fem_core`). At the default degree
+    the default mesh of each point (:func:`fem_band.fem.eigen.default_cells`) is
+    measured too (``default: True``): it is what a user gets without options."""
+    from ..fem.eigen import DEFAULT_DEGREE, StabilitySolver, default_cells
 
     out = []
     warmed: set[tuple[str, int]] = set()
@@ -112,9 +114,10 @@ def fem_records(degrees: list[int], cells: list[int], repeats: int,
             if (m, p) not in warmed:  # first compilation (or disk-cache load) not timed here
                 StabilitySolver(m, degree=p, cells=2).spectrum(state, NEV)
                 warmed.add((m, p))
-            for c in cells:
+            c_default = default_cells(H, E, p) if p == DEFAULT_DEGREE else None
+            for c in sorted(set(cells) | ({c_default} if c_default else set())):
                 rec = {"method": "fem", "resolution": f"p={p},cells={c}", "degree": p, "cells": c,
-                       **_point(m, nu, H)}
+                       "default": c == c_default, **_point(m, nu, H)}
                 try:
                     def cold() -> Spectrum:
                         return StabilitySolver(m, degree=p, cells=c).spectrum(state, NEV)

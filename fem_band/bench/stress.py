@@ -168,7 +168,7 @@ _FEM: dict[tuple[str, int], Any] = {}
 
 
 def _fem_spectrum(state: UniformState) -> Any:
-    """FEM at its default resolution for this gap (degree 6, ``default_cells(H, e)``
+    """FEM at its default resolution for this gap (``DEFAULT_DEGREE``, ``default_cells(H, e)``
     cells: the mesh grows with H as the leading mode numbers do), one solver per
     (model, cells) kept while the model is the same, rebuilt after a failure."""
     from ..fem.eigen import StabilitySolver, default_cells

@@ -45,9 +45,10 @@ from .forms import stability_forms
 
 fem = dolfinx.fem
 
-#: Default resolution of the engine (see the benchmark for the Pareto front).
-DEFAULT_DEGREE = 6
-DEFAULT_CELLS = 20
+#: Default resolution of the engine for the uniform state (see :func:`default_cells`
+#: and the benchmark's Pareto front): degree 8 on at least 8 cells.
+DEFAULT_DEGREE = 8
+DEFAULT_CELLS = 8
 FIELDS = ("nu", "u", "v", "T")
 #: Polished error over SLEPc's a-priori rounding estimate eps·ρ(cells·p)²/|ω|,
 #: worst measured on the stress grid: 7e-4 (model C, ν = 0.709, e = 0.99999,
@@ -816,17 +817,31 @@ class StabilitySolver:
         return bad
 
 
-def default_cells(H: float, e: float = 0.9) -> int:
-    """Default mesh for gap H and restitution e. The leading modes of uniform
-    shear sit at a fixed k/H, so their mode number n* grows ∝ H, and more
-    slowly as e → 1: measured over the stress grid (models A, A0, Ad, B, C, D,
-    ν up to the limit, e = 0.5 … 0.99999, H ≤ 1e3), n* ≤ 0.21·H·(1 − e²)^{1/4}
-    (C, D at ν = 0.709: n* = 192, 134, 72, 43 at H = 1e3 and e = 0.5, 0.9,
-    0.99, 0.999; the √(1 − e²) of SPEC's H* falls faster than these). Degree 6
-    needs ~2 cells per mode number for 1e-10 (12 nodes per half-wave), hence
-    max(20, ⌈H (1 − e²)^{1/4}/2⌉) cells."""
+def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int:
+    """Default mesh for gap H and restitution e at ``degree``.
+
+    The leading modes of uniform shear sit at a fixed k/H, so their mode
+    number n* grows ∝ H, and more slowly as e → 1: over the stress grid
+    (models A, A0, Ad, B, C, D, ν up to the limit, e = 0.5 … 0.99999,
+    H ≤ 1e3), n* ≤ 0.21·s with s = H (1 − e²)^{1/4}. Measured (models A, Ad,
+    B, C, D at ν = 0.01 … 0.709, e = 0.5, 0.9, 0.99, H = 1 … 300), the fewest
+    cells giving all 6 leading eigenvalues to ≤ 1e-10 relative: degree 6 up to
+    0.516·s (C at ν = 0.709, e = 0.9, H = 50) and 10 at small H; degree 8 up
+    to 0.303·s (same point) and 7 at small H (C, H = 10). Hence degree 8:
+    max(8, ⌈0.35·s⌉) cells (15 % margin), also for degrees above 8; degree
+    6 and 7 (7 measured no better than 6 at that point): max(20, ⌈s/2⌉), the
+    earlier default; below 6 (not measured) that rule with the cells scaled
+    by 6/degree, the same number of nodes, which is optimistic there.
+    At small gaps degree 8 needs 65 nodes per field where degree 6 needed
+    121, which is most of the benchmark's speed-up; at large gaps both need
+    about 3 nodes per unit of s.
+    """
     scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
-    return int(max(DEFAULT_CELLS, np.ceil(scale / 2.0)))
+    p = int(degree)
+    if p >= 8:
+        return int(max(8, np.ceil(0.35 * scale)))
+    cells = max(20, np.ceil(scale / 2.0))
+    return int(cells if p >= 6 else np.ceil(cells * 6 / p))
 
 
 def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
@@ -834,7 +849,7 @@ def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
     """One-shot FEM spectrum of a uniform state (``cells`` None: :func:`default_cells`).
     Solvers are cached per (model, degree, cells); for sweeps keep a
     :class:`StabilitySolver` and call its ``spectrum``."""
-    cells = default_cells(state.H, state.e) if cells is None else cells
+    cells = default_cells(state.H, state.e, degree) if cells is None else cells
     return solver_for(state.model, degree=degree, cells=cells).spectrum(state, nev, vectors=vectors)
 
 

@@ -41,6 +41,9 @@ ACCURACY_TARGET = 1e-8
 #: picks the first of these meshes with >= 2n cells (one solver per mesh and model).
 CELL_BUCKETS = (20, 40, 80, 160)
 CELLS_RULE = "first of (20, 40, 80, 160) cells >= 2 n_analytic(point), degree 6"
+#: the degree the buckets were measured for (the scenes keep it; route 3's own
+#: uniform-state default, fem.eigen.DEFAULT_DEGREE, is chosen by the benchmark)
+SCENE_DEGREE = 6
 
 
 def cells_for_mode(n: int) -> int:
@@ -87,14 +90,12 @@ class Context:
     def resolution(self) -> dict[str, Any]:
         """The solver resolution actually used (defaults filled in)."""
         if self.method == "fem":
-            from ..fem.eigen import DEFAULT_CELLS, DEFAULT_DEGREE
-
             if self.point_cells is not None:
                 u, c = np.unique(np.asarray(self.point_cells), return_counts=True)
-                return {"degree": int(self.degree or DEFAULT_DEGREE), "cells": "per point",
+                return {"degree": int(self.degree or SCENE_DEGREE), "cells": "per point",
                         "cells_rule": CELLS_RULE,
                         "cells_histogram": {str(int(a)): int(b) for a, b in zip(u, c)}}
-            return {"degree": int(self.degree or DEFAULT_DEGREE), "cells": int(self.cells or DEFAULT_CELLS)}
+            return {"degree": int(self.degree or SCENE_DEGREE), "cells": int(self.cells or CELL_BUCKETS[0])}
         if self.method == "chebyshev":
             from ..chebyshev import DEFAULT_N
 
