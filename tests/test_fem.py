@@ -268,16 +268,48 @@ def test_a_solve_does_not_depend_on_the_solves_before_it() -> None:
     assert solver.spectrum(a, 2).modes[0].value == first
 
 
-def test_polished_value_of_a_badly_conditioned_pencil_is_flagged() -> None:
-    """C, nu = 0.709, e = 0.99999, H = 1: SLEPc's rounding estimate is 2.2e-5 and the
-    polished n = 0 mode is 1.6e-8 off route 1 while its last step moves only 3e-9:
-    the estimate times POLISHED_SHARE (1e-3) flags it rather than the movement."""
+def test_polish_of_a_badly_conditioned_pencil() -> None:
+    """C, nu = 0.709, e = 0.99999, H = 1: SLEPc's value of the n = 0 mode is 1e-7 off
+    (rounding estimate eps r/|w| ~ 1e-4). The polish factorises K^T (column pivoting
+    of K = A - wB): with K's own row-pivoted LU it ended 1.6e-8 off with its last
+    step moving 3e-9 (unflagged by the movement); now it is at rounding. Where the
+    estimate times POLISHED_SHARE exceeds cond_tol (40 cells: 2.8e-4 x 1e-4) the
+    value is flagged a priori, however still its last step."""
+    from fem_band.fem.eigen import POLISHED_SHARE
+
     state = UniformState("C", 0.709, 1.0, 0.99999)
     ref = analytic.spectrum(state, 1).modes[0].value
-    spec = StabilitySolver("C", degree=6, cells=20).spectrum(state, 1)
-    err = abs(spec.modes[0].value - ref) / abs(ref)
-    assert err <= 1e-8 or (not spec.complete and any("ill-conditioned" in w for w in spec.warnings))
-    assert any("ill-conditioned" in w for w in spec.warnings)
+    solver = StabilitySolver("C", degree=6, cells=20)
+    spec = solver.spectrum(state, 1)
+    assert abs(spec.modes[0].value - ref) <= 1e-12 * abs(ref)
+    assert not spec.warnings
+    fine = StabilitySolver("C", degree=6, cells=40)
+    spec = fine.spectrum(state, 1)
+    Ab, Bb = fine.matrices()
+    est = np.finfo(float).eps * fine.fastest_rate(Ab, Bb) / abs(ref)
+    assert POLISHED_SHARE * est > fine.settings.cond_tol
+    assert any("ill-conditioned" in w for w in spec.warnings) and not spec.complete
+
+
+def test_fastest_rate_bounds_the_unpolished_error() -> None:
+    """SLEPc's unpolished eigenvalue is within a small multiple of eps r of the
+    discrete one (measured <= 3x over 2041 modes but for non-normal travelling waves
+    of Ad, up to 49x at this point); at e -> 1 the energy rows carry r, which the
+    earlier estimate eps rho (cells p)^2 missed by 2e7 here (a travelling wave 7.6e-9
+    off went out unpolished and unflagged)."""
+    state = UniformState("Ad", 0.001, 100.0, 0.99999)
+    ref = analytic.spectrum(state, 6).values
+    raw = StabilitySolver("Ad", degree=8, cells=8, settings=EigenSettings(polish=False))
+    spec = raw.spectrum(state, 6)
+    Ab, Bb = raw.matrices()
+    r = raw.fastest_rate(Ab, Bb)
+    for w in spec.values:
+        err = np.min(np.abs(ref - w))
+        assert err <= 100 * np.finfo(float).eps * r  # absolute: eps r sets the scale
+        assert err > 100 * np.finfo(float).eps * raw.rate_scale * (8 * 8) ** 2 or err < 1e-14 * abs(w)
+    # and the default polishes those whose estimate exceeds polish_above: all at rounding
+    pol = StabilitySolver("Ad", degree=8, cells=8).spectrum(state, 6)
+    assert max(np.min(np.abs(ref - w)) / abs(w) for w in pol.values) <= 1e-12
 
 
 def test_a_user_shift_starts_the_search_and_re_targeting_still_moves_it() -> None:

@@ -50,11 +50,15 @@ fem = dolfinx.fem
 DEFAULT_DEGREE = 8
 DEFAULT_CELLS = 8
 FIELDS = ("nu", "u", "v", "T")
-#: Polished error over SLEPc's a-priori rounding estimate eps·ρ(cells·p)²/|ω|,
-#: worst measured on the stress grid: 7e-4 (model C, ν = 0.709, e = 0.99999,
-#: H = 1: estimate 2.2e-5, polished 1.6e-8 off, the last step moving 3e-9);
-#: a polished value whose estimate times this exceeds ``cond_tol`` is flagged.
-POLISHED_SHARE = 1e-3
+#: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (r from
+#: :meth:`StabilitySolver.fastest_rate`): worst measured 1.8e-5 where the
+#: estimate exceeds 1e-8 (1809 modes: models A, A0, Ad, B, C, D, ν from 1e-3 to
+#: the limit, e 0.5 … 0.99999, H 1 … 100, default meshes; model C, ν = 0.709,
+#: e = 0.99, H = 10), ×5; a polished value whose estimate times this exceeds
+#: ``cond_tol`` is flagged "ill-conditioned" even when its last step is still.
+#: (With the earlier estimate eps·ρ(cells·p)²/|ω| this was 1e-3: C, ν = 0.709,
+#: e = 0.99999, H = 1 at degree 6 on 20 cells was 1.6e-8 off after polishing.)
+POLISHED_SHARE = 1e-4
 
 
 def field_element(msh: Any, degree: int) -> Any:
@@ -117,9 +121,12 @@ class EigenSettings:
     ``polish``: refine each reported eigenvalue by the two-sided Rayleigh
     quotient of its forms (:meth:`StabilitySolver.polish`), ``polish_steps``
     inverse iterations for the right and left vectors, for every mode whose
-    a-priori rounding estimate eps·ρ(cells·p)²/|ω| exceeds ``polish_above``
-    (below it SLEPc's value is already good to ~1e-12: measured errors are
-    at most ~20× the estimate, and polishing costs ~1–2 ms per mode).
+    a-priori rounding estimate eps·r/|ω| (:meth:`StabilitySolver.fastest_rate`)
+    exceeds ``polish_above``: measured, SLEPc's unpolished error is at most
+    3× that estimate, 49× for non-normal travelling waves (see
+    ``fastest_rate``), and where the estimate is ≤ 1e-12 at most 1.4e-12
+    (80 of 2041 modes), so 1e-12 spares the polish (~0.7 ms per mode at 160
+    dofs, 1–5 ms at 500) only where SLEPc's value is already that good.
     """
 
     target: float = 0.1
@@ -133,7 +140,7 @@ class EigenSettings:
     cond_tol: float = 1e-8
     polish: bool = True
     polish_steps: int = 2
-    polish_above: float = 1e-13
+    polish_above: float = 1e-12
     probe_modes: int = 6
 
 
@@ -374,14 +381,12 @@ class StabilitySolver:
         unresolved = [w for (w, _), bad in zip(cands, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
         vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
-        # Conditioning of SLEPc's values: the pencil's fastest rates are
-        # ~ρ (cells·p)², with ρ the n = 1 shear-diffusion rate; an eigenvalue far
-        # below them carries a relative rounding error of about
-        # eps·ρ (cells·p)²/|ω| (measured: the n = 0 mode of A at ν = 1e-3, H = 1,
-        # e = 0.99999 is 3 % off, where this estimate is 0.2). Polishing removes
-        # most of it; the polished value is judged by how far it still moves.
+        # Conditioning of SLEPc's values: an eigenvalue far below the pencil's
+        # fastest rates carries a relative rounding error of about eps·r/|ω|,
+        # r = the fastest rate (see :meth:`fastest_rate`); polishing removes most
+        # of it, and the polished value is judged by how far it still moves.
         warnings = []
-        cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
+        cond = float(np.finfo(float).eps * self.fastest_rate(Ab, Bb))
         polished = []
         if self.settings.polish:
             cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], cond, warnings)
@@ -393,7 +398,7 @@ class StabilitySolver:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: estimated relative rounding error {est:.1e} of the "
-                                f"leading eigenvalue (fastest rates ~{rho * (self.cells * self.degree) ** 2:.1e} "
+                                f"leading eigenvalue (fastest rates ~{cond / np.finfo(float).eps:.1e} "
                                 f"vs |w| = {abs(modes[0].value):.1e})")
         return Spectrum("fem", modes, nev, accumulation=acc, holes=holes, warnings=warnings,
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
@@ -402,6 +407,29 @@ class StabilitySolver:
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
+
+    def fastest_rate(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
+        """Scale of the fastest rates of the pencil: max over rows i with a B part of
+        Σ_j |A_ij| / Σ_j |B_ij| (a Gershgorin-like bound per row, in the scaled
+        unknowns of :meth:`matrices`).
+
+        Why: SLEPc's eigenvalue is backward stable for the assembled pencil, so
+        an eigenvalue ω far below these rates carries a relative rounding error
+        of about eps·r/|ω|, times the eigenvalue's condition number. Measured
+        over 2041 modes (models A, A0, Ad, B, C, D; ν from 1e-3 to the limit;
+        e 0.5 … 0.99999; H 1 … 100; degree 8, default meshes), SLEPc's
+        unpolished error is at most 3× eps·r/|ω| but for 18 modes, all of
+        model Ad at ν ≤ 0.01 and e ≥ 0.99 (travelling waves, non-normal: up
+        to 49×, at ν = 1e-3, e = 0.99999, H = 100). The earlier estimate
+        eps·ρ(cells·p)²/|ω| (ρ the n = 1 shear-diffusion rate) was up to 2e7×
+        below the error at e → 1, where the energy rows, not the momentum
+        rows, carry the fastest rates: a travelling wave 7.6e-9 off went out
+        unpolished and unflagged.
+        """
+        ones = np.ones(Ab.shape[1])
+        a, b = (sp.csr_matrix((np.abs(M.data), M.indices, M.indptr), shape=M.shape) @ ones for M in (Ab, Bb))
+        rows = b > 0
+        return float(np.max(a[rows] / b[rows])) if rows.any() else float("inf")
 
     def _right_of(self, w: float, target: float) -> float:
         """The shift moved right of the real part ``w`` found at or right of ``target``."""
