@@ -155,7 +155,10 @@ class Discretisation:
     def release(self) -> None:
         """Drop the eigen-solver (remade when next needed). Every dolfinx mesh, space and
         solver holds duplicated MPI communicators, of which MPICH has only 2048 per
-        process: adaptive runs must not keep one eigen-solver per visited mesh."""
+        process: adaptive runs must not keep one eigen-solver per visited mesh. Its
+        PETSc/SLEPc objects are destroyed here, not left to the garbage collector."""
+        if self._eig is not None:
+            self._eig.release()
         self._eig = None
 
 
