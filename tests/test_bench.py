@@ -167,6 +167,9 @@ def _synthetic() -> dict:
         tt = {"median": 0.02, "min": 0.02, "max": 0.02, "repeats": 3, "spread": 0.0}
         recs.append({"method": "chebyshev", "resolution": "N=20", "N": 20, "model": m, "nu": nu, "H": H,
                      "err_lead": 1e-13, "err6": 1e-2, "t_amortised": tt})
+        t32 = {"median": 0.03, "min": 0.03, "max": 0.03, "repeats": 3, "spread": 0.0}
+        recs.append({"method": "chebyshev", "resolution": "N=32", "N": 32, "model": m, "nu": nu, "H": H,
+                     "err_lead": 1e-13, "err6": 1e-13, "t_amortised": t32})
         slow = {"median": 0.1, "min": 0.1, "max": 0.1, "repeats": 3, "spread": 0.0}
         recs.append({"method": "dedalus-sparse", "resolution": "N=32", "N": 32, "model": m, "nu": nu, "H": H,
                      "err_lead": 1e-13, "err6": 1e-13, "t_resolve": tt, "t_cold": slow})
@@ -189,6 +192,9 @@ def test_targets_and_recommendation_from_records() -> None:
     # the warm re-solve of identical matrices is context, not a verdict: 0.04 / 0.02 = 2, would miss by 4x
     warm = [t for t in tg if "Dedalus sparse (warm" in t["target"]]
     assert len(warm) == 3 and all("context" in t["target"] and "would miss by 4.0×" in t["verdict"] for t in warm)
+    # context at equal accuracy of all 6: Chebyshev N = 32 (err6 1e-13 <= the FEM's 1e-12), 0.04 / 0.03
+    eq = [t for t in tg if "cheapest Chebyshev N" in t["target"]]
+    assert len(eq) == 3 and all("N=32" in t["measured"] and "= 1.33" in t["measured"] for t in eq)
     assert "degree 6, 5 cells" in recommend([r for r in res["records"] if r["method"] == "fem"], 6)
     # a slower sweep peer: the target is missed and says by how much (0.04 / 0.02 = 2 -> 4x)
     for r in res["records"]:

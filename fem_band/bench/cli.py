@@ -228,7 +228,20 @@ def targets(recs: list[dict[str, Any]], p0: int) -> tuple[list[dict[str, str]], 
             ratio = t_fem / _med(ch["t_amortised"])
             add(f"{m}({nu},{H:g}): FEM per point ≤ Chebyshev N = 20 dense solve",
                 f"FEM {t_fem:.4f} s / Chebyshev {_med(ch['t_amortised']):.4f} s = {ratio:.2f} "
-                f"(Chebyshev N=20 err {ch['err_lead']:.1e})", ratio <= 1.0, f"{ratio:.1f}× the allowed time")
+                f"(Chebyshev N=20 err {ch['err_lead']:.1e}, 6 leading {ch['err6']:.1e}; FEM 6 leading "
+                f"{d['err6']:.1e})", ratio <= 1.0, f"{ratio:.1f}× the allowed time")
+        # context: the cheapest Chebyshev N whose 6 leading eigenvalues are as good as the FEM's
+        acc6 = max(d["err6"], ACC_FLOOR) * 1.0000001
+        cheb = [r for r in recs if here(r) and r.get("method") == "chebyshev" and "t_amortised" in r
+                and r.get("err6", float("inf")) <= acc6]
+        if cheb:
+            best = min(cheb, key=lambda r: _med(r["t_amortised"]))
+            ratio = t_fem / _med(best["t_amortised"])
+            out.append({"target": f"{m}({nu},{H:g}): FEM per point vs the cheapest Chebyshev N with all 6 leading "
+                                  "eigenvalues as accurate — context, not the target",
+                        "measured": f"FEM {t_fem:.4f} s / Chebyshev N={best['N']} {_med(best['t_amortised']):.4f} s "
+                                    f"(6 leading {best['err6']:.1e}) = {ratio:.2f}",
+                        "verdict": f"({'FEM faster' if ratio <= 1 else f'FEM {ratio:.1f}× slower'})"})
     for g in (r for r in recs if r.get("method") == "grid"):
         t = _med(g["t_scaled"])
         add(f"200 × 200 least-stable grid ≤ 1 s (model {g['model']}, nmax {g['nmax']})",
