@@ -621,7 +621,7 @@ class StabilitySolver:
                 value = w
             elif not np.isfinite(spread):
                 warnings.append(f"ill-conditioned: w = {w:.6e} not polished (A − wB exactly singular "
-                                f"at three nearby shifts); SLEPc's rounding estimate is {cond / abs(w):.1e}")
+                                f"at three nearby shifts); SLEPc's rounding estimate is {cond / max(abs(w), 1e-300):.1e}")
             elif spread * abs(w) > max(self.settings.cond_tol * abs(w),
                                        10.0 * np.finfo(float).eps * self.rate_scale):
                 # relative to |w|, but a movement below rounding of the n = 1 rate
@@ -632,8 +632,8 @@ class StabilitySolver:
                 # (relative to |w|; at a neutral point, |w| far below the spacing of
                 # the spectrum, relative to a millionth of the distance to the next)
                 warnings.append(f"ill-conditioned: polished w = {value:.6e}, but SLEPc's rounding "
-                                f"estimate {cond / abs(w):.1e} is so large that the polished value may "
-                                f"be off by ~{POLISHED_SHARE * cond / abs(w):.1e} (relative)")
+                                f"estimate {cond / max(abs(w), 1e-300):.1e} is so large that the polished value may "
+                                f"be off by ~{POLISHED_SHARE * cond / max(abs(w), 1e-300):.1e} (relative)")
             stats.append((change, spread))
             new = Mode(value, None, kind_of(value))
             vecs[id(new)] = vecs[id(m)]
