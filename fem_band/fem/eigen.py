@@ -881,21 +881,23 @@ def spectrum(state: UniformState, nev: int = 6, *, degree: int = DEFAULT_DEGREE,
     return solver_for(state.model, degree=degree, cells=cells).spectrum(state, nev, vectors=vectors)
 
 
-_SOLVERS: dict[tuple[Any, int, int], StabilitySolver] = {}
+_SOLVERS: dict[tuple[Any, int, int, EigenSettings | None], StabilitySolver] = {}
 
 
-def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int = DEFAULT_CELLS) -> StabilitySolver:
-    """A cached solver per (model, degree, cells): forms compile once per process."""
+def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int = DEFAULT_CELLS,
+               settings: EigenSettings | None = None) -> StabilitySolver:
+    """A cached solver per (model, degree, cells, settings): forms compile once per
+    process (the one cache of the package: the scenes and the CLI use it too)."""
     m = get_model(model)
-    key = (m, int(degree), int(cells))
+    key = (m, int(degree), int(cells), settings)
     try:
         return _SOLVERS[key]
     except (KeyError, TypeError):
         pass
-    s = StabilitySolver(m, degree=degree, cells=cells)
+    s = StabilitySolver(m, degree=degree, cells=cells, settings=settings)
     try:
         _SOLVERS[key] = s
-    except TypeError:
+    except TypeError:  # an unhashable user model: not cached
         pass
     return s
 

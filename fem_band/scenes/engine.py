@@ -248,18 +248,14 @@ class Request:
 #: 0.012 (nu = 0.1, H >= 99); a shift of 0.1 right of every growth rate of the
 #: scenes (re-targeted by the solver when one lies beyond) finds it.
 SCENE_TARGET = 0.1
-_SOLVERS: dict[tuple[Any, int, int], Any] = {}
 
 
 def scene_solver(model: Any, degree: int, cells: int) -> Any:
-    """One StabilitySolver per (model, degree, cells) in this process: forms compile once."""
-    from ..fem.eigen import EigenSettings, StabilitySolver
+    """The process's StabilitySolver for (model, degree, cells) with the scenes' first
+    shift (fem.eigen.solver_for: forms compile once)."""
+    from ..fem.eigen import EigenSettings, solver_for
 
-    key = (model, int(degree), int(cells))
-    if key not in _SOLVERS:
-        _SOLVERS[key] = StabilitySolver(model, degree=int(degree), cells=int(cells),
-                                        settings=EigenSettings(target=SCENE_TARGET))
-    return _SOLVERS[key]
+    return solver_for(model, degree=int(degree), cells=int(cells), settings=EigenSettings(target=SCENE_TARGET))
 
 
 def _least_stable_point(ctx: Context, model: Any, nu: float, H: float, e: float, label: bool,
