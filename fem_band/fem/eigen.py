@@ -118,6 +118,14 @@ class EigenSettings:
     a-priori rounding estimate eps·ρ(cells·p)²/|ω| exceeds ``polish_above``
     (below it SLEPc's value is already good to ~1e-12: measured errors are
     at most ~20× the estimate, and polishing costs ~1–2 ms per mode).
+    ``scan_modes``: for a uniform base state on a mesh that resolves at least
+    this many mode numbers (cells·degree/π), the first shift is chosen by a
+    scan of per-mode Ritz values over all resolvable n
+    (:mod:`fem_band.fem.scan`), just right of the largest real part found
+    (``margin``-compatible); 0 disables it. Why: at large H the leading modes
+    are a near-continuum far left of ``target`` that shift-and-invert at
+    ``target`` cannot separate. ``scan_ratio``: the scan's coarse geometric step
+    in n. Below ``scan_modes`` (e.g. the default 20 cells) nothing changes.
     """
 
     target: float = 0.1
@@ -133,6 +141,8 @@ class EigenSettings:
     polish_steps: int = 2
     polish_above: float = 1e-13
     probe_modes: int = 6
+    scan_modes: int = 100
+    scan_ratio: float = 1.15
 
 
 class StabilitySolver:
@@ -208,6 +218,7 @@ class StabilitySolver:
         f2 = float(self.model.f2(state.nu, state.e, NUMPY))
         self.rate_scale = f2 * np.sqrt(state.T0) / state.H * np.pi**2 / state.nu
         self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
+        self._uniform = True
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady Function on this solver's space (e.g. a banded state)."""
@@ -223,6 +234,7 @@ class StabilitySolver:
         # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
         # largest value bounds the accumulating part of the spectrum
         self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
+        self._uniform = False
 
     # --------------------------------------------------------------- matrices
     def _scales(self) -> tuple[np.ndarray, np.ndarray]:
@@ -326,7 +338,10 @@ class StabilitySolver:
         # a user's shift is where the search starts; re-targeting still moves it
         target = float(opts.getReal(key)) if opts.hasName(key) else self.settings.target
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
-        if probe > target - self.settings.margin * abs(target):
+        scan = self.mode_scan(Ab, Bb) if not opts.hasName(key) else None
+        if scan is not None:
+            target = self._shift_just_right_of(max(scan.value.real, probe))
+        elif probe > target - self.settings.margin * abs(target):
             target = self._right_of(probe, target)
         retargets = 0
         try:
@@ -391,6 +406,9 @@ class StabilitySolver:
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho, "probe": probe,
+                              "scan": None if scan is None else {"value": scan.value, "n": scan.n,
+                                                                 "evaluations": scan.evaluations,
+                                                                 "spacing": scan.spacing},
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
@@ -398,6 +416,39 @@ class StabilitySolver:
     def _right_of(self, w: float, target: float) -> float:
         """The shift moved right of the real part ``w`` found at or right of ``target``."""
         return w + max(abs(w), 2.0 * self.settings.margin * abs(target))
+
+    def resolvable_modes(self) -> int:
+        """Largest mode number this mesh represents (π nodes per wavelength):
+        ⌊cells·degree/π⌋."""
+        return int(self.cells * self.degree / np.pi)
+
+    def mode_scan(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> Any:
+        """The :class:`~fem_band.fem.scan.ScanResult` of the current pencil, or None
+        where the scan does not apply: a non-uniform base state (Fourier modes are
+        not its eigenvectors, so the Ritz values would only be estimates and a
+        shift moved left on them could miss the leader), ``scan_modes`` = 0, or a
+        mesh resolving fewer than ``scan_modes`` mode numbers (the small-mesh path
+        stays exactly as it was)."""
+        from .scan import mode_scan_for
+
+        s = self.settings
+        nres = self.resolvable_modes()
+        if not getattr(self, "_uniform", False) or s.scan_modes <= 0 or nres < s.scan_modes:
+            return None
+        ms = getattr(self, "_scanner", None)
+        if ms is None or ms.size != Ab.shape[0]:
+            ms = self._scanner = mode_scan_for(self)
+        return ms.scan(Ab, Bb, nres, ratio=s.scan_ratio)
+
+    def _shift_just_right_of(self, w: float) -> float:
+        """A shift σ right of the real part ``w`` by 2·margin·|w| (so that w passes
+        the acceptance test w ≤ σ − margin·|σ| of :meth:`solve`), at least by
+        1e-6 of the rate scale when w ≈ 0. Why not :meth:`_right_of`: that moves
+        by ≥ |w|, which at large H puts σ so far from a cluster of spacing
+        ~1e-10 that shift-and-invert cannot separate it; 2·margin·|w| did (2 s
+        at H = 1e4 for A, ν = 0.5, e = 0.9, against no convergence in 100 s)."""
+        m = self.settings.margin
+        return float(w + max(2.0 * m * abs(w), 1e-6 * self.rate_scale))
 
     def ritz_probe(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
         """Largest real part of the pencil projected on low modes (Galerkin, dense).
