@@ -34,6 +34,7 @@ Status of a route in a cell:
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Iterable
 
 import numpy as np
@@ -154,15 +155,25 @@ def resolvable_n(route: str, sp: Any) -> int:
     return int(int(info.get("N", 48)) / math.pi)
 
 
-#: Largest gap at which the stress run calls the FEM. At H = 1e4 the leading
-#: eigenvalues form a near-continuum (n* ~ 200–500, growth ~1e-4…1e-2, neighbours
-#: 1e-10 apart) far left of the default shift 0.1, where shift-and-invert maps
-#: them all onto one cluster: measured, SLEPc ends without a converged pair after
-#: 87–102 s per cell (A ν = 0.5 and Ad ν = 0.1, 1250 cells; a ConvergenceError,
-#: i.e. a flag) — and H = 1e5 (12 500 cells) ran > 10 min. With a shift near the
-#: answer (1e-3) the same A cell converges in 16 s to 2e-15. Cells beyond this
-#: gap are recorded as SKIPPED with this reason, not run for hours.
-FEM_MAX_H = 1e3
+#: Largest gap at which the stress run calls the FEM, and largest mesh
+#: (``default_cells(H, e)``). History: with the fixed first shift 0.1, H = 1e4
+#: failed (the leading modes are a near-continuum, n* ~ 200–2000, neighbours
+#: 1e-8 … 1e-10 apart, far left of 0.1: SLEPc ended without a converged pair
+#: after 87–102 s per cell). Now the FEM picks its first shift from its own
+#: mode-number scan (:mod:`fem_band.fem.scan`) and H = 1e4 runs: measured A,
+#: ν = 0.5, e = 0.9 (3302 cells, 76 000 dofs): 85 s, error 1.4e-13, of which
+#: scan 1.5 s, SLEPc 2.3 s, polish 59 s (SuperLU of A − ωB), mode labels 16 s.
+#: H = 1e5 at e ≤ 0.99 is beyond it: A ν = 0.5 e = 0.9 (33 011 cells,
+#: 760 000 dofs): 295 s without polish, 4.9 GB resident (MUMPS), and the
+#: assembled pencil there is rounded at ~2e-4 relative for these small rates
+#: (Ritz values of Fourier vectors 2e-4 off, SLEPc's leader 8.6e-7 off, reported
+#: complete): only cells with ``default_cells(H, e)`` ≤ :data:`FEM_MAX_CELLS`
+#: are run (H = 1e5 only at e = 0.99999: 3344 cells), the rest SKIPPED.
+FEM_MAX_H = 1e5
+FEM_MAX_CELLS = 5000
+#: above this many cells the stress run asks for no mode labels (the label's
+#: Fourier basis is dense, modes × nodes: ~3 GB at 3302 cells)
+FEM_LABEL_CELLS = 1000
 
 _FEM: dict[tuple[str, int], Any] = {}
 
@@ -180,7 +191,7 @@ def _fem_spectrum(state: UniformState) -> Any:
     if key not in _FEM:
         _FEM[key] = StabilitySolver(state.model, cells=key[1])
     try:
-        return _FEM[key].spectrum(state, 1)
+        return _FEM[key].spectrum(state, 1, label=key[1] <= FEM_LABEL_CELLS)
     except Exception:
         _FEM.pop(key, None)
         raise
@@ -197,10 +208,15 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                ref_checked=ref["checked"], w_inf=ref["w_inf"], accumulation=ref["accumulation"])
     state = UniformState(m, nu, H, e)
     for route in routes:
-        if route == "fem" and H > FEM_MAX_H:
-            rec[route] = (f"SKIPPED:H = {H:g} > {FEM_MAX_H:g}: near-continuum of leading modes far left "
-                          "of the default shift (SLEPc did not converge in ~100 s at H = 1e4)")
-            continue
+        if route == "fem":
+            from ..fem.eigen import default_cells
+
+            nc = default_cells(H, e)
+            if H > FEM_MAX_H or nc > FEM_MAX_CELLS:
+                rec[route] = (f"SKIPPED:H = {H:g}, {nc} cells > {FEM_MAX_CELLS} (or H > {FEM_MAX_H:g}): "
+                              "~5 min, ~5 GB per cell and a pencil rounded at ~1e-4 (measured at 33 011 cells)")
+                continue
+        t0 = time.perf_counter()
         try:
             if route == "fem":
                 sp = _fem_spectrum(state)
@@ -224,6 +240,7 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                 tol = RTOL_SPECTRUM
                 rec[f"{route}_n"] = sp.modes[0].n
             rec[f"{route}_rel_err"] = float(err)
+            rec[f"{route}_time"] = time.perf_counter() - t0
             nres = resolvable_n(route, sp)
             rec[f"{route}_n_res"] = nres
             rec[f"{route}_resolution"] = {k: sp.info.get(k) for k in ("N", "degree", "cells") if k in sp.info}
@@ -239,6 +256,7 @@ def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...
                 rec[route] = "WRONG"
         except (InputError, ConvergenceError) as exc:
             rec[route] = f"flag:{type(exc).__name__}: {str(exc)[:80]}"
+            rec[f"{route}_time"] = time.perf_counter() - t0
         except Exception as exc:  # outside the contract (should be ConvergenceError)
             msg = str(exc).splitlines()[0][:80] if str(exc) else ""
             rec[route] = f"ERROR:{type(exc).__name__}: {msg}"
@@ -260,5 +278,5 @@ def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, di
     return out
 
 
-__all__ = ["ES", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
+__all__ = ["ES", "FEM_LABEL_CELLS", "FEM_MAX_CELLS", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
            "reference_leading", "resolvable_n", "root_condition", "spectrum_level", "summarise"]
