@@ -127,6 +127,9 @@ class EigenSettings:
     are a near-continuum far left of ``target`` that shift-and-invert at
     ``target`` cannot separate. ``scan_ratio``: the scan's coarse geometric step
     in n. Below ``scan_modes`` (e.g. the default 20 cells) nothing changes.
+    ``scan_tol``: a reported leader whose real part lies left of the scan's
+    best Ritz value by more than this fraction of its modulus is warned about
+    (SLEPc missed a mode; the result is then not complete).
     """
 
     target: float = 0.1
@@ -144,6 +147,7 @@ class EigenSettings:
     probe_modes: int = 6
     scan_modes: int = 100
     scan_ratio: float = 1.15
+    scan_tol: float = 1e-6
 
 
 class StabilitySolver:
@@ -346,10 +350,11 @@ class StabilitySolver:
         target = float(opts.getReal(key)) if opts.hasName(key) else self.settings.target
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
         scan = self.mode_scan(Ab, Bb) if not opts.hasName(key) else None
-        if scan is not None:
-            target = self._shift_just_right_of(max(scan.value.real, probe))
-        elif probe > target - self.settings.margin * abs(target):
-            target = self._right_of(probe, target)
+        top = max(scan.value.real, probe) if scan is not None else probe
+        if scan is not None and not self._travelling_lead(scan.value):
+            target = self._shift_just_right_of(top)
+        elif top > target - self.settings.margin * abs(target):
+            target = self._right_of(top, target)
         retargets = 0
         try:
             while True:
@@ -403,6 +408,8 @@ class StabilitySolver:
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
+        if scan is not None:
+            self._check_against_scan(scan, modes, warnings)
         if modes and not self.settings.polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
@@ -446,6 +453,28 @@ class StabilitySolver:
         if ms is None or ms.size != Ab.shape[0]:
             ms = self._scanner = mode_scan_for(self)
         return ms.scan(Ab, Bb, nres, ratio=s.scan_ratio)
+
+    def _travelling_lead(self, w: complex) -> bool:
+        """True when the scan's leader ``w`` is a travelling wave whose frequency
+        exceeds the distance 2·margin·|Re w| of a real shift placed just right
+        of it: then that shift is nearer the slow stationary modes near 0 than
+        to ``w`` and shift-and-invert would return those (measured: Ad, ν = 0.01,
+        e = 0.99999, H = 1e4, leader 2.9e-5 + 8.4e-3i, stationary −3.6e-10
+        reported). Real arithmetic has no complex shift, so the default search
+        (``target`` and the probe rule) is kept there."""
+        return abs(w.imag) > 2.0 * self.settings.margin * abs(w.real)
+
+    def _check_against_scan(self, scan: Any, modes: list[Mode], warnings: list[str]) -> None:
+        """A-posteriori: the scan's Ritz values of the uniform state are the FEM
+        eigenvalues of mode n to ~1e-12 (relative) on resolved meshes, so a
+        reported leader whose real part lies left of the scan's best by more than
+        ``scan_tol``·|best| means SLEPc missed it: warned (the result is then
+        not ``complete``), never reported silently."""
+        best = scan.value
+        lead = modes[0].value.real if modes else -np.inf
+        if lead < best.real - self.settings.scan_tol * abs(best):
+            warnings.append(f"missed leader: the mode scan has a Ritz value {best:.6e} (n = {scan.n}) "
+                            f"right of the reported leading eigenvalue (Re = {lead:.6e})")
 
     def _shift_just_right_of(self, w: float) -> float:
         """A shift σ right of the real part ``w`` by 2·margin·|w| (so that w passes

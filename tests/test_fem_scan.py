@@ -1,0 +1,78 @@
+"""Route 3 at large gaps: the mode-number scan that picks the first shift
+(fem_band.fem.scan). Truth: the analytical 4×4 dispersion relation and the
+scaled quartic over all n (used here as the reference only, never by the FEM)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dolfinx")
+
+from fem_band import analytic  # noqa: E402
+from fem_band.bench.stress import reference_leading  # noqa: E402
+from fem_band.fem.eigen import EigenSettings, StabilitySolver, default_cells  # noqa: E402
+from fem_band.fem.scan import mode_scan_for  # noqa: E402
+from fem_band.uniform import UniformState  # noqa: E402
+
+
+def rel(a: complex, b: complex) -> float:
+    return abs(a - b) / abs(b)
+
+
+def test_per_mode_ritz_values_are_the_analytic_mode_eigenvalues() -> None:
+    """The 4×4 Galerkin projection on cos/sin of mode n gives mode n's leading
+    eigenvalue (second order in the interpolation error): 1e-10 relative."""
+    state = UniformState("A", 0.5, 200.0, 0.9)
+    s = StabilitySolver("A", cells=60)
+    s.set_uniform(state)
+    Ab, Bb = s.matrices()
+    ms = mode_scan_for(s)
+    for n in (1, 7, 30):
+        w = analytic.mode_eigenvalues("A", 0.5, 200.0, 0.9, n)
+        assert rel(ms.ritz(Ab, Bb, n), w[np.argmax(w.real)]) < 1e-10, n
+
+
+@pytest.mark.parametrize("cell", [("A", 0.5, 0.9, 50.0), ("C", 0.709, 0.5, 1.0)])
+def test_small_mesh_results_are_unchanged_by_the_scan(cell) -> None:
+    """At the default 20 cells (38 resolvable modes < scan_modes) the scan does not
+    run: the same values as with it switched off, to 1e-13 (relative)."""
+    m, nu, e, H = cell
+    state = UniformState(m, nu, H, e)
+    new = StabilitySolver(m, cells=20).spectrum(state, 3)
+    old = StabilitySolver(m, cells=20, settings=EigenSettings(scan_modes=0)).spectrum(state, 3)
+    assert new.info["scan"] is None
+    assert len(new.modes) == len(old.modes) == 3
+    for a, b in zip(new.modes, old.modes):
+        assert rel(a.value, b.value) <= 1e-13
+
+
+def test_large_gap_leader_found_with_the_scanned_shift() -> None:
+    """A, ν = 0.5, e = 0.9, H = 2e3 (661 cells, n* = 38, neighbours 8e-8 apart far left of
+    the default shift 0.1: that path took 27 s, measured): the scan's shift gives
+    the reference leading eigenvalue to 1e-12 in a few seconds."""
+    m, nu, e, H = "A", 0.5, 0.9, 2e3
+    ref = reference_leading(m, nu, e, H)
+    s = StabilitySolver(m, cells=default_cells(H, e))
+    sp = s.spectrum(UniformState(m, nu, H, e), 1, label=False)
+    assert sp.info["scan"] is not None and sp.info["target"] < 1e-3
+    assert sp.complete
+    assert rel(sp.modes[0].value, ref["value"]) < 1e-12
+
+
+def test_travelling_leader_keeps_the_default_search_and_a_miss_is_warned(monkeypatch) -> None:
+    """Ad, ν = 0.01, e = 0.99999, H = 1e4: the leader 2.9e-5 + 8.4e-3i is a travelling
+    wave; a real shift just right of it is nearer the stationary modes near 0.
+    The default search is kept (right to 1e-8); forcing the scanned shift
+    returns a stationary mode, which the scan check warns about (incomplete)."""
+    m, nu, e, H = "Ad", 0.01, 0.99999, 1e4
+    ref = reference_leading(m, nu, e, H)
+    state = UniformState(m, nu, H, e)
+    s = StabilitySolver(m, cells=default_cells(H, e))
+    sp = s.spectrum(state, 1, label=False)
+    assert sp.complete and rel(sp.modes[0].value, ref["value"]) < 1e-8
+    monkeypatch.setattr(StabilitySolver, "_travelling_lead", lambda self, w: False)
+    forced = s.spectrum(state, 1, label=False)
+    assert rel(forced.modes[0].value, ref["value"]) > 1e-3  # the failure the rule exists for
+    assert not forced.complete
+    assert any(w.startswith("missed leader") for w in forced.warnings)
