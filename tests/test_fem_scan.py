@@ -76,3 +76,35 @@ def test_travelling_leader_keeps_the_default_search_and_a_miss_is_warned(monkeyp
     assert rel(forced.modes[0].value, ref["value"]) > 1e-3  # the failure the rule exists for
     assert not forced.complete
     assert any(w.startswith("missed leader") for w in forced.warnings)
+
+
+def test_travelling_leader_at_a_large_gap_by_a_complex_shift() -> None:
+    """Ad, ν = 0.1, e = 0.5, H = 1e3 (466 cells, n* = 88, leader 9.8e-3 + 0.168i): with
+    real shifts SLEPc found no eigenpair (flag in the stress run); the complex
+    shift from the scan (real form of twice the size) gives the reference to 1e-12."""
+    m, nu, e, H = "Ad", 0.1, 0.5, 1e3
+    ref = reference_leading(m, nu, e, H)
+    sp = StabilitySolver(m, cells=default_cells(H, e)).spectrum(UniformState(m, nu, H, e), 2, label=False)
+    assert sp.info["target_imag"] > 0.1
+    assert sp.complete
+    assert rel(sp.modes[0].value, ref["value"]) < 1e-12
+    # the conjugate comes next (a real pencil), from the same solve
+    assert rel(sp.modes[1].value, ref["value"].conjugate()) < 1e-12
+
+
+def test_real_form_has_the_shifted_spectrum_and_its_conjugate() -> None:
+    """complex_shift.real_form: eig(K, B2) = {ω − σ} ∪ {ω − σ̄} for a small dense pencil."""
+    import scipy.linalg
+    import scipy.sparse as sps
+
+    from fem_band.fem.complex_shift import real_form
+
+    rng = np.random.default_rng(3)
+    A, B = rng.standard_normal((5, 5)), np.diag([1.0, 2.0, 0.5, 1.5, 1.0])
+    sigma = 0.3 + 0.7j
+    w = scipy.linalg.eigvals(A, B)
+    K, B2 = real_form(sps.csr_matrix(A), sps.csr_matrix(B), sigma)
+    lam = scipy.linalg.eigvals(K.toarray(), B2.toarray())
+    want = np.concatenate([w - sigma, w - np.conj(sigma)])
+    for x in want:
+        assert np.min(np.abs(lam - x)) < 1e-10

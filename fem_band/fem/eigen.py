@@ -351,14 +351,27 @@ class StabilitySolver:
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
         scan = self.mode_scan(Ab, Bb) if not opts.hasName(key) else None
         top = max(scan.value.real, probe) if scan is not None else probe
-        if scan is not None and not self._travelling_lead(scan.value):
+        imag = 0.0  # imaginary part of the shift (complex shifts: travelling leaders)
+        if scan is not None:
             target = self._shift_just_right_of(top)
+            if self._travelling_lead(scan.value):
+                if scan.n <= self.settings.probe_modes:
+                    # a low travelling mode: the default search with the probe rule
+                    # finds it (Ad, ν = 0.01, e = 0.99999, H = 1e4, n* = 1: 0.4 s),
+                    # while the complex shift's other wanted pairs come from the
+                    # dense stationary cluster at distance |Im| (81 s, measured)
+                    target = self.settings.target
+                    if top > target - self.settings.margin * abs(target):
+                        target = self._right_of(top, target)
+                else:
+                    imag = float(abs(scan.value.imag))
         elif top > target - self.settings.margin * abs(target):
             target = self._right_of(top, target)
         retargets = 0
         try:
             while True:
-                cands, nconv = self._eigs(A, B, nev, target)
+                cands, nconv = (self._eigs(A, B, nev, target) if imag == 0.0 else
+                                self._eigs_complex(Ab, Bb, nev, complex(target, imag)))
                 if not cands:
                     raise ConvergenceError(f"SLEPc converged no finite eigenvalue (model {self.model.name})")
                 flags = list(self._artefacts(np.array([x for _, x in cands]).T))
@@ -420,6 +433,7 @@ class StabilitySolver:
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho, "probe": probe,
+                              "target_imag": imag,
                               "scan": None if scan is None else {"value": scan.value, "n": scan.n,
                                                                  "evaluations": scan.evaluations,
                                                                  "spacing": scan.spacing},
@@ -460,9 +474,30 @@ class StabilitySolver:
         of it: then that shift is nearer the slow stationary modes near 0 than
         to ``w`` and shift-and-invert would return those (measured: Ad, ν = 0.01,
         e = 0.99999, H = 1e4, leader 2.9e-5 + 8.4e-3i, stationary −3.6e-10
-        reported). Real arithmetic has no complex shift, so the default search
-        (``target`` and the probe rule) is kept there."""
+        reported), and the shift gets the leader's frequency as imaginary part
+        (:meth:`_eigs_complex`)."""
         return abs(w.imag) > 2.0 * self.settings.margin * abs(w.real)
+
+    def _eigs_complex(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix, nev: int, sigma: complex
+                      ) -> tuple[list[tuple[complex, np.ndarray]], int]:
+        """As :meth:`_eigs`, at a complex shift (real form of twice the size,
+        :mod:`fem_band.fem.complex_shift`; its SLEPc options prefix ``<prefix>cx_``)."""
+        from .complex_shift import eigs_complex_shift
+
+        s = self.settings
+        n = Ab.shape[0]
+        v0 = np.random.default_rng(20081208).standard_normal(2 * n)
+        try:
+            pairs, nconv = eigs_complex_shift(Ab, Bb, sigma, nev + s.extra, tol=s.tol, max_it=s.max_it,
+                                              prefix=self.prefix, v0=v0)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"{exc} (model {self.model.name})") from None
+        self.last_eps_type = "krylovschur(complex shift, real form)"
+        if nconv == 0:
+            raise ConvergenceError(f"SLEPc found no eigenpair at the complex shift {sigma:.6e} for model "
+                                   f"{self.model.name}")
+        m = n - 1 if s.mass_constraint else n
+        return [(w, z[:m] * self._col_scale) for w, z in pairs], nconv
 
     def _check_against_scan(self, scan: Any, modes: list[Mode], warnings: list[str]) -> None:
         """A-posteriori: the scan's Ritz values of the uniform state are the FEM

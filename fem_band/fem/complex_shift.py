@@ -1,0 +1,105 @@
+"""Shift-and-invert at a complex shift σ = α + iβ in real arithmetic.
+
+Why: a travelling-wave leader ω* (|Im ω*| ≫ its distance to the next modes)
+cannot be brought near any *real* shift: a real σ just right of Re ω* is nearer
+the slow stationary modes near 0 than to ω*, and a σ far right maps the whole
+near-continuum of large-gap modes onto one cluster. The PETSc build is real,
+so the complex pencil (A − σB, B) is solved in its real form of twice the size:
+
+    K = [[A − αB,  βB], [−βB, A − αB]],   B₂ = diag(B, B),
+
+whose eigenvalues are {ω − σ} ∪ {ω − σ̄} over the eigenvalues ω of (A, B)
+(the real form of a complex matrix has its spectrum and its conjugate; the
+spectrum of the real pencil is closed under conjugation). With shift-and-invert
+at 0 SLEPc returns those λ nearest 0, i.e. the ω nearest σ (and nearest σ̄).
+An eigenvector [w₁; w₂] of K is [z; −iz] for λ = ω − σ, (A − ωB) z = 0, and
+[z̄; iz̄] for λ = ω − σ̄ with ω's eigenvector z̄: so z = (w₁ + iw₂)/2 resp.
+(w₁ − iw₂)/2, whichever is not zero, tells ω = σ + λ from ω = σ̄ + λ.
+Only the shift comes from the caller (route 3's own mode scan); the
+eigenpairs are SLEPc's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..compat import PETSc, SLEPc, aij_from_scipy
+from ..errors import ConvergenceError
+
+
+def real_form(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """(K, B₂) of the module docstring for the bordered pencil (Ab, Bb)."""
+    a, b = float(sigma.real), float(sigma.imag)
+    D = (Ab - a * Bb).tocsr()
+    K = sp.bmat([[D, b * Bb], [-b * Bb, D]], format="csr")
+    B2 = sp.block_diag([Bb, Bb], format="csr")
+    return K, B2
+
+
+def eigs_complex_shift(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex, nreq: int, *,
+                       tol: float, max_it: int, prefix: str, v0: np.ndarray | None = None
+                       ) -> tuple[list[tuple[complex, np.ndarray]], int]:
+    """Eigenpairs (ω, z) of (Ab, Bb) nearest σ (and their conjugates), z of size
+    Ab.shape[0] (bordered, scaled unknowns), deduplicated, largest Re first;
+    and the number of converged pairs of the real form."""
+    n = Ab.shape[0]
+    K, B2 = real_form(Ab, Bb, sigma)
+    Kp, Bp = aij_from_scipy(K), aij_from_scipy(B2)
+    eps = SLEPc.EPS().create(PETSc.COMM_SELF)
+    try:
+        eps.setOptionsPrefix(prefix + "cx_")
+        eps.setOperators(Kp, Bp)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+        eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+        eps.setTarget(0.0)
+        m = 2 * int(nreq)  # nreq modes near σ, each with its conjugate near σ̄
+        eps.setDimensions(m, max(3 * m, m + 32))
+        eps.setTolerances(tol, max_it)
+        st = eps.getST()
+        st.setType(SLEPc.ST.Type.SINVERT)
+        ksp = st.getKSP()
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        pc = ksp.getPC()
+        pc.setType(PETSc.PC.Type.LU)
+        pc.setFactorSolverType("mumps")
+        eps.setFromOptions()
+        if v0 is not None:
+            v = Kp.createVecRight()
+            v.setArray(v0[: 2 * n] if v0.size >= 2 * n else np.resize(v0, 2 * n))
+            eps.setInitialSpace([v])
+        try:
+            eps.solve()
+        except (PETSc.Error, SystemError) as exc:
+            raise ConvergenceError(f"SLEPc/PETSc failed at complex shift {sigma:.6e}: {exc}") from None
+        nconv = eps.getConverged()
+        vr, vi = Kp.createVecs()
+        out: list[tuple[complex, np.ndarray]] = []
+        for i in range(nconv):
+            lam = complex(eps.getEigenpair(i, vr, vi))
+            if not np.isfinite(lam) or abs(lam) > 1e12:
+                continue
+            w = vr.getArray().copy() + 1j * vi.getArray().copy()
+            w1, w2 = w[:n], w[n:]
+            zp, zm = (w1 + 1j * w2) / 2, (w1 - 1j * w2) / 2
+            if np.linalg.norm(zp) >= np.linalg.norm(zm):
+                omega, z = sigma + lam, zp
+            else:
+                omega, z = np.conj(sigma) + lam, zm
+            if any(abs(omega - q) <= 1e-10 * max(abs(omega), 1e-300) for q, _ in out):
+                continue
+            out.append((complex(omega), z))
+        vr.destroy()
+        vi.destroy()
+    finally:
+        eps.destroy()
+        Kp.destroy()
+        Bp.destroy()
+    out.sort(key=lambda c: (-c[0].real, -c[0].imag))
+    return out, nconv
+
+
+__all__ = ["eigs_complex_shift", "real_form"]
