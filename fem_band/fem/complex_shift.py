@@ -14,7 +14,9 @@ spectrum of the real pencil is closed under conjugation). With shift-and-invert
 at 0 SLEPc returns those λ nearest 0, i.e. the ω nearest σ (and nearest σ̄).
 An eigenvector [w₁; w₂] of K is [z; −iz] for λ = ω − σ, (A − ωB) z = 0, and
 [z̄; iz̄] for λ = ω − σ̄ with ω's eigenvector z̄: so z = (w₁ + iw₂)/2 resp.
-(w₁ − iw₂)/2, whichever is not zero, tells ω = σ + λ from ω = σ̄ + λ.
+(w₁ − iw₂)/2, whichever is not zero, tells ω = σ + λ from ω = σ̄ + λ; a real
+λ (ω on the line Im ω = Im σ) has a real vector [2 Re z; 2 Im z] that gives
+both ω = σ + λ and its conjugate.
 Only the shift comes from the caller (route 3's own mode scan); the
 eigenpairs are SLEPc's.
 """
@@ -85,13 +87,18 @@ def eigs_complex_shift(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex, nre
             w = vr.getArray().copy() + 1j * vi.getArray().copy()
             w1, w2 = w[:n], w[n:]
             zp, zm = (w1 + 1j * w2) / 2, (w1 - 1j * w2) / 2
-            if np.linalg.norm(zp) >= np.linalg.norm(zm):
-                omega, z = sigma + lam, zp
+            if lam.imag == 0.0:
+                # a real λ (ω − σ real to rounding, i.e. ω on the shift's line): its
+                # real vector is [2 Re z; 2 Im z], both ω = σ + λ (z) and its
+                # conjugate σ̄ + λ (z̄) are eigenpairs
+                found = [(sigma + lam, zp), (np.conj(sigma) + lam, zm)]
+            elif np.linalg.norm(zp) >= np.linalg.norm(zm):
+                found = [(sigma + lam, zp)]
             else:
-                omega, z = np.conj(sigma) + lam, zm
-            if any(abs(omega - q) <= 1e-10 * max(abs(omega), 1e-300) for q, _ in out):
-                continue
-            out.append((complex(omega), z))
+                found = [(np.conj(sigma) + lam, zm)]
+            for omega, z in found:
+                if not any(abs(omega - q) <= 1e-10 * max(abs(omega), 1e-300) for q, _ in out):
+                    out.append((complex(omega), z))
         vr.destroy()
         vi.destroy()
     finally:
