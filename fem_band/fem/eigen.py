@@ -352,19 +352,25 @@ class StabilitySolver:
         scan = self.mode_scan(Ab, Bb) if not opts.hasName(key) else None
         top = max(scan.value.real, probe) if scan is not None else probe
         imag = 0.0  # imaginary part of the shift (complex shifts: travelling leaders)
+        accept = None  # acceptance gap of the first solve, when it differs from margin·|σ|
         if scan is not None:
-            target = self._shift_just_right_of(top)
+            gap = self._cluster_gap(top, scan.spacing)
+            target = top + gap
+            accept = 0.5 * gap
             if self._travelling_lead(scan.value):
                 if scan.n <= self.settings.probe_modes:
                     # a low travelling mode: the default search with the probe rule
                     # finds it (Ad, ν = 0.01, e = 0.99999, H = 1e4, n* = 1: 0.4 s),
                     # while the complex shift's other wanted pairs come from the
                     # dense stationary cluster at distance |Im| (81 s, measured)
-                    target = self.settings.target
+                    target, accept = self.settings.target, None
                     if top > target - self.settings.margin * abs(target):
                         target = self._right_of(top, target)
                 else:
+                    # neighbours differ in frequency, not only in growth: the
+                    # standard gap (measured to converge, Ad at H = 1e3, 1e4)
                     imag = float(abs(scan.value.imag))
+                    target, accept = self._shift_just_right_of(top), None
         elif top > target - self.settings.margin * abs(target):
             target = self._right_of(top, target)
         retargets = 0
@@ -382,8 +388,11 @@ class StabilitySolver:
                 # accepted when every resolved eigenvalue found lies left of the
                 # target: then "real part nearest the target" is "largest real part"
                 margin = self.settings.margin * abs(target)
+                if accept is not None:  # the scan's shift: its own, smaller gap
+                    margin = accept
                 if top <= target - margin:
                     break
+                accept = None  # a re-target is the standard rule
                 retargets += 1
                 if retargets > self.settings.max_retargets:
                     raise ConvergenceError(
@@ -510,6 +519,23 @@ class StabilitySolver:
         if lead < best.real - self.settings.scan_tol * abs(best):
             warnings.append(f"missed leader: the mode scan has a Ritz value {best:.6e} (n = {scan.n}) "
                             f"right of the reported leading eigenvalue (Re = {lead:.6e})")
+
+    def _cluster_gap(self, w: float, spacing: float) -> float:
+        """Distance δ of the scan's shift right of the largest Ritz real part w.
+
+        Shift-and-invert separates the cluster w − c j² (c = ``spacing``, j the
+        distance in n from n*) by the ratios of 1/(δ + c j²): δ = 2·margin·|w|
+        does where c is not tiny against it (A, ν = 0.5, e = 0.9, H = 1e4: c =
+        1.9e-8, δ = 3.4e-5, 2 s), but not where the branch is flat over hundreds
+        of modes (B, ν = ν_max − 1e-3, e = 0.9, H = 1e4: w = 2.58, c = 3.5e-9,
+        no pair converged in 236 s). So δ = min(2·margin·|w|, max(4c, 1e-8|w|)):
+        about four neighbours' spacing (neighbour ratios ≥ 0.8), but not below
+        1e-8|w|, well above the Ritz values' error (≤ 5e-10 relative measured
+        on meshes ≤ 4000 cells). The first solve then accepts at gap δ/2
+        instead of margin·|σ|; the a-posteriori scan check still applies."""
+        full = self._shift_just_right_of(w) - w
+        tight = max(4.0 * spacing, 1e-8 * abs(w)) if np.isfinite(spacing) else full
+        return float(min(full, max(tight, 1e-300)))
 
     def _shift_just_right_of(self, w: float) -> float:
         """A shift σ right of the real part ``w`` by 2·margin·|w| (so that w passes
