@@ -108,3 +108,17 @@ def test_real_form_has_the_shifted_spectrum_and_its_conjugate() -> None:
     want = np.concatenate([w - sigma, w - np.conj(sigma)])
     for x in want:
         assert np.min(np.abs(lam - x)) < 1e-10
+
+
+def test_stress_runs_the_fem_at_large_gaps_up_to_the_mesh_limit() -> None:
+    """The stress grid runs the FEM wherever default_cells(H, e) <= FEM_MAX_CELLS, now
+    including H = 1e4 and (at e = 0.99999) H = 1e5, and gives the reference there;
+    bigger meshes are SKIPPED with the measured reason, not run."""
+    from fem_band.bench import stress as S
+
+    assert S.FEM_MAX_H >= 1e5
+    ok = S.spectrum_level(("A", 0.5, 0.99999, 1e4), routes=("fem",))
+    assert ok["fem"] == "ok" and ok["fem_rel_err"] < 1e-12 and ok["fem_time"] < 60
+    big = S.spectrum_level(("A", 0.5, 0.9, 1e5), routes=("fem",))
+    assert default_cells(1e5, 0.9) > S.FEM_MAX_CELLS
+    assert big["fem"].startswith("SKIPPED:") and "fem_rel_err" not in big

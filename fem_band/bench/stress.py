@@ -19,8 +19,8 @@ Status of a route in a cell:
   incomplete spectrum), or the reference is ill-conditioned there
   (ε κ > RTOL), or the least-stable mode number n* exceeds what the route's
   resolution can represent (stated);
-* ``SKIPPED:<why>`` — the route is not run in this cell (FEM beyond
-  :data:`FEM_MAX_H`, with the measured reason);
+* ``SKIPPED:<why>`` — the route is not run in this cell (FEM on a mesh beyond
+  :data:`FEM_MAX_CELLS` or a gap beyond :data:`FEM_MAX_H`, with the measured reason);
 * ``ERROR:<exc>``  — an exception outside the contract (not InputError /
   ConvergenceError), e.g. a raw PETSc error: no number, but not the promised one;
 * ``UNRESOLVED:<n*>`` — the least-stable mode number n* exceeds what the route's
