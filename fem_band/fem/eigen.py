@@ -127,6 +127,8 @@ class EigenSettings:
     are a near-continuum far left of ``target`` that shift-and-invert at
     ``target`` cannot separate. ``scan_ratio``: the scan's coarse geometric step
     in n. Below ``scan_modes`` (e.g. the default 20 cells) nothing changes.
+    ``polish_max_dofs``: no polish on larger pencils (SuperLU memory; see
+    :meth:`StabilitySolver._polish_fits`), the a-priori estimate warns instead.
     ``scan_tol``: a reported leader whose real part lies left of the scan's
     best Ritz value by more than this fraction of its modulus is warned about
     (SLEPc missed a mode; the result is then not complete).
@@ -148,6 +150,7 @@ class EigenSettings:
     scan_modes: int = 100
     scan_ratio: float = 1.15
     scan_tol: float = 1e-6
+    polish_max_dofs: int = 45000
 
 
 class StabilitySolver:
@@ -424,7 +427,8 @@ class StabilitySolver:
         warnings = []
         cond = float(np.finfo(float).eps * rho * (self.cells * self.degree) ** 2)
         polished = []
-        if self.settings.polish:
+        polish = self._polish_fits(Ab)
+        if polish:
             cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], cond, warnings)
         # labels and eigenfunctions only for the modes reported
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
@@ -432,7 +436,7 @@ class StabilitySolver:
         holes = count_holes(modes, unresolved, self.accumulation)
         if scan is not None:
             self._check_against_scan(scan, modes, warnings)
-        if modes and not self.settings.polish:
+        if modes and not polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: estimated relative rounding error {est:.1e} of the "
@@ -476,6 +480,16 @@ class StabilitySolver:
         if ms is None or ms.size != Ab.shape[0]:
             ms = self._scanner = mode_scan_for(self)
         return ms.scan(Ab, Bb, nres, ratio=s.scan_ratio)
+
+    def _polish_fits(self, Ab: sp.csr_matrix) -> bool:
+        """Whether :meth:`polish` runs: ``polish`` on and the pencil no larger than
+        ``polish_max_dofs``. Why: its SuperLU factorisation of A − ωB grows
+        faster than quadratically with the mesh (measured, A ν = 0.5, H = 1e4:
+        24 000 dofs 0.6 GB 1.6 s, 43 000 dofs 2.2 GB 9.5 s, 76 000 dofs 11.3 GB
+        55 s). Beyond it SLEPc's values are reported as they are, and the
+        a-priori rounding estimate warns (incomplete) where it exceeds
+        ``cond_tol``, exactly as with ``polish=False``."""
+        return bool(self.settings.polish and Ab.shape[0] <= self.settings.polish_max_dofs)
 
     def _travelling_lead(self, w: complex) -> bool:
         """True when the scan's leader ``w`` is a travelling wave whose frequency
