@@ -129,6 +129,11 @@ class EigenSettings:
     in n. Below ``scan_modes`` (e.g. the default 20 cells) nothing changes.
     ``polish_max_dofs``: no polish on larger pencils (SuperLU memory; see
     :meth:`StabilitySolver._polish_fits`), the a-priori estimate warns instead.
+    ``complex_extra``: modes computed beyond nev at a complex shift (each
+    comes with its conjugate); few, because beyond the leader's neighbours the
+    next-nearest eigenvalues are the dense stationary cluster near 0, at
+    distance |Im σ|, on which Krylov–Schur stalls (measured: Ad, ν = 1e-3,
+    e = 0.99999, H = 1e5, 3344 cells, > 180 s with extra = 8).
     ``scan_tol``: a reported leader whose real part lies left of the scan's
     best Ritz value by more than this fraction of its modulus is warned about
     (SLEPc missed a mode; the result is then not complete).
@@ -151,6 +156,7 @@ class EigenSettings:
     scan_ratio: float = 1.15
     scan_tol: float = 1e-6
     polish_max_dofs: int = 45000
+    complex_extra: int = 2
 
 
 class StabilitySolver:
@@ -361,11 +367,13 @@ class StabilitySolver:
             target = top + gap
             accept = 0.5 * gap
             if self._travelling_lead(scan.value):
-                if scan.n <= self.settings.probe_modes:
-                    # a low travelling mode: the default search with the probe rule
-                    # finds it (Ad, ν = 0.01, e = 0.99999, H = 1e4, n* = 1: 0.4 s),
-                    # while the complex shift's other wanted pairs come from the
-                    # dense stationary cluster at distance |Im| (81 s, measured)
+                if scan.n <= 1:
+                    # n* = 1: its neighbour n = 2 (frequency ~2|Im|) is no nearer a
+                    # complex shift than the dense stationary cluster near 0, on
+                    # which Krylov–Schur stalls (Ad, ν = 0.01, e = 0.99999, H = 1e4:
+                    # 30 s); the default search with the probe rule finds it
+                    # (0.4 s). From n* = 2 on the neighbours are nearer (n* = 3,
+                    # H = 1e5, 3344 cells: 5 s; the default search there > 5 min)
                     target, accept = self.settings.target, None
                     if top > target - self.settings.margin * abs(target):
                         target = self._right_of(top, target)
@@ -511,7 +519,7 @@ class StabilitySolver:
         n = Ab.shape[0]
         v0 = np.random.default_rng(20081208).standard_normal(2 * n)
         try:
-            pairs, nconv = eigs_complex_shift(Ab, Bb, sigma, nev + s.extra, tol=s.tol, max_it=s.max_it,
+            pairs, nconv = eigs_complex_shift(Ab, Bb, sigma, nev + s.complex_extra, tol=s.tol, max_it=s.max_it,
                                               prefix=self.prefix, v0=v0)
         except ConvergenceError as exc:
             raise ConvergenceError(f"{exc} (model {self.model.name})") from None
