@@ -159,16 +159,18 @@ def resolvable_n(route: str, sp: Any) -> int:
 #: (``default_cells(H, e)``). History: with the fixed first shift 0.1, H = 1e4
 #: failed (the leading modes are a near-continuum, n* ~ 200–2000, neighbours
 #: 1e-8 … 1e-10 apart, far left of 0.1: SLEPc ended without a converged pair
-#: after 87–102 s per cell). Now the FEM picks its first shift from its own
-#: mode-number scan (:mod:`fem_band.fem.scan`) and H = 1e4 runs: measured A,
-#: ν = 0.5, e = 0.9 (3302 cells, 76 000 dofs): 85 s, error 1.4e-13, of which
-#: scan 1.5 s, SLEPc 2.3 s, polish 59 s (SuperLU of A − ωB), mode labels 16 s.
-#: H = 1e5 at e ≤ 0.99 is beyond it: A ν = 0.5 e = 0.9 (33 011 cells,
-#: 760 000 dofs): 295 s without polish, 4.9 GB resident (MUMPS), and the
-#: assembled pencil there is rounded at ~2e-4 relative for these small rates
-#: (Ritz values of Fourier vectors 2e-4 off, SLEPc's leader 8.6e-7 off, reported
-#: complete): only cells with ``default_cells(H, e)`` ≤ :data:`FEM_MAX_CELLS`
-#: are run (H = 1e5 only at e = 0.99999: 3344 cells), the rest SKIPPED.
+#: after 87–102 s per cell) and the FEM was not run beyond H = 1e3. Now the FEM
+#: picks its first shift from its own mode-number scan (:mod:`fem_band.fem.scan`;
+#: complex shifts for travelling leaders, :mod:`fem_band.fem.complex_shift`).
+#: Measured (out/stress-largeh, 2 shared cores): H = 1e4, all 170 cells, 2–17 s
+#: per cell (≤ 4653 cells, ≤ 1 GB: no polish above 45 000 dofs, whose SuperLU
+#: took 11 GB at 76 000); H = 1e5 at e = 0.99999 (3344 cells) 3–40 s per cell.
+#: H = 1e5 at e ≤ 0.999 is beyond it: A ν = 0.5 e = 0.9 (33 011 cells, 760 000
+#: dofs) took 295 s without polish and 4.9 GB resident (MUMPS), and its
+#: assembled pencil is rounded at ~2e-4 relative for these small rates (Ritz
+#: values of Fourier vectors 2e-4 off; SLEPc's leader 8.6e-7 off, reported
+#: complete by the a-priori estimate): cells with ``default_cells(H, e)`` >
+#: :data:`FEM_MAX_CELLS` are SKIPPED, not run.
 FEM_MAX_H = 1e5
 FEM_MAX_CELLS = 5000
 #: above this many cells the stress run asks for no mode labels (the label's
