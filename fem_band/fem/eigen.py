@@ -127,6 +127,24 @@ class EigenSettings:
     ``fastest_rate``), and where the estimate is ≤ 1e-12 at most 1.4e-12
     (80 of 2041 modes), so 1e-12 spares the polish (~0.7 ms per mode at 160
     dofs, 1–5 ms at 500) only where SLEPc's value is already that good.
+    ``scan_modes``: for a uniform base state on a mesh that resolves at least
+    this many mode numbers (cells·degree/π), the first shift is chosen by a
+    scan of per-mode Ritz values over all resolvable n
+    (:mod:`fem_band.fem.scan`), just right of the largest real part found
+    (``margin``-compatible); 0 disables it. Why: at large H the leading modes
+    are a near-continuum far left of ``target`` that shift-and-invert at
+    ``target`` cannot separate. ``scan_ratio``: the scan's coarse geometric step
+    in n. Below ``scan_modes`` (e.g. the default 8–20 cells) nothing changes.
+    ``polish_max_dofs``: no polish on larger pencils (SuperLU memory; see
+    :meth:`StabilitySolver._polish_fits`), the a-priori estimate warns instead.
+    ``complex_extra``: modes computed beyond nev at a complex shift (each
+    comes with its conjugate); few, because beyond the leader's neighbours the
+    next-nearest eigenvalues are the dense stationary cluster near 0, at
+    distance |Im σ|, on which Krylov–Schur stalls (measured: Ad, ν = 1e-3,
+    e = 0.99999, H = 1e5, 3344 cells, > 180 s with extra = 8).
+    ``scan_tol``: a reported leader whose real part lies left of the scan's
+    best Ritz value by more than this fraction of its modulus is warned about
+    (SLEPc missed a mode; the result is then not complete).
     """
 
     target: float = 0.1
@@ -142,6 +160,11 @@ class EigenSettings:
     polish_steps: int = 2
     polish_above: float = 1e-12
     probe_modes: int = 6
+    scan_modes: int = 100
+    scan_ratio: float = 1.15
+    scan_tol: float = 1e-6
+    polish_max_dofs: int = 45000
+    complex_extra: int = 2
 
 
 class StabilitySolver:
@@ -217,6 +240,7 @@ class StabilitySolver:
         f2 = float(self.model.f2(state.nu, state.e, NUMPY))
         self.rate_scale = f2 * np.sqrt(state.T0) / state.H * np.pi**2 / state.nu
         self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
+        self._uniform = True
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady Function on this solver's space (e.g. a banded state)."""
@@ -232,6 +256,7 @@ class StabilitySolver:
         # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
         # largest value bounds the accumulating part of the spectrum
         self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
+        self._uniform = False
 
     # --------------------------------------------------------------- matrices
     def _scales(self) -> tuple[np.ndarray, np.ndarray]:
@@ -341,12 +366,37 @@ class StabilitySolver:
         # a user's shift is where the search starts; re-targeting still moves it
         target = float(opts.getReal(key)) if opts.hasName(key) else self.settings.target
         probe = self.ritz_probe(Ab, Bb) if self.settings.probe_modes > 0 else -np.inf
-        if probe > target - self.settings.margin * abs(target):
-            target = self._right_of(probe, target)
+        scan = self.mode_scan(Ab, Bb) if not opts.hasName(key) else None
+        top = max(scan.value.real, probe) if scan is not None else probe
+        imag = 0.0  # imaginary part of the shift (complex shifts: travelling leaders)
+        accept = None  # acceptance gap of the first solve, when it differs from margin·|σ|
+        if scan is not None:
+            gap = self._cluster_gap(top, scan.spacing)
+            target = top + gap
+            accept = 0.5 * gap
+            if self._travelling_lead(scan.value):
+                if scan.n <= 1:
+                    # n* = 1: its neighbour n = 2 (frequency ~2|Im|) is no nearer a
+                    # complex shift than the dense stationary cluster near 0, on
+                    # which Krylov–Schur stalls (Ad, ν = 0.01, e = 0.99999, H = 1e4:
+                    # 30 s); the default search with the probe rule finds it
+                    # (0.4 s). From n* = 2 on the neighbours are nearer (n* = 3,
+                    # H = 1e5, 3344 cells: 5 s; the default search there > 5 min)
+                    target, accept = self.settings.target, None
+                    if top > target - self.settings.margin * abs(target):
+                        target = self._right_of(top, target)
+                else:
+                    # neighbours differ in frequency, not only in growth: the
+                    # standard gap (measured to converge, Ad at H = 1e3, 1e4)
+                    imag = float(abs(scan.value.imag))
+                    target, accept = self._shift_just_right_of(top), None
+        elif top > target - self.settings.margin * abs(target):
+            target = self._right_of(top, target)
         retargets = 0
         try:
             while True:
-                cands, nconv = self._eigs(A, B, nev, target)
+                cands, nconv = (self._eigs(A, B, nev, target) if imag == 0.0 else
+                                self._eigs_complex(Ab, Bb, nev, complex(target, imag)))
                 if not cands:
                     raise ConvergenceError(f"SLEPc converged no finite eigenvalue (model {self.model.name})")
                 flags = list(self._artefacts(np.array([x for _, x in cands]).T))
@@ -357,8 +407,11 @@ class StabilitySolver:
                 # accepted when every resolved eigenvalue found lies left of the
                 # target: then "real part nearest the target" is "largest real part"
                 margin = self.settings.margin * abs(target)
+                if accept is not None:  # the scan's shift: its own, smaller gap
+                    margin = accept
                 if top <= target - margin:
                     break
+                accept = None  # a re-target is the standard rule
                 retargets += 1
                 if retargets > self.settings.max_retargets:
                     raise ConvergenceError(
@@ -388,13 +441,16 @@ class StabilitySolver:
         warnings = []
         cond = float(np.finfo(float).eps * self.fastest_rate(Ab, Bb))
         polished = []
-        if self.settings.polish:
+        polish = self._polish_fits(Ab)
+        if polish:
             cut, polished = self._polish_modes(cut, vecs, Ab, Bb, [w for w, _ in cands], cond, warnings)
         # labels and eigenfunctions only for the modes reported
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
-        if modes and not self.settings.polish:
+        if scan is not None:
+            self._check_against_scan(scan, modes, warnings)
+        if modes and not polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
                 warnings.append(f"ill-conditioned: estimated relative rounding error {est:.1e} of the "
@@ -404,6 +460,10 @@ class StabilitySolver:
                         info={"degree": self.degree, "cells": self.cells, "converged_pairs": nconv,
                               "dropped": dropped, "dofs": int(Ab.shape[0]), "target": target,
                               "retargets": retargets, "rate_scale": rho, "probe": probe,
+                              "target_imag": imag,
+                              "scan": None if scan is None else {"value": scan.value, "n": scan.n,
+                                                                 "evaluations": scan.evaluations,
+                                                                 "spacing": scan.spacing},
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
@@ -434,6 +494,109 @@ class StabilitySolver:
     def _right_of(self, w: float, target: float) -> float:
         """The shift moved right of the real part ``w`` found at or right of ``target``."""
         return w + max(abs(w), 2.0 * self.settings.margin * abs(target))
+
+    def resolvable_modes(self) -> int:
+        """Largest mode number this mesh represents (π nodes per wavelength):
+        ⌊cells·degree/π⌋."""
+        return int(self.cells * self.degree / np.pi)
+
+    def mode_scan(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> Any:
+        """The :class:`~fem_band.fem.scan.ScanResult` of the current pencil, or None
+        where the scan does not apply: a non-uniform base state (Fourier modes are
+        not its eigenvectors, so the Ritz values would only be estimates and a
+        shift moved left on them could miss the leader), ``scan_modes`` = 0, or a
+        mesh resolving fewer than ``scan_modes`` mode numbers (the small-mesh path
+        stays exactly as it was)."""
+        from .scan import mode_scan_for
+
+        s = self.settings
+        nres = self.resolvable_modes()
+        if not getattr(self, "_uniform", False) or s.scan_modes <= 0 or nres < s.scan_modes:
+            return None
+        ms = getattr(self, "_scanner", None)
+        if ms is None or ms.size != Ab.shape[0]:
+            ms = self._scanner = mode_scan_for(self)
+        return ms.scan(Ab, Bb, nres, ratio=s.scan_ratio)
+
+    def _polish_fits(self, Ab: sp.csr_matrix) -> bool:
+        """Whether :meth:`polish` runs: ``polish`` on and the pencil no larger than
+        ``polish_max_dofs``. Why: its SuperLU factorisation of A − ωB grows
+        faster than quadratically with the mesh (measured, A ν = 0.5, H = 1e4:
+        24 000 dofs 0.6 GB 1.6 s, 43 000 dofs 2.2 GB 9.5 s, 76 000 dofs 11.3 GB
+        55 s). Beyond it SLEPc's values are reported as they are, and the
+        a-priori rounding estimate warns (incomplete) where it exceeds
+        ``cond_tol``, exactly as with ``polish=False``."""
+        return bool(self.settings.polish and Ab.shape[0] <= self.settings.polish_max_dofs)
+
+    def _travelling_lead(self, w: complex) -> bool:
+        """True when the scan's leader ``w`` is a travelling wave whose frequency
+        exceeds the distance 2·margin·|Re w| of a real shift placed just right
+        of it: then that shift is nearer the slow stationary modes near 0 than
+        to ``w`` and shift-and-invert would return those (measured: Ad, ν = 0.01,
+        e = 0.99999, H = 1e4, leader 2.9e-5 + 8.4e-3i, stationary −3.6e-10
+        reported), and the shift gets the leader's frequency as imaginary part
+        (:meth:`_eigs_complex`)."""
+        return abs(w.imag) > 2.0 * self.settings.margin * abs(w.real)
+
+    def _eigs_complex(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix, nev: int, sigma: complex
+                      ) -> tuple[list[tuple[complex, np.ndarray]], int]:
+        """As :meth:`_eigs`, at a complex shift (real form of twice the size,
+        :mod:`fem_band.fem.complex_shift`; its SLEPc options prefix ``<prefix>cx_``)."""
+        from .complex_shift import eigs_complex_shift
+
+        s = self.settings
+        n = Ab.shape[0]
+        v0 = np.random.default_rng(20081208).standard_normal(2 * n)
+        try:
+            pairs, nconv = eigs_complex_shift(Ab, Bb, sigma, nev + s.complex_extra, tol=s.tol, max_it=s.max_it,
+                                              prefix=self.prefix, v0=v0)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"{exc} (model {self.model.name})") from None
+        self.last_eps_type = "krylovschur(complex shift, real form)"
+        if nconv == 0:
+            raise ConvergenceError(f"SLEPc found no eigenpair at the complex shift {sigma:.6e} for model "
+                                   f"{self.model.name}")
+        m = n - 1 if s.mass_constraint else n
+        return [(w, z[:m] * self._col_scale) for w, z in pairs], nconv
+
+    def _check_against_scan(self, scan: Any, modes: list[Mode], warnings: list[str]) -> None:
+        """A-posteriori: the scan's Ritz values of the uniform state are the FEM
+        eigenvalues of mode n to ~1e-12 (relative) on resolved meshes, so a
+        reported leader whose real part lies left of the scan's best by more than
+        ``scan_tol``·|best| means SLEPc missed it: warned (the result is then
+        not ``complete``), never reported silently."""
+        best = scan.value
+        lead = modes[0].value.real if modes else -np.inf
+        if lead < best.real - self.settings.scan_tol * abs(best):
+            warnings.append(f"missed leader: the mode scan has a Ritz value {best:.6e} (n = {scan.n}) "
+                            f"right of the reported leading eigenvalue (Re = {lead:.6e})")
+
+    def _cluster_gap(self, w: float, spacing: float) -> float:
+        """Distance δ of the scan's shift right of the largest Ritz real part w.
+
+        Shift-and-invert separates the cluster w − c j² (c = ``spacing``, j the
+        distance in n from n*) by the ratios of 1/(δ + c j²): δ = 2·margin·|w|
+        does where c is not tiny against it (A, ν = 0.5, e = 0.9, H = 1e4: c =
+        1.9e-8, δ = 3.4e-5, 2 s), but not where the branch is flat over hundreds
+        of modes (B, ν = ν_max − 1e-3, e = 0.9, H = 1e4: w = 2.58, c = 3.5e-9,
+        no pair converged in 236 s). So δ = min(2·margin·|w|, max(4c, 1e-8|w|)):
+        about four neighbours' spacing (neighbour ratios ≥ 0.8), but not below
+        1e-8|w|, well above the Ritz values' error (≤ 5e-10 relative measured
+        on meshes ≤ 4000 cells). The first solve then accepts at gap δ/2
+        instead of margin·|σ|; the a-posteriori scan check still applies."""
+        full = self._shift_just_right_of(w) - w
+        tight = max(4.0 * spacing, 1e-8 * abs(w)) if np.isfinite(spacing) else full
+        return float(min(full, max(tight, 1e-300)))
+
+    def _shift_just_right_of(self, w: float) -> float:
+        """A shift σ right of the real part ``w`` by 2·margin·|w| (so that w passes
+        the acceptance test w ≤ σ − margin·|σ| of :meth:`solve`), at least by
+        1e-6 of the rate scale when w ≈ 0. Why not :meth:`_right_of`: that moves
+        by ≥ |w|, which at large H puts σ so far from a cluster of spacing
+        ~1e-10 that shift-and-invert cannot separate it; 2·margin·|w| did (2 s
+        at H = 1e4 for A, ν = 0.5, e = 0.9, against no convergence in 100 s)."""
+        m = self.settings.margin
+        return float(w + max(2.0 * m * abs(w), 1e-6 * self.rate_scale))
 
     def ritz_probe(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
         """Largest real part of the pencil projected on low modes (Galerkin, dense).
