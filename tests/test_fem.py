@@ -327,3 +327,31 @@ def test_a_user_shift_starts_the_search_and_re_targeting_still_moves_it() -> Non
     ref = analytic.spectrum(state, 1).modes[0].value
     assert spec.info["target"] > 3e-4  # moved right of the leading eigenvalue (probe or re-target)
     assert abs(spec.modes[0].value - ref) <= 1e-10 * abs(ref)
+
+
+def test_slepc_stopping_short_of_the_requested_pairs_is_not_complete() -> None:
+    """SLEPc at its iteration limit with fewer pairs than requested: the pairs it has
+    need not be those nearest the shift (Ad, nu = 0.5, e = 0.5, H = 1e3: 2 of 9, a
+    travelling wave reported as leading where the leader is a stationary mode)."""
+    state = UniformState("A", 0.5, 50.0, 0.9)
+    spec = StabilitySolver("A", cells=12, settings=EigenSettings(max_it=1)).spectrum(state, 6)
+    assert spec.info["converged_pairs"] < 14
+    assert not spec.complete and any(w.startswith("not converged") for w in spec.warnings)
+    assert StabilitySolver("A", cells=12).spectrum(state, 6).complete
+
+
+def test_a_leader_missed_by_slepc_is_caught_by_the_ritz_probe(monkeypatch: pytest.MonkeyPatch) -> None:
+    """If the eigensolver's pairs lack the leader (simulated: the leading pair is
+    dropped), the low-mode Ritz probe of the uniform state, right of the reported
+    leader, makes the result incomplete with a "missed leader" warning."""
+    solver = StabilitySolver("A", cells=12)
+    real = solver._eigs
+
+    def without_leader(*args, **kw):
+        cands, nconv = real(*args, **kw)
+        return cands[1:], nconv
+
+    monkeypatch.setattr(solver, "_eigs", without_leader)
+    spec = solver.spectrum(UniformState("A", 0.5, 50.0, 0.9), 2)
+    assert spec.values[0].real < 0  # the unstable n = 1 mode is gone from the list
+    assert not spec.complete and any(w.startswith("missed leader") for w in spec.warnings)

@@ -217,6 +217,7 @@ class StabilitySolver:
         f2 = float(self.model.f2(state.nu, state.e, NUMPY))
         self.rate_scale = f2 * np.sqrt(state.T0) / state.H * np.pi**2 / state.nu
         self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
+        self._uniform = True
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady Function on this solver's space (e.g. a banded state)."""
@@ -232,6 +233,7 @@ class StabilitySolver:
         # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
         # largest value bounds the accumulating part of the spectrum
         self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
+        self._uniform = False
 
     # --------------------------------------------------------------- matrices
     def _scales(self) -> tuple[np.ndarray, np.ndarray]:
@@ -394,6 +396,7 @@ class StabilitySolver:
         modes = [Mode(m.value, self._label(vecs[id(m)]) if label else None, m.kind,
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
+        self._check_convergence(nconv, probe, modes, acc, warnings)
         if modes and not self.settings.polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
@@ -407,6 +410,37 @@ class StabilitySolver:
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
+
+    def _check_convergence(self, nconv: int, probe: float, modes: list[Mode], acc: float | None,
+                           warnings: list[str]) -> None:
+        """A-posteriori checks that the reported leader is the leader (each adds a
+        warning, so the Spectrum is not ``complete``; none changes a number).
+
+        * SLEPc stopped (negative converged reason, e.g. its iteration limit)
+          with fewer pairs than requested: the ones it has need not be those
+          nearest the shift, so an eigenvalue right of the reported leader may
+          be missing (measured: Ad, ν = 0.5, e = 0.5, H = 1e3 on 326 cells, shift
+          0.1: 2 of 9 pairs, a travelling wave −3.0e-5 + 0.0105i reported as
+          leading, complete, where the leader is the stationary n = 1 mode at
+          −1.26e-10).
+        * For the uniform state, the low-mode Ritz probe (:meth:`ritz_probe`:
+          its basis holds the eigenvectors of modes n ≤ ``probe_modes`` up to
+          interpolation, so these Ritz values are those eigenvalues to ~1e-12)
+          lies right of the reported leader by more than 1e-6 of its size (at
+          that point −1.26e-10 against −3.0e-5). For other base states the
+          probe is only an estimate and is not used as a check.
+        """
+        reason = getattr(self, "last_reason", 1)
+        requested = getattr(self, "last_requested", nconv)
+        if reason < 0 and nconv < requested:
+            warnings.append(f"not converged: SLEPc stopped (reason {reason}) with {nconv} of the {requested} "
+                            f"requested pairs; eigenvalues nearer the shift may be missing")
+        lead = modes[0].value.real if modes else (acc if acc is not None else -np.inf)
+        floor = 1e-9 * abs(self.rate_scale)  # near a neutral point |w| means nothing
+        if (getattr(self, "_uniform", False) and np.isfinite(probe)
+                and probe > lead + 1e-6 * abs(probe) + floor):
+            warnings.append(f"missed leader: the low-mode Ritz probe has an eigenvalue with real part "
+                            f"{probe:.6e} right of the reported leading one (Re = {lead:.6e})")
 
     def fastest_rate(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
         """Scale of the fastest rates of the pencil: max over rows i with a B part of
@@ -567,6 +601,7 @@ class StabilitySolver:
         self.last_eps_type = eps.getType()
         nconv = eps.getConverged()
         reason = eps.getConvergedReason()
+        self.last_reason, self.last_requested = int(reason), int(nreq)
         if nconv == 0:
             raise ConvergenceError(f"SLEPc found no eigenpair (reason {reason}) for model "
                                    f"{self.model.name}")
