@@ -42,11 +42,13 @@ def real_form(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex) -> tuple[sp.
 
 
 def eigs_complex_shift(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex, nreq: int, *,
-                       tol: float, max_it: int, prefix: str, v0: np.ndarray | None = None
-                       ) -> tuple[list[tuple[complex, np.ndarray]], int]:
+                       tol: float, max_it: int, prefix: str, v0: np.ndarray | None = None,
+                       status: dict | None = None) -> tuple[list[tuple[complex, np.ndarray]], int]:
     """Eigenpairs (ω, z) of (Ab, Bb) nearest σ (and their conjugates), z of size
     Ab.shape[0] (bordered, scaled unknowns), deduplicated, largest Re first;
-    and the number of converged pairs of the real form."""
+    and the number of converged pairs of the real form. ``status`` (if given)
+    receives SLEPc's converged ``reason`` and the ``requested`` pair count of
+    the real form."""
     n = Ab.shape[0]
     K, B2 = real_form(Ab, Bb, sigma)
     Kp, Bp = aij_from_scipy(K), aij_from_scipy(B2)
@@ -78,6 +80,8 @@ def eigs_complex_shift(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex, nre
         except (PETSc.Error, SystemError) as exc:
             raise ConvergenceError(f"SLEPc/PETSc failed at complex shift {sigma:.6e}: {exc}") from None
         nconv = eps.getConverged()
+        if status is not None:
+            status.update(reason=int(eps.getConvergedReason()), requested=m)
         vr, vi = Kp.createVecs()
         out: list[tuple[complex, np.ndarray]] = []
         for i in range(nconv):

@@ -450,6 +450,7 @@ class StabilitySolver:
         holes = count_holes(modes, unresolved, self.accumulation)
         if scan is not None:
             self._check_against_scan(scan, modes, warnings)
+        self._check_convergence(nconv, probe, modes, acc, warnings)
         if modes and not polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
@@ -467,6 +468,37 @@ class StabilitySolver:
                               "polish_change": max((c for c, _ in polished), default=0.0),
                               "polish_spread": max((d for _, d in polished), default=0.0),
                               "eps_type": self.last_eps_type})
+
+    def _check_convergence(self, nconv: int, probe: float, modes: list[Mode], acc: float | None,
+                           warnings: list[str]) -> None:
+        """A-posteriori checks that the reported leader is the leader (each adds a
+        warning, so the Spectrum is not ``complete``; none changes a number).
+
+        * SLEPc stopped (negative converged reason, e.g. its iteration limit)
+          with fewer pairs than requested: the ones it has need not be those
+          nearest the shift, so an eigenvalue right of the reported leader may
+          be missing (measured: Ad, ν = 0.5, e = 0.5, H = 1e3 on 326 cells, shift
+          0.1: 2 of 9 pairs, a travelling wave −3.0e-5 + 0.0105i reported as
+          leading, complete, where the leader is the stationary n = 1 mode at
+          −1.26e-10).
+        * For the uniform state, the low-mode Ritz probe (:meth:`ritz_probe`:
+          its basis holds the eigenvectors of modes n ≤ ``probe_modes`` up to
+          interpolation, so these Ritz values are those eigenvalues to ~1e-12)
+          lies right of the reported leader by more than 1e-6 of its size (at
+          that point −1.26e-10 against −3.0e-5). For other base states the
+          probe is only an estimate and is not used as a check.
+        """
+        reason = getattr(self, "last_reason", 1)
+        requested = getattr(self, "last_requested", nconv)
+        if reason < 0 and nconv < requested:
+            warnings.append(f"not converged: SLEPc stopped (reason {reason}) with {nconv} of the {requested} "
+                            f"requested pairs; eigenvalues nearer the shift may be missing")
+        lead = modes[0].value.real if modes else (acc if acc is not None else -np.inf)
+        floor = 1e-9 * abs(self.rate_scale)  # near a neutral point |w| means nothing
+        if (getattr(self, "_uniform", False) and np.isfinite(probe)
+                and probe > lead + 1e-6 * abs(probe) + floor):
+            warnings.append(f"missed leader: the low-mode Ritz probe has an eigenvalue with real part "
+                            f"{probe:.6e} right of the reported leading one (Re = {lead:.6e})")
 
     def fastest_rate(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix) -> float:
         """Scale of the fastest rates of the pencil: max over rows i with a B part of
@@ -547,9 +579,11 @@ class StabilitySolver:
         s = self.settings
         n = Ab.shape[0]
         v0 = np.random.default_rng(20081208).standard_normal(2 * n)
+        status: dict[str, int] = {}
         try:
             pairs, nconv = eigs_complex_shift(Ab, Bb, sigma, nev + s.complex_extra, tol=s.tol, max_it=s.max_it,
-                                              prefix=self.prefix, v0=v0)
+                                              prefix=self.prefix, v0=v0, status=status)
+            self.last_reason, self.last_requested = status.get("reason", 1), status.get("requested", nconv)
         except ConvergenceError as exc:
             raise ConvergenceError(f"{exc} (model {self.model.name})") from None
         self.last_eps_type = "krylovschur(complex shift, real form)"
@@ -730,6 +764,7 @@ class StabilitySolver:
         self.last_eps_type = eps.getType()
         nconv = eps.getConverged()
         reason = eps.getConvergedReason()
+        self.last_reason, self.last_requested = int(reason), int(nreq)
         if nconv == 0:
             raise ConvergenceError(f"SLEPc found no eigenpair (reason {reason}) for model "
                                    f"{self.model.name}")
