@@ -150,6 +150,40 @@ def mode_basis(y: np.ndarray, nmax: int) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(arg), np.sin(arg)
 
 
+def dominant_mode_number_fft(y: np.ndarray, fields: dict[str, np.ndarray], nmax: int) -> int | None:
+    """As :func:`dominant_mode_number`, in O(N log N) memory and time for large
+    meshes: each field is resampled (linearly) at N = 2·(nmax + 1) uniform
+    midpoints of [0, 1] and transformed by the orthonormal DCT-II (ν, T: cos
+    nπs, n = 0 … N−1) or DST-II (u, v: sin nπs, n = 1 … N), whose squared
+    coefficients are each mode's share of the field (Parseval). Why: the
+    quadrature projection forms a dense (nmax + 1) × nodes basis, 3 GB at
+    3300 cells of degree 8."""
+    import scipy.fft
+
+    N = 2 * (int(nmax) + 1)
+    s = (np.arange(N) + 0.5) / N
+    energy = np.zeros(N + 1)
+    total = 0.0
+    for name, f in fields.items():
+        f = np.asarray(f)
+        g = np.interp(s, np.asarray(y) + 0.5, f.real) + 1j * np.interp(s, np.asarray(y) + 0.5, np.imag(f))
+        norm2 = float(np.sum(np.abs(g) ** 2))
+        if norm2 <= 0.0:
+            continue
+        if name in ("nu", "T"):
+            c = scipy.fft.dct(g.real, type=2, norm="ortho") + 1j * scipy.fft.dct(g.imag, type=2, norm="ortho")
+            energy[:N] += np.abs(c) ** 2 / norm2
+        else:
+            c = scipy.fft.dst(g.real, type=2, norm="ortho") + 1j * scipy.fft.dst(g.imag, type=2, norm="ortho")
+            energy[1:] += np.abs(c) ** 2 / norm2
+        total += 1.0
+    if total == 0.0:
+        return None
+    energy = energy[: int(nmax) + 1] / total
+    best = int(np.argmax(energy))
+    return best if energy[best] >= 0.5 else None
+
+
 def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, np.ndarray],
                          nmax: int, basis: tuple[np.ndarray, np.ndarray] | None = None) -> int | None:
     """Mode number n of an eigenfunction of the uniform state: the n whose
@@ -184,5 +218,6 @@ def dominant_mode_number(y: np.ndarray, weights: np.ndarray, fields: dict[str, n
     return best
 
 
-__all__ = ["Mode", "Spectrum", "count_holes", "cut_at_accumulation", "dominant_mode_number", "kind_of", "mode_basis",
+__all__ = ["Mode", "Spectrum", "count_holes", "cut_at_accumulation", "dominant_mode_number", "dominant_mode_number_fft", "kind_of",
+           "mode_basis",
            "sort_modes"]

@@ -355,3 +355,18 @@ def test_a_leader_missed_by_slepc_is_caught_by_the_ritz_probe(monkeypatch: pytes
     spec = solver.spectrum(UniformState("A", 0.5, 50.0, 0.9), 2)
     assert spec.values[0].real < 0  # the unstable n = 1 mode is gone from the list
     assert not spec.complete and any(w.startswith("missed leader") for w in spec.warnings)
+
+
+def test_mode_labels_of_large_meshes_by_dct_agree_with_the_projection(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Above LABEL_BASIS_ENTRIES the labels come from the DCT/DST of the resampled
+    fields (no dense Fourier basis, which was ~3 GB at 3300 cells); on a mesh where
+    both run they give the same mode numbers (A, nu = 0.5, e = 0.9, H = 300: n = 6 … 11)."""
+    import fem_band.fem.eigen as E
+
+    state = UniformState("A", 0.5, 300.0, 0.9)
+    cells = E.default_cells(300.0, 0.9)
+    projected = E.StabilitySolver("A", cells=cells).spectrum(state, 6)  # 70 cells: below the limit
+    monkeypatch.setattr(E, "LABEL_BASIS_ENTRIES", 0)
+    dct = E.StabilitySolver("A", cells=cells).spectrum(state, 6)
+    ref = analytic.spectrum(state, 6)
+    assert [m.n for m in projected.modes] == [m.n for m in dct.modes] == [m.n for m in ref.modes]

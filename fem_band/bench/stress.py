@@ -163,19 +163,17 @@ def resolvable_n(route: str, sp: Any) -> int:
 #: picks its first shift from its own mode-number scan (:mod:`fem_band.fem.scan`;
 #: complex shifts for travelling leaders, :mod:`fem_band.fem.complex_shift`).
 #: Measured (out/stress-largeh, 2 shared cores): H = 1e4, all 170 cells, 2–17 s
-#: per cell (≤ 4653 cells, ≤ 1 GB: no polish above 45 000 dofs, whose SuperLU
-#: took 11 GB at 76 000); H = 1e5 at e = 0.99999 (3344 cells) 3–40 s per cell.
+#: per cell (degree 6, ≤ 4653 cells; the polish was off above 45 000 dofs then,
+#: its SuperLU took 11 GB at 76 000 — banded since, 0.76 GB and 4 s for the
+#: whole solve at 71 646 dofs); H = 1e5 at e = 0.99999 (3344 cells) 3–40 s per cell.
 #: H = 1e5 at e ≤ 0.999 is beyond it: A ν = 0.5 e = 0.9 (33 011 cells, 760 000
 #: dofs) took 295 s without polish and 4.9 GB resident (MUMPS), and its
 #: assembled pencil is rounded at ~2e-4 relative for these small rates (Ritz
 #: values of Fourier vectors 2e-4 off; SLEPc's leader 8.6e-7 off, reported
-#: complete by the a-priori estimate): cells with ``default_cells(H, e)`` >
+#: complete by the earlier a-priori estimate): cells with ``default_cells(H, e)`` >
 #: :data:`FEM_MAX_CELLS` are SKIPPED, not run.
 FEM_MAX_H = 1e5
 FEM_MAX_CELLS = 5000
-#: above this many cells the stress run asks for no mode labels (the label's
-#: Fourier basis is dense, modes × nodes: ~3 GB at 3302 cells)
-FEM_LABEL_CELLS = 1000
 
 _FEM: dict[tuple[str, int], Any] = {}
 
@@ -193,7 +191,7 @@ def _fem_spectrum(state: UniformState) -> Any:
     if key not in _FEM:
         _FEM[key] = StabilitySolver(state.model, cells=key[1])
     try:
-        return _FEM[key].spectrum(state, 1, label=key[1] <= FEM_LABEL_CELLS)
+        return _FEM[key].spectrum(state, 1)
     except Exception:
         _FEM.pop(key, None)
         raise
@@ -280,5 +278,5 @@ def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, di
     return out
 
 
-__all__ = ["ES", "FEM_LABEL_CELLS", "FEM_MAX_CELLS", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
+__all__ = ["ES", "FEM_MAX_CELLS", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
            "reference_leading", "resolvable_n", "root_condition", "spectrum_level", "summarise"]

@@ -38,8 +38,8 @@ import basix
 from ..compat import MPI, PETSc, SLEPc, aij_from_scipy, collapse, dolfinx
 from ..errors import ConvergenceError, InputError
 from ..models import NUMPY, Model, get_model
-from ..spectrum import (Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number, kind_of, mode_basis,
-                        sort_modes)
+from ..spectrum import (Mode, Spectrum, count_holes, cut_at_accumulation, dominant_mode_number,
+                        dominant_mode_number_fft, kind_of, mode_basis, sort_modes)
 from ..uniform import UniformState, accumulation_rate
 from .forms import stability_forms
 
@@ -50,6 +50,11 @@ fem = dolfinx.fem
 DEFAULT_DEGREE = 8
 DEFAULT_CELLS = 8
 FIELDS = ("nu", "u", "v", "T")
+#: mode labels project on a dense (nmax + 1) × nodes Fourier basis up to this many
+#: entries (2 × 8 MB), beyond it on the DCT/DST of the resampled fields
+LABEL_BASIS_ENTRIES = 1_000_000
+#: scale of the mass-constraint border in the polish's LU (see :meth:`StabilitySolver.polish`)
+BORDER_SCALE = 1e-6
 #: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (r from
 #: :meth:`StabilitySolver.fastest_rate`): worst measured 1.8e-5 where the
 #: estimate exceeds 1e-8 (1809 modes: models A, A0, Ad, B, C, D, ν from 1e-3 to
@@ -135,8 +140,9 @@ class EigenSettings:
     are a near-continuum far left of ``target`` that shift-and-invert at
     ``target`` cannot separate. ``scan_ratio``: the scan's coarse geometric step
     in n. Below ``scan_modes`` (e.g. the default 8–20 cells) nothing changes.
-    ``polish_max_dofs``: no polish on larger pencils (SuperLU memory; see
-    :meth:`StabilitySolver._polish_fits`), the a-priori estimate warns instead.
+    ``polish_max_dofs``: no polish on larger pencils (memory and time of its
+    banded LU; see :meth:`StabilitySolver._polish_fits`), the a-priori
+    estimate warns instead.
     ``complex_extra``: modes computed beyond nev at a complex shift (each
     comes with its conjugate); few, because beyond the leader's neighbours the
     next-nearest eigenvalues are the dense stationary cluster near 0, at
@@ -163,7 +169,7 @@ class EigenSettings:
     scan_modes: int = 100
     scan_ratio: float = 1.15
     scan_tol: float = 1e-6
-    polish_max_dofs: int = 45000
+    polish_max_dofs: int = 2_000_000
     complex_extra: int = 2
 
 
@@ -552,12 +558,15 @@ class StabilitySolver:
 
     def _polish_fits(self, Ab: sp.csr_matrix) -> bool:
         """Whether :meth:`polish` runs: ``polish`` on and the pencil no larger than
-        ``polish_max_dofs``. Why: its SuperLU factorisation of A − ωB grows
-        faster than quadratically with the mesh (measured, A ν = 0.5, H = 1e4:
-        24 000 dofs 0.6 GB 1.6 s, 43 000 dofs 2.2 GB 9.5 s, 76 000 dofs 11.3 GB
-        55 s). Beyond it SLEPc's values are reported as they are, and the
-        a-priori rounding estimate warns (incomplete) where it exceeds
-        ``cond_tol``, exactly as with ``polish=False``."""
+        ``polish_max_dofs``. Why a limit: the SuperLU factorisation of A − ωB
+        is kept banded (dofs along the gap, the border scaled by
+        ``BORDER_SCALE`` so that it is never a pivot: before that scaling its
+        dense fill took 11.3 GB and 55 s at 76 000 dofs); measured now, A,
+        ν = 0.5, e = 0.9, H = 1e4, 71 646 dofs: the whole solve 4.0 s with the
+        polish against 2.6 s without, peak 0.76 GB either way, error 8.3e-14
+        against 4.3e-12. Beyond the limit SLEPc's values are reported as they
+        are, and the a-priori rounding estimate warns (incomplete) where it
+        exceeds ``cond_tol``, exactly as with ``polish=False``."""
         return bool(self.settings.polish and Ab.shape[0] <= self.settings.polish_max_dofs)
 
     def _travelling_lead(self, w: complex) -> bool:
@@ -901,9 +910,16 @@ class StabilitySolver:
                     # one pattern: K = A − sB from the data arrays, rows and columns in
                     # the order of the dofs along the gap (border last), where K is
                     # banded and SuperLU needs no fill-reducing ordering of its own
-                    perm, src, indices, indptr = layout
-                    Kp = sp.csr_matrix(((Ab.data - s * B_on_A)[src].astype(dtype), indices, indptr),
-                                       shape=Ab.shape)
+                    perm, src, indices, indptr, border = layout
+                    data = (Ab.data - s * B_on_A)[src].astype(dtype)
+                    # the border (unit-norm ∫ν' row and column) scaled far below K's
+                    # entries: partial pivoting then never takes the border row as
+                    # pivot, whose dense fill made the LU O(n²) (11 GB at 76 000
+                    # dofs; 1041 entries per row at 9305 dofs, 44 with the scaling).
+                    # The solution x does not depend on this scale, only the
+                    # multiplier, which the iteration discards.
+                    data[border] *= BORDER_SCALE
+                    Kp = sp.csr_matrix((data, indices, indptr), shape=Ab.shape)
                     # the CSR arrays of Kp are the CSC arrays of Kpᵀ: factorise that
                     # without a conversion; trans="T" then solves with Kp itself
                     lu = spla.splu(Kp.T, permc_spec="NATURAL")
@@ -947,10 +963,10 @@ class StabilitySolver:
         spread = abs(values[-1] - values[-2]) / scale if len(values) > 1 else np.inf
         return new, xs[:m] * self._col_scale, change, spread
 
-    def _band_layout(self, Ab: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _band_layout(self, Ab: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The bordered pattern with rows and columns in the order of the dofs
-        along the gap (the border last): (perm, src, indices, indptr) such that
-        the permuted matrix is csr((data[src], indices, indptr)). Built once per
+        along the gap (the border last): (perm, src, indices, indptr, border) such that
+        the permuted matrix is csr((data[src], indices, indptr)) and border indexes its border entries. Built once per
         sparsity; in this order A − ωB is banded (cells couple only neighbours),
         so its LU fills only the band and the border row and column."""
         lay = getattr(self, "_band", None)
@@ -963,7 +979,10 @@ class StabilitySolver:
         tag = sp.csr_matrix((np.arange(1, Ab.nnz + 1, dtype=float), Ab.indices, Ab.indptr), shape=Ab.shape)
         tp = tag[perm][:, perm].tocsr()
         tp.sort_indices()
-        out = (perm, tp.data.astype(np.int64) - 1, tp.indices.copy(), tp.indptr.copy())
+        last = Ab.shape[0] - 1
+        rows = np.repeat(np.arange(Ab.shape[0]), np.diff(tp.indptr))
+        border = np.nonzero((rows == last) | (tp.indices == last))[0]
+        out = (perm, tp.data.astype(np.int64) - 1, tp.indices.copy(), tp.indptr.copy(), border)
         self._band = ((Ab.nnz, Ab.shape), out)
         return out
 
@@ -1002,13 +1021,18 @@ class StabilitySolver:
         # every field on the finest node set (that of u, v, T); ν by linear
         # interpolation: labels only need the dominant Fourier content
         y = parts[1][0]
+        nmax = max(4, self.cells * self.degree // 2)
+        if (nmax + 1) * y.size > LABEL_BASIS_ENTRIES:  # large mesh: no dense basis
+            wf = {name: f for name, (yf, f), size in zip(FIELDS, parts, sizes) if size > 1e-8 * big}
+            wf = {name: (f if yf.size == y.size else np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f)))
+                  for name, (yf, f), size in zip(FIELDS, parts, sizes) if name in wf}
+            return dominant_mode_number_fft(y, wf, nmax)
         cache = getattr(self, "_label_basis", None)
         if cache is None:  # node set, trapezoid weights and Fourier basis: once per solver
             dy = np.diff(y)
             wts = np.zeros_like(y)
             wts[:-1] += dy / 2
             wts[1:] += dy / 2
-            nmax = max(4, self.cells * self.degree // 2)
             cache = self._label_basis = (wts, nmax, mode_basis(y, nmax))
         wts, nmax, basis = cache
         wfields = {name: (f if yf.size == y.size else np.interp(y, yf, f.real) + 1j * np.interp(y, yf, np.imag(f)))
