@@ -53,6 +53,9 @@ FIELDS = ("nu", "u", "v", "T")
 #: mode labels project on a dense (nmax + 1) × nodes Fourier basis up to this many
 #: entries (2 × 8 MB), beyond it on the DCT/DST of the resampled fields
 LABEL_BASIS_ENTRIES = 1_000_000
+#: multiple of the absolute rounding estimate eps·r allowed between a Ritz value
+#: (probe, scan) and the reported leader before "missed leader" (measured ≤ 49×)
+ROUNDING_SLACK = 100.0
 #: scale of the mass-constraint border in the polish's LU (see :meth:`StabilitySolver.polish`)
 BORDER_SCALE = 1e-6
 #: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (r from
@@ -399,6 +402,7 @@ class StabilitySolver:
         elif top > target - self.settings.margin * abs(target):
             target = self._right_of(top, target)
         retargets = 0
+        moved_in = False  # the shift moved left once, towards a leader SLEPc stopped short of
         try:
             while True:
                 cands, nconv = (self._eigs(A, B, nev, target) if imag == 0.0 else
@@ -416,7 +420,19 @@ class StabilitySolver:
                 if accept is not None:  # the scan's shift: its own, smaller gap
                     margin = accept
                 if top <= target - margin:
-                    break
+                    short = getattr(self, "last_reason", 1) < 0 and nconv < getattr(self, "last_requested", 0)
+                    closer = self._shift_just_right_of(top)
+                    if not (short and imag == 0.0 and not moved_in and closer < target - margin):
+                        break
+                    # SLEPc stopped (iteration limit) with fewer pairs than asked: the
+                    # ones it has need not be those nearest the shift. Once, the shift
+                    # moves just right of the leader found, where the nearest are the
+                    # rightmost (small gaps: the n = 0 mode at −0.6, the rest beyond
+                    # −5, 1 of 10 pairs at 0.1; the check after the loop warns if
+                    # this solve stops short too)
+                    moved_in = True
+                    target = closer
+                    continue
                 accept = None  # a re-target is the standard rule
                 retargets += 1
                 if retargets > self.settings.max_retargets:
@@ -455,8 +471,8 @@ class StabilitySolver:
                       self._fields(vecs[id(m)]) if vectors else None) for m in cut]
         holes = count_holes(modes, unresolved, self.accumulation)
         if scan is not None:
-            self._check_against_scan(scan, modes, warnings)
-        self._check_convergence(nconv, probe, modes, acc, warnings)
+            self._check_against_scan(scan, modes, warnings, cond)
+        self._check_convergence(nconv, probe, modes, acc, warnings, cond)
         if modes and not polish:
             est = cond / max(abs(modes[0].value), 1e-300)
             if est > self.settings.cond_tol:
@@ -476,7 +492,7 @@ class StabilitySolver:
                               "eps_type": self.last_eps_type})
 
     def _check_convergence(self, nconv: int, probe: float, modes: list[Mode], acc: float | None,
-                           warnings: list[str]) -> None:
+                           warnings: list[str], cond: float = 0.0) -> None:
         """A-posteriori checks that the reported leader is the leader (each adds a
         warning, so the Spectrum is not ``complete``; none changes a number).
 
@@ -500,7 +516,10 @@ class StabilitySolver:
             warnings.append(f"not converged: SLEPc stopped (reason {reason}) with {nconv} of the {requested} "
                             f"requested pairs; eigenvalues nearer the shift may be missing")
         lead = modes[0].value.real if modes else (acc if acc is not None else -np.inf)
-        floor = 1e-9 * abs(self.rate_scale)  # near a neutral point |w| means nothing
+        # near a neutral point |w| means nothing; and the probe's Ritz values come
+        # from the assembled matrices, rounded like SLEPc's by ~eps·r (``cond``,
+        # up to 49× that for non-normal modes, see :meth:`fastest_rate`)
+        floor = 1e-9 * abs(self.rate_scale) + ROUNDING_SLACK * cond
         if (getattr(self, "_uniform", False) and np.isfinite(probe)
                 and probe > lead + 1e-6 * abs(probe) + floor):
             warnings.append(f"missed leader: the low-mode Ritz probe has an eigenvalue with real part "
@@ -602,7 +621,7 @@ class StabilitySolver:
         m = n - 1 if s.mass_constraint else n
         return [(w, z[:m] * self._col_scale) for w, z in pairs], nconv
 
-    def _check_against_scan(self, scan: Any, modes: list[Mode], warnings: list[str]) -> None:
+    def _check_against_scan(self, scan: Any, modes: list[Mode], warnings: list[str], cond: float = 0.0) -> None:
         """A-posteriori: the scan's Ritz values of the uniform state are the FEM
         eigenvalues of mode n to ~1e-12 (relative) on resolved meshes, so a
         reported leader whose real part lies left of the scan's best by more than
@@ -610,7 +629,8 @@ class StabilitySolver:
         not ``complete``), never reported silently."""
         best = scan.value
         lead = modes[0].value.real if modes else -np.inf
-        if lead < best.real - self.settings.scan_tol * abs(best):
+        # the Ritz values are rounded like SLEPc's (~eps·r = cond, see _check_convergence)
+        if lead < best.real - self.settings.scan_tol * abs(best) - ROUNDING_SLACK * cond:
             warnings.append(f"missed leader: the mode scan has a Ritz value {best:.6e} (n = {scan.n}) "
                             f"right of the reported leading eigenvalue (Re = {lead:.6e})")
 
