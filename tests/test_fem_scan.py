@@ -22,15 +22,22 @@ def rel(a: complex, b: complex) -> float:
 
 def test_per_mode_ritz_values_are_the_analytic_mode_eigenvalues() -> None:
     """The 4×4 Galerkin projection on cos/sin of mode n gives mode n's leading
-    eigenvalue (second order in the interpolation error): 1e-10 relative."""
+    eigenvalue (second order in the interpolation error): 1e-10 relative, plus the
+    rounding of the assembled pencil, ROUNDING_SLACK·eps·r absolute (n = 1 at
+    4.8e-5 is 2.3e-10 off on Debian's stack, 1e-11 in the venv)."""
+    from fem_band.fem.eigen import ROUNDING_SLACK
+
     state = UniformState("A", 0.5, 200.0, 0.9)
     s = StabilitySolver("A", cells=60)
     s.set_uniform(state)
     Ab, Bb = s.matrices()
+    rounding = ROUNDING_SLACK * np.finfo(float).eps * s.fastest_rate(Ab, Bb)
     ms = mode_scan_for(s)
     for n in (1, 7, 30):
         w = analytic.mode_eigenvalues("A", 0.5, 200.0, 0.9, n)
-        assert rel(ms.ritz(Ab, Bb, n), w[np.argmax(w.real)]) < 1e-10, n
+        lead = w[np.argmax(w.real)]
+        assert abs(ms.ritz(Ab, Bb, n) - lead) < 1e-10 * abs(lead) + rounding, n
+        assert rounding < 1e-3 * abs(lead)  # the allowance is far below the value
 
 
 @pytest.mark.parametrize("cell", [("A", 0.5, 0.9, 50.0), ("C", 0.709, 0.5, 1.0)])

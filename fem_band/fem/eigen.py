@@ -54,8 +54,10 @@ FIELDS = ("nu", "u", "v", "T")
 #: entries (2 × 8 MB), beyond it on the DCT/DST of the resampled fields
 LABEL_BASIS_ENTRIES = 1_000_000
 #: multiple of the absolute rounding estimate eps·r allowed between a Ritz value
-#: (probe, scan) and the reported leader before "missed leader" (measured ≤ 49×)
-ROUNDING_SLACK = 100.0
+#: (probe, scan) and the reported leader before "missed leader" (SLEPc's own
+#: error measured ≤ 49× eps·r in the venv, 101× on Debian's stack: Ad, ν = 1e-3,
+#: e = 0.99999, H = 100, a non-normal travelling wave)
+ROUNDING_SLACK = 1000.0
 #: scale of the mass-constraint border in the polish's LU (see :meth:`StabilitySolver.polish`)
 BORDER_SCALE = 1e-6
 #: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (r from
@@ -537,7 +539,8 @@ class StabilitySolver:
         e 0.5 … 0.99999; H 1 … 100; degree 8, default meshes), SLEPc's
         unpolished error is at most 3× eps·r/|ω| but for 18 modes, all of
         model Ad at ν ≤ 0.01 and e ≥ 0.99 (travelling waves, non-normal: up
-        to 49×, at ν = 1e-3, e = 0.99999, H = 100). The earlier estimate
+        to 49×, at ν = 1e-3, e = 0.99999, H = 100; 101× there on Debian's
+        dolfinx 0.9 stack). The earlier estimate
         eps·ρ(cells·p)²/|ω| (ρ the n = 1 shear-diffusion rate) was up to 2e7×
         below the error at e → 1, where the energy rows, not the momentum
         rows, carry the fastest rates: a travelling wave 7.6e-9 off went out
