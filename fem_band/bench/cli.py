@@ -304,7 +304,7 @@ def stress_run(quick: bool, log: Any) -> dict[str, Any]:
     mode = [S.mode_level(c) for c in cells]
     res: dict[str, Any] = {"legend": (f"Mode level: the 4 roots of n = 1 by analytic.mode_eigenvalues vs the scaled quartic "
                                       f"(tolerance {S.RTOL:g} relative, or 10× the scaled route's own estimate eps·cond). "
-                                      f"Spectrum level: the leading eigenvalue (nev = 1) of FEM (default resolution: p=6, 20 cells, grown with H by fem.eigen; each cell records it) and Chebyshev (N=48) "
+                                      f"Spectrum level: the leading eigenvalue (nev = 1) of FEM (default resolution: degree 8, cells grown with H by fem.eigen.default_cells; each cell records it) and Chebyshev (N=48) "
                                       f"vs the reference over all n (tolerance {S.RTOL_SPECTRUM:g}; growth rate only, "
                                       f"{S.RTOL_ACCUMULATION:g}, where the accumulation point leads). "
                                       "ok = agrees; flag = the route or the reference says why not; UNRESOLVED = least-stable "
