@@ -52,25 +52,15 @@ def eigs_complex_shift(Ab: sp.csr_matrix, Bb: sp.csr_matrix, sigma: complex, nre
     n = Ab.shape[0]
     K, B2 = real_form(Ab, Bb, sigma)
     Kp, Bp = aij_from_scipy(K), aij_from_scipy(B2)
-    eps = SLEPc.EPS().create(PETSc.COMM_SELF)
+    from .eigen import shift_invert_eps  # lazy: eigen imports this module in a method
+
+    eps = shift_invert_eps(prefix + "cx_", SLEPc.EPS.Which.TARGET_MAGNITUDE, tol, max_it)
     try:
-        eps.setOptionsPrefix(prefix + "cx_")
         eps.setOperators(Kp, Bp)
-        eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
-        eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
-        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
         eps.setTarget(0.0)
         m = 2 * int(nreq)  # nreq modes near σ, each with its conjugate near σ̄
         eps.setDimensions(m, max(3 * m, m + 32))
-        eps.setTolerances(tol, max_it)
-        st = eps.getST()
-        st.setType(SLEPc.ST.Type.SINVERT)
-        ksp = st.getKSP()
-        ksp.setType(PETSc.KSP.Type.PREONLY)
-        pc = ksp.getPC()
-        pc.setType(PETSc.PC.Type.LU)
-        pc.setFactorSolverType("mumps")
-        eps.setFromOptions()
+        eps.setFromOptions()  # a user's -fem_band_cx_ options win over these, as in eigen
         if v0 is not None:
             v = Kp.createVecRight()
             v.setArray(v0[: 2 * n] if v0.size >= 2 * n else np.resize(v0, 2 * n))

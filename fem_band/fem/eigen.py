@@ -731,21 +731,7 @@ class StabilitySolver:
         eps = getattr(self, "_eps", None)
         if eps is not None:
             return eps
-        s = self.settings
-        eps = SLEPc.EPS().create(PETSc.COMM_SELF)
-        eps.setOptionsPrefix(self.prefix)
-        eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
-        eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
-        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
-        eps.setTolerances(s.tol, s.max_it)
-        st = eps.getST()
-        st.setType(SLEPc.ST.Type.SINVERT)
-        ksp = st.getKSP()
-        ksp.setType(PETSc.KSP.Type.PREONLY)
-        pc = ksp.getPC()
-        pc.setType(PETSc.PC.Type.LU)
-        pc.setFactorSolverType("mumps")
-        eps.setFromOptions()
+        eps = shift_invert_eps(self.prefix, SLEPc.EPS.Which.TARGET_REAL, self.settings.tol, self.settings.max_it)
         self._eps = eps
         return eps
 
@@ -1088,6 +1074,28 @@ class StabilitySolver:
                 own = fn > 1e-8 * np.sqrt((np.abs(X[self._sub[c][1]]) ** 2).sum(axis=0))
                 bad |= judged & own & (rn > tol * fn)
         return bad
+
+
+def shift_invert_eps(prefix: str, which: Any, tol: float, max_it: int) -> Any:
+    """A SLEPc EPS for a generalised non-Hermitian pencil: Krylov–Schur, shift-and-
+    invert with MUMPS LU, options prefix ``prefix`` (command-line options applied
+    last). The one recipe of route 3 (real shifts here, complex ones in
+    :mod:`fem_band.fem.complex_shift`)."""
+    eps = SLEPc.EPS().create(PETSc.COMM_SELF)
+    eps.setOptionsPrefix(prefix)
+    eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+    eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+    eps.setWhichEigenpairs(which)
+    eps.setTolerances(tol, max_it)
+    st = eps.getST()
+    st.setType(SLEPc.ST.Type.SINVERT)
+    ksp = st.getKSP()
+    ksp.setType(PETSc.KSP.Type.PREONLY)
+    pc = ksp.getPC()
+    pc.setType(PETSc.PC.Type.LU)
+    pc.setFactorSolverType("mumps")
+    eps.setFromOptions()
+    return eps
 
 
 def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int:
