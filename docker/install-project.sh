@@ -19,7 +19,7 @@ python3 - <<'PY'
 import importlib.metadata as md
 import re
 import fem_band
-import fem_band.compat as compat
+import fem_band.core.compat as compat
 missing = []
 for req in md.requires("fem_band") or []:
     if "extra ==" in req:

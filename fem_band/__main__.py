@@ -1,5 +1,5 @@
 import sys
 
-from .cli import main
+from fem_band.app.cli.main import main
 
 sys.exit(main())

@@ -39,11 +39,13 @@ else
     echo "fem_band: creating $venv with $py" >&2
     "$py" -m venv "$venv"
   fi
-  # (Re)install when pyproject.toml is newer than the last install.
-  if [ ! -f "$stamp" ] || [ "$FEM_BAND_ROOT/pyproject.toml" -nt "$stamp" ]; then
+  # (Re)install when pyproject.toml or constraints.txt is newer than the last
+  # install; constraints.txt pins the versions CI tested.
+  if [ ! -f "$stamp" ] || [ "$FEM_BAND_ROOT/pyproject.toml" -nt "$stamp" ] ||
+     [ "$FEM_BAND_ROOT/constraints.txt" -nt "$stamp" ]; then
     echo "fem_band: installing the package and its stack into $venv" >&2
     "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-      -e "$FEM_BAND_ROOT[fem,test]" >&2
+      -c "$FEM_BAND_ROOT/constraints.txt" -e "$FEM_BAND_ROOT[fem,test,dev]" >&2
     touch "$stamp"
   fi
   FEM_BAND_PY="$venv/bin/python"

@@ -1,4 +1,12 @@
-"""Test-suite set-up: the PETSc stack is imported through fem_band.compat first
-(the PyPI wheel needs ``import dolfinx_solver`` before dolfinx)."""
+"""Test-suite set-up.
 
-import fem_band.compat  # noqa: F401
+Where the FEM stack is installed, it is imported through fem_band.core.compat
+first (the PyPI wheel needs ``import dolfinx_solver`` before dolfinx). Where it
+is not, the numpy routes are still tested; FEM tests skip through
+``pytest.importorskip("dolfinx")``.
+"""
+
+import importlib.util
+
+if importlib.util.find_spec("dolfinx") is not None:
+    import fem_band.core.compat  # noqa: F401

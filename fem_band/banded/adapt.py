@@ -43,9 +43,9 @@ from typing import Any
 
 import numpy as np
 
-DEFAULT_TOL = 1e-9        #: β_d relative change under uniform refinement that counts as resolved
-DEFAULT_MAX_CELLS = 400   #: adaptive refinement stops (unresolved) beyond this many cells
-DEFAULT_THETA = 0.25      #: mark cells with η_K ≥ theta · max η
+DEFAULT_TOL = 1e-9  #: β_d relative change under uniform refinement that counts as resolved
+DEFAULT_MAX_CELLS = 400  #: adaptive refinement stops (unresolved) beyond this many cells
+DEFAULT_THETA = 0.25  #: mark cells with η_K ≥ theta · max η
 
 
 @dataclass
@@ -53,16 +53,21 @@ class Resolution:
     """The resolution verdict of one banded state (see the module docstring)."""
 
     resolved: bool
-    beta_d_change: float | None        #: |β_d(M/2) − β_d(M)|/β_d(M); None if M/2 failed
+    beta_d_change: float | None  #: |β_d(M/2) − β_d(M)|/β_d(M); None if M/2 failed
     tol: float
-    cells: int                         #: cells of the state's mesh M
-    refinements: int = 0               #: adaptive refinement passes spent on this state
-    reason: str = ""                   #: why unresolved ("" when resolved)
+    cells: int  #: cells of the state's mesh M
+    refinements: int = 0  #: adaptive refinement passes spent on this state
+    reason: str = ""  #: why unresolved ("" when resolved)
 
     def summary(self) -> dict[str, Any]:
-        return {"resolved": self.resolved, "beta_d_change": self.beta_d_change,
-                "resolution_tol": self.tol, "cells": self.cells,
-                "refinements": self.refinements, "resolution_note": self.reason}
+        return {
+            "resolved": self.resolved,
+            "beta_d_change": self.beta_d_change,
+            "resolution_tol": self.tol,
+            "cells": self.cells,
+            "refinements": self.refinements,
+            "resolution_note": self.reason,
+        }
 
 
 def bisect_all(nodes: np.ndarray) -> np.ndarray:
@@ -94,8 +99,8 @@ def evaluate_s(ev: Any, z: np.ndarray, y: np.ndarray) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     k = np.clip(np.searchsorted(x0, y, side="right") - 1, 0, x0.size - 1)
     xi = np.clip((y - x0[k]) / h[k], 0.0, 1.0)
-    tab = ev.element.tabulate(0, xi[:, None])[0, :, :, 0]      # (points, dofs per cell)
-    c = z[ev.dofs[o][k]]                                        # (points, dofs per cell)
+    tab = ev.element.tabulate(0, xi[:, None])[0, :, :, 0]  # (points, dofs per cell)
+    c = z[ev.dofs[o][k]]  # (points, dofs per cell)
     return np.sum(c * tab, axis=1)
 
 
@@ -106,15 +111,15 @@ def transfer(ev_old: Any, z_old: np.ndarray, S_new: Any, extra: int = 0) -> np.n
     N_old = ev_old.S.N
     y = S_new.W.tabulate_dof_coordinates()[:, 0]
     out = np.empty(S_new.N + S_new.NGLOBAL + extra)
-    out[:S_new.N] = evaluate_s(ev_old, z_old, y)
-    out[S_new.N:] = z_old[N_old:N_old + S_new.NGLOBAL + extra]
+    out[: S_new.N] = evaluate_s(ev_old, z_old, y)
+    out[S_new.N :] = z_old[N_old : N_old + S_new.NGLOBAL + extra]
     return out
 
 
 def cell_indicator(ev_coarse: Any, ev_fine: Any, dnu: np.ndarray) -> np.ndarray:
     """η_K = max |Δν| over the fine nodes in coarse cell K (Δν given at the fine dofs)."""
     of = ev_fine.order
-    per_fine = np.abs(dnu[ev_fine.dofs[of]]).max(axis=1)        # fine cells ascending
+    per_fine = np.abs(dnu[ev_fine.dofs[of]]).max(axis=1)  # fine cells ascending
     mid = ev_fine.x0[of] + 0.5 * ev_fine.h[of]
     x0 = ev_coarse.x0[ev_coarse.order]
     k = np.clip(np.searchsorted(x0, mid, side="right") - 1, 0, x0.size - 1)
@@ -123,5 +128,15 @@ def cell_indicator(ev_coarse: Any, ev_fine: Any, dnu: np.ndarray) -> np.ndarray:
     return eta
 
 
-__all__ = ["DEFAULT_MAX_CELLS", "DEFAULT_THETA", "DEFAULT_TOL", "Resolution", "bisect_all",
-           "cell_indicator", "evaluate_s", "mark", "refine_nodes", "transfer"]
+__all__ = [
+    "DEFAULT_MAX_CELLS",
+    "DEFAULT_THETA",
+    "DEFAULT_TOL",
+    "Resolution",
+    "bisect_all",
+    "cell_indicator",
+    "evaluate_s",
+    "mark",
+    "refine_nodes",
+    "transfer",
+]

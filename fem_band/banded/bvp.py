@@ -2,9 +2,9 @@
 :func:`scipy.integrate.solve_bvp` (collocation, 4th order, adaptive mesh), written
 from the numpy backend of the models. It shares no code with the FEM route beyond
 the constitutive functions f_i and their derivatives
-(:func:`fem_band.models.coefficients_and_derivatives`).
+(:func:`fem_band.physics.models.coefficients_and_derivatives`).
 
-The reduced problem (SPEC §6 with the first integrals p = P, μ u' = S):
+The reduced problem (docs/physics.md §6 with the first integrals p = P, μ u' = S):
 T = P/f1(ν), and with the heat flux q = κ T' as the second unknown,
 
     s' = ν' / (ν (1 − ν/ν_lim)),   ν' = −q f1² / (κ P f1'(ν))     (ν = ν_lim sigmoid(s))
@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_bvp
 
-from ..errors import ConvergenceError
-from ..models import Model, coefficients_and_derivatives, get_model
-from ..uniform import temperature
+from fem_band.core.errors import ConvergenceError
+from fem_band.physics.models import Model, coefficients_and_derivatives, get_model
+from fem_band.physics.uniform import temperature
 
 
 class ReducedODE:
@@ -53,8 +53,14 @@ class ReducedODE:
         f, df = coefficients_and_derivatives(self.model, nu, self.e)
         T = P / f[0]
         sT = np.sqrt(T)
-        return {"f1": f[0], "df1": df[0], "T": T, "mu": f[1] * sT / self.H,
-                "kappa": f[3] * sT / self.H, "D": self.H * f[4] * T * sT}
+        return {
+            "f1": f[0],
+            "df1": df[0],
+            "T": T,
+            "mu": f[1] * sT / self.H,
+            "kappa": f[3] * sT / self.H,
+            "D": self.H * f[4] * T * sT,
+        }
 
     def flux(self, nu: np.ndarray, nu_y: np.ndarray, P: float) -> np.ndarray:
         """q/D0 = κ T'/D0 of a profile ν(y) with slope ν_y (T = P/f1(ν))."""
@@ -73,8 +79,7 @@ class ReducedODE:
         c = self._laws(nu, P)
         nu_y = -qh * self.D0 * c["f1"] ** 2 / (c["kappa"] * P * c["df1"])
         dnu_ds = self.nu_lim / (4.0 * np.cosh(0.5 * s) ** 2)  # ν(1 − ν/ν_lim), no cancellation
-        return np.vstack([nu_y / dnu_ds,
-                          (c["D"] - S**2 / c["mu"]) / self.D0, S / c["mu"], nu])
+        return np.vstack([nu_y / dnu_ds, (c["D"] - S**2 / c["mu"]) / self.D0, S / c["mu"], nu])
 
     def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
         return np.array([ya[1], yb[1], ya[2] + 0.5, yb[2] - 0.5, ya[3], yb[3] - self.nu_bar])
@@ -93,12 +98,20 @@ class BVPState:
     nu: np.ndarray
     nodes: int
     max_residual: float
-    tol: float                         #: the solve_bvp tolerance that converged
+    tol: float  #: the solve_bvp tolerance that converged
     sol: Any
 
 
-def solve_banded(model: Model | str, nu_bar: float, H: float, e: float, guess: dict[str, Any],
-                 *, tols: tuple[float, ...] = (1e-10, 1e-8, 1e-6), max_nodes: int = 30000) -> BVPState:
+def solve_banded(
+    model: Model | str,
+    nu_bar: float,
+    H: float,
+    e: float,
+    guess: dict[str, Any],
+    *,
+    tols: tuple[float, ...] = (1e-10, 1e-8, 1e-6),
+    max_nodes: int = 30000,
+) -> BVPState:
     """The banded state of the reduced BVP nearest ``guess``.
 
     ``guess``: {"y", "nu", "nu_y", "u", "P", "S"} on ascending points of [−1/2, 1/2]
@@ -115,24 +128,37 @@ def solve_banded(model: Model | str, nu_bar: float, H: float, e: float, guess: d
     P, S = float(guess["P"]), float(guess["S"])
     m = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(y) * (nu[1:] + nu[:-1]))])
     m *= nu_bar / m[-1]
-    Y0 = np.vstack([ode.s_of(nu), ode.flux(nu, np.asarray(guess["nu_y"], dtype=float), P),
-                    np.asarray(guess["u"], dtype=float), m])
+    Y0 = np.vstack(
+        [ode.s_of(nu), ode.flux(nu, np.asarray(guess["nu_y"], dtype=float), P), np.asarray(guess["u"], dtype=float), m]
+    )
     msgs = []
     for tol in tols:
-        res = solve_bvp(ode.rhs, ode.bc, y.copy(), Y0.copy(), p=np.log([P, S]), tol=tol, bc_tol=tol,
-                        max_nodes=max_nodes)
+        res = solve_bvp(
+            ode.rhs, ode.bc, y.copy(), Y0.copy(), p=np.log([P, S]), tol=tol, bc_tol=tol, max_nodes=max_nodes
+        )
         if res.success:
             break
         msgs.append(f"tol {tol:g}: {res.message}")
     else:
-        raise ConvergenceError(f"solve_bvp did not converge for model {ode.model.name} at "
-                               f"nu = {nu_bar:g}, H = {H:g}: " + "; ".join(msgs))
+        raise ConvergenceError(
+            f"solve_bvp did not converge for model {ode.model.name} at nu = {nu_bar:g}, H = {H:g}: " + "; ".join(msgs)
+        )
     P, S = np.exp(res.p)
     yf = np.linspace(-0.5, 0.5, 20001)
     nuf = np.concatenate([ode.nu_of(res.sol(yf)[0]), ode.nu_of(res.y[0])])
-    return BVPState(beta_d=float(S / P), P=float(P), S=float(S), nu_min=float(nuf.min()),
-                    nu_max=float(nuf.max()), y=res.x, nu=ode.nu_of(res.y[0]), nodes=int(res.x.size),
-                    max_residual=float(np.max(res.rms_residuals)), tol=float(tol), sol=res.sol)
+    return BVPState(
+        beta_d=float(S / P),
+        P=float(P),
+        S=float(S),
+        nu_min=float(nuf.min()),
+        nu_max=float(nuf.max()),
+        y=res.x,
+        nu=ode.nu_of(res.y[0]),
+        nodes=int(res.x.size),
+        max_residual=float(np.max(res.rms_residuals)),
+        tol=float(tol),
+        sol=res.sol,
+    )
 
 
 __all__ = ["BVPState", "ReducedODE", "solve_banded"]

@@ -23,50 +23,60 @@ from __future__ import annotations
 import gc
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from ..errors import ConvergenceError, InputError
-from ..fem.eigen import StabilitySolver
-from ..models import Model, coefficients_and_derivatives, get_model
-from ..spectrum import Spectrum
-from ..uniform import UniformState, beta_d, neutral_gap
-from .adapt import (DEFAULT_MAX_CELLS, DEFAULT_THETA, DEFAULT_TOL, Resolution, bisect_all,
-                    cell_indicator, mark, refine_nodes, transfer)
-from .meshes import DEFAULT_MESH, mesh_from_nodes, mesh_nodes
-from .steady import DEFAULT_DEGREE, Arclength, SteadySolver
+from fem_band.banded.adapt import (
+    DEFAULT_MAX_CELLS,
+    DEFAULT_THETA,
+    DEFAULT_TOL,
+    Resolution,
+    bisect_all,
+    cell_indicator,
+    mark,
+    refine_nodes,
+    transfer,
+)
+from fem_band.banded.meshes import DEFAULT_MESH, mesh_from_nodes, mesh_nodes
+from fem_band.banded.steady import DEFAULT_DEGREE, Arclength, SteadySolver
+from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.physics.models import Model, coefficients_and_derivatives, get_model
+from fem_band.physics.uniform import UniformState, beta_d, neutral_gap
+from fem_band.spectra.fem.eigen import StabilitySolver
+from fem_band.spectra.result import Spectrum
 
 
 @dataclass
 class BandedState:
     """One converged steady state with its diagnostics (all plain numbers/arrays)."""
 
-    z: np.ndarray                      #: solver vector (dofs of s, π = ln P, σ = ln S)
+    z: np.ndarray  #: solver vector (dofs of s, π = ln P, σ = ln S)
     H: float
     nu_bar: float
     e: float
-    beta_d: float                      #: S/P (both constant across the gap)
+    beta_d: float  #: S/P (both constant across the gap)
     beta_d_uniform: float
-    amplitude: float                   #: 2∫(ν − ν̄) cos(nπ(y + 1/2)) dy (signed)
+    amplitude: float  #: 2∫(ν − ν̄) cos(nπ(y + 1/2)) dy (signed)
     nu_min: float
     nu_max: float
     T_min: float
     T_max: float
     P: float
-    tau: float                         #: shear stress S = μ u_y (exactly constant)
-    mass_error: float                  #: ∫ν dy − ν̄
-    p_variation: float                 #: max |p − P|/P over nodes and Gauss points
-    stress_variation: float            #: max |μ u_y − τ|/τ over nodes and Gauss points
-    wall_u_error: float                #: max |u(±1/2) ∓ 1/2| of the reconstructed u
-    energy_balance_error: float        #: max |q − ∫(D − μu_y²)| / ∫D (integrated energy balance)
+    tau: float  #: shear stress S = μ u_y (exactly constant)
+    mass_error: float  #: ∫ν dy − ν̄
+    p_variation: float  #: max |p − P|/P over nodes and Gauss points
+    stress_variation: float  #: max |μ u_y − τ|/τ over nodes and Gauss points
+    wall_u_error: float  #: max |u(±1/2) ∓ 1/2| of the reconstructed u
+    energy_balance_error: float  #: max |q − ∫(D − μu_y²)| / ∫D (integrated energy balance)
     newton_iterations: int
     residual_norm: float
     leading_eigenvalue: complex | None = None
     stable: bool | None = None
     spectrum: Spectrum | None = field(default=None, repr=False)
-    resolution: Resolution | None = None   #: the resolution verdict (None: not checked)
+    resolution: Resolution | None = None  #: the resolution verdict (None: not checked)
     disc: Any = field(default=None, repr=False)  #: the Discretisation (mesh) z lives on
 
     @property
@@ -80,23 +90,35 @@ class BandedState:
 
     def resolution_summary(self) -> dict[str, Any]:
         if self.resolution is None:
-            return {"resolved": None, "beta_d_change": None, "cells": self.cells,
-                    "resolution_note": "not checked"}
+            return {"resolved": None, "beta_d_change": None, "cells": self.cells, "resolution_note": "not checked"}
         return self.resolution.summary()
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready key numbers."""
         ev = self.leading_eigenvalue
-        return {"H": self.H, "nu_bar": self.nu_bar, "e": self.e, "beta_d": self.beta_d,
-                "beta_d_uniform": self.beta_d_uniform, "amplitude": self.amplitude,
-                "nu_min": self.nu_min, "nu_max": self.nu_max, "T_min": self.T_min,
-                "T_max": self.T_max, "P": self.P, "tau": self.tau,
-                "mass_error": self.mass_error, "p_variation": self.p_variation,
-                "stress_variation": self.stress_variation, "wall_u_error": self.wall_u_error,
-                "energy_balance_error": self.energy_balance_error,
-                "newton_iterations": self.newton_iterations,
-                "leading_eigenvalue": None if ev is None else {"real": ev.real, "imag": ev.imag},
-                "stable": self.stable, **self.resolution_summary()}
+        return {
+            "H": self.H,
+            "nu_bar": self.nu_bar,
+            "e": self.e,
+            "beta_d": self.beta_d,
+            "beta_d_uniform": self.beta_d_uniform,
+            "amplitude": self.amplitude,
+            "nu_min": self.nu_min,
+            "nu_max": self.nu_max,
+            "T_min": self.T_min,
+            "T_max": self.T_max,
+            "P": self.P,
+            "tau": self.tau,
+            "mass_error": self.mass_error,
+            "p_variation": self.p_variation,
+            "stress_variation": self.stress_variation,
+            "wall_u_error": self.wall_u_error,
+            "energy_balance_error": self.energy_balance_error,
+            "newton_iterations": self.newton_iterations,
+            "leading_eigenvalue": None if ev is None else {"real": ev.real, "imag": ev.imag},
+            "stable": self.stable,
+            **self.resolution_summary(),
+        }
 
 
 @dataclass
@@ -105,16 +127,16 @@ class Bifurcation:
 
     n: int
     H_closed_form: float
-    H: float                           #: refined by the FEM eigen-solver
-    eigenvalue: complex                #: of mode n at H (≈ 0)
-    direction: np.ndarray              #: (s', π', σ', H' = 0), unit W-norm
+    H: float  #: refined by the FEM eigen-solver
+    eigenvalue: complex  #: of mode n at H (≈ 0)
+    direction: np.ndarray  #: (s', π', σ', H' = 0), unit W-norm
 
 
 @dataclass
 class Branch:
     """A continuation run: states in order, folds, and bookkeeping."""
 
-    parameter: str                     #: "H" or "nu"
+    parameter: str  #: "H" or "nu"
     states: list[BandedState]
     folds: list[float]
     steps: int
@@ -177,10 +199,20 @@ class BandedProblem:
     discretisation (``self.steady``, ``self.evaluator``, ``self.eig`` are its); branches
     start on the base mesh ``self.base``; a state's own mesh is ``state.disc``."""
 
-    def __init__(self, model: Model | str, *, e: float = 0.9, mesh: str | Any = None,
-                 degree: int = DEFAULT_DEGREE, stability: bool = True, adapt: bool = False,
-                 tol: float = DEFAULT_TOL, max_cells: int = DEFAULT_MAX_CELLS,
-                 theta: float = DEFAULT_THETA, verify: bool = True):
+    def __init__(
+        self,
+        model: Model | str,
+        *,
+        e: float = 0.9,
+        mesh: str | Any = None,
+        degree: int = DEFAULT_DEGREE,
+        stability: bool = True,
+        adapt: bool = False,
+        tol: float = DEFAULT_TOL,
+        max_cells: int = DEFAULT_MAX_CELLS,
+        theta: float = DEFAULT_THETA,
+        verify: bool = True,
+    ):
         self.model = get_model(model)
         self.e = float(e)
         UniformState(self.model, 0.5 * self.model.nu_limit, 1.0, self.e)  # validates e
@@ -210,7 +242,7 @@ class BandedProblem:
         return self.disc.steady
 
     @property
-    def evaluator(self) -> "Evaluator":
+    def evaluator(self) -> Evaluator:
         return self.disc.evaluator
 
     @property
@@ -233,7 +265,7 @@ class BandedProblem:
         if d is None:
             old = [k for k, v in self._discs.items() if v is not self.base and v is not self.disc]
             if len(old) >= DISC_CACHE:  # least recently used first (dict order)
-                for k in old[:len(old) - DISC_CACHE + 1]:
+                for k in old[: len(old) - DISC_CACHE + 1]:
                     gone = self._discs.pop(k)
                     gone.release()
                 gc.collect()  # free their MPI communicators now (see Discretisation.release)
@@ -242,32 +274,49 @@ class BandedProblem:
         return d
 
     # ------------------------------------------------------------- resolution
-    def resolution(self, z: np.ndarray, disc: Discretisation, H: float, nu_bar: float
-                   ) -> tuple[Resolution, np.ndarray | None, np.ndarray | None, Discretisation]:
+    def resolution(
+        self, z: np.ndarray, disc: Discretisation, H: float, nu_bar: float
+    ) -> tuple[Resolution, np.ndarray | None, np.ndarray | None, Discretisation]:
         """The verdict of state z on ``disc`` (β_d change under one uniform refinement), the
         local indicator η_K, and the solution on the refined mesh (None if Newton failed)."""
         S = disc.steady
         fine = self.discretisation(bisect_all(disc.nodes))
         Sf = fine.steady
         Sf.set_parameters(H=H, nu_bar=nu_bar)
-        zf0 = transfer(disc.evaluator, z[:S.N + S.NGLOBAL], Sf)
+        zf0 = transfer(disc.evaluator, z[: S.N + S.NGLOBAL], Sf)
         try:
             zf, _ = Sf.solve(zf0)
         except ConvergenceError as exc:
-            return (Resolution(False, None, self.tol, disc.cells,
-                               reason=f"Newton failed on the uniformly refined mesh "
-                                      f"({fine.cells} cells): {exc}"), None, None, fine)
+            return (
+                Resolution(
+                    False,
+                    None,
+                    self.tol,
+                    disc.cells,
+                    reason=f"Newton failed on the uniformly refined mesh ({fine.cells} cells): {exc}",
+                ),
+                None,
+                None,
+                fine,
+            )
         b = float(np.exp(z[S.N + 1] - z[S.N]))
         bf = float(np.exp(zf[Sf.N + 1] - zf[Sf.N]))
         change = abs(bf - b) / b
-        eta = cell_indicator(disc.evaluator, fine.evaluator, Sf.nu_of(zf[:Sf.N]) - Sf.nu_of(zf0[:Sf.N]))
+        eta = cell_indicator(disc.evaluator, fine.evaluator, Sf.nu_of(zf[: Sf.N]) - Sf.nu_of(zf0[: Sf.N]))
         ok = change <= self.tol
-        why = "" if ok else (f"beta_d changes by {change:.2e} relative (> tol {self.tol:g}) under "
-                             f"uniform refinement of the {disc.cells}-cell mesh")
+        why = (
+            ""
+            if ok
+            else (
+                f"beta_d changes by {change:.2e} relative (> tol {self.tol:g}) under "
+                f"uniform refinement of the {disc.cells}-cell mesh"
+            )
+        )
         return Resolution(ok, change, self.tol, disc.cells, reason=why), eta, zf, fine
 
-    def resolve(self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation | None = None
-                ) -> tuple[np.ndarray, Discretisation, Resolution]:
+    def resolve(
+        self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation | None = None
+    ) -> tuple[np.ndarray, Discretisation, Resolution]:
         """The verdict of state z (on ``disc``, default the current one) and, with
         ``adapt``, adaptive refinement until it passes (see :mod:`.adapt`). Returns the
         (possibly re-solved) state, its discretisation and its verdict."""
@@ -280,8 +329,10 @@ class BandedProblem:
                 break
             new_nodes = refine_nodes(disc.nodes, mark(eta, self.theta))
             if new_nodes.size - 1 > self.max_cells:
-                res.reason += (f"; adaptive refinement stopped: the next mesh would have "
-                               f"{new_nodes.size - 1} cells > max_cells = {self.max_cells}")
+                res.reason += (
+                    f"; adaptive refinement stopped: the next mesh would have "
+                    f"{new_nodes.size - 1} cells > max_cells = {self.max_cells}"
+                )
                 break
             new = self.discretisation(new_nodes)
             new.steady.set_parameters(H=H, nu_bar=nu_bar)
@@ -303,8 +354,10 @@ class BandedProblem:
             raise InputError(f"mode = {n} is outside the allowed range mode >= 1")
         hn = float(neutral_gap(self.model, st.nu, self.e, int(n)))
         if not math.isfinite(hn):
-            raise InputError(f"nu = {nu_bar} gives no banded branch for model {self.model.name}: "
-                             f"d beta_d/d nu <= 0 there, mode {n} is stable at every H")
+            raise InputError(
+                f"nu = {nu_bar} gives no banded branch for model {self.model.name}: "
+                f"d beta_d/d nu <= 0 there, mode {n} is stable at every H"
+            )
         return hn
 
     def bifurcation(self, nu_bar: float, n: int = 1) -> Bifurcation:
@@ -324,8 +377,7 @@ class BandedProblem:
         return Bifurcation(int(n), hn, float(H), w, self._direction(mode.vector, nu_bar, H))
 
     def _mode_eigenvalue(self, nu_bar: float, H: float, n: int) -> tuple[complex, Any]:
-        spec = self.eig.spectrum(UniformState(self.model, nu_bar, H, self.e), max(3, n + 2),
-                                 vectors=True)
+        spec = self.eig.spectrum(UniformState(self.model, nu_bar, H, self.e), max(3, n + 2), vectors=True)
         cands = [m for m in spec.modes if m.n == n and m.kind == "stationary"]
         if not cands:
             raise ConvergenceError(f"the FEM eigen-solver found no stationary mode {n} at H = {H:g}")
@@ -351,26 +403,35 @@ class BandedProblem:
         dst = _cell_dofs(S.W)
         d = np.zeros(S.N + S.NGLOBAL + 1)
         d[dst.ravel()] = (parent[src] @ tab.T).ravel()
-        d[:S.N] /= nu_bar * (1.0 - nu_bar / S.nu_lim)
+        d[: S.N] /= nu_bar * (1.0 - nu_bar / S.nu_lim)
         S.set_parameters(H=H, nu_bar=nu_bar)
         z0 = S.uniform(nu_bar, H)
         J = S.jacobian(z0).toarray()
         J /= np.abs(J).max(axis=1, keepdims=True)
-        rhs = -J[:, :S.N] @ d[:S.N]
-        d[S.N:S.N + 2] = np.linalg.lstsq(J[:, S.N:S.N + 2], rhs, rcond=None)[0]
+        rhs = -J[:, : S.N] @ d[: S.N]
+        d[S.N : S.N + 2] = np.linalg.lstsq(J[:, S.N : S.N + 2], rhs, rcond=None)[0]
         d /= S.norm(d)
         return d
 
     # ------------------------------------------------------------ diagnostics
-    def state(self, z: np.ndarray, H: float, nu_bar: float, n: int, its: int = 0,
-              res: float = 0.0, stability: bool | None = None, resolution: Resolution | None = None,
-              disc: Discretisation | None = None) -> BandedState:
+    def state(
+        self,
+        z: np.ndarray,
+        H: float,
+        nu_bar: float,
+        n: int,
+        its: int = 0,
+        res: float = 0.0,
+        stability: bool | None = None,
+        resolution: Resolution | None = None,
+        disc: Discretisation | None = None,
+    ) -> BandedState:
         """Diagnostics, resolution verdict (``resolution``, or computed here when
         ``self.verify``) and, if asked, stability of a converged solver vector z on
         ``disc`` (default: the current discretisation)."""
         disc = disc or self.disc
         S, ev = disc.steady, disc.evaluator
-        z = z[:S.N + S.NGLOBAL]
+        z = z[: S.N + S.NGLOBAL]
         g = disc.gauss(z, H)
         nodes = ev.at(z, _basix_element(S.W).points[:, 0], H)
         P, tau = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
@@ -382,17 +443,28 @@ class BandedProblem:
         escale = float(np.sum(g["w"] * g["D"]))
         ebal = np.concatenate([g["energy_balance"], nodes["energy_balance"]])
         st = BandedState(
-            z=z.copy(), H=float(H), nu_bar=float(nu_bar), e=self.e, beta_d=tau / P,
-            beta_d_uniform=float(beta_d(self.model, nu_bar, self.e)), amplitude=amp,
+            z=z.copy(),
+            H=float(H),
+            nu_bar=float(nu_bar),
+            e=self.e,
+            beta_d=tau / P,
+            beta_d_uniform=float(beta_d(self.model, nu_bar, self.e)),
+            amplitude=amp,
             nu_min=float(min(g["nu"].min(), nodes["nu"].min())),
             nu_max=float(max(g["nu"].max(), nodes["nu"].max())),
             T_min=float(min(g["T"].min(), nodes["T"].min())),
-            T_max=float(max(g["T"].max(), nodes["T"].max())), P=P, tau=tau,
-            mass_error=mass - nu_bar, p_variation=float(np.max(np.abs(p - P)) / P),
+            T_max=float(max(g["T"].max(), nodes["T"].max())),
+            P=P,
+            tau=tau,
+            mass_error=mass - nu_bar,
+            p_variation=float(np.max(np.abs(p - P)) / P),
             stress_variation=float(np.max(np.abs(stress - tau)) / tau),
             wall_u_error=float(max(abs(u_lo + 0.5), abs(u_hi - 0.5))),
             energy_balance_error=float(np.max(np.abs(ebal)) / escale),
-            newton_iterations=int(its), residual_norm=float(res), disc=disc)
+            newton_iterations=int(its),
+            residual_norm=float(res),
+            disc=disc,
+        )
         if resolution is None and self.verify:
             resolution = self.resolution(z, disc, H, nu_bar)[0]
         st.resolution = resolution
@@ -403,13 +475,12 @@ class BandedProblem:
                 pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
 
-    def base_function(self, z: np.ndarray, H: float | None = None,
-                      disc: Discretisation | None = None) -> Any:
+    def base_function(self, z: np.ndarray, H: float | None = None, disc: Discretisation | None = None) -> Any:
         """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T):
         ν interpolated into its P_{p−1}, u (reconstructed) and T = P/f1(ν) into P_p."""
         disc = disc or self.disc
         E = disc.eig
-        from ..compat import dolfinx
+        from fem_band.core.compat import dolfinx
 
         U = dolfinx.fem.Function(E.V)
         U.x.array[:] = 0.0
@@ -432,11 +503,25 @@ class BandedProblem:
         st.spectrum, st.leading_eigenvalue, st.stable = spec, complex(lead), bool(lead.real < 0)
 
     # ----------------------------------------------------------- continuation
-    def continuation(self, z0: np.ndarray, t0: np.ndarray, free: str, *, lam_target: float | None,
-                     lam_fixed: float, n: int, ds: float, ds_max: float, ds_min: float = 1e-6,
-                     max_steps: int = 200, lam_scale: float = 1.0, stop: Callable[[BandedState], str] | None = None,
-                     record: bool = True, raise_on_stall: bool = True,
-                     reject: Callable[[np.ndarray], str] | None = None) -> Branch:
+    def continuation(
+        self,
+        z0: np.ndarray,
+        t0: np.ndarray,
+        free: str,
+        *,
+        lam_target: float | None,
+        lam_fixed: float,
+        n: int,
+        ds: float,
+        ds_max: float,
+        ds_min: float = 1e-6,
+        max_steps: int = 200,
+        lam_scale: float = 1.0,
+        stop: Callable[[BandedState], str] | None = None,
+        record: bool = True,
+        raise_on_stall: bool = True,
+        reject: Callable[[np.ndarray], str] | None = None,
+    ) -> Branch:
         """Pseudo-arclength continuation from (z0, t0) in ``free`` ∈ {"H", "nu"}.
 
         z0 = (field dofs, π, λ) is a solution; t0 the initial direction (unit W-norm).
@@ -467,8 +552,7 @@ class BandedProblem:
         while steps < max_steps:
             zp = z + ds * t
             lam0, lamp = z[-1], zp[-1]
-            hit = lam_target is not None and (lamp - lam_target) * (lam0 - lam_target) <= 0 \
-                and lam0 != lam_target
+            hit = lam_target is not None and (lamp - lam_target) * (lam0 - lam_target) <= 0 and lam0 != lam_target
             try:
                 if hit:
                     frac = (lam_target - lam0) / (lamp - lam0)
@@ -498,7 +582,8 @@ class BandedProblem:
                         stopped = f"stalled at {free} = {z[-1]:.6g}"
                         break
                     raise ConvergenceError(
-                        f"continuation in {free} stalled at {free} = {z[-1]:.6g} (step below {ds_min:g})")
+                        f"continuation in {free} stalled at {free} = {z[-1]:.6g} (step below {ds_min:g})"
+                    ) from None
                 continue
             if reject is not None:
                 why = reject(znew)
@@ -527,8 +612,7 @@ class BandedProblem:
                     S.set_parameters(H=H, nu_bar=nu)
                     t = S.tangent(z, Arclength(free, t_moved, z))
             if record or hit:
-                st = self.state(z[:-1], H, nu, n, info.iterations, info.residual_norm,
-                                resolution=verdict)
+                st = self.state(z[:-1], H, nu, n, info.iterations, info.residual_norm, resolution=verdict)
                 states.append(st)
                 if stop is not None:
                     why = stop(st)
@@ -541,14 +625,24 @@ class BandedProblem:
             k = info.iterations
             factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.2 if k <= 4 else 1.0 if k <= 5 else 0.6
             ds = math.copysign(min(abs(ds) * factor, ds_max), ds)
-        return Branch(free, states, folds, steps, its_log, time.perf_counter() - tic,
-                      stopped=stopped)
+        return Branch(free, states, folds, steps, its_log, time.perf_counter() - tic, stopped=stopped)
 
-    def branch_from_bifurcation(self, nu_bar: float, H_target: float, *, n: int = 1, sign: int = 1,
-                                ds: float = 0.05, ds_max: float = 1.0, record: bool = True,
-                                max_steps: int = 400, bif: Bifurcation | None = None,
-                                require_target: bool = True, nu_margin: float = 1e-7,
-                                subcritical: bool = False) -> Branch:
+    def branch_from_bifurcation(
+        self,
+        nu_bar: float,
+        H_target: float,
+        *,
+        n: int = 1,
+        sign: int = 1,
+        ds: float = 0.05,
+        ds_max: float = 1.0,
+        record: bool = True,
+        max_steps: int = 400,
+        bif: Bifurcation | None = None,
+        require_target: bool = True,
+        nu_margin: float = 1e-7,
+        subcritical: bool = False,
+    ) -> Branch:
         """The banded branch of mode n from its bifurcation point to H = H_target.
 
         ``subcritical``: allow H_target < H_n (a branch that turns back at a fold,
@@ -560,8 +654,10 @@ class BandedProblem:
         ConvergenceError, otherwise the partial branch is returned (``stopped`` says why)."""
         bif = bif or self.bifurcation(nu_bar, n)
         if H_target <= bif.H and not (subcritical and H_target < bif.H):
-            raise InputError(f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
-                             f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})")
+            raise InputError(
+                f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
+                f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})"
+            )
         self.disc = self.base
         S = self.steady
         S.set_parameters(H=bif.H, nu_bar=nu_bar)
@@ -573,11 +669,13 @@ class BandedProblem:
 
         def reject(z: np.ndarray) -> str:
             S = self.steady
-            if S.nu_of(z[:S.N]).max() > lim * (1.0 - nu_margin):
-                return (f"nu_max reached the model's limit density: the next state had "
-                        f"nu_max > nu_lim (1 - {nu_margin:g}), nu_lim = {lim:.6g} (discarded: the "
-                        f"branch ends at nu_lim, and closer to it rounding of nu_lim - nu "
-                        f"spoils the constitutive laws)")
+            if S.nu_of(z[: S.N]).max() > lim * (1.0 - nu_margin):
+                return (
+                    f"nu_max reached the model's limit density: the next state had "
+                    f"nu_max > nu_lim (1 - {nu_margin:g}), nu_lim = {lim:.6g} (discarded: the "
+                    f"branch ends at nu_lim, and closer to it rounding of nu_lim - nu "
+                    f"spoils the constitutive laws)"
+                )
             return ""
 
         def stop(st: BandedState) -> str:
@@ -589,17 +687,40 @@ class BandedProblem:
             return ""
 
         branch_amps: list[float] = []
-        br = self.continuation(z0, t0, "H", lam_target=H_target, lam_fixed=nu_bar, n=n, ds=ds,
-                               ds_max=ds_max, lam_scale=0.1 * bif.H, stop=stop, record=record,
-                               max_steps=max_steps, raise_on_stall=require_target, reject=reject)
+        br = self.continuation(
+            z0,
+            t0,
+            "H",
+            lam_target=H_target,
+            lam_fixed=nu_bar,
+            n=n,
+            ds=ds,
+            ds_max=ds_max,
+            lam_scale=0.1 * bif.H,
+            stop=stop,
+            record=record,
+            max_steps=max_steps,
+            raise_on_stall=require_target,
+            reject=reject,
+        )
         br.bifurcation = bif
         if require_target and br.stopped != "target":
-            raise ConvergenceError(f"the banded branch of mode {n} did not reach H = {H_target:g} "
-                                   f"(stopped: {br.stopped}, last H = {br.states[-1].H if br.states else bif.H:.6g})")
+            raise ConvergenceError(
+                f"the banded branch of mode {n} did not reach H = {H_target:g} "
+                f"(stopped: {br.stopped}, last H = {br.states[-1].H if br.states else bif.H:.6g})"
+            )
         return br
 
-    def continue_in_density(self, st: BandedState, nu_target: float, *, n: int = 1,
-                            ds: float = 0.05, ds_max: float = 0.5, max_steps: int = 200) -> Branch:
+    def continue_in_density(
+        self,
+        st: BandedState,
+        nu_target: float,
+        *,
+        n: int = 1,
+        ds: float = 0.05,
+        ds_max: float = 0.5,
+        max_steps: int = 200,
+    ) -> Branch:
         """Pseudo-arclength continuation of a banded state in ν̄ at fixed H, to ν̄ = nu_target."""
         self.model.check_nu(nu_target)
         if st.disc is not None:
@@ -612,8 +733,18 @@ class BandedProblem:
         t0 = S.tangent(z0, arc)
         if t0[-1] * (nu_target - st.nu_bar) < 0:
             t0 = -t0
-        br = self.continuation(z0, t0, "nu", lam_target=nu_target, lam_fixed=st.H, n=n, ds=ds,
-                               ds_max=ds_max, lam_scale=0.01, max_steps=max_steps)
+        br = self.continuation(
+            z0,
+            t0,
+            "nu",
+            lam_target=nu_target,
+            lam_fixed=st.H,
+            n=n,
+            ds=ds,
+            ds_max=ds_max,
+            lam_scale=0.01,
+            max_steps=max_steps,
+        )
         return br
 
 
@@ -677,32 +808,48 @@ class Evaluator:
         mu, kappa, D = f2 * sT / H, f4 * sT / H, H * f5 * T * sT
         u_y = Sh / mu
         y = self.x0[o][:, None] + xi[None, :] * self.h[o][:, None]
-        return {"y": y, "s": s, "s_y": s_y, "nu": nu, "nu_y": nu_y, "T": T, "theta": np.log(T),
-                "theta_y": theta_y, "u_y": u_y, "p": f1 * T, "stress": mu * u_y,
-                "q": kappa * T * theta_y, "source": D - mu * u_y**2, "D": D}
+        return {
+            "y": y,
+            "s": s,
+            "s_y": s_y,
+            "nu": nu,
+            "nu_y": nu_y,
+            "T": T,
+            "theta": np.log(T),
+            "theta_y": theta_y,
+            "u_y": u_y,
+            "p": f1 * T,
+            "stress": mu * u_y,
+            "q": kappa * T * theta_y,
+            "source": D - mu * u_y**2,
+            "D": D,
+        }
 
-    def _primitive(self, z: np.ndarray, xi: np.ndarray, H: float, keys: tuple[str, ...]
-                   ) -> dict[str, np.ndarray]:
+    def _primitive(self, z: np.ndarray, xi: np.ndarray, H: float, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
         """∫_{−1/2}^{y} g dy' at the points xi of every cell, for g = each field in ``keys``."""
         xi = np.asarray(xi, dtype=float)
         pts = (xi[:, None] * self._tg[None, :]).ravel()
         return self._integrate(self._pointwise(z, np.concatenate([pts, self._tg]), H), xi, keys)
 
-    def _integrate(self, g: dict[str, np.ndarray], xi: np.ndarray, keys: tuple[str, ...]
-                   ) -> dict[str, np.ndarray]:
+    def _integrate(self, g: dict[str, np.ndarray], xi: np.ndarray, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
         h = self.h[self.order][:, None]
         k, ng = xi.size, self._tg.size
         out = {}
         for key in keys:
             vals = g[key]
-            part = h * xi[None, :] * (vals[:, :k * ng].reshape(-1, k, ng) @ self._wg)
-            full = h[:, 0] * (vals[:, k * ng:] @ self._wg)
+            part = h * xi[None, :] * (vals[:, : k * ng].reshape(-1, k, ng) @ self._wg)
+            full = h[:, 0] * (vals[:, k * ng :] @ self._wg)
             start = np.concatenate([[0.0], np.cumsum(full)[:-1]])
             out[key] = start[:, None] + part
         return out
 
-    def primitive(self, z: np.ndarray, xi: np.ndarray, integrand: Callable[[dict[str, np.ndarray]], np.ndarray],
-                  H: float | None = None) -> np.ndarray:
+    def primitive(
+        self,
+        z: np.ndarray,
+        xi: np.ndarray,
+        integrand: Callable[[dict[str, np.ndarray]], np.ndarray],
+        H: float | None = None,
+    ) -> np.ndarray:
         """∫_{−1/2}^{y} integrand(fields) dy' at the points xi of every cell (flat, ascending),
         ``integrand`` mapping the dict of :meth:`at`'s pointwise fields to values."""
         H = self.S.H if H is None else float(H)
@@ -726,8 +873,7 @@ class Evaluator:
         g = self.at(z, np.array([0.0, 1.0]), H)
         return float(g["u"][0]), float(g["u"][-1])
 
-    def profile(self, z: np.ndarray, per_cell: int | None = None, H: float | None = None
-                ) -> dict[str, np.ndarray]:
+    def profile(self, z: np.ndarray, per_cell: int | None = None, H: float | None = None) -> dict[str, np.ndarray]:
         """Fields on ascending points (per_cell equispaced per cell, shared vertices once)."""
         k = per_cell or 2 * self.S.degree
         xi = np.linspace(0.0, 1.0, k + 1)
@@ -737,8 +883,7 @@ class Evaluator:
         keep[(k + 1) * np.arange(1, ncell)] = False  # first point of every cell but the first
         return {key: v[keep] for key, v in g.items()}
 
-    def on_space(self, z: np.ndarray, V: Any, name: str, H: float | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+    def on_space(self, z: np.ndarray, V: Any, name: str, H: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(dof indices, values) of field ``name`` interpolated into the (sub-)space V of
         the same mesh: the fields evaluated at V's nodes, cell by cell."""
         dofs = _cell_dofs(V)[self.order]

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from fem_band.core.errors import InputError
 
 #: Mesh used when none is named (see meshes/README and the convergence study).
 DEFAULT_MESH = "wall24"
@@ -56,8 +56,7 @@ def mesh_nodes(name: str) -> np.ndarray:
         if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
             raise InputError(f"mesh {name}: nodes must ascend strictly from -0.5 to 0.5")
         return y
-    raise InputError(f"mesh = {name!r} is not a file in {MESH_DIR} nor of the form uniform<N>, "
-                     f"wall<N>[-<a>]")
+    raise InputError(f"mesh = {name!r} is not a file in {MESH_DIR} nor of the form uniform<N>, wall<N>[-<a>]")
 
 
 def load_mesh(name: str, comm: Any = None) -> Any:
@@ -67,7 +66,7 @@ def load_mesh(name: str, comm: Any = None) -> Any:
 
 def mesh_from_nodes(y: np.ndarray, comm: Any = None) -> Any:
     """A dolfinx interval mesh with the ascending node coordinates y (y[0] = −1/2, y[-1] = 1/2)."""
-    from ..fem.eigen import interval_mesh
+    from fem_band.spectra.fem.eigen import interval_mesh
 
     y = np.asarray(y, dtype=float)
     if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
@@ -82,5 +81,4 @@ def available_meshes() -> list[str]:
     return sorted(p.stem for p in MESH_DIR.glob("*.json"))
 
 
-__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_from_nodes", "mesh_nodes",
-           "wall_nodes"]
+__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_from_nodes", "mesh_nodes", "wall_nodes"]

@@ -1,4 +1,4 @@
-"""Steady shear-banded states (SPEC §6): the one residual with ∂t = 0 and v = 0, by PETSc SNES.
+"""Steady shear-banded states (docs/physics.md §6): the one residual with ∂t = 0 and v = 0, by PETSc SNES.
 
 Why the first integrals. With v = 0 the steady y-momentum equation says
 (p)' = 0 and the x-momentum equation (μ u')' = 0: p = f1(ν)T ≡ P and
@@ -27,7 +27,7 @@ equations are
 
 * the steady energy balance in weak form, for every test r ∈ P_p,
   ∫ κ T' r' − (μ u'² − D) r dy = 0, μ u'² = S²/μ, zero heat flux natural —
-  this is :func:`fem_band.fem.forms.residual` itself (energy row; every
+  this is :func:`fem_band.physics.forms.residual` itself (energy row; every
   other test zero), called with T = P/f1(ν), v = 0 and a placeholder
   velocity whose gradient is replaced by S/μ (:func:`ufl.replace`): the
   residual and the constitutive laws are still written once;
@@ -57,7 +57,7 @@ Newton: SNES ``newtonls`` with backtracking line search, options prefix
 ``fem_band_snes_`` (its KSP/PC inherit it; the tangent solver has
 ``fem_band_tangent_``). Convergence is declared on the Newton step
 (max-norm ≤ ``step_tol`` in the variables s, π, σ, λ, all O(1) or, for λ = H,
-in the units of H); failure raises :class:`~fem_band.errors.ConvergenceError`
+in the units of H); failure raises :class:`~fem_band.core.errors.ConvergenceError`
 and leaves the solver's state as it was.
 """
 
@@ -70,17 +70,17 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from ..compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
-from ..errors import ConvergenceError, InputError
-from ..fem.eigen import field_element
+from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
+from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.physics.forms import residual, transport
+from fem_band.physics.models import NUMPY, UFL, Model, get_model
+from fem_band.physics.uniform import temperature
+from fem_band.spectra.fem.eigen import field_element
 
 #: Degree of the banded-state discretisation (its meshes, wall24 …, and the
 #: resolution verdicts of the README were measured at it); the uniform-state
 #: default of route 3 is chosen separately (fem.eigen.DEFAULT_DEGREE).
 DEFAULT_DEGREE = 6
-from ..fem.forms import residual, transport
-from ..models import NUMPY, UFL, Model, get_model
-from ..uniform import temperature
 
 fem = dolfinx.fem
 
@@ -143,9 +143,17 @@ class SteadySolver:
 
     NGLOBAL = 2
 
-    def __init__(self, model: Model | str, mesh: Any, *, e: float = 0.9,
-                 degree: int = DEFAULT_DEGREE, prefix: str = "fem_band_snes_",
-                 step_tol: float = 1e-10, max_it: int = 40):
+    def __init__(
+        self,
+        model: Model | str,
+        mesh: Any,
+        *,
+        e: float = 0.9,
+        degree: int = DEFAULT_DEGREE,
+        prefix: str = "fem_band_snes_",
+        step_tol: float = 1e-10,
+        max_it: int = 40,
+    ):
         self.model = get_model(model)
         if not 2 <= int(degree) <= 10:
             raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
@@ -182,8 +190,7 @@ class SteadySolver:
         key = (self.model.name, p, self.quadrature_degree)
         tpl = _TEMPLATES.get(key)
         if tpl is None or not _same_model(tpl.model, self.model):
-            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts,
-                                              self._compile(self._ufl_forms(one, zero)))
+            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts, self._compile(self._ufl_forms(one, zero)))
         cmap = dict(zip(tpl.coefficients, coeffs))
         kmap = dict(zip(tpl.constants, consts))
 
@@ -219,26 +226,40 @@ class SteadySolver:
         # gradient is replaced by S/μ, v = 0 and the other tests a Constant 0 (not UFL's
         # Zero, which would erase the integrals' domain); those terms vanish identically.
         u_ph = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u_placeholder")
-        F = residual(self.model, (nu, u_ph, zero, T), None, (zero * r, zero * r, zero * r, r),
-                     self.Hf, self.e, self.quadrature_degree)
+        F = residual(
+            self.model,
+            (nu, u_ph, zero, T),
+            None,
+            (zero * r, zero * r, zero * r, r),
+            self.Hf,
+            self.e,
+            self.quadrature_degree,
+        )
         F = ufl.replace(F, {ufl.grad(u_ph): ufl.as_vector([u_y])})
         vel = u_y * dx
         mass = nu * dx
-        return {"F": F, "J": ufl.derivative(F, self.X, ds_),
-                "cols": [ufl.derivative(F, g, one) for g in (self.pif, self.sigf)],
-                "dFdH": ufl.derivative(F, self.Hf, one), "mass": mass,
-                "dmass": ufl.derivative(mass, self.X, r), "vel": vel,
-                "dvel": ufl.derivative(vel, self.X, r),
-                "dvel_g": [ufl.derivative(vel, g, one) for g in (self.pif, self.sigf)],
-                "dvel_H": ufl.derivative(vel, self.Hf, one),
-                # L2 (mass-matrix) inner product of s, for arclength norms
-                "M": ds_ * r * ufl.dx(domain=msh)}
+        return {
+            "F": F,
+            "J": ufl.derivative(F, self.X, ds_),
+            "cols": [ufl.derivative(F, g, one) for g in (self.pif, self.sigf)],
+            "dFdH": ufl.derivative(F, self.Hf, one),
+            "mass": mass,
+            "dmass": ufl.derivative(mass, self.X, r),
+            "vel": vel,
+            "dvel": ufl.derivative(vel, self.X, r),
+            "dvel_g": [ufl.derivative(vel, g, one) for g in (self.pif, self.sigf)],
+            "dvel_H": ufl.derivative(vel, self.Hf, one),
+            # L2 (mass-matrix) inner product of s, for arclength norms
+            "M": ds_ * r * ufl.dx(domain=msh),
+        }
 
     @staticmethod
     def _compile(forms: dict[str, Any]) -> dict[str, Any]:
         comm = PETSc.COMM_SELF.tompi4py()
-        return {k: [fem.compile_form(comm, f) for f in v] if isinstance(v, list) else fem.compile_form(comm, v)
-                for k, v in forms.items()}
+        return {
+            k: [fem.compile_form(comm, f) for f in v] if isinstance(v, list) else fem.compile_form(comm, v)
+            for k, v in forms.items()
+        }
 
     # ------------------------------------------------------------ variables
     def nu_of(self, s: Any) -> Any:
@@ -262,21 +283,21 @@ class SteadySolver:
             raise InputError(f"field = {name!r}: the steady solver carries only s")
         xc = self._coords[0]
         order = np.argsort(xc)
-        return xc[order], z[:self.N][order]
+        return xc[order], z[: self.N][order]
 
     def uniform(self, nu_bar: float, H: float) -> np.ndarray:
         """z of uniform shear (ν̄, T0, P = f1 T0, S = μ0 = f2 √T0/H): an exact discrete solution."""
         e = float(self.e.value)
         T0 = float(temperature(self.model, nu_bar, H, e))
         z = np.zeros(self.N + self.NGLOBAL)
-        z[:self.N] = self.s_of(nu_bar)
+        z[: self.N] = self.s_of(nu_bar)
         z[self.N] = np.log(float(self.model.f1(nu_bar, e)) * T0)
         z[self.N + 1] = np.log(float(self.model.f2(nu_bar, e)) * np.sqrt(T0) / H)
         return z
 
     # --------------------------------------------------------------- assembly
     def _set(self, z: np.ndarray, free: str | None) -> None:
-        self.X.x.array[:] = z[:self.N]
+        self.X.x.array[:] = z[: self.N]
         self.pif.x.array[:] = z[self.N]
         self.sigf.x.array[:] = z[self.N + 1]
         if free == "H":
@@ -284,8 +305,7 @@ class SteadySolver:
         elif free == "nu":
             self.nu_bar = float(z[self.N + 2])
 
-    def set_parameters(self, H: float | None = None, nu_bar: float | None = None,
-                       e: float | None = None) -> None:
+    def set_parameters(self, H: float | None = None, nu_bar: float | None = None, e: float | None = None) -> None:
         if H is not None:
             self.Hf.x.array[:] = float(H)
         if nu_bar is not None:
@@ -312,8 +332,8 @@ class SteadySolver:
     def _weights(self, a: np.ndarray) -> np.ndarray:
         """W a: the M-weighted s part, π and σ with unit weight, λ with ``lam_weight``."""
         out = a.copy()
-        out[:self.N] = self.M @ a[:self.N]
-        out[self.N + self.NGLOBAL:] *= self.lam_weight
+        out[: self.N] = self.M @ a[: self.N]
+        out[self.N + self.NGLOBAL :] *= self.lam_weight
         return out
 
     def _inner(self, a: np.ndarray, b: np.ndarray) -> float:
@@ -360,8 +380,7 @@ class SteadySolver:
 
     # ---------------------------------------------------------------- Newton
     def _state(self) -> tuple[np.ndarray, float, float, float, float]:
-        return (self.X.x.array.copy(), float(self.pif.x.array[0]), float(self.sigf.x.array[0]),
-                self.H, self.nu_bar)
+        return (self.X.x.array.copy(), float(self.pif.x.array[0]), float(self.sigf.x.array[0]), self.H, self.nu_bar)
 
     def _restore(self, st: tuple[np.ndarray, float, float, float, float]) -> None:
         self.X.x.array[:] = st[0]
@@ -393,8 +412,9 @@ class SteadySolver:
         def jac(_snes: Any, xv: Any, J: Any, P: Any) -> None:
             M = self.jacobian(xv.getArray(readonly=True).copy(), arc)
             P.zeroEntries()
-            P.setValuesCSR(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType),
-                           M.data.astype(PETSc.ScalarType))
+            P.setValuesCSR(
+                M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType)
+            )
             P.assemble()
             if J != P:
                 J.assemble()
@@ -447,7 +467,8 @@ class SteadySolver:
         self._restore(saved)
         raise ConvergenceError(
             f"steady Newton (SNES) did not converge for model {self.model.name}: reason {reason}, "
-            f"{its} iterations, last step {last['step']:.3e}, residual {last['fnorm']:.3e}")
+            f"{its} iterations, last step {last['step']:.3e}, residual {last['fnorm']:.3e}"
+        )
 
     def tangent(self, z: np.ndarray, arc: Arclength) -> np.ndarray:
         """Unit (W-norm) tangent of the solution curve at z, oriented along arc.tangent.

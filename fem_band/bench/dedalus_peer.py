@@ -7,7 +7,7 @@ nothing from fem_band. Input: one JSON object on stdin,
     {"cases": [{"label": ..., "coef": {...}, "N": [..], "nev": 6, "target": 0.1,
                 "sparse_extra": 8, "repeats": 3, "sweep": [{...}, ...]}, ...]}
 
-with the coefficients of the linearised equations (SPEC §5, the same numbers
+with the coefficients of the linearised equations (docs/physics.md §5, the same numbers
 fem_band's analytic route uses: ``analytic.base_coefficients``). Output: one
 JSON object on stdout with, per case and N, the eigenvalues and the timings
 of the dense and the sparse solve.
@@ -53,18 +53,27 @@ from typing import Any
 
 import numpy as np
 
-
 #: the linearised equations' coefficients, by their names in the equations
-#: (SPEC §5; ``zm`` = ζ0 + μ0, ``q_*`` = μ_* − D_*): the fields of the sweep mode
+#: (docs/physics.md §5; ``zm`` = ζ0 + μ0, ``q_*`` = μ_* − D_*): the fields of the sweep mode
 PARAMS = ("n0", "mu0", "mu_nu", "mu_T", "p_nu", "p_T", "zm", "kappa0", "p0", "q_nu", "q_T")
 
 
 def _param_values(coef: dict[str, float]) -> dict[str, float]:
     """The equations' coefficients (names of :data:`PARAMS`) from fem_band's base coefficients."""
     c = {k: float(x) for k, x in coef.items()}
-    return {"n0": c["nu"], "mu0": c["mu"], "mu_nu": c["mu_nu"], "mu_T": c["mu_T"], "p_nu": c["p_nu"],
-            "p_T": c["p_T"], "zm": c["zeta"] + c["mu"], "kappa0": c["kappa"], "p0": c["p"],
-            "q_nu": c["mu_nu"] - c["D_nu"], "q_T": c["mu_T"] - c["D_T"]}
+    return {
+        "n0": c["nu"],
+        "mu0": c["mu"],
+        "mu_nu": c["mu_nu"],
+        "mu_T": c["mu_T"],
+        "p_nu": c["p_nu"],
+        "p_T": c["p_T"],
+        "zm": c["zeta"] + c["mu"],
+        "kappa0": c["kappa"],
+        "p0": c["p"],
+        "q_nu": c["mu_nu"] - c["D_nu"],
+        "q_T": c["mu_T"] - c["D_T"],
+    }
 
 
 def _problem(coef: dict[str, float], N: int, fields: bool = False) -> tuple[Any, Any, dict[str, Any]]:
@@ -104,15 +113,27 @@ def _problem(coef: dict[str, float], N: int, fields: bool = False) -> tuple[Any,
         for k in PARAMS:
             params[k] = dist.Field(name=k)  # no bases: a constant
         _set_params(params, vals)
-    ns = {"omega": omega, "nu": nu, "u": u, "v": v, "T": T, "uy": uy, "vy": vy, "Ty": Ty,
-          "dy": dy, "lift": lift, "tau_u2": tau_u2, "tau_v2": tau_v2, "tau_T2": tau_T2,
-          **(params if fields else vals)}
+    ns = {
+        "omega": omega,
+        "nu": nu,
+        "u": u,
+        "v": v,
+        "T": T,
+        "uy": uy,
+        "vy": vy,
+        "Ty": Ty,
+        "dy": dy,
+        "lift": lift,
+        "tau_u2": tau_u2,
+        "tau_v2": tau_v2,
+        "tau_T2": tau_T2,
+        **(params if fields else vals),
+    }
     problem = d3.EVP([nu, u, v, T] + taus, eigenvalue=omega, namespace=ns)
     problem.add_equation("omega*nu + n0*vy = 0")
     problem.add_equation("n0*(omega*u + v) - dy(mu0*uy + mu_nu*nu + mu_T*T) + lift(tau_u2) = 0")
     problem.add_equation("n0*omega*v + dy(p_nu*nu + p_T*T) - zm*dy(vy) + lift(tau_v2) = 0")
-    problem.add_equation("n0*omega*T - kappa0*dy(Ty) - q_nu*nu - q_T*T - 2*mu0*uy + p0*vy"
-                         " + lift(tau_T2) = 0")
+    problem.add_equation("n0*omega*T - kappa0*dy(Ty) - q_nu*nu - q_T*T - 2*mu0*uy + p0*vy + lift(tau_T2) = 0")
     problem.add_equation("u(y=-0.5) = 0")
     problem.add_equation("u(y=0.5) = 0")
     problem.add_equation("v(y=-0.5) = 0")
@@ -175,8 +196,9 @@ def _sparse_times(coef: Any, N: int, k: int, target: Any, R: int) -> tuple[list[
     return cold, warm, solver, nu
 
 
-def _sweep_times(case: dict[str, Any], N: int, k: int, target: Any, R: int
-                 ) -> tuple[list[float], list[float], list[complex], int, list[list[complex]]]:
+def _sweep_times(
+    case: dict[str, Any], N: int, k: int, target: Any, R: int
+) -> tuple[list[float], list[float], list[complex], int, list[list[complex]]]:
     """The sweep idiom: one problem with constant coefficient fields, one solver
     (``ncc_cutoff=0``, see :func:`_problem`); per point the fields are set and
     ``solve_sparse(..., rebuild_matrices=True)`` is called (timed together, per
@@ -246,18 +268,35 @@ def run_case(case: dict[str, Any]) -> list[dict[str, Any]]:
                 ot = complex(*case["oracle_target"])
                 to, tow, solver, nu = _sparse_times(case["coef"], int(N), k, ot, R)
                 oracle, _ = _leading(solver, nu, nev)
-                rec.update(oracle=[[z.real, z.imag] for z in oracle], t_oracle=_stats(to),
-                           t_oracle_warm=_stats(tow), oracle_target=[ot.real, ot.imag])
+                rec.update(
+                    oracle=[[z.real, z.imag] for z in oracle],
+                    t_oracle=_stats(to),
+                    t_oracle_warm=_stats(tow),
+                    oracle_target=[ot.real, ot.imag],
+                )
             tsw_s, tsw_b, sw, filt_sw, sw_others = _sweep_times(case, int(N), k, target, R)
-            rec.update(sweep=[[z.real, z.imag] for z in sw], mass_filtered_sweep=filt_sw, t_sweep=_stats(tsw_s),
-                       t_sweep_rebuild=_stats(tsw_b), sweep_points=len(case.get("sweep", [])) + 1,
-                       sweep_leading_others=[[z.real, z.imag] for g in sw_others for z in g[:1]])
+            rec.update(
+                sweep=[[z.real, z.imag] for z in sw],
+                mass_filtered_sweep=filt_sw,
+                t_sweep=_stats(tsw_s),
+                t_sweep_rebuild=_stats(tsw_b),
+                sweep_points=len(case.get("sweep", [])) + 1,
+                sweep_leading_others=[[z.real, z.imag] for g in sw_others for z in g[:1]],
+            )
             if case.get("oracle_target") is not None:
                 to_s, _, osw, _, _ = _sweep_times(case, int(N), k, ot, R)
                 rec.update(oracle_sweep=[[z.real, z.imag] for z in osw], t_oracle_sweep=_stats(to_s))
-            rec.update(sparse=[[z.real, z.imag] for z in sparse], mass_filtered_sparse=filt_s,
-                       t_build=_stats(tb), t_dense=_stats(td), t_dense_warm=_stats(tdw),
-                       t_sparse=_stats(ts), t_sparse_warm=_stats(tsw), sparse_k=k, target=target)
+            rec.update(
+                sparse=[[z.real, z.imag] for z in sparse],
+                mass_filtered_sparse=filt_s,
+                t_build=_stats(tb),
+                t_dense=_stats(td),
+                t_dense_warm=_stats(tdw),
+                t_sparse=_stats(ts),
+                t_sparse_warm=_stats(tsw),
+                sparse_k=k,
+                target=target,
+            )
         except Exception as exc:  # reported, never a number
             rec["error"] = f"{type(exc).__name__}: {exc}"
         out.append(rec)
@@ -273,8 +312,13 @@ def main() -> int:
     import dedalus
     import scipy
 
-    res = {"dedalus": dedalus.__version__, "numpy": np.__version__, "scipy": scipy.__version__,
-           "python": sys.version.split()[0], "results": []}
+    res = {
+        "dedalus": dedalus.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "python": sys.version.split()[0],
+        "results": [],
+    }
     for case in req["cases"]:
         res["results"].extend(run_case(case))
     json.dump(res, sys.stdout)

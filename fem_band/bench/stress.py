@@ -35,15 +35,16 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
-from .. import analytic
-from ..errors import ConvergenceError, InputError
-from ..models import coefficients_and_derivatives, get_model
-from ..uniform import UniformState
-from .. import quartic as dispersion
+from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.physics.models import coefficients_and_derivatives, get_model
+from fem_band.physics.uniform import UniformState
+from fem_band.spectra import analytic
+from fem_band.spectra import quartic as dispersion
 
 MODELS = ("A", "A0", "Ad", "B", "C", "D")
 NUS = (1e-3, 0.01, 0.1, 0.5, 0.85, None)  # None: the model's limit − 1e-3
@@ -68,7 +69,9 @@ def densities(model: str) -> list[float]:
     return out
 
 
-def cells(models: Iterable[str] = MODELS, es: Iterable[float] = ES, Hs: Iterable[float] = HS) -> list[tuple[str, float, float, float]]:
+def cells(
+    models: Iterable[str] = MODELS, es: Iterable[float] = ES, Hs: Iterable[float] = HS
+) -> list[tuple[str, float, float, float]]:
     """Every (model, ν, e, H) of the stress grid."""
     return [(m, nu, e, H) for m in models for nu in densities(m) for e in es for H in Hs]
 
@@ -142,8 +145,7 @@ def reference_leading(m: str, nu: float, e: float, H: float, n_cap: int = 1 << 1
             break
         n0 += block
         block *= 2
-    return {"value": best, "n": nbest, "checked": checked, "w_inf": w_inf,
-            "accumulation": bool(w_inf >= best.real)}
+    return {"value": best, "n": nbest, "checked": checked, "w_inf": w_inf, "accumulation": bool(w_inf >= best.real)}
 
 
 def resolvable_n(route: str, sp: Any) -> int:
@@ -160,8 +162,8 @@ def resolvable_n(route: str, sp: Any) -> int:
 #: failed (the leading modes are a near-continuum, n* ~ 200–2000, neighbours
 #: 1e-8 … 1e-10 apart, far left of 0.1: SLEPc ended without a converged pair
 #: after 87–102 s per cell) and the FEM was not run beyond H = 1e3. Now the FEM
-#: picks its first shift from its own mode-number scan (:mod:`fem_band.fem.scan`;
-#: complex shifts for travelling leaders, :mod:`fem_band.fem.complex_shift`).
+#: picks its first shift from its own mode-number scan (:mod:`fem_band.spectra.fem.scan`;
+#: complex shifts for travelling leaders, :mod:`fem_band.spectra.fem.complex_shift`).
 #: Measured (out/stress-largeh, 2 shared cores): H = 1e4, all 170 cells, 2–17 s
 #: per cell (degree 6, ≤ 4653 cells; the polish was off above 45 000 dofs then,
 #: its SuperLU took 11 GB at 76 000 — banded since, 0.76 GB and 4 s for the
@@ -182,7 +184,7 @@ def _fem_spectrum(state: UniformState) -> Any:
     """FEM at its default resolution for this gap (``DEFAULT_DEGREE``, ``default_cells(H, e)``
     cells: the mesh grows with H as the leading mode numbers do), one solver per
     (model, cells) kept while the model is the same, rebuilt after a failure."""
-    from ..fem.eigen import StabilitySolver, default_cells
+    from fem_band.spectra.fem.eigen import StabilitySolver, default_cells
 
     m = state.model.name
     key = (m, default_cells(state.H, state.e))
@@ -197,38 +199,51 @@ def _fem_spectrum(state: UniformState) -> Any:
         raise
 
 
-def spectrum_level(cell: tuple[str, float, float, float], routes: tuple[str, ...] = ("fem", "chebyshev")) -> dict[str, Any]:
+def spectrum_level(
+    cell: tuple[str, float, float, float], routes: tuple[str, ...] = ("fem", "chebyshev")
+) -> dict[str, Any]:
     """Leading part of the spectrum of FEM / Chebyshev (default resolutions) against the
     reference. Where the accumulation point leads, only the growth rate is compared,
     to ``RTOL_ACCUMULATION`` (a discrete spectrum approaches ω∞ slowly)."""
     m, nu, e, H = cell
     rec: dict[str, Any] = {"model": m, "nu": nu, "e": e, "H": H}
     ref = reference_leading(m, nu, e, H)
-    rec.update(ref_real=ref["value"].real, ref_imag=ref["value"].imag, n_star=ref["n"],
-               ref_checked=ref["checked"], w_inf=ref["w_inf"], accumulation=ref["accumulation"])
+    rec.update(
+        ref_real=ref["value"].real,
+        ref_imag=ref["value"].imag,
+        n_star=ref["n"],
+        ref_checked=ref["checked"],
+        w_inf=ref["w_inf"],
+        accumulation=ref["accumulation"],
+    )
     state = UniformState(m, nu, H, e)
     for route in routes:
         if route == "fem":
-            from ..fem.eigen import default_cells
+            from fem_band.spectra.fem.eigen import default_cells
 
             nc = default_cells(H, e)
             if H > FEM_MAX_H or nc > FEM_MAX_CELLS:
-                rec[route] = (f"SKIPPED:H = {H:g}, {nc} cells > {FEM_MAX_CELLS} (or H > {FEM_MAX_H:g}): "
-                              "~5 min, ~5 GB per cell and a pencil rounded at ~1e-4 (measured at 33 011 cells)")
+                rec[route] = (
+                    f"SKIPPED:H = {H:g}, {nc} cells > {FEM_MAX_CELLS} (or H > {FEM_MAX_H:g}): "
+                    "~5 min, ~5 GB per cell and a pencil rounded at ~1e-4 (measured at 33 011 cells)"
+                )
                 continue
         t0 = time.perf_counter()
         try:
             if route == "fem":
                 sp = _fem_spectrum(state)
             else:
-                from ..stability import spectrum
+                from fem_band.spectra.dispatch import spectrum
 
                 sp = spectrum(state, 1, route)
             acc = getattr(sp, "accumulation", None)
             if not sp.modes and not (ref["accumulation"] and acc is not None):
                 # no eigenvalue: fine only if the route says it is incomplete
-                rec[route] = ("flag:no eigenvalue returned (incomplete)" if not sp.complete else
-                              f"WRONG:no eigenvalue yet 'complete' (accumulation={acc})")
+                rec[route] = (
+                    "flag:no eigenvalue returned (incomplete)"
+                    if not sp.complete
+                    else f"WRONG:no eigenvalue yet 'complete' (accumulation={acc})"
+                )
                 continue
             if ref["accumulation"]:
                 rate = sp.growth_rate if hasattr(sp, "growth_rate") else sp.modes[0].value.real
@@ -278,5 +293,21 @@ def summarise(recs: list[dict[str, Any]], routes: Iterable[str]) -> dict[str, di
     return out
 
 
-__all__ = ["ES", "FEM_MAX_CELLS", "FEM_MAX_H", "HS", "MODELS", "NUS", "RTOL", "RTOL_SPECTRUM", "cells", "densities", "mode_level",
-           "reference_leading", "resolvable_n", "root_condition", "spectrum_level", "summarise"]
+__all__ = [
+    "ES",
+    "FEM_MAX_CELLS",
+    "FEM_MAX_H",
+    "HS",
+    "MODELS",
+    "NUS",
+    "RTOL",
+    "RTOL_SPECTRUM",
+    "cells",
+    "densities",
+    "mode_level",
+    "reference_leading",
+    "resolvable_n",
+    "root_condition",
+    "spectrum_level",
+    "summarise",
+]

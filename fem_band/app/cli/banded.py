@@ -1,0 +1,259 @@
+"""``fem-band band`` (one banded steady state) and ``fem-band branch`` (its bifurcation diagram)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from fem_band.app.cli.main import emit_json, number
+from fem_band.app.cli.uniform import add_model_args, model_from_args
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--mode",
+        default=1,
+        type=number("mode", lo=1, hi=100, lo_open=False, integer=True),
+        help="mode number n of the bifurcation point (default 1)",
+    )
+    p.add_argument(
+        "--sign",
+        default=1,
+        type=int,
+        choices=[1, -1],
+        help="member of the symmetric pair: +1 or -1 times the eigenvector (default 1)",
+    )
+    p.add_argument(
+        "--mesh",
+        default=None,
+        help="mesh name: a file meshes/<name>.json, uniform<N> or wall<N>[-<a>] (default: the package's DEFAULT_MESH)",
+    )
+    p.add_argument(
+        "--degree",
+        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
+        help="polynomial degree of s, nu = nu_lim sigmoid(s) (default 6)",
+    )
+    p.add_argument(
+        "--adapt",
+        action="store_true",
+        help="adaptive refinement: a state whose beta_d changes by more than 1e-9 "
+        "(relative) under one uniform refinement is refined where the profile "
+        "changes and re-solved (every state carries this verdict, 'resolved', "
+        "with or without --adapt)",
+    )
+
+
+def add_parser(sub: Any) -> None:
+    b = sub.add_parser("band", help="one shear-banded steady state, continued from its bifurcation point")
+    add_model_args(b)
+    _common(b)
+    b.add_argument(
+        "--out",
+        default=None,
+        help="profile file prefix (writes PREFIX.csv and PREFIX.xdmf; default "
+        "band-MODEL-nuNU-HH-nN in the current directory)",
+    )
+    b.set_defaults(func=run_band)
+
+    r = sub.add_parser("branch", help="bifurcation diagram beta_d(H) of the banded branch, with stability")
+    add_model_args(r, H=False)
+    r.add_argument("--Hmax", required=True, type=number("Hmax", lo=0.0), help="last gap of the branch")
+    _common(r)
+    r.set_defaults(func=run_branch)
+
+
+def _eig(w: complex | None) -> Any:
+    return None if w is None else {"real": float(w.real), "imag": float(w.imag)}
+
+
+def run_band(args: argparse.Namespace) -> int:
+    from fem_band.app.output import write_profile
+    from fem_band.banded.api import banded_state, problem
+
+    tic = time.perf_counter()
+    model = model_from_args(args)
+    st, br = banded_state(
+        model,
+        args.nu,
+        args.H,
+        args.e,
+        mode=args.mode,
+        sign=args.sign,
+        mesh=args.mesh,
+        degree=args.degree,
+        adapt=args.adapt,
+    )
+    pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
+    prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
+    prof = st.disc.evaluator.profile(st.z, H=st.H)
+    files = write_profile(
+        prefix,
+        prof,
+        header=f"model {model.name} nu_bar {st.nu_bar:g} H {st.H:g} e {st.e:g} mode {args.mode} sign {args.sign}",
+    )
+    bif = br.bifurcation
+    out = {
+        "model": model.name,
+        "nu": st.nu_bar,
+        "H": st.H,
+        "e": st.e,
+        "mode": args.mode,
+        "sign": args.sign,
+        "beta_d": st.beta_d,
+        "beta_d_uniform": st.beta_d_uniform,
+        "nu_min": st.nu_min,
+        "nu_max": st.nu_max,
+        "T_min": st.T_min,
+        "T_max": st.T_max,
+        "P": st.P,
+        "shear_stress": st.tau,
+        "amplitude": st.amplitude,
+        "H_bifurcation": bif.H,
+        "H_bifurcation_closed_form": bif.H_closed_form,
+        "stable": st.stable,
+        "leading_eigenvalue": _eig(st.leading_eigenvalue),
+        "profile": files["xdmf"],
+        "profile_csv": files["csv"],
+        "mesh": pb.mesh_name,
+        "degree": pb.degree,
+        "adapt": pb.adapt,
+        **st.resolution_summary(),
+        "continuation_steps": br.steps,
+        "newton_iterations": br.newton_iterations,
+        "checks": {
+            "mass_error": st.mass_error,
+            "p_variation": st.p_variation,
+            "stress_variation": st.stress_variation,
+            "wall_u_error": st.wall_u_error,
+            "energy_balance_error": st.energy_balance_error,
+        },
+        "wall_time": time.perf_counter() - tic,
+    }
+    if args.json:
+        emit_json(out)
+        return 0
+    print(
+        f"model {model.name}  nu = {st.nu_bar:g}  H = {st.H:g}  e = {st.e:g}  mode {args.mode} "
+        f"(sign {args.sign:+d}), mesh {pb.mesh_name}, degree {pb.degree}"
+    )
+    print(f"bifurcation point H_{args.mode} = {bif.H:.10g} (closed form {bif.H_closed_form:.10g})")
+    print(f"beta_d = {st.beta_d:.12f}   uniform beta_d = {st.beta_d_uniform:.12f}")
+    print(_verdict_line(st))
+    print(f"nu in [{st.nu_min:.6f}, {st.nu_max:.6f}]   T in [{st.T_min:.6e}, {st.T_max:.6e}]")
+    lead = st.leading_eigenvalue
+    print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
+    print(f"{br.steps} continuation steps, Newton iterations {br.newton_iterations}")
+    print(f"profile: {files['xdmf']}  {files['csv']}")
+    return 0
+
+
+def _verdict_line(st: Any) -> str:
+    r = st.resolution
+    if r is None:
+        return f"resolution not checked ({st.cells} cells)"
+    if r.resolved:
+        return (
+            f"resolved: beta_d changes by {r.beta_d_change:.1e} (<= {r.tol:g}) under uniform "
+            f"refinement of its {r.cells}-cell mesh ({r.refinements} adaptive refinements)"
+        )
+    return f"UNRESOLVED (beta_d not converged): {r.reason}; try --adapt or a finer --mesh"
+
+
+def run_branch(args: argparse.Namespace) -> int:
+    from fem_band.banded.api import banded_branch, branch_table, problem
+
+    tic = time.perf_counter()
+    model = model_from_args(args)
+    br = banded_branch(
+        model,
+        args.nu,
+        args.Hmax,
+        args.e,
+        mode=args.mode,
+        sign=args.sign,
+        mesh=args.mesh,
+        degree=args.degree,
+        adapt=args.adapt,
+    )
+    pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
+    tab = branch_table(br)
+    bif = br.bifurcation
+    states = [
+        {
+            "H": s.H,
+            "beta_d": s.beta_d,
+            "beta_d_uniform": s.beta_d_uniform,
+            "amplitude": s.amplitude,
+            "nu_min": s.nu_min,
+            "nu_max": s.nu_max,
+            "T_min": s.T_min,
+            "stable": s.stable,
+            "leading_eigenvalue": _eig(s.leading_eigenvalue),
+            "newton_iterations": s.newton_iterations,
+            "energy_balance_error": s.energy_balance_error,
+            **s.resolution_summary(),
+        }
+        for s in br.states
+    ]
+    out = {
+        "model": model.name,
+        "nu": args.nu,
+        "e": args.e,
+        "mode": args.mode,
+        "sign": args.sign,
+        "Hmax": args.Hmax,
+        "H_bifurcation": bif.H,
+        "H_bifurcation_closed_form": bif.H_closed_form,
+        "beta_d_uniform": float(tab["beta_d_uniform"][0]),
+        "folds": br.folds,
+        "all_stable": bool(tab["stable"].all()) if len(tab["stable"]) else None,
+        "stopped": br.stopped,
+        "states": states,
+        "continuation_steps": br.steps,
+        "newton_iterations": br.newton_iterations,
+        "unresolved_states": br.unresolved,
+        "adapt": pb.adapt,
+        "mesh": pb.mesh_name,
+        "degree": pb.degree,
+        "wall_time": time.perf_counter() - tic,
+    }
+    if args.json:
+        emit_json(out)
+        return 0
+    print(
+        f"model {model.name}  nu = {args.nu:g}  e = {args.e:g}  mode {args.mode}: banded branch from "
+        f"H_{args.mode} = {bif.H:.8g} to {args.Hmax:g} (uniform beta_d = {out['beta_d_uniform']:.10f})"
+    )
+    print(
+        f"{'H':>10} {'beta_d':>16} {'amplitude':>11} {'nu_max':>9} {'T_min':>11} {'growth rate':>13} "
+        f"{'cells':>5} {'d beta_d':>8}  verdict"
+    )
+    for s in br.states:
+        w = s.leading_eigenvalue
+        verdict = "undetermined" if s.stable is None else "stable" if s.stable else "UNSTABLE"
+        wr = float("nan") if w is None else w.real
+        r = s.resolution
+        ch = float("nan") if r is None or r.beta_d_change is None else r.beta_d_change
+        res = "" if s.resolved is not False else ", UNRESOLVED"
+        print(
+            f"{s.H:>10.4f} {s.beta_d:>16.12f} {s.amplitude:>11.6f} {s.nu_max:>9.6f} {s.T_min:>11.4e} "
+            f"{wr:>13.5e} {s.cells:>5d} {ch:>8.1e}  {verdict}{res}"
+        )
+    if br.unresolved:
+        print(
+            f"{br.unresolved} of {len(br.states)} states UNRESOLVED: beta_d changes by more than "
+            f"{pb.tol:g} (relative) under uniform refinement; try --adapt or a finer --mesh"
+        )
+    if br.stopped != "target":
+        print(f"branch ended before Hmax: {br.stopped}")
+    if br.folds:
+        print("folds at H = " + ", ".join(f"{h:.6g}" for h in br.folds))
+    print(
+        f"{br.steps} steps, mean Newton iterations per step "
+        f"{sum(br.newton_iterations) / max(1, len(br.newton_iterations)):.2f}"
+    )
+    return 0
+
+
+__all__ = ["add_parser", "run_band", "run_branch"]

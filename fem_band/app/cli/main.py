@@ -1,0 +1,112 @@
+"""Command line ``fem-band``: a thin layer over the Python API.
+
+Sub-commands live in their own modules, each with ``add_parser(subparsers)``
+registering a parser whose ``func(args) -> int`` runs it. This module turns
+:class:`~fem_band.core.errors.InputError` (bad input) into a one-line message and
+exit status 2, and :class:`~fem_band.core.errors.ConvergenceError` into a one-line
+message and exit status 3 — never a traceback, never a number.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+from typing import Any
+
+from fem_band.core.errors import ConvergenceError, InputError
+
+#: Modules that add sub-commands (each defines ``add_parser(subparsers)``).
+COMMAND_MODULES = [
+    "fem_band.app.cli.uniform",
+    "fem_band.app.cli.banded",
+    "fem_band.app.cli.scenes",
+    "fem_band.bench.cli",
+]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line naming the parameter, status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"fem-band: error: {message}\n")
+        raise SystemExit(2)
+
+
+def number(
+    name: str,
+    *,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    lo_open: bool = True,
+    hi_open: bool = True,
+    integer: bool = False,
+) -> Any:
+    """argparse type: a finite number in a range, else a message naming ``name``."""
+
+    def parse(text: str) -> float | int:
+        try:
+            x: float | int = int(text) if integer else float(text)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not {kind}") from None
+        if isinstance(x, float) and not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number")
+        bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
+        if bad:
+            lb, rb = ("(" if lo_open else "["), (")" if hi_open else "]")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {lb}{lo:g}, {hi:g}{rb}")
+        return x
+
+    parse.__name__ = name
+    return parse
+
+
+def emit_json(obj: Any) -> None:
+    """One JSON object on stdout (NaN/inf written as null)."""
+    from fem_band.core.jsonsafe import json_safe
+
+    json.dump(json_safe(obj), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="fem-band", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name in COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name and name.startswith(exc.name):
+                continue  # that part of the product is not installed yet
+            raise
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    # One BLAS/OpenMP thread per process (set before numpy loads BLAS): every
+    # matrix here is small, and threads contending for shared cores, or MPI
+    # ranks each spawning threads, cost 30-100x. A value set by the caller wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        sys.stderr.write(f"fem-band: error: {exc}\n")
+        return 2
+    except ConvergenceError as exc:
+        sys.stderr.write(f"fem-band: not converged: {exc}\n")
+        return 3
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

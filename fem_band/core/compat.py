@@ -1,0 +1,91 @@
+"""The one place that imports the PETSc stack and papers over dolfinx versions.
+
+* ``dolfinx_solver`` (the PyPI wheel ``dolfinx-solver-real``) must be imported
+  before dolfinx, petsc4py and slepc4py; Debian's stack has no such module.
+* dolfinx 0.9 .. 0.11 differ in a few names used here; each difference is a
+  small function below, so no other module tests ``dolfinx.__version__``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from typing import Any
+
+import numpy as np
+
+if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
+    import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
+
+import dolfinx  # noqa: E402
+import dolfinx.fem.petsc  # noqa: E402,F401
+from mpi4py import MPI  # noqa: E402
+from petsc4py import PETSc  # noqa: E402
+from slepc4py import SLEPc  # noqa: E402
+
+DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
+
+__all__ = [
+    "DOLFINX_VERSION",
+    "MPI",
+    "PETSc",
+    "SLEPc",
+    "aij_from_scipy",
+    "bind_form",
+    "collapse",
+    "dolfinx",
+    "set_line_search",
+]
+
+
+def collapse(subspace: dolfinx.fem.FunctionSpace) -> tuple[dolfinx.fem.FunctionSpace, np.ndarray]:
+    """(collapsed space, indices of its dofs in the parent space).
+
+    dolfinx returns the map as a list (0.9) or as a list wrapping an array
+    (0.11 prints ``[array(...)]``); both become one int64 array here.
+    """
+    Vi, dofs = subspace.collapse()
+    arr = np.asarray(
+        dofs[0] if (isinstance(dofs, (list, tuple)) and len(dofs) == 1 and hasattr(dofs[0], "__len__")) else dofs,
+        dtype=np.int64,
+    ).ravel()
+    return Vi, arr
+
+
+def set_line_search(snes: PETSc.SNES, kind: str) -> None:
+    """Choose the SNES line search (call before ``snes.setFromOptions()``).
+
+    petsc4py >= 3.23 (the wheel) has ``SNES.getLineSearch``; Debian 13's 3.22
+    does not, so there the choice goes through the options database under the
+    SNES's prefix (a value the user set there wins).
+    """
+    if hasattr(snes, "getLineSearch"):
+        snes.getLineSearch().setType(kind)
+        return
+    opts = PETSc.Options(snes.getOptionsPrefix() or "")
+    if not opts.hasName("snes_linesearch_type"):
+        opts.setValue("snes_linesearch_type", kind)
+
+
+def aij_from_scipy(M: Any) -> PETSc.Mat:
+    """A sequential PETSc AIJ matrix with the pattern and values of scipy sparse ``M``."""
+    M = M.tocsr()
+    M.sort_indices()
+    return PETSc.Mat().createAIJ(
+        size=M.shape,
+        csr=(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType)),
+        comm=PETSc.COMM_SELF,
+    )
+
+
+def bind_form(compiled: Any, spaces: list, mesh: Any, coefficients: dict, constants: dict) -> Any:
+    """``dolfinx.fem.create_form`` of a compiled form with only the coefficients and
+    constants that occur in it: dolfinx 0.9 looks every map entry up in the form
+    and raises ValueError for one it does not contain; 0.11 ignores extras."""
+    import ufl
+
+    form = compiled.ufl_form
+    present = set(ufl.algorithms.extract_coefficients(form))
+    cmap = {k: v for k, v in coefficients.items() if k in present}
+    present = set(ufl.algorithms.analysis.extract_constants(form))
+    kmap = {k: v for k, v in constants.items() if k in present}
+    return dolfinx.fem.create_form(compiled, spaces, mesh, {}, cmap, kmap)

@@ -1,0 +1,85 @@
+"""The command line: JSON contract, tables, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "fem_band", *args], capture_output=True, text=True, env=ENV, timeout=300
+    )
+
+
+def test_eig_json_contract() -> None:
+    r = run("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["model"] == "A" and out["nu"] == 0.5 and out["H"] == 50 and out["e"] == 0.9
+    assert out["method"] == "fem" and len(out["eigenvalues"]) == 6
+    ev = out["eigenvalues"]
+    assert set(ev[0]) == {"real", "imag", "mode", "kind"}
+    assert [x["real"] for x in ev] == sorted((x["real"] for x in ev), reverse=True)
+    assert ev[0]["mode"] == 1 and ev[0]["kind"] == "stationary" and ev[0]["real"] > 0
+    assert ev[4]["kind"] == "travelling" and ev[4]["imag"] == -ev[5]["imag"]
+
+
+@pytest.mark.parametrize("method", ["analytic", "chebyshev"])
+def test_eig_methods_agree_through_the_cli(method: str) -> None:
+    a = json.loads(run("eig", "--model", "Ad", "--nu", "0.1", "--H", "100", "--json").stdout)
+    b = json.loads(run("eig", "--model", "Ad", "--nu", "0.1", "--H", "100", "--method", method, "--json").stdout)
+    assert b["method"] == method
+    for x, y in zip(a["eigenvalues"], b["eigenvalues"], strict=True):
+        assert abs(complex(x["real"], x["imag"]) - complex(y["real"], y["imag"])) <= 1e-8 * abs(
+            complex(y["real"], y["imag"])
+        )
+        assert x["mode"] == y["mode"] and x["kind"] == y["kind"] == "travelling"
+
+
+def test_eig_table_is_readable() -> None:
+    r = run("eig", "--model", "A", "--nu", "0.5", "--H", "50")
+    assert r.returncode == 0
+    assert "growth rate" in r.stdout and "UNSTABLE" in r.stdout and "H_1 = 37.2060" in r.stdout
+
+
+def test_criterion_json() -> None:
+    r = run("criterion", "--model", "A", "--json")
+    out = json.loads(r.stdout)
+    assert r.returncode == 0 and out["model"] == "A" and out["e"] == 0.9
+    assert len(out["nu_cr"]) == 1 and abs(out["nu_cr"][0] - 0.31733) < 1e-4
+    out = json.loads(run("criterion", "--model", "Ad", "--json").stdout)
+    assert out["nu_cr"] == []
+
+
+@pytest.mark.parametrize(
+    "args,param",
+    [
+        (["eig", "--model", "Nope", "--nu", "0.5", "--H", "50"], "model"),
+        (["eig", "--model", "A", "--nu", "0.95", "--H", "50"], "nu"),
+        (["eig", "--model", "A", "--nu", "0", "--H", "50"], "nu"),
+        (["eig", "--model", "C", "--nu", "0.71", "--H", "50"], "nu"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "0"], "H"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "-2"], "H"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--e", "1"], "e"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--e", "0"], "e"),
+        (["eig", "--model", "A", "--nu", "half", "--H", "50"], "nu"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "nan"], "H"),
+        (["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--nev", "0"], "nev"),
+        (["criterion", "--model", "A", "--e", "1.5"], "e"),
+        (["criterion", "--model", "Zzz"], "model"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(args: list[str], param: str) -> None:
+    r = run(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert f"{param} = " in lines[0] or f"{param} =" in lines[0], lines[0]
+    assert r.stdout == ""

@@ -1,0 +1,285 @@
+"""Scenes (issue 3): every figure renders, its key numbers are right, MPI = serial, cache hits.
+
+Key numbers are checked against values computed here independently of the
+scene engine (closed forms evaluated afresh, the physics docs. quoted numbers, zero
+crossings counted from the stored eigenfunctions). Scenes render at the
+``coarse`` grid level; the full coarse ``all`` is marked slow.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+from fem_band.app.scenes.cache import STATS, Cache
+from fem_band.app.scenes.engine import Context, Criterion, compute
+from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names
+from fem_band.app.scenes.render import render
+from fem_band.physics.uniform import neutral_gap
+
+ALL_FIGS = [
+    "fig1",
+    "fig2a",
+    "fig2b",
+    "fig3a",
+    "fig3b",
+    "fig4a",
+    "fig4b",
+    "fig5",
+    "fig6a",
+    "fig6b",
+    "fig7a",
+    "fig7b",
+    "fig8",
+    "fig9",
+    "fig10",
+    "fig12a",
+    "fig12b",
+    "fig12c",
+    "fig12d",
+]
+
+
+def have_fem() -> bool:
+    try:
+        import fem_band.core.compat  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+needs_fem = pytest.mark.skipif(not have_fem(), reason="dolfinx/petsc4py/slepc4py not importable")
+
+
+def ctx_for(tmp: Path, method: str = "fem") -> Context:
+    return Context(method=method, level="coarse", cache=Cache(tmp / "cache"), progress=False)
+
+
+def run_scene(name: str, tmp: Path, method: str = "fem") -> tuple[dict, dict]:
+    rec = render(name, ctx_for(tmp, method), tmp / "out")
+    with np.load(tmp / "out" / f"{name}.npz") as z:
+        data = {k: z[k] for k in z.files}
+    return rec, data
+
+
+def test_every_figure_is_registered_and_listed(capsys):
+    from fem_band.app.cli.main import main
+
+    assert set(ALL_FIGS) <= set(scene_names())
+    assert {"fig11", "bands-A", "bands-B", "bands-C", "bands-D"} <= set(RESERVED)
+    assert main(["scene", "--list"]) == 0
+    out = capsys.readouterr().out
+    for n in all_names():
+        assert any(line.startswith(n + " ") for line in out.splitlines()), n
+
+
+@pytest.mark.parametrize(
+    "argv, word",
+    [
+        (["scene", "fig99"], "scene"),
+        (["scene", "fig1", "--method", "analytic", "--cells", "40"], "--cells"),
+        (["scene"], "name"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(argv, word, capsys, tmp_path):
+    from fem_band.app.cli.main import main
+
+    code = main(argv + ["--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and word in err and "Traceback" not in err
+
+
+def test_fig1_nu_cr_and_closed_form_neutral_gap(tmp_path):
+    """Model A: ν_cr = 0.31733 (docs/physics.md §4) and H_cr = min_ν H_1(ν) from (5.1); the grid's
+    neutral contour lies on the closed-form curve H_1(ν) within one grid spacing."""
+    rec, data = run_scene("fig1", tmp_path, method="analytic")
+    k = rec["key_numbers"]
+    assert k["nu_cr"] == pytest.approx([0.31733], abs=5e-6)
+    r = minimize_scalar(
+        lambda q: float(neutral_gap("A", q, 0.9, 1)), bounds=(0.35, 0.85), method="bounded", options={"xatol": 1e-10}
+    )
+    assert k["H_cr_closed_form"] == pytest.approx(r.fun, rel=1e-6)
+    assert 30.0 < k["H_cr_closed_form"] < 45.0
+    H, nu = data["grid__H"], data["grid__nu"]
+    dH, dnu = H[1] - H[0], nu[1] - nu[0]
+    pts = np.asarray(k["neutral_contour"], dtype=float)
+    assert len(pts) > 10
+    # every contour point lies within one grid cell of the closed-form curve (H_1(ν), ν)
+    nf = np.linspace(0.3174, 0.9, 20000)
+    hf = neutral_gap("A", nf, 0.9, 1)
+    dist = np.min(np.maximum(np.abs(pts[:, :1] - hf[None, :]) / dH, np.abs(pts[:, 1:] - nf[None, :]) / dnu), axis=1)
+    assert np.all(dist <= 1.0), dist.max()
+    assert k["instability"] == "stationary"
+    assert {"png", "pdf", "npz", "json"} == {p.suffix[1:] for p in (tmp_path / "out").glob("fig1.*")}
+
+
+@needs_fem
+def test_fig2a_fem_accuracy_is_measured_and_within_target(tmp_path):
+    rec, data = run_scene("fig2a", tmp_path)
+    acc = rec["accuracy"]["line"]
+    assert acc["points"] == data["line__H"].size
+    assert acc["max_rel_eigenvalue"] <= 1e-8
+    # the mode number along H increases by one at each crossing (kinks), as the analytic route says
+    # (n = 0, the uniform temperature mode, leads at small H; FEM labels it -1 = unknown)
+    ch = [c for c in rec["key_numbers"]["mode_changes"] if c["from"] >= 1]
+    assert [c["to"] - c["from"] for c in ch] == [1] * len(ch) and len(ch) >= 3
+    assert ch == [c for c in rec["key_numbers"]["mode_changes_analytic"] if c["from"] >= 1]
+
+
+@needs_fem
+def test_fig2b_eigenfunctions_have_n_zero_crossings(tmp_path):
+    rec, data = run_scene("fig2b", tmp_path)
+    y, prof = data["eig__y"], data["eig__nu_hat"]
+    counted = []
+    for f in prof:  # counted here from the stored profiles, not from the JSON
+        s = np.sign(f[np.abs(f) > 1e-6 * np.abs(f).max()])
+        counted.append(int(np.sum(s[1:] != s[:-1])))
+    assert counted == [1, 2, 3]
+    assert [e["zero_crossings"] for e in rec["key_numbers"]["eigenfunctions"]] == [1, 2, 3]
+    assert [e["least_stable_mode_at_H"] for e in rec["key_numbers"]["eigenfunctions"]] == [1, 2, 3]
+    assert y.min() == pytest.approx(-0.5) and y.max() == pytest.approx(0.5)
+
+
+@needs_fem
+def test_fig4_low_density_Ad_instability_travels(tmp_path):
+    rec, data = run_scene("fig4b", tmp_path)
+    k = rec["key_numbers"]
+    g, f = data["line__growth"][0], data["line__frequency"][0]
+    assert np.any(g > 0)
+    assert np.all(f[g > 0] > 1e-2), "unstable Ad modes at nu = 0.1 must have non-zero frequency"
+    assert k["instability"] == "travelling"
+    assert k["neutral_H_stationary_closed_form"][0] is None  # no stationary neutral curve for Ad
+    assert rec["accuracy"]["line"]["max_rel_eigenvalue"] <= 1e-6
+
+
+@needs_fem
+def test_fig3_Ad_phase_diagram_travelling(tmp_path):
+    rec, data = run_scene("fig3b", tmp_path)
+    k = rec["key_numbers"]
+    assert k["unstable_points"] > 0 and k["travelling_unstable_points"] == k["unstable_points"]
+    assert k["frequency_range_unstable"][0] > 1e-2
+
+
+@needs_fem
+def test_fig12_collapse_in_H_star(tmp_path):
+    """H* = H√(1−e²) of the neutral curves of e = 0.9, 0.99, 0.999 coincide (5.4)-(5.5):
+    relative spread ≤ 1e-10; recomputed here from uniform.neutral_gap at each e."""
+    rec, data = run_scene("fig12a", tmp_path)
+    nu = data["A@0.9__nu"]
+    curves = [neutral_gap("A", nu, e, 1) * math.sqrt(1 - e * e) for e in (0.9, 0.99, 0.999)]
+    ok = np.isfinite(curves[0])
+    assert ok.sum() > 50
+    for c in curves[1:]:
+        assert np.max(np.abs(c[ok] - curves[0][ok]) / curves[0][ok]) <= 1e-10
+    # the H at e = 0.999 is ~ 22 times that at e = 0.9: the collapse is not trivial
+    assert np.nanmin(data["A@0.999__H_n"]) / np.nanmin(data["A@0.9__H_n"]) == pytest.approx(
+        math.sqrt((1 - 0.81) / (1 - 0.998001)), rel=1e-9
+    )
+    m = rec["key_numbers"]["models"]["A"]
+    assert m["collapse_max_rel_deviation"] <= 1e-10
+    chk = m["eigen_check"]  # the eigen-solver at the closed-form neutral gap: growth ≈ 0, mode 1
+    assert chk["max_abs_growth"] <= 1e-9 and chk["mode"] == [1, 1, 1]
+
+
+def test_fig8_beta_d_and_nu_cr(tmp_path):
+    rec, _ = run_scene("fig8", tmp_path)
+    c = rec["key_numbers"]["curves"]
+    assert c["A@0.9"]["beta_d_at_0.5"] == pytest.approx(0.26965, abs=1e-5)
+    assert c["A@0.9"]["nu_cr"] == pytest.approx([0.31733], abs=5e-6)
+    assert c["A0@0.9"]["nu_cr"] == [] and rec["method"].startswith("closed form")
+
+
+def test_second_render_is_served_from_cache(tmp_path):
+    ctx = ctx_for(tmp_path, "analytic")
+    first = render("fig9", ctx, tmp_path / "a")
+    before = dict(STATS)
+    second = render("fig9", ctx, tmp_path / "b")
+    assert first["cache"]["misses"] > 0
+    assert second["cache"] == {**second["cache"], "misses": 0, "hits": len(second["requests"])}
+    assert STATS["misses"] == before["misses"]
+    a = np.load(tmp_path / "a" / "fig9.npz")
+    b = np.load(tmp_path / "b" / "fig9.npz")
+    assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+def test_changing_one_input_recomputes_only_it(tmp_path):
+    ctx = ctx_for(tmp_path, "analytic")
+    nu = tuple(np.linspace(0.1, 0.8, 50))
+    compute(Criterion("A", 0.9, nu=nu), ctx)
+    compute(Criterion("A0", 0.9, nu=nu), ctx)
+    before = dict(STATS)
+    compute(Criterion("A", 0.9, nu=nu), ctx)
+    compute(Criterion("A0", 0.8, nu=nu), ctx)  # only e of this one changed
+    assert STATS["hits"] - before["hits"] == 1 and STATS["misses"] - before["misses"] == 1
+
+
+def test_custom_scene_registration(tmp_path):
+    def data(ctx):
+        return {"toy": {"x": np.arange(3.0), "y": np.arange(3.0) ** 2}}
+
+    def plot(fig, d, ctx):
+        fig.add_subplot(111).plot(d["toy"]["x"], d["toy"]["y"])
+
+    register_custom("toy-scene", "a toy", data, plot, lambda d, ctx: {"max": float(d["toy"]["y"].max())})
+    rec = render("toy-scene", ctx_for(tmp_path, "analytic"), tmp_path)
+    assert rec["key_numbers"] == {"max": 4.0} and (tmp_path / "toy-scene.png").exists()
+
+
+def _mpirun() -> str | None:
+    cand = Path(sys.executable).parent / "mpirun"
+    return str(cand) if cand.exists() else None
+
+
+@needs_fem
+@pytest.mark.mpi
+@pytest.mark.skipif(_mpirun() is None, reason=f"no mpirun next to {sys.executable}")
+def test_mpi_two_ranks_equal_serial(tmp_path):
+    env = {**os.environ, "FEM_BAND_CACHE": str(tmp_path / "unused")}
+    base = [sys.executable, "-m", "fem_band", "scene", "fig4a", "--resolution", "coarse", "--quiet"]
+    for tag, pre in (("serial", []), ("mpi", [_mpirun(), "-n", "2"])):
+        r = subprocess.run(
+            pre + base + ["--out", str(tmp_path / tag), "--cache-dir", str(tmp_path / f"cache-{tag}")],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert r.returncode == 0, r.stderr
+    js = json.loads((tmp_path / "mpi" / "fig4a.json").read_text())
+    assert js["mpi_ranks"] == 2 and js["cache"]["misses"] > 0
+    a = np.load(tmp_path / "serial" / "fig4a.npz")
+    b = np.load(tmp_path / "mpi" / "fig4a.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        x, y = a[k], b[k]
+        if x.dtype.kind in "fc":
+            assert np.allclose(x, y, rtol=1e-12, atol=0.0, equal_nan=True), k
+        else:
+            assert np.array_equal(x, y), k
+
+
+@needs_fem
+@pytest.mark.slow
+def test_all_scenes_render_coarse(tmp_path):
+    from fem_band.app.scenes.render import render_all
+
+    recs = render_all(ctx_for(tmp_path), tmp_path / "out")
+    names = [r["scene"] for r in recs]
+    assert set(ALL_FIGS) <= set(names)
+    for n in names:
+        for ext in ("png", "pdf", "npz", "json"):
+            assert (tmp_path / "out" / f"{n}.{ext}").stat().st_size > 0
+    html = (tmp_path / "out" / "index.html").read_text()
+    assert all(f"{n}.png" in html for n in ALL_FIGS) and "0.31733" in html
+    for r in recs:
+        for acc in r["accuracy"].values():
+            assert acc["points"] > 0
