@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """Write the graded meshes of the banded-state solver (fem_band.banded) as JSON node lists.
 
-    python meshes/make_meshes.py            # (re)writes meshes/wall*.json
+    python meshes/make_meshes.py            # (re)writes the meshes/*.json below
 
 Each file is {"name", "cells", "rule", "a", "nodes"}: ascending node coordinates
 of y ∈ [−1/2, 1/2] from the symmetric wall grading y = (1 − a) ξ + a sin(πξ)/2 of
 uniform ξ (the wall cell is (1 − a) times a uniform cell). Mode-1 banded states
 carry their crystalline zone at one wall and the symmetric partner at the other,
 so both walls are refined alike. fem_band.banded.meshes.load_mesh(name) reads
-these files (and also understands the rule names uniform<N>, wall<N>[-<a>]).
+these files. A name of the form uniform<N> or wall<N>[-<a>] is built from its
+rule and never read from a file, so only meshes that the rule names cannot
+spell are written here (wall48-strong is wall48-0.98 under a file name).
 """
 
 from __future__ import annotations
@@ -19,8 +21,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-MESHES = {"wall12": (12, 0.9), "wall16": (16, 0.9), "wall24": (24, 0.9), "wall48": (48, 0.9),
-          "wall48-strong": (48, 0.98)}
+MESHES = {"wall48-strong": (48, 0.98)}
 
 
 def wall_nodes(cells: int, a: float) -> np.ndarray:

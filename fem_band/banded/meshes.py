@@ -23,7 +23,7 @@ import numpy as np
 
 from fem_band.core.errors import InputError
 
-#: Mesh used when none is named (see meshes/README and the convergence study).
+#: Mesh used when none is named (the convergence study: docs/measurements.md §7).
 DEFAULT_MESH = "wall24"
 MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
 
