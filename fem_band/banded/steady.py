@@ -78,7 +78,7 @@ from fem_band.physics.uniform import temperature
 from fem_band.spectra.fem.eigen import field_element
 
 #: Degree of the banded-state discretisation (its meshes, wall24 …, and the
-#: resolution verdicts of the README were measured at it); the uniform-state
+#: resolution verdicts of docs/measurements.md §7 were measured at it); the uniform-state
 #: default of route 3 is chosen separately (fem.eigen.DEFAULT_DEGREE).
 DEFAULT_DEGREE = 6
 

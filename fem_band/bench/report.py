@@ -19,7 +19,7 @@ from fem_band.core.jsonsafe import json_safe
 #: floor of the error axis (an exact match plots here)
 ERR_FLOOR = 1e-16
 
-#: what the Dedalus columns mean (bench.md and README)
+#: what the Dedalus columns mean (bench.md and docs/measurements.md §4)
 PEER_NOTE = (
     "Dedalus: 'per point in a sweep' = dedalus-sparse-sweep, the Dedalus 3 sweep idiom (the "
     "coefficients are constant fields of one problem and solver; per point: set them, "

@@ -254,7 +254,7 @@ def _cached(ctx: Any, quantity: str, model: str, inputs: dict[str, Any], make: A
 
 
 #: bifurcation diagrams computed with adaptive refinement at the full level (B: the interior
-#: layer at ν_f below the fold is not resolved by the graded meshes; README, banded section)
+#: layer at ν_f below the fold is not resolved by the graded meshes; docs/measurements.md §7)
 ADAPTIVE_SCENES = ("B",)
 
 
