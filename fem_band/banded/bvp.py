@@ -1,13 +1,14 @@
 """Independent route to banded steady states: the reduced boundary-value problem by
 :func:`scipy.integrate.solve_bvp` (collocation, 4th order, adaptive mesh), written
 from the numpy backend of the models. It shares no code with the FEM route beyond
-the constitutive functions f_i and their derivatives
-(:func:`fem_band.physics.models.coefficients_and_derivatives`).
+the physics: the laws on the reduced state and dT/dν
+(:func:`fem_band.physics.transport.reduced_steady`,
+:func:`~fem_band.physics.transport.reduced_temperature_slope`).
 
 The reduced problem (docs/physics.md §6 with the first integrals p = P, μ u' = S):
 T = P/f1(ν), and with the heat flux q = κ T' as the second unknown,
 
-    s' = ν' / (ν (1 − ν/ν_lim)),   ν' = −q f1² / (κ P f1'(ν))     (ν = ν_lim sigmoid(s))
+    s' = ν' / (ν (1 − ν/ν_lim)),   ν' = q / (κ dT/dν),  dT/dν = −P f1'/f1²   (ν = ν_lim sigmoid(s))
     q' = D − S²/μ                                                (energy balance)
     u' = S/μ,  m' = ν                                            (velocity, mass)
 
@@ -27,8 +28,14 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from fem_band.core.errors import ConvergenceError
-from fem_band.physics.models import Model, coefficients_and_derivatives, get_model
-from fem_band.physics.uniform import temperature
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.transport import (
+    ReducedSteady,
+    reduced_steady,
+    reduced_temperature_slope,
+    transport_laws,
+    uniform_temperature,
+)
 
 
 class ReducedODE:
@@ -38,9 +45,8 @@ class ReducedODE:
         self.model = get_model(model)
         self.nu_bar, self.H, self.e = float(nu_bar), float(H), float(e)
         self.nu_lim = float(self.model.nu_limit)
-        T0 = float(temperature(self.model, self.nu_bar, self.H, self.e))
-        f5 = float(self.model.f5(self.nu_bar, self.e))
-        self.D0 = self.H * f5 * T0**1.5
+        T0 = float(uniform_temperature(self.model, self.nu_bar, self.H, self.e))
+        self.D0 = float(transport_laws(self.model, self.nu_bar, T0, self.H, self.e).D)
 
     def nu_of(self, s: np.ndarray) -> np.ndarray:
         return self.nu_lim / (1.0 + np.exp(-np.asarray(s, dtype=float)))
@@ -49,37 +55,30 @@ class ReducedODE:
         x = np.asarray(nu, dtype=float) / self.nu_lim
         return np.log(x / (1.0 - x))
 
-    def _laws(self, nu: np.ndarray, P: float) -> dict[str, np.ndarray]:
-        f, df = coefficients_and_derivatives(self.model, nu, self.e)
-        T = P / f[0]
-        sT = np.sqrt(T)
-        return {
-            "f1": f[0],
-            "df1": df[0],
-            "T": T,
-            "mu": f[1] * sT / self.H,
-            "kappa": f[3] * sT / self.H,
-            "D": self.H * f[4] * T * sT,
-        }
+    def _laws(self, nu: np.ndarray, P: float, S: float) -> tuple[ReducedSteady, np.ndarray]:
+        """The laws on the reduced state and dT/dν at ν."""
+        red = reduced_steady(self.model, nu, P, S, self.H, self.e)
+        return red, reduced_temperature_slope(self.model, nu, P, self.e)
 
     def flux(self, nu: np.ndarray, nu_y: np.ndarray, P: float) -> np.ndarray:
         """q/D0 = κ T'/D0 of a profile ν(y) with slope ν_y (T = P/f1(ν))."""
-        c = self._laws(nu, P)
-        return -c["kappa"] * P * c["df1"] * nu_y / (c["f1"] ** 2 * self.D0)
+        red, dT = self._laws(nu, P, 1.0)
+        return red.laws.kappa * dT * nu_y / self.D0
 
     def source(self, nu: np.ndarray, P: float, S: float) -> np.ndarray:
-        """q'/D0 = (D − S²/μ)/D0: the energy balance's right-hand side."""
-        c = self._laws(nu, P)
-        return (c["D"] - S**2 / c["mu"]) / self.D0
+        """q'/D0 = (D − μ u'²)/D0 with u' = S/μ: the energy balance's right-hand side."""
+        red, _ = self._laws(nu, P, S)
+        return (red.laws.D - red.laws.mu * red.u_y**2) / self.D0
 
     def rhs(self, y: np.ndarray, Y: np.ndarray, p: np.ndarray) -> np.ndarray:
         s, qh, _u, _m = Y
         P, S = np.exp(p[0]), np.exp(p[1])
         nu = self.nu_of(s)
-        c = self._laws(nu, P)
-        nu_y = -qh * self.D0 * c["f1"] ** 2 / (c["kappa"] * P * c["df1"])
+        red, dT = self._laws(nu, P, S)
+        nu_y = qh * self.D0 / (red.laws.kappa * dT)
         dnu_ds = self.nu_lim / (4.0 * np.cosh(0.5 * s) ** 2)  # ν(1 − ν/ν_lim), no cancellation
-        return np.vstack([nu_y / dnu_ds, (c["D"] - S**2 / c["mu"]) / self.D0, S / c["mu"], nu])
+        source = (red.laws.D - red.laws.mu * red.u_y**2) / self.D0
+        return np.vstack([nu_y / dnu_ds, source, red.u_y, nu])
 
     def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
         return np.array([ya[1], yb[1], ya[2] + 0.5, yb[2] - 0.5, ya[3], yb[3] - self.nu_bar])

@@ -43,7 +43,8 @@ from fem_band.banded.adapt import (
 from fem_band.banded.meshes import DEFAULT_MESH, mesh_from_nodes, mesh_nodes
 from fem_band.banded.steady import DEFAULT_DEGREE, Arclength, SteadySolver
 from fem_band.core.errors import ConvergenceError, InputError
-from fem_band.physics.models import Model, coefficients_and_derivatives, get_model
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.transport import reduced_steady, reduced_temperature_slope
 from fem_band.physics.uniform import UniformState, beta_d, neutral_gap
 from fem_band.spectra.fem.eigen import StabilitySolver
 from fem_band.spectra.result import Spectrum
@@ -763,8 +764,9 @@ def _basix_element(V: Any) -> Any:
 
 class Evaluator:
     """Evaluate the fields of a solver vector z = (s dofs, π, σ) at reference points of
-    every cell (numpy, from basix tabulation; the constitutive laws from the numpy
-    backend): independent of dolfinx's point evaluation and of the UFL forms.
+    every cell (numpy, from basix tabulation; the laws from
+    :func:`fem_band.physics.transport.reduced_steady` with the numpy backend):
+    independent of dolfinx's point evaluation and of the UFL forms.
 
     ν = ν_lim sigmoid(s), T = P/f1(ν), u_y = S/μ, and the velocity
     u(y) = −1/2 + ∫_{−1/2}^{y} S/μ dy' by Gauss–Legendre quadrature of ``nquad``
@@ -799,14 +801,11 @@ class Evaluator:
         P, Sh = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
         nu = S.nu_of(s)
         nu_y = nu * (1.0 - nu / S.nu_lim) * s_y
-        f, df = coefficients_and_derivatives(S.model, nu.ravel(), float(S.e.value))
-        f1, f2, f4, f5 = (f[i].reshape(s.shape) for i in (0, 1, 3, 4))
-        df1 = df[0].reshape(s.shape)
-        T = P / f1
-        sT = np.sqrt(T)
-        theta_y = -df1 * nu_y / f1
-        mu, kappa, D = f2 * sT / H, f4 * sT / H, H * f5 * T * sT
-        u_y = Sh / mu
+        e = float(S.e.value)
+        red = reduced_steady(S.model, nu, P, Sh, H, e)
+        T, u_y = red.T, red.u_y
+        mu, kappa, D = red.laws.mu, red.laws.kappa, red.laws.D
+        T_y = reduced_temperature_slope(S.model, nu, P, e) * nu_y
         y = self.x0[o][:, None] + xi[None, :] * self.h[o][:, None]
         return {
             "y": y,
@@ -816,11 +815,11 @@ class Evaluator:
             "nu_y": nu_y,
             "T": T,
             "theta": np.log(T),
-            "theta_y": theta_y,
+            "theta_y": T_y / T,
             "u_y": u_y,
-            "p": f1 * T,
+            "p": red.laws.p,
             "stress": mu * u_y,
-            "q": kappa * T * theta_y,
+            "q": kappa * T_y,
             "source": D - mu * u_y**2,
             "D": D,
         }

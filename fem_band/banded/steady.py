@@ -27,10 +27,9 @@ equations are
 
 * the steady energy balance in weak form, for every test r ∈ P_p,
   ∫ κ T' r' − (μ u'² − D) r dy = 0, μ u'² = S²/μ, zero heat flux natural —
-  this is :func:`fem_band.physics.forms.residual` itself (energy row; every
-  other test zero), called with T = P/f1(ν), v = 0 and a placeholder
-  velocity whose gradient is replaced by S/μ (:func:`ufl.replace`): the
-  residual and the constitutive laws are still written once;
+  :func:`fem_band.physics.forms.steady_reduced_residual`, the energy row of
+  the one residual on the reduced state (laws from
+  :func:`fem_band.physics.transport.reduced_steady`);
 * the mass constraint ∫ ν dy = ν̄ (for π);
 * the velocity constraint ∫ S/μ dy = 1 (for σ).
 
@@ -72,9 +71,9 @@ import ufl
 
 from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
 from fem_band.core.errors import ConvergenceError, InputError
-from fem_band.physics.forms import residual, transport
-from fem_band.physics.models import NUMPY, UFL, Model, get_model
-from fem_band.physics.uniform import temperature
+from fem_band.physics.forms import steady_reduced_residual
+from fem_band.physics.models import UFL, Model, get_model
+from fem_band.physics.transport import reduced_steady, transport_laws, uniform_temperature
 from fem_band.spectra.fem.eigen import field_element
 
 #: Degree of the banded-state discretisation (its meshes, wall24 …, and the
@@ -177,7 +176,6 @@ class SteadySolver:
         one = fem.Function(R0)
         one.x.array[:] = 1.0
         self.e = fem.Constant(msh, PETSc.ScalarType(e))
-        zero = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.nu_bar = 0.5
         self.quadrature_degree = 3 * p + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
@@ -186,11 +184,11 @@ class SteadySolver:
         # The forms compile once per (model, degree) (compile_form, the slow part: UFL
         # signatures and JIT) and are bound to each new mesh by create_form, so that the
         # meshes of adaptive refinement cost ~10 ms each instead of ~200 ms.
-        coeffs, consts = [self.X, self.Hf, self.pif, self.sigf, one], [self.e, zero]
+        coeffs, consts = [self.X, self.Hf, self.pif, self.sigf, one], [self.e]
         key = (self.model.name, p, self.quadrature_degree)
         tpl = _TEMPLATES.get(key)
         if tpl is None or not _same_model(tpl.model, self.model):
-            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts, self._compile(self._ufl_forms(one, zero)))
+            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts, self._compile(self._ufl_forms(one)))
         cmap = dict(zip(tpl.coefficients, coeffs))
         kmap = dict(zip(tpl.constants, consts))
 
@@ -211,7 +209,7 @@ class SteadySolver:
         self.nsnes = 0
         self.newton_its: list[int] = []
 
-    def _ufl_forms(self, one: Any, zero: Any) -> dict[str, Any]:
+    def _ufl_forms(self, one: Any) -> dict[str, Any]:
         """The UFL forms of the system on this solver's mesh (see the module docstring)."""
         msh, dx = self.mesh, self.dx
         s = self.X
@@ -219,23 +217,8 @@ class SteadySolver:
         ds_ = ufl.TrialFunction(self.W)
         nu = self.nu_of(s)
         P, S = ufl.exp(self.pif), ufl.exp(self.sigf)
-        T = P / self.model.f1(nu, self.e, UFL)
-        mu = transport(self.model, nu, T, self.Hf, self.e)["mu"]
-        u_y = S / mu
-        # The one residual (forms.residual), energy row only: a placeholder velocity whose
-        # gradient is replaced by S/μ, v = 0 and the other tests a Constant 0 (not UFL's
-        # Zero, which would erase the integrals' domain); those terms vanish identically.
-        u_ph = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u_placeholder")
-        F = residual(
-            self.model,
-            (nu, u_ph, zero, T),
-            None,
-            (zero * r, zero * r, zero * r, r),
-            self.Hf,
-            self.e,
-            self.quadrature_degree,
-        )
-        F = ufl.replace(F, {ufl.grad(u_ph): ufl.as_vector([u_y])})
+        F = steady_reduced_residual(self.model, nu, P, S, r, self.Hf, self.e, self.quadrature_degree)
+        u_y = reduced_steady(self.model, nu, P, S, self.Hf, self.e, UFL).u_y
         vel = u_y * dx
         mass = nu * dx
         return {
@@ -273,10 +256,6 @@ class SteadySolver:
         x = np.asarray(nu, dtype=float) / self.nu_lim
         return np.log(x / (1.0 - x))
 
-    def temperature_of(self, nu: np.ndarray, P: float) -> np.ndarray:
-        """T = P/f1(ν) (numpy)."""
-        return P / np.asarray(self.model.f1(nu, float(self.e.value), NUMPY), dtype=float)
-
     def field(self, z: np.ndarray, name: str = "s") -> tuple[np.ndarray, np.ndarray]:
         """(sorted node coordinates, nodal values) of s in z."""
         if name != "s":
@@ -288,11 +267,12 @@ class SteadySolver:
     def uniform(self, nu_bar: float, H: float) -> np.ndarray:
         """z of uniform shear (ν̄, T0, P = f1 T0, S = μ0 = f2 √T0/H): an exact discrete solution."""
         e = float(self.e.value)
-        T0 = float(temperature(self.model, nu_bar, H, e))
+        T0 = float(uniform_temperature(self.model, nu_bar, H, e))
+        laws = transport_laws(self.model, nu_bar, T0, H, e)
         z = np.zeros(self.N + self.NGLOBAL)
         z[: self.N] = self.s_of(nu_bar)
-        z[self.N] = np.log(float(self.model.f1(nu_bar, e)) * T0)
-        z[self.N + 1] = np.log(float(self.model.f2(nu_bar, e)) * np.sqrt(T0) / H)
+        z[self.N] = np.log(float(laws.p))
+        z[self.N + 1] = np.log(float(laws.mu))  # S = μ0 · (shear rate 1)
         return z
 
     # --------------------------------------------------------------- assembly

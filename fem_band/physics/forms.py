@@ -30,13 +30,13 @@ from typing import Any
 import ufl
 
 from fem_band.physics.models import UFL, Model
+from fem_band.physics.transport import reduced_steady, transport_laws
 
 
 def transport(model: Model, nu: Any, T: Any, H: Any, e: Any) -> dict[str, Any]:
-    """UFL expressions of p, μ, ζ, κ, D for fields ν, T (docs/physics.md §2)."""
-    f1, f2, f3, f4, f5 = model.coefficients(nu, e, UFL)
-    sT = ufl.sqrt(T)
-    return {"p": f1 * T, "mu": f2 * sT / H, "zeta": f3 * sT / H, "kappa": f4 * sT / H, "D": H * f5 * T * sT}
+    """UFL expressions of p, μ, ζ, κ, D for fields ν, T (docs/physics.md §2;
+    :func:`fem_band.physics.transport.transport_laws` with the UFL backend)."""
+    return transport_laws(model, nu, T, H, e, UFL).as_dict()
 
 
 def residual(
@@ -105,4 +105,33 @@ def stability_forms(
     return a, b
 
 
-__all__ = ["residual", "stability_forms", "transport"]
+def steady_reduced_residual(
+    model: Model,
+    nu: Any,
+    P: Any,
+    S: Any,
+    test: Any,
+    H: Any,
+    e: Any,
+    quadrature_degree: int | None = None,
+) -> ufl.Form:
+    """The steady energy row of :func:`residual` on the reduced state of docs/physics.md §6.
+
+    With v = 0 the steady momentum rows say p = P and μ u' = S are constants of
+    the gap; eliminating them (T = P/f1(ν), u' = S/μ,
+    :func:`fem_band.physics.transport.reduced_steady`) leaves, for every test r,
+
+        ∫ κ T' r' − (μ u'² − D) r dy = 0,
+
+    the energy row of :func:`residual` with ν_t = T_t = v = 0 (zero heat flux at
+    the walls is natural). ``nu`` is a UFL expression of the unknown (e.g.
+    ν = ν_max·sigmoid(s)); ``P``, ``S``, ``H``, ``e`` are UFL expressions or
+    Constants (Functions when they are unknowns to differentiate in).
+    """
+    red = reduced_steady(model, nu, P, S, H, e, UFL)
+    kappa, mu, D = red.laws.kappa, red.laws.mu, red.laws.D
+    dx = ufl.dx if quadrature_degree is None else ufl.dx(metadata={"quadrature_degree": int(quadrature_degree)})
+    return (kappa * red.T.dx(0) * test.dx(0) - (mu * red.u_y**2 - D) * test) * dx
+
+
+__all__ = ["residual", "stability_forms", "steady_reduced_residual", "transport"]

@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 
 from fem_band.core.errors import InputError, check_range
 from fem_band.physics.models import NUMPY, Model, _check_e, coefficients_and_derivatives, get_model
+from fem_band.physics.transport import uniform_temperature
 
 
 @dataclass(frozen=True)
@@ -38,18 +39,12 @@ class UniformState:
 
     @property
     def T0(self) -> float:
-        """Base temperature f2/(f5 H²)."""
-        return float(temperature(self.model, self.nu, self.H, self.e))
+        """Base temperature f2/(f5 H²) (:func:`fem_band.physics.transport.uniform_temperature`)."""
+        return float(uniform_temperature(self.model, self.nu, self.H, self.e))
 
     def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
         """(f, f') at the base density: arrays of the five functions and their ν-derivatives."""
         return coefficients_and_derivatives(self.model, self.nu, self.e)
-
-
-def temperature(model: Model, nu: Any, H: Any, e: float) -> Any:
-    """Uniform-shear temperature T0 = f2/(f5 H²) (dimensionless)."""
-    model = get_model(model)
-    return model.f2(nu, e, NUMPY) / (model.f5(nu, e, NUMPY) * np.asarray(H, dtype=float) ** 2)
 
 
 def beta_d(model: Model | str, nu: Any, e: float = 0.9) -> Any:
@@ -161,5 +156,4 @@ __all__ = [
     "dbeta_d",
     "neutral_gap",
     "psi",
-    "temperature",
 ]

@@ -11,8 +11,9 @@ amplitudes X = (Φ, U, V, Θ),
 
 (μ_ν = ∂μ/∂ν etc. at the base state; the base shear rate is 1). This is
 M X = ω B X with B = diag(1, ν0, ν0, ν0); A_n = B⁻¹M is the 4×4 matrix of
-(3.5)–(3.8) and det(A_n − ω) = 0 the quartic. The ν-derivatives of the
-constitutive functions are exact (complex step), not finite differences.
+(3.5)–(3.8) and det(A_n − ω) = 0 the quartic. The coefficients and their ν-
+and T-derivatives come from :mod:`fem_band.physics.transport` (exact complex
+steps, not finite differences).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from fem_band.core.errors import InputError, check_range
-from fem_band.physics.models import Model, _check_e, coefficients_and_derivatives, get_model
+from fem_band.physics.models import Model, _check_e, get_model
+from fem_band.physics.transport import uniform_coefficients
 from fem_band.physics.uniform import UniformState, accumulation_rate, thermal_mode_rate
 from fem_band.spectra import quartic
 from fem_band.spectra.result import Mode, Spectrum, kind_of, sort_modes
@@ -30,26 +32,9 @@ from fem_band.spectra.result import Mode, Spectrum, kind_of, sort_modes
 
 def base_coefficients(model: Model, nu: Any, H: Any, e: float) -> dict[str, np.ndarray]:
     """Transport coefficients of the uniform state and their ν- and T-derivatives
-    (arrays broadcast over ν and H)."""
-    f, df = coefficients_and_derivatives(model, nu, e)
-    H = np.asarray(H, dtype=float)
-    T0 = f[1] / (f[4] * H**2)
-    sT = np.sqrt(T0)
-    c = {
-        "nu": np.asarray(nu, dtype=float) + 0.0 * H,
-        "T0": T0,
-        "p": f[0] * T0,
-        "p_nu": df[0] * T0,
-        "p_T": f[0] + 0.0 * H,
-        "mu": f[1] * sT / H,
-        "mu_nu": df[1] * sT / H,
-        "mu_T": f[1] / (2.0 * sT * H),
-        "zeta": f[2] * sT / H,
-        "kappa": f[3] * sT / H,
-        "D_nu": H * df[4] * T0**1.5,
-        "D_T": 1.5 * H * f[4] * sT,
-    }
-    return c
+    (arrays broadcast over ν and H): :func:`fem_band.physics.transport.uniform_coefficients`
+    as a dict (also the Dedalus peer's input)."""
+    return uniform_coefficients(model, nu, H, e).as_dict()
 
 
 def dispersion_matrices(model: Model | str, nu: Any, H: Any, e: float, k: Any) -> np.ndarray:

@@ -120,7 +120,7 @@ import numpy as np
 import scipy.linalg
 
 from fem_band.core.errors import ConvergenceError, InputError, check_range
-from fem_band.physics.models import coefficients_and_derivatives
+from fem_band.physics.transport import LinearCoefficients, linear_coefficients
 from fem_band.physics.uniform import UniformState, accumulation_rate
 from fem_band.spectra.result import (
     Mode,
@@ -210,47 +210,10 @@ def grid(N: int) -> Grid:
 
 
 # ------------------------------------------------------------ coefficients
-def scaled_coefficients(state: UniformState) -> dict[str, float]:
-    """Coefficients of the scaled linear operator (see the module docstring).
-
-    Computed from the physical transport coefficients of the base state (so the
-    linearisation can be read off term by term) and then multiplied by the
-    powers of H and T0 of the scaling; each result depends on ν and e only,
-    up to rounding.
-    """
-    f, df = coefficients_and_derivatives(state.model, state.nu, state.e)
-    H, nu0 = state.H, state.nu
-    T0 = f[1] / (f[4] * H**2)
-    sT = np.sqrt(T0)
-    # physical coefficients and their ν-, T-derivatives at the base state
-    p0, p_nu, p_T = f[0] * T0, df[0] * T0, f[0]
-    mu0, mu_nu, mu_T = f[1] * sT / H, df[1] * sT / H, f[1] / (2.0 * sT * H)
-    zeta0 = f[2] * sT / H
-    kappa0 = f[3] * sT / H
-    D_nu, D_T = H * df[4] * T0**1.5, 1.5 * H * f[4] * sT
-    H2 = H * H
-    return {
-        "nu0": nu0,
-        # x-momentum ×H, with U = H u', θ = T'/T0, D̃ = D/H
-        "x_UU": mu0 * H2,
-        "x_Uphi": mu_nu * H2,
-        "x_Utheta": mu_T * T0 * H2,
-        # y-momentum ×H
-        "y_phi": p_nu * H2,
-        "y_theta": p_T * T0 * H2,
-        "y_VV": (zeta0 + mu0) * H2,
-        # energy ×1/T0
-        "e_thth": kappa0 * H2,
-        "e_phi": (mu_nu - D_nu) / T0,
-        "e_theta": mu_T - D_T,
-        "e_U": 2.0 * mu0 / T0,
-        "e_V": p0 / T0,
-        # to undo the scaling on output
-        "T0": T0,
-        "H": H,
-        # dT0/dν at fixed H: the mass mode's T'/ν'
-        "dT0_dnu": (df[1] * f[4] - f[1] * df[4]) / (f[4] ** 2 * H2),
-    }
+def scaled_coefficients(state: UniformState) -> LinearCoefficients:
+    """Coefficients of the scaled linear operator (see the module docstring): the
+    H-free :class:`~fem_band.physics.transport.LinearCoefficients` of the base state."""
+    return linear_coefficients(state.model, state.nu, state.e)
 
 
 # ------------------------------------------------------------------ pencil
@@ -268,7 +231,9 @@ class Pencil:
     grid: Grid
     E: np.ndarray
     bordered: bool
-    coeffs: dict[str, float]
+    coeffs: LinearCoefficients
+    H: float
+    T0: float
 
     @property
     def n_infinite(self) -> int:
@@ -300,7 +265,7 @@ class Pencil:
 
     def physical(self, scaled: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Undo the scaling: ν' = φ, u' = U/H, v' = V/H, T' = T0 θ."""
-        H, T0 = self.coeffs["H"], self.coeffs["T0"]
+        H, T0 = self.H, self.T0
         return {"nu": scaled["nu"], "u": scaled["u"] / H, "v": scaled["v"] / H, "T": scaled["T"] * T0}
 
 
@@ -312,7 +277,7 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
     N = int(check_range("N", N, N_MIN, N_MAX, lo_open=False, hi_open=False))
     g = grid(N)
     c = scaled_coefficients(state)
-    H = c["H"]
+    H = state.H
     Dt = g.D / H  # D̃ = H⁻¹ d/dy
     Dt2 = Dt @ Dt
     inner = slice(1, N)
@@ -324,7 +289,7 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
     E[walls] = -np.linalg.solve(Dw, g.D[np.ix_(walls, range(1, N))])
     P = g.T[:, :N]  # φ coefficients (degree <= N−1) -> nodal values
 
-    n0 = c["nu0"]
+    n0 = float(c.nu0)
     m = N - 1
     M = N + 3 * m
     A = np.zeros((M, M))
@@ -341,21 +306,21 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
     A[rp, rv] = -n0 * (g.C @ Dt[:, inner])[:N]
     B[rp, rp] = np.eye(N)
     # x-momentum ×H: ν0 (ω U + V) = μ0H² D̃²U + μ_νH² D̃φ + μ_T T0H² D̃θ
-    A[ru, ru] = c["x_UU"] * Dt2_in[:, inner]
-    A[ru, rp] = c["x_Uphi"] * Dt_in @ P
+    A[ru, ru] = c.mu * Dt2_in[:, inner]
+    A[ru, rp] = c.mu_nu * Dt_in @ P
     A[ru, rv] = -n0 * np.eye(m)
-    A[ru, rt] = c["x_Utheta"] * Dt_in @ E
+    A[ru, rt] = c.mu_theta * Dt_in @ E
     B[ru, ru] = n0 * np.eye(m)
     # y-momentum ×H: ν0 ω V = −p_νH² D̃φ − p_T T0H² D̃θ + (ζ0+μ0)H² D̃²V
-    A[rv, rp] = -c["y_phi"] * Dt_in @ P
-    A[rv, rt] = -c["y_theta"] * Dt_in @ E
-    A[rv, rv] = c["y_VV"] * Dt2_in[:, inner]
+    A[rv, rp] = -c.p_nu * Dt_in @ P
+    A[rv, rt] = -c.p_theta * Dt_in @ E
+    A[rv, rv] = c.visc * Dt2_in[:, inner]
     B[rv, rv] = n0 * np.eye(m)
     # energy ×1/T0: ν0 ω θ = κ0H² D̃²θ + (μ_ν−D_ν)/T0 φ + (μ_T−D_T) θ + 2μ0/T0 D̃U − p0/T0 D̃V
-    A[rt, rt] = (c["e_thth"] * Dt2_in + c["e_theta"] * np.eye(N + 1)[inner]) @ E
-    A[rt, rp] = c["e_phi"] * P[inner]
-    A[rt, ru] = c["e_U"] * Dt_in[:, inner]
-    A[rt, rv] = -c["e_V"] * Dt_in[:, inner]
+    A[rt, rt] = (c.kappa * Dt2_in + c.src_theta * np.eye(N + 1)[inner]) @ E
+    A[rt, rp] = c.src_nu * P[inner]
+    A[rt, ru] = c.work_u * Dt_in[:, inner]
+    A[rt, rv] = -c.work_v * Dt_in[:, inner]
     B[rt, rt] = n0 * np.eye(m)
 
     if mass_constraint:
@@ -363,7 +328,7 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
         r[rp] = g.w @ P  # ∫ν' dy = Σ_k φ̂_k ∫T_k (Clenshaw–Curtis, exact)
         A = np.block([[A, r[:, None]], [r[None, :], np.zeros((1, 1))]])
         B = np.block([[B, np.zeros((M, 1))], [np.zeros((1, M + 1))]])
-    return Pencil(A=A, B=B, grid=g, E=E, bordered=mass_constraint, coeffs=c)
+    return Pencil(A=A, B=B, grid=g, E=E, bordered=mass_constraint, coeffs=c, H=float(H), T0=state.T0)
 
 
 # ------------------------------------------------------------------ solve

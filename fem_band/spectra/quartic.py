@@ -16,17 +16,19 @@ as a polynomial in K whose coefficients depend on (ν, e) only.
 
 Scaled system
 -------------
-With τ = T0 H² = f2/f5 and the diagonal similarity X = diag(1, 1/H, 1/H, T0) Y
-(as in route 2's scaling), A_n becomes a matrix of (ν, e, K) only:
+In the scaled unknowns of :mod:`fem_band.physics.transport` (φ = ν', U = H u',
+V = H v', θ = T'/T0, rows mass ×1, momentum ×H, energy ×1/T0, the similarity of
+route 2's scaling) A_n becomes a matrix of (ν, e, K) only:
 
     [  0      0      −a K      0     ]
     [ −b K   −c K²   −1       −d K   ]
     [  g K    0      −h K²     m K   ]
     [  q      r K    −s K      t − w K²]
 
-a = ν0, b = f2'√τ/ν0, c = f2√τ/ν0, d = f2√τ/(2ν0), g = f1'τ/ν0,
-h = (f2+f3)√τ/ν0, m = f1τ/ν0, q = (f2'√τ − f5'τ^{3/2})/(τν0), r = 2f2/(√τν0),
-s = f1/ν0, t = (f2/(2√τ) − (3/2) f5√τ)/ν0, w = f4√τ/ν0.
+whose entries are the H-free :class:`~fem_band.physics.transport.LinearCoefficients`
+over ν0 (B = diag(1, ν0, ν0, ν0)): a = ν0, b = mu_nu/ν0, c = mu/ν0,
+d = mu_theta/ν0, g = p_nu/ν0, h = visc/ν0, m = p_theta/ν0, q = src_nu/ν0,
+r = work_u/ν0, s = work_v/ν0, t = src_theta/ν0, w = kappa/ν0 (:func:`scaled_entries`).
 
 Its characteristic polynomial det(ω − A) = ω⁴ + a3ω³ + a2ω² + a1ω + a0 has
 (expanded symbolically, sympy):
@@ -60,30 +62,28 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.physics.models import Model, _check_e, coefficients_and_derivatives, get_model
+from fem_band.physics.models import Model, _check_e, get_model
+from fem_band.physics.transport import linear_coefficients
 
 
 def scaled_entries(model: Model | str, nu: Any, e: float) -> dict[str, np.ndarray]:
-    """The H-independent entries a..w of the scaled dispersion matrix (see module doc)."""
-    model = get_model(model)
-    nu = np.asarray(nu, dtype=float)
-    f, df = coefficients_and_derivatives(model, nu, e)
-    tau = f[1] / f[4]
-    st = np.sqrt(tau)
-    n0 = nu
+    """The H-independent entries a..w of the scaled dispersion matrix (see module doc),
+    from :func:`fem_band.physics.transport.linear_coefficients`."""
+    L = linear_coefficients(get_model(model), np.asarray(nu, dtype=float), e)
+    n0 = L.nu0
     return {
-        "a": n0 + 0.0 * st,
-        "b": df[1] * st / n0,
-        "c": f[1] * st / n0,
-        "d": f[1] * st / (2.0 * n0),
-        "g": df[0] * tau / n0,
-        "h": (f[1] + f[2]) * st / n0,
-        "m": f[0] * tau / n0,
-        "q": (df[1] * st - df[4] * tau**1.5) / (tau * n0),
-        "r": 2.0 * f[1] / (st * n0),
-        "s": f[0] / n0,
-        "t": (f[1] / (2.0 * st) - 1.5 * f[4] * st) / n0,
-        "w": f[3] * st / n0,
+        "a": n0 + 0.0 * L.tau,
+        "b": L.mu_nu / n0,
+        "c": L.mu / n0,
+        "d": L.mu_theta / n0,
+        "g": L.p_nu / n0,
+        "h": L.visc / n0,
+        "m": L.p_theta / n0,
+        "q": L.src_nu / n0,
+        "r": L.work_u / n0,
+        "s": L.work_v / n0,
+        "t": L.src_theta / n0,
+        "w": L.kappa / n0,
     }
 
 
@@ -172,10 +172,12 @@ def mode_eigenvalues(model: Model | str, nu: Any, H: Any, e: float, n: Any) -> n
     return quartic_roots(quartic(P, np.pi * n / H))
 
 
-def stationary_root(model: Model | str, nu: Any, H: Any, e: float, n: Any = 1) -> np.ndarray:
-    """The real root that tends to 0 as K → 0 (the shear-banding root): Newton on the
-    quartic from −a0/a1. Exact to ~eps relative where it is a simple root and the
-    small-K ordering holds (|ω_s| well below the other three roots)."""
+def stationary_root_exact(model: Model | str, nu: Any, H: Any, e: float, n: Any = 1) -> np.ndarray:
+    """The real root of the quartic that tends to 0 as K → 0 (the shear-banding root),
+    to rounding: Newton on the quartic from −a0/a1 (its large-H series is
+    :func:`fem_band.spectra.asymptotic.stationary_root_series`). Exact to ~eps relative
+    where it is a simple root and the small-K ordering holds (|ω_s| well below the
+    other three roots)."""
     model = get_model(model)
     nu, H, n = np.broadcast_arrays(np.asarray(nu, float), np.asarray(H, float), np.asarray(n, float))
     c = quartic(k_polynomials(scaled_entries(model, nu, e)), np.pi * n / H)
@@ -261,5 +263,5 @@ __all__ = [
     "quartic",
     "quartic_roots",
     "scaled_entries",
-    "stationary_root",
+    "stationary_root_exact",
 ]

@@ -80,7 +80,7 @@ def test_stationary_root_is_bracketed_in_exact_arithmetic(model: str, nu: float,
     formulas, changes sign within ±1e-12 relative of the scaled route's stationary root.
     (Exact arithmetic on the *double* unscaled matrix would not do: rounding its
     entries alone moves this root by ~H²·1e-19 relative, 3.5e-9 at H = 1e5.)"""
-    ws = float(D.stationary_root(model, nu, H, 0.9, 1))
+    ws = float(D.stationary_root_exact(model, nu, H, 0.9, 1))
     roots = D.mode_eigenvalues(model, nu, H, 0.9, 1)
     assert np.min(np.abs(roots - ws)) <= 1e-13 * abs(ws)  # the same root is in the full set
     lo = decimal_charpoly(model, nu, H, 0.9, 1, ws * (1 - 1e-12))
@@ -92,7 +92,7 @@ def test_dense_model_stationary_root_scales_like_K4() -> None:
     """Dense models (Ad): β_d is independent of ν, so a0's K⁴ bracket vanishes identically
     and ω_s = −(A01/A10) K⁴ (1 + O(K²)). (A decimal check from double f values cannot test
     this case: their rounding leaves that bracket at ~1e-17 instead of 0.)"""
-    w4, w5, w6 = (float(D.stationary_root("Ad", 0.1, H, 0.9, 1)) for H in (1e4, 1e5, 1e6))
+    w4, w5, w6 = (float(D.stationary_root_exact("Ad", 0.1, H, 0.9, 1)) for H in (1e4, 1e5, 1e6))
     assert w5 / w4 == pytest.approx(1e-4, rel=1e-6) and w6 / w5 == pytest.approx(1e-4, rel=1e-8)
     P = D.k_polynomials(D.scaled_entries("Ad", 0.1, 0.9))
     assert P["A00"] == 0.0
@@ -102,7 +102,7 @@ def test_dense_model_stationary_root_scales_like_K4() -> None:
 def test_unscaled_eigvals_lose_the_stationary_root_at_large_H() -> None:
     """The defect the scaled quartic fixes: eigvals of the unscaled A_n is off,
     route 1 (analytic.mode_eigenvalues, now the scaled quartic) is not."""
-    ws = float(D.stationary_root("Ad", 0.1, 1e5, 0.9, 1))
+    ws = float(D.stationary_root_exact("Ad", 0.1, 1e5, 0.9, 1))
     w_unscaled = np.linalg.eigvals(analytic.dispersion_matrices("Ad", 0.1, 1e5, 0.9, np.pi))
     assert np.min(np.abs(w_unscaled - ws)) / abs(ws) > 1e-6
     w = analytic.mode_eigenvalues("Ad", 0.1, 1e5, 0.9, 1)

@@ -173,10 +173,10 @@ def test_stationary_root_is_neutral_at_the_closed_form_gap(model, x, e, n) -> No
     if not np.isfinite(Hn) or Hn > 1e7:
         return  # this mode is stable at every gap here (Ψ2 <= 0)
     w = D.mode_eigenvalues(model, nu, Hn, e, n)
-    ws = D.stationary_root(model, nu, Hn, e, n)
+    ws = D.stationary_root_exact(model, nu, Hn, e, n)
     assert abs(ws) <= 1e-9 * np.max(np.abs(w))
-    lo = D.stationary_root(model, nu, Hn * (1 - 1e-4), e, n)
-    hi = D.stationary_root(model, nu, Hn * (1 + 1e-4), e, n)
+    lo = D.stationary_root_exact(model, nu, Hn * (1 - 1e-4), e, n)
+    hi = D.stationary_root_exact(model, nu, Hn * (1 + 1e-4), e, n)
     assert lo < 0 < hi  # unstable for gaps above the neutral gap
     if Hn <= 1e3:  # the unscaled route too, where it is accurate
         wa = analytic.mode_eigenvalues(model, nu, Hn, e, n)

@@ -7,7 +7,7 @@ import pytest
 
 from fem_band.core.errors import InputError
 from fem_band.physics.models import get_model
-from fem_band.physics.uniform import UniformState, beta_d, critical_densities, dbeta_d, neutral_gap, psi, temperature
+from fem_band.physics.uniform import UniformState, beta_d, critical_densities, dbeta_d, neutral_gap, psi
 
 
 @pytest.mark.parametrize("e", [0.9, 0.99, 0.999])
@@ -63,10 +63,6 @@ def test_instability_length_scale_collapses_e() -> None:
     curves = [neutral_gap("A", nu, e, 1) * np.sqrt(1 - e**2) for e in (0.9, 0.99, 0.999)]
     np.testing.assert_allclose(curves[1], curves[0], rtol=1e-12)
     np.testing.assert_allclose(curves[2], curves[0], rtol=1e-12)
-
-
-def test_temperature_scales_like_inverse_H_squared() -> None:
-    assert temperature("A", 0.5, 100.0, 0.9) * 4 == pytest.approx(temperature("A", 0.5, 50.0, 0.9), rel=1e-15)
 
 
 @pytest.mark.parametrize(

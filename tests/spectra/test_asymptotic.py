@@ -129,7 +129,7 @@ def test_measured_order(model: str, nu: float) -> None:
 def test_thermal_limit_and_pair_structure() -> None:
     """As K → 0 the thermal root tends to −√(f2 f5)/ν0 (from the model directly), the exact
     thermal root at H = 1e6 is within 1e-8 of it relative (error t1 K², K² ≈ 1e-11, |t1| < 1e3 here), and the travelling
-    pair is complex conjugate (A12 > 0 in these cases)."""
+    pair is complex conjugate (A10 > 0 in these cases)."""
     from fem_band.physics.models import get_model
 
     for model, nu in CASES:
@@ -146,16 +146,16 @@ def test_stationary_sign_is_criterion_model_A() -> None:
     """sign ω_s = sign dβ_d/dν for model A over 0.02 ≤ ν ≤ 0.88 (both signs occur), and
     also the sign of the exact stationary root; the zero of ω_s at large H is ν_cr."""
     nus = np.linspace(0.02, 0.88, 44)
-    ws = asymptotic.stationary_root("A", nus, 1e3, E)
+    ws = asymptotic.stationary_root_series("A", nus, 1e3, E)
     db = dbeta_d("A", nus, E)
-    assert np.all(asymptotic.scaled_coefficients("A", nus, E)["A12"] > 0)  # Q > 0
+    assert np.all(asymptotic.expansion_coefficients("A", nus, E)["A10"] > 0)  # Q > 0
     assert np.all(np.sign(ws) == np.sign(db)) and (db > 0).any() and (db < 0).any()
     for nu in nus[::4]:
         wa = asymptotic.asymptotic_roots("A", nu, 1e3, E)
         w_ex = matched(exact_roots("A", nu, 1e3), wa)[0]
         assert abs(w_ex.imag) <= 1e-12 * abs(w_ex)
         assert np.sign(w_ex.real) == np.sign(db[nus == nu][0])
-    nu0 = brentq(lambda q: float(asymptotic.stationary_root("A", q, 1e8, E)), 0.2, 0.4, xtol=1e-13)
+    nu0 = brentq(lambda q: float(asymptotic.stationary_root_series("A", q, 1e8, E)), 0.2, 0.4, xtol=1e-13)
     assert abs(nu0 - critical_densities("A", E)[0]) < 1e-9
     assert abs(nu0 - 0.31733) < 5e-6
 

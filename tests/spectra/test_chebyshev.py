@@ -58,20 +58,6 @@ def test_grid_is_exact_on_polynomials() -> None:
     assert np.allclose(g.C @ g.T, np.eye(13), atol=1e-13)
 
 
-def test_scaled_coefficients_are_H_independent_closed_forms() -> None:
-    """The scaling removes H: identical coefficients at H = 10 and 1e6, and
-    μ_T − D_T = −√(f2 f5), p0/T0 = f1, κ0 H² = f4 √(f2/f5) in closed form."""
-    a = chebyshev.scaled_coefficients(UniformState("A", 0.5, 10.0))
-    b = chebyshev.scaled_coefficients(UniformState("A", 0.5, 1e6))
-    for k in a:
-        if k not in ("H", "T0", "dT0_dnu"):
-            assert b[k] == pytest.approx(a[k], rel=1e-13), k
-    f, _ = UniformState("A", 0.5, 10.0).coefficients()
-    assert a["e_theta"] == pytest.approx(-np.sqrt(f[1] * f[4]), rel=1e-14)
-    assert a["e_V"] == pytest.approx(f[0], rel=1e-14)
-    assert a["e_thth"] == pytest.approx(f[3] * np.sqrt(f[1] / f[4]), rel=1e-14)
-
-
 # ---------------------------------------------------- agreement with route 1
 @pytest.mark.parametrize("model,nu,H", STATES)
 def test_leading_six_match_route1(model: str, nu: float, H: float) -> None:
@@ -206,7 +192,7 @@ def test_mass_mode_removed_by_border(at_neutral_gap: bool) -> None:
     assert len(mass) == 1
     f = p0.physical(p0.fields(es0.vectors[:, mass[0]][:, None]))
     ratio = f["T"][:, 0] / f["nu"][:, 0]
-    dT0 = p0.coeffs["dT0_dnu"]
+    dT0 = float(p0.coeffs.dtau_dnu) / p0.H**2
     assert np.max(np.abs(ratio - dT0)) <= 1e-8 * abs(dT0)
     assert np.abs(f["u"]).max() <= 1e-12 * np.abs(f["nu"]).max()
     assert np.sum(np.abs(es0.values) <= tol) == (2 if at_neutral_gap else 1)
