@@ -8,7 +8,8 @@ nothing from fem_band. Input: one JSON object on stdin,
                 "sparse_extra": 8, "repeats": 3, "sweep": [{...}, ...]}, ...]}
 
 with the coefficients of the linearised equations (docs/physics.md §5, the same numbers
-fem_band's analytic route uses: ``analytic.base_coefficients``). Output: one
+every route of fem_band uses: ``fem_band.physics.transport.uniform_coefficients``, whose
+field names are the keys of ``coef``; the peer does only the discretisation). Output: one
 JSON object on stdout with, per case and N, the eigenvalues and the timings
 of the dense and the sparse solve.
 
@@ -59,7 +60,8 @@ PARAMS = ("n0", "mu0", "mu_nu", "mu_T", "p_nu", "p_T", "zm", "kappa0", "p0", "q_
 
 
 def _param_values(coef: dict[str, float]) -> dict[str, float]:
-    """The equations' coefficients (names of :data:`PARAMS`) from fem_band's base coefficients."""
+    """The equations' coefficients (names of :data:`PARAMS`) from the fields of
+    ``fem_band.physics.transport.UniformCoefficients`` (sums of them, no physics)."""
     c = {k: float(x) for k, x in coef.items()}
     return {
         "n0": c["nu"],

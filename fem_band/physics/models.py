@@ -173,9 +173,6 @@ class Model:
         """ν as a float, or InputError naming the model's allowed range."""
         return check_range("nu", nu, 0.0, self.nu_limit, where=f"of model {self.name}")
 
-    def describe(self) -> str:
-        return self.__doc__.strip().splitlines()[0] if self.__doc__ else self.name
-
 
 def _check_e(e: Any) -> float:
     return check_range("e", e, 0.0, 1.0)

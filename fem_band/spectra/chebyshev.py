@@ -209,13 +209,6 @@ def grid(N: int) -> Grid:
     return Grid(N=N, y=0.5 * x, D=2.0 * Dx, w=0.5 * wx, C=C, T=T)
 
 
-# ------------------------------------------------------------ coefficients
-def scaled_coefficients(state: UniformState) -> LinearCoefficients:
-    """Coefficients of the scaled linear operator (see the module docstring): the
-    H-free :class:`~fem_band.physics.transport.LinearCoefficients` of the base state."""
-    return linear_coefficients(state.model, state.nu, state.e)
-
-
 # ------------------------------------------------------------------ pencil
 @dataclass(frozen=True)
 class Pencil:
@@ -276,7 +269,8 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
         raise InputError(f"N = {N!r} is not an integer")
     N = int(check_range("N", N, N_MIN, N_MAX, lo_open=False, hi_open=False))
     g = grid(N)
-    c = scaled_coefficients(state)
+    # the scaled operator's H-free coefficients (module docstring)
+    c = linear_coefficients(state.model, state.nu, state.e)
     H = state.H
     Dt = g.D / H  # D̃ = H⁻¹ d/dy
     Dt2 = Dt @ Dt
@@ -614,7 +608,6 @@ __all__ = [
     "label",
     "pencil",
     "refine",
-    "scaled_coefficients",
     "solve",
     "spectrum",
     "tail_ratio",
