@@ -337,6 +337,7 @@ class BandedProblem:
                 break
             new = self.discretisation(new_nodes)
             new.steady.set_parameters(H=H, nu_bar=nu_bar)
+            assert zf is not None  # eta is only computed from a refined solution
             try:
                 znew, _ = new.steady.solve(transfer(fine.evaluator, zf, new.steady))
             except ConvergenceError as exc:

@@ -175,7 +175,7 @@ class SteadySolver:
         self.Hf.x.array[:] = 1.0
         one = fem.Function(R0)
         one.x.array[:] = 1.0
-        self.e = fem.Constant(msh, PETSc.ScalarType(e))
+        self.e = fem.Constant(msh, np.asarray(e, dtype=PETSc.ScalarType))
         self.nu_bar = 0.5
         self.quadrature_degree = 3 * p + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
@@ -291,7 +291,7 @@ class SteadySolver:
         if nu_bar is not None:
             self.nu_bar = float(nu_bar)
         if e is not None:
-            self.e.value = float(e)
+            self.e.value = np.asarray(e, dtype=PETSc.ScalarType)
 
     @property
     def H(self) -> float:
@@ -304,7 +304,7 @@ class SteadySolver:
         F = fem.assemble_vector(self._F).array.copy()
         mass = fem.assemble_scalar(self._mass) - self.nu_bar
         vel = fem.assemble_scalar(self._vel) - 1.0
-        out = [F, [mass, vel]]
+        out: list[Any] = [F, [mass, vel]]
         if arc is not None:
             out.append([self._inner(arc.tangent, z - arc.predictor)])
         return np.concatenate(out)
@@ -375,10 +375,10 @@ class SteadySolver:
         saved = self._state()
         Jsp = self.jacobian(z0, arc)
         Jm = aij_from_scipy(Jsp)
-        Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)
+        Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stub: int
         b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
         x = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-        x.setArray(z0.copy())
+        x.setArray(z0.copy())  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
         snes = PETSc.SNES().create(PETSc.COMM_SELF)
         snes.setOptionsPrefix(self.prefix)
         snes.setType("newtonls")
@@ -401,14 +401,14 @@ class SteadySolver:
 
         prev = {"x": z0.copy()}
 
-        def converged(_snes: Any, its: int, norms: Any) -> int:
+        def converged(_snes: Any, its: int, norms: Any) -> Any:  # a SNES.ConvergedReason
             _xn, _gn, fnorm = norms
             xcur = _snes.getSolution().getArray(readonly=True)
             step = float(np.max(np.abs(xcur - prev["x"]))) if its > 0 else np.inf
             prev["x"] = xcur.copy()
             last["step"], last["fnorm"] = step, float(fnorm)
             if not np.isfinite(fnorm):
-                return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN
+                return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN  # type: ignore[attr-defined]  # not in the stubs
             if fnorm == 0.0 or (its > 0 and step <= self.step_tol):
                 return PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE
             if its >= self.max_it:
@@ -430,7 +430,7 @@ class SteadySolver:
         snes.setFromOptions()
         try:
             snes.solve(None, x)
-            reason = int(snes.getConvergedReason())
+            reason = int(snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
             its = int(snes.getIterationNumber())
             z = x.getArray().copy()
         finally:
@@ -476,7 +476,7 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     """x = M⁻¹ rhs by PETSc LU (KSP preonly, options prefix ``prefix``)."""
     A = aij_from_scipy(M)
     b = PETSc.Vec().createSeq(rhs.size, comm=PETSc.COMM_SELF)
-    b.setArray(rhs)
+    b.setArray(rhs)  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
     x = b.duplicate()
     ksp = PETSc.KSP().create(PETSc.COMM_SELF)
     ksp.setOptionsPrefix(prefix)
@@ -491,7 +491,7 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     ksp.setFromOptions()
     try:
         ksp.solve(b, x)
-        reason = ksp.getConvergedReason()
+        reason = int(ksp.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
         out = x.getArray().copy()
     finally:
         ksp.destroy()

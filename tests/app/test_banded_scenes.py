@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from fem_band.app.scenes.cache import STATS, Cache
 from fem_band.app.scenes.engine import Context
@@ -14,6 +15,7 @@ from fem_band.physics.uniform import beta_d, neutral_gap
 
 
 def test_fig11_and_bands_A_render_and_are_cached(tmp_path) -> None:
+    pytest.importorskip("dolfinx")
     ctx = Context(method="fem", level="coarse", cache=Cache(tmp_path / "cache"), progress=False)
     rec = render("fig11", ctx, tmp_path / "out")
     keys = rec["key_numbers"]

@@ -19,6 +19,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_eig_json_contract() -> None:
+    pytest.importorskip("dolfinx")
     r = run("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
@@ -33,6 +34,7 @@ def test_eig_json_contract() -> None:
 
 @pytest.mark.parametrize("method", ["analytic", "chebyshev"])
 def test_eig_methods_agree_through_the_cli(method: str) -> None:
+    pytest.importorskip("dolfinx")
     a = json.loads(run("eig", "--model", "Ad", "--nu", "0.1", "--H", "100", "--json").stdout)
     b = json.loads(run("eig", "--model", "Ad", "--nu", "0.1", "--H", "100", "--method", method, "--json").stdout)
     assert b["method"] == method
@@ -44,6 +46,7 @@ def test_eig_methods_agree_through_the_cli(method: str) -> None:
 
 
 def test_eig_table_is_readable() -> None:
+    pytest.importorskip("dolfinx")
     r = run("eig", "--model", "A", "--nu", "0.5", "--H", "50")
     assert r.returncode == 0
     assert "growth rate" in r.stdout and "UNSTABLE" in r.stdout and "H_1 = 37.2060" in r.stdout

@@ -71,6 +71,8 @@ def run_scene(name: str, tmp: Path, method: str = "fem") -> tuple[dict, dict]:
 
 
 def test_every_figure_is_registered_and_listed(capsys):
+    # the catalogue loads the banded scenes, whose module imports dolfinx (registry._load_catalog)
+    pytest.importorskip("dolfinx")
     from fem_band.app.cli.main import main
 
     assert set(ALL_FIGS) <= set(scene_names())

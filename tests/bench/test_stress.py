@@ -77,6 +77,7 @@ _SPEC_CACHE: dict = {}
 def test_fem_and_chebyshev_agree_or_flag(cell, route) -> None:
     """Leading eigenvalue of FEM (p=6, 20 cells) and Chebyshev (N=48), nev = 1, against
     the reference over all n (RTOL_SPECTRUM = 1e-6): ok, or an explicit flag."""
+    pytest.importorskip("dolfinx")
     if cell not in _SPEC_CACHE:
         _SPEC_CACHE[cell] = S.spectrum_level(cell)
     status = _SPEC_CACHE[cell][route]

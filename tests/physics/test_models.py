@@ -143,6 +143,7 @@ def test_complex_step_derivative_matches_central_difference(name: str) -> None:
 def test_ufl_expressions_equal_numpy_values(name: str) -> None:
     """The same code builds UFL: assembled over a unit-length mesh, the UFL
     expression of each f_i at constant ν equals the numpy value."""
+    pytest.importorskip("dolfinx")
     import ufl
 
     from fem_band.core.compat import MPI, dolfinx

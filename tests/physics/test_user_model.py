@@ -54,6 +54,8 @@ def test_user_model_by_name_and_criterion() -> None:
 
 @pytest.mark.parametrize("method", ["chebyshev", "fem"])
 def test_user_model_through_every_route(method: str) -> None:
+    if method == "fem":
+        pytest.importorskip("dolfinx")
     st = UniformState("test_soft", 0.5, 60.0, 0.9)
     ref = analytic.spectrum(st, 6)
     s = stability.spectrum(st, 6, method)
@@ -64,6 +66,7 @@ def test_user_model_through_every_route(method: str) -> None:
 
 
 def test_user_model_neutral_gap_is_where_fem_growth_changes_sign() -> None:
+    pytest.importorskip("dolfinx")
     m = get_model("test_soft")
     Hn = float(neutral_gap(m, 0.5, 0.9, 1))
     lo = stability.spectrum(UniformState(m, 0.5, 0.99 * Hn, 0.9), 1, "fem").least_stable

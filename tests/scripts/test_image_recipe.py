@@ -204,6 +204,7 @@ def test_mpirun_two_ranks_with_this_stack() -> None:
     """$FEM_BAND_BIN/mpirun -n 2 (scripts/env.sh sets it): mpich's in the venv,
     Open MPI's /usr/bin/mpirun on Debian; no extra flags needed on 2 cores as a
     non-root user (Open MPI as root would need OMPI_ALLOW_RUN_AS_ROOT*)."""
+    pytest.importorskip("dolfinx")
     bindir = os.environ.get("FEM_BAND_BIN") or os.path.dirname(sys.executable)
     mpirun = Path(bindir) / "mpirun"
     if not mpirun.exists():

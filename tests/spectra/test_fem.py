@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+pytest.importorskip("dolfinx")
+
 from fem_band.core.errors import InputError  # noqa: E402
 from fem_band.physics.uniform import (
     UniformState,

@@ -19,12 +19,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from fem_band.physics.models import get_model
-from fem_band.physics.uniform import UniformState, neutral_gap
-from fem_band.spectra.fem import StabilitySolver, default_cells
+pytest.importorskip("dolfinx")
+
+from fem_band.physics.models import get_model  # noqa: E402
+from fem_band.physics.uniform import UniformState, neutral_gap  # noqa: E402
+from fem_band.spectra.fem import StabilitySolver, default_cells  # noqa: E402
 
 SLOW = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
