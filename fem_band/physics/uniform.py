@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from fem_band.core.errors import InputError, check_range
 from fem_band.physics.models import NUMPY, Model, _check_e, coefficients_and_derivatives, get_model
-from fem_band.physics.transport import uniform_temperature
+from fem_band.physics.transport import linear_coefficients, uniform_temperature
 
 
 @dataclass(frozen=True)
@@ -88,11 +88,11 @@ def neutral_gap(model: Model | str, nu: Any, e: float = 0.9, n: int = 1) -> np.n
 
 def thermal_mode_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
     """ω of the n = 0 temperature mode (ν' = u' = v' = 0, T' = const):
-    ω = (μ_T − D_T)/ν = −sqrt(f2 f5)/ν, independent of H. A genuine damped
+    ω = (μ_T − D_T)/ν = −sqrt(f2 f5)/ν, independent of H (the linear
+    coefficient ``src_theta`` of :mod:`fem_band.physics.transport` over ν). A genuine damped
     mode; its partner in the n = 0 block is the neutral mass mode."""
-    model = get_model(model)
-    f = model.coefficients(nu, e, NUMPY)
-    return -np.sqrt(f[1] * f[4]) / np.asarray(nu, dtype=float)
+    L = linear_coefficients(model, nu, e)
+    return L.src_theta / L.nu0
 
 
 def accumulation_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
@@ -105,9 +105,8 @@ def accumulation_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray
     eigenvalues of low n (small gaps), the leading part of the spectrum is this
     accumulation point, not a resolvable eigenfunction.
     """
-    model = get_model(model)
-    f, df = coefficients_and_derivatives(model, nu, e)
-    return -np.asarray(nu, dtype=float) * df[0] * np.sqrt(f[1] / f[4]) / (f[1] + f[2])
+    L = linear_coefficients(model, nu, e)
+    return -L.nu0 * L.p_nu / L.visc
 
 
 def critical_densities(

@@ -86,3 +86,18 @@ def test_uniform_state_validates(kw: dict, param: str) -> None:
 def test_viscosity_divergence_limits_density() -> None:
     with pytest.raises(InputError, match="0.71"):
         UniformState(get_model("C"), 0.71, 10.0, 0.9)
+
+
+@pytest.mark.parametrize("model", ["A", "C", "Ad", "E"])
+def test_thermal_mode_and_accumulation_point_closed_forms(model: str) -> None:
+    """ω_T = −√(f2 f5)/ν and ω∞ = −ν f1' √(f2/f5)/(f2 + f3) (f1' by central differences),
+    as read from the linear coefficients of physics/transport.py."""
+    from fem_band.physics.uniform import accumulation_rate, thermal_mode_rate
+
+    m = get_model(model)
+    nu = np.linspace(0.1, 0.9, 9) * m.nu_limit
+    f1, f2, f3, _, f5 = (np.asarray(f) for f in m.coefficients(nu, 0.9))
+    h = 1e-6 * np.minimum(nu, m.nu_limit - nu)
+    df1 = (np.asarray(m.f1(nu + h, 0.9)) - np.asarray(m.f1(nu - h, 0.9))) / (2 * h)
+    np.testing.assert_allclose(thermal_mode_rate(m, nu, 0.9), -np.sqrt(f2 * f5) / nu, rtol=1e-14)
+    np.testing.assert_allclose(accumulation_rate(m, nu, 0.9), -nu * df1 * np.sqrt(f2 / f5) / (f2 + f3), rtol=1e-8)
