@@ -36,31 +36,34 @@ def _densities(model: str, k: int = 7) -> np.ndarray:
 
 @pytest.mark.parametrize("model", KINDS)
 def test_numpy_and_ufl_laws_agree(model: str) -> None:
-    """The UFL backend, compiled and evaluated by dolfinx at the quadrature points of a
-    mesh, gives the numpy values at those points to 1e-13 relative."""
+    """The UFL backend, compiled and assembled by dolfinx with ν and T piecewise constant
+    (DG0, 24 cells of a unit-length mesh, ν across the whole density range, through
+    ν_f = 0.7 where Torquato's χ switches branch), gives the numpy values cell by cell
+    to 1e-13 relative (∫ law · w over a cell of length h is h · law exactly)."""
     pytest.importorskip("dolfinx")
     import ufl
 
-    from fem_band.core.compat import MPI, dolfinx
+    from fem_band.core.compat import MPI, PETSc, dolfinx
     from fem_band.physics.models import UFL
 
+    fem = dolfinx.fem
+    ncell = 24
+    msh = dolfinx.mesh.create_interval(MPI.COMM_SELF, ncell, [0.0, 1.0])
+    Q = fem.functionspace(msh, ("DG", 0))
+    nu, T = fem.Function(Q), fem.Function(Q)
     lim = get_model(model).nu_limit
-    msh = dolfinx.mesh.create_interval(MPI.COMM_SELF, 6, [0.0, 1.0])
-    x = ufl.SpatialCoordinate(msh)[0]
-    H = dolfinx.fem.Constant(msh, 37.0)
-    e = dolfinx.fem.Constant(msh, E)
-    nu = lim * (0.03 + 0.94 * x)  # crosses ν_f = 0.7 (Torquato's branch point, the merging)
-    T = 1e-3 * (0.5 + x**2)
+    nu.x.array[:] = lim * np.linspace(0.02, 0.98, nu.x.array.size)
+    T.x.array[:] = 1e-3 * (0.5 + np.linspace(0.0, 1.0, T.x.array.size) ** 2)
+    H = fem.Constant(msh, PETSc.ScalarType(37.0))
+    e = fem.Constant(msh, PETSc.ScalarType(E))
     laws = transport_laws(model, nu, T, H, e, UFL)
-    expr = ufl.as_vector([x] + [getattr(laws, k) for k in LAWS])
-    pts = np.polynomial.legendre.leggauss(4)[0][:, None] * 0.5 + 0.5
-    cells = np.arange(msh.topology.index_map(1).size_local, dtype=np.int32)
-    vals = np.asarray(dolfinx.fem.Expression(expr, pts).eval(msh, cells)).reshape(-1, 1 + len(LAWS))
-    xs = vals[:, 0]
-    ref = transport_laws(model, lim * (0.03 + 0.94 * xs), 1e-3 * (0.5 + xs**2), 37.0, E)
+    w = ufl.TestFunction(fem.functionspace(msh, ("DG", 0, (len(LAWS),))))
+    form = ufl.inner(ufl.as_vector([getattr(laws, k) for k in LAWS]), w) * ufl.dx(metadata={"quadrature_degree": 0})
+    vals = fem.assemble_vector(fem.form(form)).array.reshape(-1, len(LAWS)) * ncell
+    ref = transport_laws(model, nu.x.array, T.x.array, 37.0, E)
     for i, k in enumerate(LAWS):
-        want = np.broadcast_to(np.asarray(getattr(ref, k), dtype=float), xs.shape)
-        np.testing.assert_allclose(vals[:, 1 + i], want, rtol=1e-13, atol=0.0, err_msg=k)
+        want = np.broadcast_to(np.asarray(getattr(ref, k), dtype=float), nu.x.array.shape)
+        np.testing.assert_allclose(vals[:, i], want, rtol=1e-13, atol=0.0, err_msg=k)
 
 
 @pytest.mark.parametrize("model", KINDS)
