@@ -19,11 +19,15 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from fem_band.app.scenes.cache import STATS, Cache
-from fem_band.app.scenes.engine import Context, Criterion, compute
-from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names
-from fem_band.app.scenes.render import render
-from fem_band.physics.uniform import neutral_gap
+# every scene goes through the catalogue, which loads the banded scenes and with them
+# dolfinx (fem_band/app/scenes/registry.py, _load_catalog)
+pytest.importorskip("dolfinx")
+
+from fem_band.app.scenes.cache import STATS, Cache  # noqa: E402
+from fem_band.app.scenes.engine import Context, Criterion, compute  # noqa: E402
+from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names  # noqa: E402
+from fem_band.app.scenes.render import render  # noqa: E402
+from fem_band.physics.uniform import neutral_gap  # noqa: E402
 
 ALL_FIGS = [
     "fig1",
@@ -71,8 +75,6 @@ def run_scene(name: str, tmp: Path, method: str = "fem") -> tuple[dict, dict]:
 
 
 def test_every_figure_is_registered_and_listed(capsys):
-    # the catalogue loads the banded scenes, whose module imports dolfinx (registry._load_catalog)
-    pytest.importorskip("dolfinx")
     from fem_band.app.cli.main import main
 
     assert set(ALL_FIGS) <= set(scene_names())
