@@ -83,9 +83,6 @@ DEFAULT_DEGREE = 6
 
 fem = dolfinx.fem
 
-FIELDS = ("s",)
-GLOBALS = ("pi", "sigma")  #: z[N] = π = ln P, z[N + 1] = σ = ln S
-
 
 @dataclass
 class SolveInfo:
@@ -140,7 +137,7 @@ class SteadySolver:
     (dofs of s, π, σ, λ); :meth:`solve` works on a copy of it.
     """
 
-    NGLOBAL = 2
+    NGLOBAL = 2  #: z[N] = π = ln P, z[N + 1] = σ = ln S
 
     def __init__(
         self,
@@ -503,4 +500,4 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     return out
 
 
-__all__ = ["Arclength", "GLOBALS", "SolveInfo", "SteadySolver", "solve_sparse"]
+__all__ = ["Arclength", "SolveInfo", "SteadySolver", "solve_sparse"]
