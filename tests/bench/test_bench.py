@@ -283,3 +283,19 @@ def test_sections_and_bad_section_name(tmp_path, capsys, monkeypatch) -> None:
     monkeypatch.setenv("FEM_BAND_BENCH_CHILD", "1")  # no re-exec in the test process
     assert main(["bench", "--sections", "fem,nonsense", "--out", str(tmp_path)]) == 2
     assert "sections" in capsys.readouterr().err
+
+
+def test_dedalus_peer_reads_the_transport_coefficients() -> None:
+    """The peer's equation coefficients are the fields of physics.transport's
+    UniformCoefficients (as measure.py sends them, JSON floats): at H = 1 they are the
+    H-free linear coefficients of every route (exact: sums of the same numbers)."""
+    from fem_band.bench import dedalus_peer
+    from fem_band.physics.transport import linear_coefficients, uniform_coefficients
+
+    coef = {k: float(v) for k, v in uniform_coefficients("A", 0.5, 1.0, 0.9).as_dict().items()}
+    p = dedalus_peer._param_values(json.loads(json.dumps(coef)))
+    L = linear_coefficients("A", 0.5, 0.9)
+    assert set(p) == set(dedalus_peer.PARAMS)
+    assert p["n0"] == 0.5 and p["mu0"] == L.mu and p["kappa0"] == L.kappa and p["p_nu"] == L.p_nu
+    assert p["zm"] == L.visc and p["q_T"] == L.src_theta
+    assert p["q_nu"] == pytest.approx(L.src_nu * L.tau, rel=1e-15)
