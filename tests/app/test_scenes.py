@@ -19,11 +19,15 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from fem_band.app.scenes.cache import STATS, Cache
-from fem_band.app.scenes.engine import Context, Criterion, compute
-from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names
-from fem_band.app.scenes.render import render
-from fem_band.physics.uniform import neutral_gap
+# every scene goes through the catalogue, which loads the banded scenes and with them
+# dolfinx (fem_band/app/scenes/registry.py, _load_catalog)
+pytest.importorskip("dolfinx")
+
+from fem_band.app.scenes.cache import STATS, Cache  # noqa: E402
+from fem_band.app.scenes.engine import Context, Criterion, compute  # noqa: E402
+from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names  # noqa: E402
+from fem_band.app.scenes.render import render  # noqa: E402
+from fem_band.physics.uniform import neutral_gap  # noqa: E402
 
 ALL_FIGS = [
     "fig1",
