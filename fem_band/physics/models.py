@@ -435,6 +435,40 @@ _ultra(
 )
 
 
+# -------------------------------------------- the two-lobe model of §5.1
+@dataclass(frozen=True)
+class GlobalChiModel(EnskogModel):
+    """Model A with χ^p of (2.20) as the contact value of every coefficient (§5.1).
+
+    The paper uses the global equation of state's χ^p not only in the pressure
+    (model B^p) but in all five functions; its stability diagram then has two
+    instability lobes, the neutral contour jumping at ν = ν_f where χ^p merges
+    the fluid and the crystal branches. ``regime`` "full" or "dense" (the dense
+    limit keeps the collisional terms only); the dilute limit is A0.
+    """
+
+    name: str = "A_chip"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.regime == "dilute":
+            raise InputError("regime = 'dilute' of the two-lobe model is model A0: use A0")
+
+    def _chi(self, nu: Any, xp: Any) -> Any:
+        return chi_pressure_global(nu, xp)
+
+
+def _two_lobe(name: str, doc: str, regime: str) -> None:
+    def factory(**params: Any) -> Model:
+        return replace(GlobalChiModel(name=name, regime=regime), **params)
+
+    register(name, doc)(factory)
+
+
+_two_lobe("A_chip", "two-lobe model: chi^p (2.20) in every coefficient (section 5.1)", "full")
+_two_lobe("A_chipd", "two-lobe model: chi^p (2.20) in every coefficient, dense limit", "dense")
+
+
 def model_names() -> list[str]:
     """Names of every registered model."""
     return list(_REGISTRY)
@@ -488,6 +522,7 @@ __all__ = [
     "UFL",
     "EnskogModel",
     "FunctionModel",
+    "GlobalChiModel",
     "Model",
     "UltraDenseModel",
     "chi4",
