@@ -69,6 +69,11 @@ def add_parser(sub: Any) -> None:
 
     c = sub.add_parser("criterion", help="dynamic-friction criterion: critical densities nu_cr")
     add_model_args(c, nu=False, H=False)
+    g = c.add_argument_group("Loose-Hess criterion (paper section 5.3)")
+    g.add_argument("--loose-hess", action="store_true", help="the Loose-Hess criterion from the model's stresses")
+    g.add_argument(
+        "--n", type=number("n", lo=0.0, hi=100.0), help="rate index: p_yx ~ g^(n+1), p_yy ~ g^(2n) (default 1, Bagnold)"
+    )
     c.set_defaults(func=run_criterion)
 
     m = sub.add_parser("models", help="list the constitutive models")
@@ -150,6 +155,10 @@ def run_criterion(args: argparse.Namespace) -> int:
 
     model = model_from_args(args)
     e = _check_e(args.e)
+    if args.loose_hess or args.n is not None:
+        from fem_band.app.cli.loose_hess import run_loose_hess
+
+        return run_loose_hess(args, model, e)
     roots = critical_densities(model, e)
     out = {
         "model": model.name,
