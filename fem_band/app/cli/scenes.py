@@ -47,12 +47,20 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default $FEM_BAND_CACHE or ~/.cache/fem_band)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or per-scene lines")
+    g = p.add_argument_group("scene phase: the phase diagram of any model")
+    g.add_argument("--model", help="model name (fem-band models lists them; user models once registered)")
+    g.add_argument("--e", type=number("e", lo=0.0, hi=1.0), help="restitution coefficient, 0 < e < 1 (default 0.9)")
+    g.add_argument("--param", action="append", metavar="KEY=VALUE", help="model parameter override")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from fem_band.app.scenes import paper
     from fem_band.app.scenes.registry import _SCENES, RESERVED, all_names, get_scene, scene_names
 
+    paper.check_phase_args(args.name, args.model, args.e, args.param)
+    if args.name == "phase":
+        args.name = paper.phase_scene(args.model, 0.9 if args.e is None else args.e, paper.params_of(args.param))
     if args.list:
         scene_names()
         for n in all_names():
@@ -60,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{n:<8} {_SCENES[n].caption}")
             else:
                 print(f"{n:<8} (reserved, needs fem_band.banded) {RESERVED[n]}")
+        print(f"{'phase':<8} --model NAME [--e E] [--param KEY=VALUE]: growth-rate contours in (H, nu) of any model")
         print(f"{'all':<8} every scene above that is available, and DIR/index.html")
         return 0
     if not args.name:

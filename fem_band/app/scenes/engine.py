@@ -134,10 +134,19 @@ def route_digest(method: str) -> str:
     return _DIGEST[method]
 
 
+_MODELS: dict[tuple[str, tuple[tuple[str, Any], ...]], Any] = {}
+
+
 def model_of(name: str, params: tuple[tuple[str, Any], ...] = ()) -> Any:
+    """One model instance per (name, params) in the process: FEM solvers are cached
+    per model, and a user model class without value equality would otherwise get a
+    new solver (and new MPI communicators, until MPI runs out of them) per point."""
     from fem_band.physics.models import get_model
 
-    return get_model(name, **dict(params))
+    key = (name, params)
+    if key not in _MODELS:
+        _MODELS[key] = get_model(name, **dict(params))
+    return _MODELS[key]
 
 
 # ------------------------------------------------------------------ analytic
