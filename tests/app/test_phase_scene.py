@@ -137,3 +137,19 @@ def test_loose_hess_scene_n1_is_the_dynamic_friction_criterion(tmp_path: Path) -
         k = rec["key_numbers"]["models"][m]
         assert k["nu_cr_at_n"]["1"] == pytest.approx(critical_densities(m, 0.9), abs=1e-10)
         assert k["n1_max_abs_difference"] <= 1e-10
+
+
+def test_travelling_pair_of_c_and_d_grows_on_three_routes(tmp_path: Path) -> None:
+    """docs/findings.md §1: the n = 1 travelling pair of C (ν = 0.70, H = 100) and D
+    (ν = 0.709, H = 200) grows; Chebyshev and FEM give the analytical eigenvalue to 1e-10
+    relative; the stationary mode still leads; the large-H onset is d(ν) = 0 of (3.12)."""
+    ctx = Context(method="fem", level="coarse", cache=Cache(tmp_path / "c", enabled=False), progress=False)
+    k = render("travelling-CD", ctx, tmp_path)["key_numbers"]
+    for m, onset in (("C", 0.69809), ("D", 0.70586)):
+        c = k[m]["check"]
+        assert c["analytic"][0] > 0 and c["analytic"][1] > 0
+        assert c["chebyshev_rel_deviation"] <= 1e-10 and c["fem_rel_deviation"] <= 1e-10
+        assert c["leading_growth_stationary"] > 10 * c["analytic"][0]
+        assert abs(k[m]["threshold_nu_large_H"] - onset) < 1e-5
+        t = k[m]["threshold_nu_at_H"]
+        assert t["100"] > t["200"] > t["1000"] > k[m]["threshold_nu_large_H"]  # falls with H towards it

@@ -321,6 +321,175 @@ register_custom(
 )
 
 
+# ============================================ growing travelling pair of C and D
+TRAVELLING_MODELS = ("C", "D")
+#: gaps of the curves; the checks on three routes at (model, ν, H)
+TRAVELLING_H = (100.0, 200.0, 1000.0)
+TRAVELLING_CHECKS = (("C", 0.70, 100.0), ("D", 0.709, 200.0))
+TRAVELLING_NU = (0.69, 0.7099)
+
+
+def travelling_pair(model: str, nu: float, H: float, e: float = E, n: int = 1) -> complex | None:
+    """The upper member of mode n's travelling pair (analytical route), None if that pair is real."""
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    w = mode_eigenvalues(model, nu, H, e, n)
+    t = [complex(x) for x in w if x.imag > 1e-10 * abs(x)]
+    return t[0] if t else None
+
+
+def large_gap_threshold(model: str, e: float = E) -> float:
+    """ν where the large-H growth d K² of the travelling pair (3.12) changes sign (d = 0)."""
+    from scipy.optimize import brentq
+
+    from fem_band.spectra.asymptotic import scaled_coefficients
+
+    def d(q: float) -> float:
+        c = scaled_coefficients(model, q, e)
+        lam = c["lam"]
+        return float(np.real(c["A12"] / (2 * lam**2) - c["A22"] / (2 * lam) + c["A04"] / (2 * c["A12"])))
+
+    return float(brentq(d, *TRAVELLING_NU, xtol=1e-13))
+
+
+def travelling_threshold(model: str, H: float, e: float = E) -> float:
+    """Smallest ν in TRAVELLING_NU above which the n = 1 travelling pair grows at gap H (NaN: none)."""
+    from scipy.optimize import brentq
+
+    nus = np.linspace(*TRAVELLING_NU, 400)
+    g = np.array([np.nan if (w := travelling_pair(model, q, H, e)) is None else w.real for q in nus])
+    up = np.flatnonzero(g > 0)
+    if up.size == 0 or up[0] == 0:
+        return math.nan
+    i = int(up[0])
+
+    def f(q: float) -> float:
+        w = travelling_pair(model, q, H, e)
+        return -1.0 if w is None else w.real
+
+    return float(brentq(f, nus[i - 1], nus[i], xtol=1e-12))
+
+
+def travelling_on_routes(model: str, nu: float, H: float, fem: bool, e: float = E) -> dict[str, Any]:
+    """The n = 1 travelling eigenvalue by the analytical route, Chebyshev (all eigenvalues of
+    the N = 160 pencil, the nearest) and, if ``fem``, FEM + SLEPc shift-and-invert at the
+    complex shift next to it; and the leading growth rate (analytical, n ≤ 400)."""
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import chebyshev
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    wa = travelling_pair(model, nu, H, e)
+    if wa is None:
+        raise InputError(f"the n = 1 travelling pair of {model} at nu = {nu}, H = {H} is real")
+    st = UniformState(model_of(model), nu, H, e)
+    lead = max(np.concatenate([mode_eigenvalues(model, nu, H, e, n) for n in range(1, 401)]).real)
+    out: dict[str, Any] = {"analytic": wa, "leading_growth": float(lead)}
+    wc = chebyshev.solve(chebyshev.pencil(st, 160)).values
+    out["chebyshev"] = complex(wc[int(np.argmin(np.abs(wc - wa)))])
+    if fem:
+        from fem_band.spectra.fem import solver_for
+        from fem_band.spectra.fem.complex_shift import eigs_complex_shift
+
+        s = solver_for(model)
+        s.set_uniform(st)
+        Ab, Bb = s.matrices()
+        pairs, _ = eigs_complex_shift(Ab, Bb, wa * (1 + 1e-3), 2, tol=1e-12, max_it=500, prefix="travelling_")
+        out["fem"] = min((complex(w) for w, _ in pairs), key=lambda x: abs(x - wa))
+    return out
+
+
+def _trav_compute(ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
+    if not ctx.root:
+        return None
+    n_nu = {"coarse": 60, "default": 300, "fine": 800}[ctx.level]
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for m in TRAVELLING_MODELS:
+        nu = np.linspace(*TRAVELLING_NU, n_nu)
+        G = np.array(
+            [[np.nan if (w := travelling_pair(m, q, H)) is None else w.real for q in nu] for H in TRAVELLING_H]
+        )
+        out[m] = {
+            "nu": nu,
+            "H": np.asarray(TRAVELLING_H),
+            "growth": G,
+            "threshold": np.array([travelling_threshold(m, H) for H in TRAVELLING_H]),
+            "threshold_large_H": np.asarray(large_gap_threshold(m)),
+        }
+    for m, nu0, H0 in TRAVELLING_CHECKS:
+        r = travelling_on_routes(m, nu0, H0, fem=ctx.method == "fem")
+        out[f"check:{m}"] = {
+            "nu": np.asarray(nu0),
+            "H": np.asarray(H0),
+            "leading_growth": np.asarray(r["leading_growth"]),
+            **{k: np.asarray(v) for k, v in r.items() if k in ("analytic", "chebyshev", "fem")},
+        }
+    return out
+
+
+def _trav_plot(fig: Any, data: dict[str, Any], ctx: Context) -> None:
+    for k, m in enumerate(TRAVELLING_MODELS):
+        ax = fig.add_subplot(1, 2, k + 1)
+        d = data[m]
+        for j, H in enumerate(d["H"]):
+            ax.plot(d["nu"], d["growth"][j] * H**2, lw=1.2, label=f"H = {H:g}")
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.axvline(float(d["threshold_large_H"]), color="r", lw=0.8, ls="--")
+        ax.annotate(
+            f"H → ∞: ν = {float(d['threshold_large_H']):.4f}",
+            (float(d["threshold_large_H"]), 0),
+            xytext=(-70, 20),
+            textcoords="offset points",
+            fontsize=7,
+            color="r",
+        )
+        c = data[f"check:{m}"]
+        H0 = float(c["H"])
+        for key, mk in (("chebyshev", "s"), ("fem", "o")):
+            if key in c:
+                ax.plot(float(c["nu"]), complex(c[key]).real * H0**2, mk, mfc="none", ms=7, label=f"{key}, H = {H0:g}")
+        ax.set_yscale("symlog", linthresh=100.0)
+        ax.set_xlabel(r"$\nu$")
+        ax.set_ylabel(r"$H^2\,\mathrm{Re}\,\omega$ of the travelling pair, n = 1")
+        ax.set_title(f"model {m}", fontsize=9)
+        ax.legend(fontsize=6)
+    fig.suptitle("growing travelling pair (the paper: it always decays); the stationary mode still leads", fontsize=9)
+
+
+def _trav_keys(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for m in TRAVELLING_MODELS:
+        d = data[m]
+        out[m] = {
+            "threshold_nu_at_H": {f"{H:g}": float(t) for H, t in zip(d["H"], d["threshold"])},
+            "threshold_nu_large_H": float(d["threshold_large_H"]),
+        }
+        c = data[f"check:{m}"]
+        wa = complex(c["analytic"])
+        chk = {"nu": float(c["nu"]), "H": float(c["H"]), "analytic": [wa.real, wa.imag]}
+        chk["leading_growth_stationary"] = float(c["leading_growth"])
+        for key in ("chebyshev", "fem"):
+            if key in c:
+                w = complex(c[key])
+                chk[key] = [w.real, w.imag]
+                chk[f"{key}_rel_deviation"] = abs(w - wa) / abs(wa)
+        out[m]["check"] = chk
+    return out
+
+
+register_custom(
+    "travelling-CD",
+    "Where fem_band disagrees with the paper: the travelling pair of mode n = 1 of the full "
+    "models C and D grows (Re ω > 0) above a density that falls with H towards ν = 0.6981 (C) "
+    "and 0.7059 (D) as H → ∞ (the paper: roots 3, 4 always decay for the full models); the "
+    "stationary mode still leads. Curves: analytical route, H² Re ω; squares/circles: the same "
+    "eigenvalue by Chebyshev (N = 160) and FEM (complex shift).",
+    _trav_compute,
+    _trav_plot,
+    _trav_keys,
+    size=(9.0, 4.2),
+)
+
+
 def params_of(items: list[str] | None) -> Params:
     """``--param KEY=VALUE`` items as a tuple (numbers as floats), in the order given."""
     out: list[tuple[str, Any]] = []
