@@ -3,7 +3,7 @@ a phase diagram of any model.
 
 * ``two-lobe``: growth-rate contours of the two-lobe model A_chip (χ^p of (2.20) in
   every coefficient) at e = 0.9, its ν grid refined around ν_f where the neutral
-  contour jumps;
+  contour peaks (the paper's "discontinuity");
 * ``loose-hess``: the Loose–Hess critical densities ν_cr(n) against the rate index
   n for models A–D, with the side where the criterion holds shaded;
 * ``phase-MODEL``: growth-rate contours in (H, ν) of any registered model (user
@@ -217,9 +217,10 @@ register(
     Scene(
         "two-lobe",
         "Two-lobe model (paper §5.1: χ^p of (2.20) as the contact value of every transport "
-        "coefficient) at e = 0.9: growth-rate contours in the (H, ν) plane. The neutral contour "
-        "jumps at ν = ν_f (dotted): the closed-form H_1(ν) rises from ~40 to 71.7 in a window "
-        "of width ~0.03, so below H ≈ 72 the instability has two lobes.",
+        "coefficient) at e = 0.9: growth-rate contours in the (H, ν) plane. What the paper calls a "
+        "discontinuity of the neutral contour at ν = ν_f (dotted) is a narrow peak: the closed-form "
+        "H_1(ν) rises from ~40 on both sides to 71.7 at ν = 0.7045 (above 55 only for "
+        "0.697 < ν < 0.712), so below H ≈ 72 the instability has two lobes (docs/findings.md §3).",
         _two_lobe_plot,
         _two_lobe_keys,
         requests=_requests(TWO_LOBE, E, (), refine=NU_F_BAND),
