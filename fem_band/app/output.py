@@ -27,7 +27,7 @@ def write_csv(path: str | Path, prof: dict[str, np.ndarray], header: str = "") -
 def write_xdmf(path: str | Path, prof: dict[str, np.ndarray]) -> Path:
     """P1 fields ν, T, u on the profile's points, one XDMF (+ .h5) file."""
     from fem_band.core.compat import MPI, dolfinx
-    from fem_band.spectra.fem.eigen import interval_mesh
+    from fem_band.spectra.fem.spaces import interval_mesh
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -393,11 +393,11 @@ class BandedProblem:
         min ‖J_s s' + J_π π' + J_σ σ'‖ with rows scaled to unit max-norm."""
         S, E = self.steady, self.eig
         y, vals = vec["nu"]
-        dofs, xc = E._sub[0][1], E._coords[0]
+        dofs, xc = E.layout.dofs[0], E.layout.coords[0]
         if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
             raise ConvergenceError("eigenvector and steady meshes do not match")
         parent = np.zeros(E.V.dofmap.index_map.size_local * E.V.dofmap.index_map_bs)
-        parent[dofs[E._by_y[0]]] = np.real(vals)
+        parent[dofs[E.layout.by_y[0]]] = np.real(vals)
         src = _cell_dofs(E.V.sub(0))
         tab = _basix_element(E.V.sub(0)).tabulate(0, _basix_element(S.W).points)[0, :, :, 0]
         dst = _cell_dofs(S.W)

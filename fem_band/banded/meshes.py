@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 
 from fem_band.core.errors import InputError
+from fem_band.spectra.fem.resolution import BANDED_DEGREE, BANDED_MESH, check_size
 
-#: Mesh used when none is named (see meshes/README and the convergence study).
-DEFAULT_MESH = "wall24"
+#: Mesh used when none is named (fem_band.spectra.fem.resolution decides it).
+DEFAULT_MESH = BANDED_MESH
 MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
 
 
@@ -42,9 +43,15 @@ def mesh_nodes(name: str) -> np.ndarray:
     """The ascending node coordinates of the mesh called ``name``."""
     m = re.fullmatch(r"uniform(\d+)", name)
     if m:
+        check_size(
+            int(m.group(1)), BANDED_DEGREE, f"mesh = {name!r} ({int(m.group(1))} cells at degree {BANDED_DEGREE})"
+        )
         return np.linspace(-0.5, 0.5, int(m.group(1)) + 1)
     m = re.fullmatch(r"wall(\d+)(?:-([0-9.]+))?", name)
     if m:
+        check_size(
+            int(m.group(1)), BANDED_DEGREE, f"mesh = {name!r} ({int(m.group(1))} cells at degree {BANDED_DEGREE})"
+        )
         return wall_nodes(int(m.group(1)), float(m.group(2)) if m.group(2) else 0.9)
     path = MESH_DIR / f"{name}.json"
     if path.is_file():
@@ -55,6 +62,7 @@ def mesh_nodes(name: str) -> np.ndarray:
             y = wall_nodes(int(spec["cells"]), float(spec.get("a", 0.9)))
         if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
             raise InputError(f"mesh {name}: nodes must ascend strictly from -0.5 to 0.5")
+        check_size(y.size - 1, BANDED_DEGREE, f"mesh = {name!r} ({y.size - 1} cells at degree {BANDED_DEGREE})")
         return y
     raise InputError(f"mesh = {name!r} is not a file in {MESH_DIR} nor of the form uniform<N>, wall<N>[-<a>]")
 
@@ -66,7 +74,7 @@ def load_mesh(name: str, comm: Any = None) -> Any:
 
 def mesh_from_nodes(y: np.ndarray, comm: Any = None) -> Any:
     """A dolfinx interval mesh with the ascending node coordinates y (y[0] = −1/2, y[-1] = 1/2)."""
-    from fem_band.spectra.fem.eigen import interval_mesh
+    from fem_band.spectra.fem.spaces import interval_mesh
 
     y = np.asarray(y, dtype=float)
     if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:

@@ -75,12 +75,11 @@ from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import residual, transport
 from fem_band.physics.models import NUMPY, UFL, Model, get_model
 from fem_band.physics.uniform import temperature
-from fem_band.spectra.fem.eigen import field_element
+from fem_band.spectra.fem.resolution import BANDED_DEGREE
+from fem_band.spectra.fem.spaces import field_element
 
-#: Degree of the banded-state discretisation (its meshes, wall24 …, and the
-#: resolution verdicts of the README were measured at it); the uniform-state
-#: default of route 3 is chosen separately (fem.eigen.DEFAULT_DEGREE).
-DEFAULT_DEGREE = 6
+#: Degree of the banded-state discretisation (fem_band.spectra.fem.resolution decides it)
+DEFAULT_DEGREE = BANDED_DEGREE
 
 fem = dolfinx.fem
 

@@ -96,10 +96,8 @@ def _fem_core(solver: Any, state: UniformState, target: float) -> np.ndarray:
     shift the full solve settled on; no re-targeting, artefact check, polish or labels
     (private API of StabilitySolver: the timing shows what trimming those would give)."""
     solver.set_uniform(state)
-    Ab, Bb = solver.matrices()
-    A, B = solver._petsc_pencil(Ab, Bb)
-    cands, _ = solver._eigs(A, B, NEV, float(target))
-    return np.array([w for w, _ in cands[:NEV]])
+    eigs = solver.disc.slepc.solve(solver.pencil(), NEV, float(target), "bench")
+    return np.array([w for w, _ in eigs.pairs[:NEV]])
 
 
 def fem_records(

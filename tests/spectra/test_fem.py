@@ -6,6 +6,8 @@ resolution must reach 1e-8 on the 6 leading eigenvalues.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -147,10 +149,10 @@ def test_options_prefix_reaches_slepc() -> None:
 
 def test_forms_compile_once_per_solver() -> None:
     solver = StabilitySolver("A", cells=8)
-    forms = (solver._a, solver._b)
+    forms = (solver.disc.a, solver.disc.b)
     for H in (20.0, 40.0, 80.0):
         solver.spectrum(UniformState("A", 0.5, H, 0.9), 1)
-    assert (solver._a, solver._b) == forms and solver.nassemble == 3
+    assert (solver.disc.a, solver.disc.b) == forms and solver.nassemble == 3
 
 
 def test_bad_resolution_and_model_mismatch() -> None:
@@ -211,7 +213,7 @@ def test_polish_can_be_switched_off_and_then_the_rounding_is_flagged() -> None:
     """Without polishing the same point carries SLEPc's rounding, and the a-priori
     estimate eps rho (cells p)^2/|w| attaches an ill-conditioned warning."""
     state = UniformState("A", 1e-3, 1.0, 0.99999)
-    spec = StabilitySolver("A", degree=6, cells=20, settings=EigenSettings(polish=False)).spectrum(state, 1)
+    spec = StabilitySolver("A", degree=6, cells=20, settings=EigenSettings.of(polish=False)).spectrum(state, 1)
     assert any(m.startswith("ill-conditioned") for m in spec.warnings)
     assert not spec.complete
 
@@ -228,7 +230,7 @@ def test_isolated_eigenvalue_far_right_of_the_shift_is_found() -> None:
     for m, r in zip(spec.modes, ref):
         assert abs(m.value - r.value) <= 1e-10 * abs(r.value)
     assert spec.info["probe"] == pytest.approx(ref[0].value.real, rel=1e-3)
-    unprobed = StabilitySolver("C", degree=6, cells=20, settings=EigenSettings(probe_modes=0)).spectrum(state, 1)
+    unprobed = StabilitySolver("C", degree=6, cells=20, settings=EigenSettings.of(probe_modes=0)).spectrum(state, 1)
     assert unprobed.modes[0].n == 2  # the failure the probe exists for
 
 
@@ -295,9 +297,8 @@ def test_polish_of_a_badly_conditioned_pencil() -> None:
     assert not spec.warnings
     fine = StabilitySolver("C", degree=6, cells=40)
     spec = fine.spectrum(state, 1)
-    Ab, Bb = fine.matrices()
-    est = np.finfo(float).eps * fine.fastest_rate(Ab, Bb) / abs(ref)
-    assert POLISHED_SHARE * est > fine.settings.cond_tol
+    est = np.finfo(float).eps * fine.pencil().fastest_rate / abs(ref)
+    assert POLISHED_SHARE * est > fine.settings.checks.cond_tol
     assert any("ill-conditioned" in w for w in spec.warnings) and not spec.complete
 
 
@@ -309,10 +310,9 @@ def test_fastest_rate_bounds_the_unpolished_error() -> None:
     off went out unpolished and unflagged)."""
     state = UniformState("Ad", 0.001, 100.0, 0.99999)
     ref = analytic.spectrum(state, 6).values
-    raw = StabilitySolver("Ad", degree=8, cells=8, settings=EigenSettings(polish=False))
+    raw = StabilitySolver("Ad", degree=8, cells=8, settings=EigenSettings.of(polish=False))
     spec = raw.spectrum(state, 6)
-    Ab, Bb = raw.matrices()
-    r = raw.fastest_rate(Ab, Bb)
+    r = raw.pencil().fastest_rate
     for w in spec.values:
         err = np.min(np.abs(ref - w))
         # absolute: eps r sets the scale (this wave: 49x in the venv, 101x on Debian's stack)
@@ -345,7 +345,7 @@ def test_slepc_stopping_short_of_the_requested_pairs_is_not_complete() -> None:
     need not be those nearest the shift (Ad, nu = 0.5, e = 0.5, H = 1e3: 2 of 9, a
     travelling wave reported as leading where the leader is a stationary mode)."""
     state = UniformState("A", 0.5, 50.0, 0.9)
-    spec = StabilitySolver("A", cells=12, settings=EigenSettings(max_it=1)).spectrum(state, 6)
+    spec = StabilitySolver("A", cells=12, settings=EigenSettings.of(max_it=1)).spectrum(state, 6)
     assert spec.info["converged_pairs"] < 14
     assert not spec.complete and any(w.startswith("not converged") for w in spec.warnings)
     assert StabilitySolver("A", cells=12).spectrum(state, 6).complete
@@ -359,8 +359,8 @@ def test_a_leader_missed_by_slepc_is_caught_by_the_ritz_probe(monkeypatch: pytes
     real = solver._eigs
 
     def without_leader(*args, **kw):
-        cands, nconv = real(*args, **kw)
-        return cands[1:], nconv
+        eigs = real(*args, **kw)
+        return dataclasses.replace(eigs, pairs=eigs.pairs[1:])
 
     monkeypatch.setattr(solver, "_eigs", without_leader)
     spec = solver.spectrum(UniformState("A", 0.5, 50.0, 0.9), 2)
@@ -373,11 +373,12 @@ def test_mode_labels_of_large_meshes_by_dct_agree_with_the_projection(monkeypatc
     fields (no dense Fourier basis, which was ~3 GB at 3300 cells); on a mesh where
     both run they give the same mode numbers (A, nu = 0.5, e = 0.9, H = 300: n = 6 … 11)."""
     import fem_band.spectra.fem.eigen as E
+    import fem_band.spectra.fem.labels as L
 
     state = UniformState("A", 0.5, 300.0, 0.9)
     cells = E.default_cells(300.0, 0.9)
     projected = E.StabilitySolver("A", cells=cells).spectrum(state, 6)  # 70 cells: below the limit
-    monkeypatch.setattr(E, "LABEL_BASIS_ENTRIES", 0)
+    monkeypatch.setattr(L, "LABEL_BASIS_ENTRIES", 0)
     dct = E.StabilitySolver("A", cells=cells).spectrum(state, 6)
     ref = analytic.spectrum(state, 6)
     assert [m.n for m in projected.modes] == [m.n for m in dct.modes] == [m.n for m in ref.modes]

@@ -17,7 +17,6 @@ from fem_band.spectra.fem.eigen import (
     StabilitySolver,
     default_cells,  # noqa: E402
 )
-from fem_band.spectra.fem.scan import mode_scan_for  # noqa: E402
 
 
 def rel(a: complex, b: complex) -> float:
@@ -34,13 +33,13 @@ def test_per_mode_ritz_values_are_the_analytic_mode_eigenvalues() -> None:
     state = UniformState("A", 0.5, 200.0, 0.9)
     s = StabilitySolver("A", cells=60)
     s.set_uniform(state)
-    Ab, Bb = s.matrices()
-    rounding = ROUNDING_SLACK * np.finfo(float).eps * s.fastest_rate(Ab, Bb)
-    ms = mode_scan_for(s)
+    p = s.pencil()
+    rounding = ROUNDING_SLACK * p.rounding
+    ms = s.disc.projection
     for n in (1, 7, 30):
         w = analytic.mode_eigenvalues("A", 0.5, 200.0, 0.9, n)
         lead = w[np.argmax(w.real)]
-        assert abs(ms.ritz(Ab, Bb, n) - lead) < 1e-10 * abs(lead) + rounding, n
+        assert abs(ms.ritz(p.A, p.B, n) - lead) < 1e-10 * abs(lead) + rounding, n
         assert rounding < 1e-3 * abs(lead)  # the allowance is far below the value
 
 
@@ -51,7 +50,7 @@ def test_small_mesh_results_are_unchanged_by_the_scan(cell) -> None:
     m, nu, e, H = cell
     state = UniformState(m, nu, H, e)
     new = StabilitySolver(m, cells=20).spectrum(state, 3)
-    old = StabilitySolver(m, cells=20, settings=EigenSettings(scan_modes=0)).spectrum(state, 3)
+    old = StabilitySolver(m, cells=20, settings=EigenSettings.of(scan_modes=0)).spectrum(state, 3)
     assert new.info["scan"] is None
     assert len(new.modes) == len(old.modes) == 3
     for a, b in zip(new.modes, old.modes):
@@ -88,7 +87,9 @@ def test_travelling_leader_keeps_the_default_search_and_a_miss_is_warned(monkeyp
     s = StabilitySolver(m, degree=6, cells=default_cells(H, e, 6))
     sp = s.spectrum(state, 1, label=False)
     assert sp.complete and rel(sp.modes[0].value, ref["value"]) < 1e-8
-    monkeypatch.setattr(StabilitySolver, "_travelling_lead", lambda self, w: False)
+    import fem_band.spectra.fem.shift as shift
+
+    monkeypatch.setattr(shift, "travelling", lambda w, margin: False)
     forced = s.spectrum(state, 1, label=False)
     assert rel(forced.modes[0].value, ref["value"]) > 1e-3  # the failure the rule exists for
     assert not forced.complete

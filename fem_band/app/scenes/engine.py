@@ -31,26 +31,14 @@ from fem_band import __version__
 from fem_band.app.scenes.cache import ENGINE_VERSION, STATS, Cache, key_of
 from fem_band.core.errors import ConvergenceError, InputError
 
+# the scenes' FEM resolution (degree, per-point cell buckets) comes from the one
+# policy, fem_band.spectra.fem.resolution (measured reasons: docs/methods-fem.md)
+from fem_band.spectra.fem.resolution import CELL_BUCKETS, CELLS_RULE, SCENE_DEGREE, cells_for_mode
+
 METHODS = ("fem", "chebyshev", "analytic")
 LEVELS = ("coarse", "default", "fine")
 #: Relative deviation from the analytical route that a stability scene must meet.
 ACCURACY_TARGET = 1e-8
-#: FEM mesh per grid point when the user gives no --cells (degree 6): mode n needs
-#: ~2n cells for ~1e-10 (measured: n = 19 at 20 cells is 2e-7 off, at 60 cells 3e-13;
-#: n = 25 at 40 cells 3e-10), so the analytical route's least-stable n at the point
-#: picks the first of these meshes with >= 2n cells (one solver per mesh and model).
-CELL_BUCKETS = (20, 40, 80, 160)
-CELLS_RULE = "first of (20, 40, 80, 160) cells >= 2 n_analytic(point), degree 6"
-#: the degree the buckets were measured for (the scenes keep it; route 3's own
-#: uniform-state default, fem.eigen.DEFAULT_DEGREE, is chosen by the benchmark)
-SCENE_DEGREE = 6
-
-
-def cells_for_mode(n: int) -> int:
-    for c in CELL_BUCKETS:
-        if c >= 2 * n:
-            return c
-    return CELL_BUCKETS[-1]
 
 
 @dataclass
@@ -254,11 +242,12 @@ class Request:
         raise NotImplementedError
 
 
-#: SLEPc shift of the scene solvers. The engine's default shift (half the n = 1
-#: shear-diffusion rate, ~1e-4 at large H) lets Krylov-Schur return the cluster of
-#: near-neutral stationary modes of A_d and miss its travelling wave of growth
-#: 0.012 (nu = 0.1, H >= 99); a shift of 0.1 right of every growth rate of the
-#: scenes (re-targeted by the solver when one lies beyond) finds it.
+#: SLEPc first shift of the scene solvers, recorded in their cache keys: the solver's
+#: own default (EigenSettings().shift.target = 0.1), right of every growth rate of
+#: the scenes (re-targeted by the solver when one lies beyond). A shift far left of
+#: that, near the n = 1 shear-diffusion rate (~1e-4 at large H), would let
+#: Krylov-Schur return the cluster of near-neutral stationary modes of A_d and miss
+#: its travelling wave of growth 0.012 (nu = 0.1, H >= 99).
 SCENE_TARGET = 0.1
 
 
@@ -267,7 +256,7 @@ def scene_solver(model: Any, degree: int, cells: int) -> Any:
     shift (fem.eigen.solver_for: forms compile once)."""
     from fem_band.spectra.fem.eigen import EigenSettings, solver_for
 
-    return solver_for(model, degree=int(degree), cells=int(cells), settings=EigenSettings(target=SCENE_TARGET))
+    return solver_for(model, degree=int(degree), cells=int(cells), settings=EigenSettings.of(target=SCENE_TARGET))
 
 
 def _least_stable_point(

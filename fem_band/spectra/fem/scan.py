@@ -49,38 +49,59 @@ class ScanResult:
     spacing: float
 
 
-class ModeScan:
-    """Per-mode 4×4 Galerkin projections of a bordered, scaled FEM pencil.
+class ModeProjection:
+    """Galerkin projections of a bordered, scaled FEM pencil on cos/sin modes:
+    ν', T' ∝ cos kπ(y + ½), u', v' ∝ sin kπ(y + ½), zero at the Dirichlet dofs and
+    on the border. Shared by the low-mode Ritz probe (:meth:`probe`: all k ≤ K in
+    one basis) and the per-mode scan (:meth:`ritz`: the four vectors of one n).
 
     ``fields``: per field (ν, u, v, T) its dofs in the mixed space and their y
     coordinates; ``dirichlet``: dofs zeroed (u', v' at the walls); ``size``: the
-    bordered dimension (the border entry of every probe vector is 0).
+    pencil's dimension (the border entry of every vector is 0).
     """
 
     def __init__(self, fields: list[tuple[np.ndarray, np.ndarray]], dirichlet: np.ndarray, size: int):
         self.fields = fields
         self.dirichlet = dirichlet
         self.size = int(size)
+        self._probe_basis: np.ndarray | None = None
+
+    def column(self, c: int, k: int) -> np.ndarray:
+        """Field c's mode-k vector (not normalised)."""
+        dofs, y = self.fields[c]
+        v = np.zeros(self.size)
+        arg = k * np.pi * (y + 0.5)
+        v[dofs] = np.sin(arg) if c in (1, 2) else np.cos(arg)
+        v[self.dirichlet] = 0.0
+        return v
 
     def basis(self, n: int) -> np.ndarray:
         """The four normalised single-field vectors of mode n (size × 4)."""
-        V = np.zeros((self.size, 4))
-        for c, (dofs, y) in enumerate(self.fields):
-            arg = n * np.pi * (y + 0.5)
-            V[dofs, c] = np.sin(arg) if c in (1, 2) else np.cos(arg)
-        V[self.dirichlet] = 0.0
+        V = np.column_stack([self.column(c, n) for c in range(4)])
         V /= np.linalg.norm(V, axis=0)
         return V
 
     def ritz(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix, n: int) -> complex:
         """Ritz value of largest real part of mode n (−inf if degenerate)."""
-        V = self.basis(n)
-        try:
-            w = scipy.linalg.eigvals(V.T @ (Ab @ V), V.T @ (Bb @ V), check_finite=False)
-        except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - degenerate projection
-            return complex(-np.inf)
-        w = w[np.isfinite(w) & (np.abs(w) < 1e12)]
+        w = ritz_values(Ab, Bb, self.basis(n))
         return complex(w[np.argmax(w.real)]) if w.size else complex(-np.inf)
+
+    def probe(self, Ab: sp.csr_matrix, Bb: sp.csr_matrix, modes: int) -> float:
+        """Largest real part of the pencil projected on all modes k ≤ ``modes`` of
+        every field (T also k = 0): the low-mode Ritz probe (docs/methods-fem.md).
+        Its basis holds the uniform state's low eigenvectors up to interpolation,
+        so for it these Ritz values are close to exact; for other base states
+        they are estimates."""
+        V = self._probe_basis
+        if V is None:
+            cols = []
+            for c in range(4):
+                for k in range(0, modes + 1) if c == 3 else range(1, modes + 1):
+                    v = self.column(c, k)
+                    cols.append(v / np.linalg.norm(v))
+            V = self._probe_basis = np.column_stack(cols)
+        w = ritz_values(Ab, Bb, V)
+        return float(w.real.max()) if w.size else -np.inf
 
     def scan(
         self, Ab: sp.csr_matrix, Bb: sp.csr_matrix, n_max: int, ratio: float = 1.15, refine: int = 2
@@ -122,6 +143,16 @@ class ModeScan:
         return ScanResult(cache[n_best], n_best, len(cache), float(spacing))
 
 
+def ritz_values(Ab: sp.csr_matrix, Bb: sp.csr_matrix, V: np.ndarray) -> np.ndarray:
+    """Finite Ritz values of the pencil (Ab, Bb) on the columns of V (dense QZ of
+    the projection; empty if degenerate)."""
+    try:
+        w = scipy.linalg.eigvals(V.T @ (Ab @ V), V.T @ (Bb @ V), check_finite=False)
+    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - degenerate projection
+        return np.empty(0, dtype=complex)
+    return w[np.isfinite(w) & (np.abs(w) < 1e12)]
+
+
 def _golden_max(g: Callable[[int], float], lo: int, hi: int) -> int:
     """Integer maximiser of g on [lo, hi] by golden section (unimodal assumed),
     finishing with every integer of the last bracket (≤ 4)."""
@@ -138,11 +169,13 @@ def _golden_max(g: Callable[[int], float], lo: int, hi: int) -> int:
     return max(range(a, b + 1), key=g)
 
 
-def mode_scan_for(solver: Any) -> ModeScan:
-    """The :class:`ModeScan` of a :class:`~fem_band.spectra.fem.eigen.StabilitySolver`'s space."""
-    n = solver.V.dofmap.index_map.size_local * solver.V.dofmap.index_map_bs
-    size = n + 1 if solver.settings.mass_constraint else n
-    return ModeScan([(dofs, xc) for (_, dofs), xc in zip(solver._sub, solver._coords)], solver._dirichlet, size)
+def projection_for(layout: Any, size: int) -> ModeProjection:
+    """The :class:`ModeProjection` of a :class:`~fem_band.spectra.fem.spaces.Layout`
+    for a pencil of ``size`` rows."""
+    return ModeProjection(list(zip(layout.dofs, layout.coords)), layout.dirichlet, size)
 
 
-__all__ = ["ModeScan", "ScanResult", "mode_scan_for"]
+#: the per-mode scan is the projection's ``scan``
+ModeScan = ModeProjection
+
+__all__ = ["ModeProjection", "ModeScan", "ScanResult", "projection_for", "ritz_values"]

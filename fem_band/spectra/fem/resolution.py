@@ -1,0 +1,148 @@
+"""One resolution policy: the degree and cells of every FEM discretisation of the
+package, and the size guard that refuses a problem too large for the machine.
+
+Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
+
+* the uniform-state spectrum (``fem-band eig``, :func:`fem_band.spectra.fem.spectrum`,
+  a :class:`~fem_band.spectra.fem.eigen.StabilitySolver` without a fixed mesh):
+  degree :data:`DEFAULT_DEGREE`, cells :func:`default_cells` (grown with H);
+* the scenes' growth-rate grids: degree :data:`SCENE_DEGREE`, per point the first
+  of :data:`CELL_BUCKETS` with ≥ 2 n cells (:func:`cells_for_mode`);
+* the banded steady states and their stability: degree :data:`BANDED_DEGREE` on
+  the mesh :data:`BANDED_MESH`.
+
+This module needs numpy only (no dolfinx), so the command line and the scenes can
+decide a resolution, and refuse one, before the FEM stack is imported.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from fem_band.core.errors import InputError
+
+#: uniform-state spectrum: degree 8, cells from :func:`default_cells`
+DEFAULT_DEGREE = 8
+#: the fewest cells of the uniform-state rule (and of a solver built without a gap)
+DEFAULT_CELLS = 8
+#: scenes: the degree their cell buckets were measured at
+SCENE_DEGREE = 6
+#: scenes: meshes per grid point, the first with ≥ 2 n_analytic(point) cells
+CELL_BUCKETS = (20, 40, 80, 160)
+CELLS_RULE = "first of (20, 40, 80, 160) cells >= 2 n_analytic(point), degree 6"
+#: banded steady states (and the stability of a banded state): degree 6 …
+BANDED_DEGREE = 6
+#: … on 24 cells graded towards both walls (:mod:`fem_band.banded.meshes`)
+BANDED_MESH = "wall24"
+
+#: environment variable that raises (or lowers) the size guard's limit
+MAX_DOFS_ENV = "FEM_BAND_MAX_DOFS"
+#: default limit on the unknowns of one FEM pencil (bordered mixed space)
+DEFAULT_MAX_DOFS = 1_000_000
+#: measured peak memory per unknown of a uniform-state solve (docs/methods-fem.md)
+BYTES_PER_DOF = 10_000
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Degree and cells of one FEM discretisation of the gap."""
+
+    degree: int
+    cells: int
+
+    @property
+    def dofs(self) -> int:
+        return pencil_dofs(self.cells, self.degree)
+
+
+def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int:
+    """Cells of the uniform-state default for gap H and restitution e at ``degree``.
+
+    The leading modes sit at a fixed k/H, so their mode number grows ∝ H, more
+    slowly as e → 1: with s = H (1 − e²)^{1/4}, degree ≥ 8 takes
+    max(8, ⌈0.35 s⌉) cells; degree 6 and 7 max(20, ⌈s/2⌉); below 6 that rule
+    with the cells scaled by 6/degree (the same number of nodes; not measured).
+    """
+    scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
+    p = int(degree)
+    if p >= 8:
+        return int(max(DEFAULT_CELLS, math.ceil(0.35 * scale)))
+    cells = max(20, math.ceil(scale / 2.0))
+    return int(cells if p >= 6 else math.ceil(cells * 6 / p))
+
+
+def uniform_resolution(H: float, e: float, degree: int | None = None, cells: int | None = None) -> Resolution:
+    """The resolution of a uniform-state spectrum: the given degree and cells, the
+    defaults where None; refused (InputError) beyond the size guard."""
+    p = DEFAULT_DEGREE if degree is None else int(degree)
+    if cells is None:
+        c = default_cells(H, e, p)
+        check_size(c, p, f"H = {H:g} (e = {e:g}) needs {c} cells at degree {p}")
+    else:
+        c = int(cells)
+        check_size(c, p, f"cells = {c} at degree {p}")
+    return Resolution(p, c)
+
+
+def cells_for_mode(n: int) -> int:
+    """The scenes' mesh for a point whose least-stable mode number is n."""
+    for c in CELL_BUCKETS:
+        if c >= 2 * n:
+            return c
+    return CELL_BUCKETS[-1]
+
+
+def pencil_dofs(cells: int, degree: int) -> int:
+    """Unknowns of the bordered pencil: P_{p−1} ν + 3 P_p fields + the border."""
+    return int(cells) * (4 * int(degree) - 1) + 4 + 1
+
+
+def max_dofs() -> int:
+    """The size guard's limit: ``$FEM_BAND_MAX_DOFS`` or :data:`DEFAULT_MAX_DOFS`."""
+    raw = os.environ.get(MAX_DOFS_ENV)
+    if raw is None or raw.strip() == "":
+        return DEFAULT_MAX_DOFS
+    try:
+        value = int(float(raw))
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise InputError(f"{MAX_DOFS_ENV} = {raw!r} is outside the allowed range: a positive integer")
+    return value
+
+
+def check_size(cells: int, degree: int, what: str) -> int:
+    """Refuse (InputError, exit 2) a discretisation whose pencil would exceed
+    :func:`max_dofs` unknowns; return its unknowns otherwise. ``what`` names the
+    parameter that set the size."""
+    dofs = pencil_dofs(cells, degree)
+    limit = max_dofs()
+    if dofs > limit:
+        raise InputError(
+            f"{what}: {dofs} unknowns (about {dofs * BYTES_PER_DOF / 1e9:.0f} GB) exceed the allowed "
+            f"range of at most {limit} unknowns (raise it with the environment variable {MAX_DOFS_ENV})"
+        )
+    return dofs
+
+
+__all__ = [
+    "BANDED_DEGREE",
+    "BANDED_MESH",
+    "BYTES_PER_DOF",
+    "CELLS_RULE",
+    "CELL_BUCKETS",
+    "DEFAULT_CELLS",
+    "DEFAULT_DEGREE",
+    "DEFAULT_MAX_DOFS",
+    "MAX_DOFS_ENV",
+    "Resolution",
+    "SCENE_DEGREE",
+    "cells_for_mode",
+    "check_size",
+    "default_cells",
+    "max_dofs",
+    "pencil_dofs",
+    "uniform_resolution",
+]
