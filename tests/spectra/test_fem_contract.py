@@ -1,0 +1,189 @@
+"""Route 3's side of the contract (issue 12): clean --json (#2), the size guard
+(#8), bounded communicators over long sweeps (#11), a reused solver resolving
+each state as the CLI does (#12). Truth: the CLI's own result, the analytical
+route, JSON parsing, weak references."""
+
+from __future__ import annotations
+
+import gc
+import json
+import os
+import subprocess
+import sys
+import weakref
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fem_band.core.errors import InputError
+from fem_band.spectra.fem import resolution as R
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _cli(*args: str, env: dict[str, str] | None = None, timeout: float = 240) -> subprocess.CompletedProcess[str]:
+    full = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **(env or {})}
+    return subprocess.run(
+        [sys.executable, "-m", "fem_band", *args], capture_output=True, text=True, env=full, timeout=timeout
+    )
+
+
+# ------------------------------------------------------------------ size guard (#8)
+def test_size_guard_counts_the_pencil_and_reads_its_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """cells·(4p − 1) + 5 unknowns (ν in P_{p−1}, three fields in P_p, continuous,
+    plus the border); the limit from FEM_BAND_MAX_DOFS, refused beyond it."""
+    assert R.pencil_dofs(8, 8) == 8 * 31 + 5
+    monkeypatch.delenv(R.MAX_DOFS_ENV, raising=False)
+    assert R.max_dofs() == R.DEFAULT_MAX_DOFS
+    assert R.check_size(1000, 8, "cells") == 31005
+    with pytest.raises(InputError, match=R.MAX_DOFS_ENV):
+        R.check_size(99999, 8, "cells = 99999")
+    monkeypatch.setenv(R.MAX_DOFS_ENV, "4e6")
+    assert R.check_size(99999, 8, "cells = 99999") == 99999 * 31 + 5
+    monkeypatch.setenv(R.MAX_DOFS_ENV, "lots")
+    with pytest.raises(InputError, match=R.MAX_DOFS_ENV):
+        R.max_dofs()
+
+
+def test_size_guard_matches_the_assembled_pencil() -> None:
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.fem import StabilitySolver
+
+    s = StabilitySolver("A", cells=5, degree=3)
+    s.set_uniform(UniformState("A", 0.5, 10.0, 0.9))
+    assert s.pencil().size == R.pencil_dofs(5, 3)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("eig", "--model", "A", "--nu", "0.5", "--H", "1e6", "--json"),
+        ("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--cells", "99999", "--json"),
+        ("band", "--model", "A", "--nu", "0.5", "--H", "50", "--mesh", "uniform5000000", "--json"),
+    ],
+)
+def test_too_large_problems_are_refused_before_assembly(args: tuple[str, ...]) -> None:
+    """Exit 2 at once, one line on stderr naming the parameter and how to raise the limit."""
+    pytest.importorskip("dolfinx")
+    r = _cli(*args, timeout=60)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and R.MAX_DOFS_ENV in lines[0]
+    assert ("H = " in lines[0]) or ("cells = " in lines[0]) or ("mesh = " in lines[0])
+    assert "Traceback" not in r.stderr and r.stdout == ""
+
+
+# ------------------------------------------------------------- clean --json (#2)
+def test_json_output_is_one_object_with_no_petsc_message() -> None:
+    """Cd, ν = 0.2, H = 300, e = 0.9 (a travelling leader: only the complex-shift
+    EPS runs): the MUMPS option the code sets was reported unused on stdout after
+    the JSON object. Now stdout is exactly one JSON object."""
+    pytest.importorskip("dolfinx")
+    r = _cli(
+        "eig", "--model", "Cd", "--nu", "0.2", "--H", "300", "--e", "0.9", "--method", "fem", "--nev", "4", "--json"
+    )
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)  # raises on anything after the object
+    assert out["complete"] and out["resolution"]["target_imag"] > 0
+    assert "WARNING" not in r.stdout and "WARNING" not in r.stderr
+
+
+def test_code_options_live_only_during_a_solve() -> None:
+    pytest.importorskip("dolfinx")
+    from fem_band.core.compat import PETSc
+    from fem_band.spectra.fem.sinvert import CODE_OPTIONS, code_options
+
+    opts = PETSc.Options()
+    key = "fem_band_probe_" + next(iter(CODE_OPTIONS))
+    with code_options("fem_band_probe_"):
+        assert opts.hasName(key)
+    assert not opts.hasName(key)
+    opts.setValue(key, "50")  # a user's value is left alone
+    try:
+        with code_options("fem_band_probe_"):
+            assert opts.getString(key) == "50"
+        assert opts.getString(key) == "50"
+    finally:
+        opts.delValue(key)
+
+
+# ---------------------------------------------------------- communicators (#11)
+def test_solver_cache_is_bounded_and_releases_its_meshes() -> None:
+    """A sweep over many distinct meshes keeps at most KEEP_SOLVERS solvers; the
+    evicted ones (and their meshes, which hold MPI communicators) are freed."""
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.fem import eigen as E
+
+    E._SOLVERS.clear()
+    meshes = []
+    for cells in range(1, E.KEEP_SOLVERS + 9):
+        s = E.solver_for("A", degree=2, cells=cells)
+        s.spectrum(UniformState("A", 0.5, 5.0, 0.9), 1, label=False)
+        meshes.append(weakref.ref(s.mesh))
+        del s
+    gc.collect()
+    assert len(E._SOLVERS) == E.KEEP_SOLVERS
+    alive = [m() is not None for m in meshes]
+    assert alive == [False] * 8 + [True] * E.KEEP_SOLVERS
+
+
+def test_thousands_of_distinct_meshes_in_one_process() -> None:
+    """1500 meshes with their mixed space and dof layout, made and dropped in one
+    process: kept alive, about 550 of them exhaust MPICH's communicators
+    (measured: MPI_Abort between 500 and 600)."""
+    pytest.importorskip("dolfinx")
+    from fem_band.core.compat import dolfinx
+    from fem_band.spectra.fem.spaces import Layout, interval_mesh, mixed_space_element
+
+    sizes = set()
+    for i in range(1500):
+        msh = interval_mesh(1 + i % 7)
+        lay = Layout.of(dolfinx.fem.functionspace(msh, mixed_space_element(msh, 2)))
+        sizes.add(lay.size)
+    assert sizes == {(1 + k) * 7 + 4 for k in range(7)}
+
+
+def test_adaptive_solver_keeps_a_bounded_number_of_discretisations() -> None:
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.fem import eigen as E
+
+    s = E.StabilitySolver("A", degree=4)
+    gaps = (10.0, 100.0, 150.0, 200.0, 260.0, 320.0)
+    for H in gaps:
+        s.set_uniform(UniformState("A", 0.5, H, 0.9))
+        assert s.cells == R.default_cells(H, 0.9, 4)
+    assert len({R.default_cells(H, 0.9, 4) for H in gaps}) == 6
+    assert len(s._discs) == E.KEEP_DISCRETISATIONS
+
+
+# -------------------------------------------------------- reused solver (#12)
+@pytest.mark.parametrize(
+    "model, nu, H, e, nev",
+    [("Bp", 0.3946, 291.251, 0.8324, 6), ("A", 0.32, 2000.0, 0.9, 2)],
+)
+def test_a_reused_solver_resolves_each_state_as_the_cli_does(
+    model: str, nu: float, H: float, e: float, nev: int
+) -> None:
+    """README's sweep: solver = StabilitySolver(model); solver.spectrum(state). With
+    one fixed 8-cell mesh B^p was 1.45e-7 off (6th 5.4e-6) with no warning and A
+    at H = 2000 raised ConvergenceError. Now the same numbers as fem.spectrum (the
+    CLI's route), and those within 1e-9 of the analytical route."""
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+    from fem_band.spectra.fem import StabilitySolver, spectrum
+
+    state = UniformState(model, nu, H, e)
+    solver = StabilitySolver(model)
+    solver.spectrum(UniformState(model, nu, 20.0, e), 1)  # reused: another mesh before
+    got = solver.spectrum(state, nev)
+    assert got.complete and got.info["cells"] == R.default_cells(H, e)
+    if H < 1e3:  # the CLI's numbers exactly (the large gap: its cells, to save a solve)
+        assert np.array_equal(got.values, spectrum(state, nev).values)
+    ref = analytic.spectrum(state, nev).values
+    for w in got.values:
+        assert np.min(np.abs(ref - w)) <= 1e-9 * abs(w) + 1e-12 * got.info["rate_scale"]
