@@ -129,6 +129,9 @@ def polish(
             break
         except RuntimeError:
             continue
+        except MemoryError:  # the LU's fill beyond the memory (docs/methods-fem.md)
+            lu = None
+            break
     if lu is None:  # reported as not polished: the caller warns
         return w, x, 0.0, np.inf
     factor = lu
@@ -211,7 +214,8 @@ def polish_modes(
         elif not np.isfinite(spread):
             warnings.append(
                 f"ill-conditioned: w = {w:.6e} not polished (A − wB exactly singular "
-                f"at three nearby shifts); SLEPc's rounding estimate is {cond / max(abs(w), 1e-300):.1e}"
+                f"at three nearby shifts, or its LU out of memory); SLEPc's rounding estimate is "
+                f"{cond / max(abs(w), 1e-300):.1e}"
             )
         elif spread * abs(w) > max(cond_tol * abs(w), 10.0 * np.finfo(float).eps * rate_scale):
             # relative to |w|, but a movement below rounding of the n = 1 rate is

@@ -39,10 +39,10 @@ BANDED_MESH = "wall24"
 
 #: environment variable that raises (or lowers) the size guard's limit
 MAX_DOFS_ENV = "FEM_BAND_MAX_DOFS"
-#: default limit on the unknowns of one FEM pencil (bordered mixed space)
-DEFAULT_MAX_DOFS = 1_000_000
-#: measured peak memory per unknown of a uniform-state solve (docs/methods-fem.md)
-BYTES_PER_DOF = 10_000
+#: default limit on the unknowns of one FEM pencil (bordered mixed space): every
+#: pencil of the stress grid (≤ 5000 cells at degree 8) fits; the memory measured
+#: per unknown and where the polish's LU stops scaling are in docs/methods-fem.md
+DEFAULT_MAX_DOFS = 160_000
 
 
 @dataclass(frozen=True)
@@ -121,8 +121,9 @@ def check_size(cells: int, degree: int, what: str) -> int:
     limit = max_dofs()
     if dofs > limit:
         raise InputError(
-            f"{what}: {dofs} unknowns (about {dofs * BYTES_PER_DOF / 1e9:.0f} GB) exceed the allowed "
-            f"range of at most {limit} unknowns (raise it with the environment variable {MAX_DOFS_ENV})"
+            f"{what}: {dofs} unknowns exceed the allowed range of at most {limit} unknowns "
+            f"(raise it with the environment variable {MAX_DOFS_ENV}; memory grows faster than linearly "
+            f"beyond it, see docs/methods-fem.md)"
         )
     return dofs
 
@@ -130,7 +131,6 @@ def check_size(cells: int, degree: int, what: str) -> int:
 __all__ = [
     "BANDED_DEGREE",
     "BANDED_MESH",
-    "BYTES_PER_DOF",
     "CELLS_RULE",
     "CELL_BUCKETS",
     "DEFAULT_CELLS",

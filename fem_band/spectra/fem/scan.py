@@ -1,26 +1,17 @@
-"""Mode-number scan of the FEM pencil: where to put the first shift at large gaps.
+"""Galerkin projections of the FEM pencil on cos/sin modes: the low-mode Ritz
+probe and the mode-number scan, which choose where the first shift goes.
 
-Why: at large H the leading eigenvalues of uniform shear form a near-continuum
-(mode numbers n* in the hundreds or thousands, neighbours ~1e-8 … 1e-10 apart)
-far left of the default shift. Shift-and-invert maps that cluster onto nearly
-equal transformed values and Krylov–Schur does not converge (measured: > 100 s
-without a converged pair at H = 1e4). With a shift just right of the cluster's
-top it converges in a few restarts.
-
-What: for the uniform state, ν', T' ∝ cos nπ(y + ½) and u', v' ∝ sin nπ(y + ½)
-span, up to interpolation, the right *and* left eigenvectors of mode n (docs/physics.md
-§5), so the 4×4 Galerkin projection of the FEM pencil on these four single-field
-vectors has Ritz values equal to the FEM eigenvalues of mode n to second order
-in the interpolation error (measured 1e-12 … 1e-15 relative at 3302 cells).
-A coarse geometric scan over n ≤ the resolvable maximum, then an integer
-golden-section refinement around the best local maxima, gives the largest real
-part. Only a *shift* is taken from this, never a reported eigenvalue: SLEPc
-still computes the eigenpairs, and the re-targeting and a-posteriori checks of
-:meth:`StabilitySolver.solve` still apply. Everything is route 3's own pencil
-(no analytical or Chebyshev input).
-
-Cost: per mode number one sparse product of each matrix with 4 vectors (no
-dense n × many basis is formed), ~20 ms at 76 000 dofs.
+For the uniform state, ν', T' ∝ cos nπ(y + ½) and u', v' ∝ sin nπ(y + ½) span,
+up to interpolation, the right *and* left eigenvectors of mode n
+(docs/physics.md §5), so the projection of the pencil on these vectors has Ritz
+values equal to the FEM eigenvalues of mode n to second order in the
+interpolation error. The probe projects on all modes k ≤ K of every field at
+once (an isolated eigenvalue far right of the shift); the scan projects on the
+four vectors of one n at a time, over a coarse geometric grid of n up to the
+resolvable maximum, refined by integer golden section (the near-continuum of
+leading modes at large gaps). Only a *shift* is taken from these, never a
+reported eigenvalue; everything is route 3's own pencil. Why and what was
+measured: docs/methods-fem.md.
 """
 
 from __future__ import annotations
