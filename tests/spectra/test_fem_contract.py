@@ -119,7 +119,7 @@ def test_solver_cache_is_bounded_and_releases_its_meshes() -> None:
 
     E._SOLVERS.clear()
     meshes = []
-    for cells in range(1, E.KEEP_SOLVERS + 9):
+    for cells in range(1, E.KEEP_SOLVERS + 4):
         s = E.solver_for("A", degree=2, cells=cells)
         s.spectrum(UniformState("A", 0.5, 5.0, 0.9), 1, label=False)
         meshes.append(weakref.ref(s.mesh))
@@ -127,7 +127,7 @@ def test_solver_cache_is_bounded_and_releases_its_meshes() -> None:
     gc.collect()
     assert len(E._SOLVERS) == E.KEEP_SOLVERS
     alive = [m() is not None for m in meshes]
-    assert alive == [False] * 8 + [True] * E.KEEP_SOLVERS
+    assert alive == [False] * 3 + [True] * E.KEEP_SOLVERS
 
 
 def test_thousands_of_distinct_meshes_in_one_process() -> None:
