@@ -32,7 +32,7 @@ from fem_band.spectra.result import Mode, kind_of
 fem = dolfinx.fem
 
 #: scale of the mass-constraint border in the polish's LU
-BORDER_SCALE = 1e-6
+BORDER_SCALE = 1e-12
 #: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (measured in
 #: docs/methods-fem.md): a polished value whose estimate times this exceeds
 #: ``cond_tol`` is flagged "ill-conditioned" even when its last step is still
