@@ -41,7 +41,7 @@ BANDED_MESH = "wall24"
 MAX_DOFS_ENV = "FEM_BAND_MAX_DOFS"
 #: default limit on the unknowns of one FEM pencil (bordered mixed space): every
 #: pencil of the stress grid (≤ 5000 cells at degree 8) fits; the memory measured
-#: per unknown and where the polish's LU stops scaling are in docs/methods-fem.md
+#: per unknown and the accuracy beyond it are in docs/methods-fem.md
 DEFAULT_MAX_DOFS = 160_000
 
 
@@ -122,8 +122,8 @@ def check_size(cells: int, degree: int, what: str) -> int:
     if dofs > limit:
         raise InputError(
             f"{what}: {dofs} unknowns exceed the allowed range of at most {limit} unknowns "
-            f"(raise it with the environment variable {MAX_DOFS_ENV}; memory grows faster than linearly "
-            f"beyond it, see docs/methods-fem.md)"
+            f"(raise it with the environment variable {MAX_DOFS_ENV}; about 8 kB of memory per unknown, "
+            f"see docs/methods-fem.md)"
         )
     return dofs
 
