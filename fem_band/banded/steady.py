@@ -74,12 +74,12 @@ from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import steady_reduced_residual
 from fem_band.physics.models import UFL, Model, get_model
 from fem_band.physics.transport import reduced_steady, transport_laws, uniform_temperature
-from fem_band.spectra.fem.eigen import field_element
+from fem_band.spectra.fem.resolution import BANDED_DEGREE
+from fem_band.spectra.fem.spaces import field_element
 
-#: Degree of the banded-state discretisation (its meshes, wall24 …, and the
-#: resolution verdicts of docs/measurements.md §7 were measured at it); the uniform-state
-#: default of route 3 is chosen separately (fem.eigen.DEFAULT_DEGREE).
-DEFAULT_DEGREE = 6
+#: Degree of the banded-state discretisation (fem_band.spectra.fem.resolution decides
+#: it; the resolution verdicts of docs/measurements.md §7 were measured at it)
+DEFAULT_DEGREE = BANDED_DEGREE
 
 fem = dolfinx.fem
 

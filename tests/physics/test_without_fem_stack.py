@@ -3,7 +3,8 @@
 A subprocess runs with tests/nofem first on PYTHONPATH (its sitecustomize hides
 dolfinx, dolfinx_solver, petsc4py, slepc4py, ufl, basix, ffcx) and must (a) fail to
 import dolfinx and ufl, (b) import the physics and the two numpy routes and agree
-between them on a spectrum, (c) refuse the FEM route with an ImportError, not a
+between them on a spectrum, (c) refuse the FEM route (its solver module; the package itself loads lazily
+so that its numpy-only resolution policy imports) with an ImportError, not a
 wrong answer. docs/testing.md runs the whole suite the same way.
 """
 
@@ -27,13 +28,15 @@ for name in ("dolfinx", "ufl", "petsc4py", "slepc4py", "basix", "ffcx", "dolfinx
         raise SystemExit(f"{name} was importable")
 from fem_band.physics import models, transport, uniform
 from fem_band.spectra import analytic, asymptotic, chebyshev, quartic
+from fem_band.spectra.fem.resolution import default_cells
+assert default_cells(50.0, 0.9) >= 8
 st = uniform.UniformState("A", 0.5, 50.0, 0.9)
 a = analytic.spectrum(st, 4).values
 c = chebyshev.spectrum(st, 4).values
 assert np.max(np.abs(a - c) / np.abs(a)) < 1e-8, (a, c)
 assert abs(float(transport.uniform_temperature("A", 0.5, 50.0, 0.9)) - st.T0) == 0.0
 try:
-    import fem_band.spectra.fem  # noqa: F401
+    import fem_band.spectra.fem.eigen  # noqa: F401
 except ImportError:
     print("fem refused")
 else:
