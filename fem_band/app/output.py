@@ -1,16 +1,68 @@
-"""Profile files of banded states: CSV (y, ν, T, u, u_y) and XDMF (ParaView).
+"""Output files: where they may go, and the profile files of banded states.
 
-The XDMF file holds a P1 mesh whose nodes are the sampling points of the
-profile (2p per cell), with the fields ν, T, u as P1 functions, so it opens in
-ParaView without any higher-order support.
+:func:`writable_dir` and :func:`writable_prefix` check, *before* any
+computation, that an output place can be written (the directory can be
+created, a file can be made in it, nothing of the wrong kind is in the way);
+otherwise :class:`~fem_band.core.errors.InputError` names the parameter (exit 2),
+instead of a traceback after minutes of work.
+
+Profiles: CSV (y, ν, T, u, u_y) and XDMF (ParaView). The XDMF file holds a P1
+mesh whose nodes are the sampling points of the profile (2p per cell), with
+the fields ν, T, u as P1 functions, so it opens in ParaView without any
+higher-order support.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from fem_band.core.errors import InputError
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or type(exc).__name__
+
+
+def writable_dir(path: str | Path, param: str) -> Path:
+    """``path`` as a directory that exists and takes new files (created if missing),
+    else InputError naming ``param``. Probed by creating and removing a temporary
+    file, so it holds for root, read-only mounts and ACLs alike."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise InputError(f"{param} = {str(path)!r} is not a directory (a file is in its place)") from None
+    except OSError as exc:
+        raise InputError(f"{param} = {str(path)!r}: cannot create the directory ({_reason(exc)})") from None
+    try:
+        fd, tmp = tempfile.mkstemp(dir=p, prefix=".fem_band-probe-")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise InputError(f"{param} = {str(path)!r}: cannot write into the directory ({_reason(exc)})") from None
+    return p
+
+
+def writable_prefix(prefix: str | Path, param: str, suffixes: tuple[str, ...]) -> Path:
+    """A file prefix whose files ``prefix + suffix`` can be written (their directory
+    is :func:`writable_dir`; none of them is a directory), else InputError."""
+    p = Path(prefix)
+    if not p.name:
+        raise InputError(f"{param} = {str(prefix)!r} names a directory, not a file prefix")
+    writable_dir(p.parent if str(p.parent) else Path("."), param)
+    for suf in suffixes:
+        f = Path(str(p) + suf)
+        if f.is_dir():
+            raise InputError(f"{param} = {str(prefix)!r}: {f} is a directory")
+        if f.exists() and not os.access(f, os.W_OK):
+            raise InputError(f"{param} = {str(prefix)!r}: {f} exists and is not writable")
+    return p
+
 
 COLUMNS = ("y", "nu", "T", "u", "u_y")
 
@@ -57,4 +109,4 @@ def write_profile(prefix: str | Path, prof: dict[str, np.ndarray], header: str =
     return out
 
 
-__all__ = ["write_csv", "write_profile", "write_xdmf"]
+__all__ = ["writable_dir", "writable_prefix", "write_csv", "write_profile", "write_xdmf"]

@@ -16,7 +16,9 @@ def add_parser(sub: Any) -> None:
         help="render a figure of the paper (fem-band scene --list)",
         description="Render figures of the paper: DIR/NAME.{png,pdf,npz,json}; "
         "'all' renders every one and DIR/index.html. Under mpirun the "
-        "grid points are spread over the ranks.",
+        "grid points (and banded states) are dealt over the ranks. Exit status 3 "
+        "when a scene misses its accuracy target (its files are written, the "
+        "line on stderr says what is wrong).",
     )
     p.add_argument("name", nargs="?", help="scene name (see --list) or 'all'")
     p.add_argument("--list", action="store_true", help="list the scenes and what each shows")
@@ -51,24 +53,23 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fem_band.app.scenes.registry import _SCENES, RESERVED, all_names, get_scene, scene_names
+    from fem_band.app.scenes.registry import get_scene, scene_names
+    from fem_band.app.scenes.render import render, render_all  # importing it registers every scene
 
     if args.list:
-        scene_names()
-        for n in all_names():
-            if n in _SCENES:
-                print(f"{n:<8} {_SCENES[n].caption}")
-            else:
-                print(f"{n:<8} (reserved, needs fem_band.banded) {RESERVED[n]}")
-        print(f"{'all':<8} every scene above that is available, and DIR/index.html")
+        for n in scene_names():
+            print(f"{n:<8} {get_scene(n).caption}")
+        print(f"{'all':<8} every scene above, and DIR/index.html")
         return 0
     if not args.name:
         raise InputError("name is required: a scene name (fem-band scene --list) or all")
     names = scene_names() if args.name == "all" else [get_scene(args.name).name]
+    from fem_band.app.output import writable_dir
     from fem_band.app.scenes.cache import Cache
     from fem_band.app.scenes.engine import Context
     from fem_band.app.scenes.parallel import world
 
+    writable_dir(args.out, "--out")  # before any computation
     comm = world(need_fem=args.method == "fem")
     ctx = Context(
         method=args.method,
@@ -80,20 +81,51 @@ def run(args: argparse.Namespace) -> int:
         cache=Cache(args.cache_dir, enabled=not args.no_cache),
         progress=not args.quiet,
     )
-    from fem_band.app.scenes.render import render, render_all
-
     if args.name == "all":
         records = render_all(ctx, args.out, names)
     else:
         records = [render(names[0], ctx, args.out)]
-    if ctx.root and not args.quiet:
-        for r in records or []:
+    if not ctx.root:
+        return 0
+    untrustworthy = 0
+    for r in records or []:
+        if not args.quiet:
             c = r["cache"]
             sys.stderr.write(
                 f"{r['scene']}: {args.out}/{r['scene']}.{{png,pdf,npz,json}} "
                 f"({r['run_time_s']:.1f} s, cache {c['hits']} hit(s), "
                 f"{c['misses']} miss(es))\n"
             )
-        if args.name == "all":
-            sys.stderr.write(f"index: {args.out}/index.html\n")
-    return 0
+        line, bad = verdict(r)
+        if line:
+            sys.stderr.write(line + "\n")
+        untrustworthy += bad
+    if args.name == "all" and not args.quiet:
+        sys.stderr.write(f"index: {args.out}/index.html\n")
+    return 3 if untrustworthy else 0
+
+
+def verdict(record: dict[str, Any]) -> tuple[str, bool]:
+    """One stderr line on a scene's accuracy, and whether it misses its target.
+
+    A request whose largest deviation from the analytical route exceeds the target
+    makes the scene untrustworthy (the caller exits 3: its files are written, but
+    the numbers are not to be used); one that meets it with solver-flagged points
+    says how many. Empty line: nothing to say."""
+    missed, flagged = [], []
+    for lab, acc in (record.get("accuracy") or {}).items():
+        nf, pts = acc.get("flagged_points", 0), acc.get("points", 0)
+        fail = acc.get("failed_points", 0)
+        extra = f", {nf} of {pts} points flagged" + (f", {fail} failed" if fail else "") if nf else ""
+        if acc.get("meets_target") is False:
+            missed.append(
+                f"{lab}: deviation from the analytical route {acc['max_rel_eigenvalue']:.3g} "
+                f"> target {acc['target_rel']:g}{extra}"
+            )
+        elif nf:
+            flagged.append(f"{lab}: {nf} of {pts} points flagged by the solver" + (f" ({fail} failed)" if fail else ""))
+    if missed:
+        return f"fem-band: scene {record['scene']} misses its accuracy target: " + "; ".join(missed), True
+    if flagged:
+        return f"fem-band: scene {record['scene']} meets its accuracy target, but " + "; ".join(flagged), False
+    return "", False

@@ -19,11 +19,13 @@ parameter grid, which quantity. The engine
 
 from __future__ import annotations
 
+import hashlib
 import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -106,32 +108,52 @@ class Context:
         return {}
 
 
+#: What each route runs, as paths under the package root (a directory: every
+#: ``*.py`` below it). Every digest also covers the analytical reference the
+#: engine compares with, the physics, the core and this engine.
+ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
+    "fem": ("spectra/fem", "spectra/result.py"),
+    "chebyshev": ("spectra/chebyshev.py", "spectra/result.py"),
+    "analytic": (),
+    "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
+}
+_COMMON_SOURCES = (
+    "spectra/analytic.py",
+    "spectra/quartic.py",
+    "spectra/asymptotic.py",
+    "physics",
+    "core",
+    "app/scenes/engine.py",
+)
 _DIGEST: dict[str, str] = {}
 
 
-def route_digest(method: str) -> str:
-    """SHA-256 of the source of the route ``method`` (and the physics it uses), so a
-    cached eigen-solver result is recomputed when that code changes."""
-    if method not in _DIGEST:
-        import hashlib
-        from pathlib import Path
+def source_files(route: str) -> list[Path]:
+    """The source files behind ``route`` (:data:`ROUTE_SOURCES`), sorted; an entry
+    that names nothing is an error, so a moved module cannot silently drop out."""
+    pkg = Path(__file__).resolve().parents[2]
+    files: set[Path] = set()
+    for rel in ROUTE_SOURCES[route] + _COMMON_SOURCES:
+        p = pkg / rel
+        found = sorted(p.rglob("*.py")) if p.is_dir() else [p] if p.is_file() else []
+        if not found:
+            raise RuntimeError(f"scene source digest: {p} does not exist (update ROUTE_SOURCES)")
+        files.update(found)
+    return sorted(files)
 
-        pkg = Path(__file__).resolve().parent.parent
-        files = {"fem": sorted((pkg / "fem").glob("*.py")), "chebyshev": [pkg / "chebyshev.py"], "analytic": []}[method]
-        files += [
-            pkg / "analytic.py",
-            pkg / "quartic.py",
-            pkg / "models.py",
-            pkg / "uniform.py",
-            pkg / "spectrum.py",
-            pkg / "scenes" / "engine.py",
-        ]
+
+def route_digest(route: str) -> str:
+    """SHA-256 of the source of ``route`` (fem, chebyshev, analytic or banded) and
+    of the physics and reference it uses, so a cached result is recomputed when
+    any of that code changes."""
+    if route not in _DIGEST:
+        pkg = Path(__file__).resolve().parents[2]
         h = hashlib.sha256()
-        for f in files:
-            if f.exists():
-                h.update(f.read_bytes())
-        _DIGEST[method] = h.hexdigest()
-    return _DIGEST[method]
+        for f in source_files(route):
+            h.update(str(f.relative_to(pkg)).encode() + b"\0")
+            h.update(f.read_bytes())
+        _DIGEST[route] = h.hexdigest()
+    return _DIGEST[route]
 
 
 def model_of(name: str, params: tuple[tuple[str, Any], ...] = ()) -> Any:
@@ -220,6 +242,16 @@ class Request:
 
     quantity = "base"
     uses_method = False  # does the result depend on ctx.method / resolution?
+    fixed_method: ClassVar[str | None] = None  # a solver the request always uses, whatever ctx.method
+
+    def resolution(self, ctx: Context) -> dict[str, Any]:
+        """The resolution this request's result depends on (recorded in the log)."""
+        return ctx.resolution() if self.uses_method else {}
+
+    def method_label(self, ctx: Context) -> str:
+        if self.fixed_method:
+            return self.fixed_method
+        return ctx.method if self.uses_method else "closed form"
 
     def inputs(self, ctx: Context) -> dict[str, Any]:
         d = {"quantity": self.quantity, **asdict(self), "version": __version__, "engine": ENGINE_VERSION}
@@ -681,8 +713,8 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
             "model": req.model,
             "key": key[:24],
             "cached": bool(hit),
-            "method": ctx.method if req.uses_method else "closed form",
-            "resolution": ctx.resolution() if req.uses_method else {},
+            "method": req.method_label(ctx),
+            "resolution": req.resolution(ctx),
             "eigen_points": 0 if hit else int(n),
             "seconds": time.perf_counter() - t0,
         }

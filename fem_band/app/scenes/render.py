@@ -1,6 +1,7 @@
 """Render scenes: compute (engine), draw (scene's plot), write PNG, PDF, NPZ and JSON.
 
 Only rank 0 draws and writes; the other ranks take part in the computation.
+Importing this module registers every scene (:mod:`.catalog`, :mod:`.banded`).
 ``render_all`` also writes ``index.html`` (every figure with its caption, and a
 table of the key numbers of every model).
 """
@@ -17,9 +18,13 @@ from typing import Any
 import numpy as np
 
 from fem_band import __version__
+from fem_band.app.output import writable_dir
+from fem_band.app.scenes import banded as _banded  # noqa: F401  (registers fig11, bands-A..D)
+from fem_band.app.scenes import catalog
 from fem_band.app.scenes.cache import STATS
 from fem_band.app.scenes.engine import Context, ModelSummary, compute, compute_all, deviation
-from fem_band.app.scenes.registry import RESERVED, get_scene, scene_names
+from fem_band.app.scenes.registry import get_scene, scene_names
+from fem_band.core.errors import InputError
 from fem_band.core.jsonsafe import json_safe
 
 
@@ -38,9 +43,13 @@ def _summarise_inputs(req: Any) -> dict[str, Any]:
 
 
 def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
-    """Render one scene into ``out``; returns its JSON record on rank 0 (None elsewhere)."""
+    """Render one scene into ``out``; returns its JSON record on rank 0 (None elsewhere).
+
+    ``out`` is checked before anything is computed (:func:`~fem_band.app.output.writable_dir`,
+    on every rank, so all of them stop together); a write that fails later is an
+    InputError naming ``out`` too, never a traceback."""
     scene = get_scene(name)
-    out = Path(out)
+    out = writable_dir(out, "out")
     t0 = time.perf_counter()
     ctx.log = []
     s0 = dict(STATS)
@@ -53,7 +62,24 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
     t_compute = time.perf_counter() - t0
     if not ctx.root:
         return None
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        return _write(name, scene, ctx, out, data, reqs, t0, t_compute, s0)
+    except OSError as exc:
+        raise InputError(f"out = {str(out)!r}: cannot write {name} there ({exc.strerror or exc})") from None
+
+
+def _write(
+    name: str,
+    scene: Any,
+    ctx: Context,
+    out: Path,
+    data: dict[str, Any],
+    reqs: dict[str, Any],
+    t0: float,
+    t_compute: float,
+    s0: dict[str, int],
+) -> dict[str, Any]:
+    """Draw and write PNG, PDF, NPZ and JSON of a computed scene (rank 0)."""
     from fem_band.app.scenes.plotting import figure
 
     t1 = time.perf_counter()
@@ -83,17 +109,24 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
                 acc["note"] = "method is the analytical route itself: no independent cross-check"
             accuracy[lab] = acc
     uses_solver = any(getattr(r, "uses_method", False) for r in reqs.values()) or scene.compute is not None
+    fixed = sorted({r.fixed_method for r in reqs.values() if getattr(r, "fixed_method", None)})
+    if fixed:
+        method, resolution = ", ".join(fixed), {lab: r.resolution(ctx) for lab, r in reqs.items()}
+    elif uses_solver:
+        method, resolution = ctx.method, ctx.resolution()
+    else:
+        method, resolution = "closed form (docs/physics.md §4, (5.1))", {}
     record = {
         "scene": name,
         "caption": scene.caption,
         "package_version": __version__,
-        "method": ctx.method if uses_solver else "closed form (docs/physics.md §4, (5.1))",
-        "resolution": ctx.resolution() if uses_solver else {},
+        "method": method,
+        "resolution": resolution,
         "resolution_note": (
             "fem cells per request: the user's --cells, else chosen from the "
             "highest least-stable mode number of the grid (see requests)"
         )
-        if uses_solver and ctx.method == "fem"
+        if uses_solver and ctx.method == "fem" and not fixed
         else "",
         "grid_level": ctx.level,
         "mpi_ranks": ctx.comm.size,
@@ -104,8 +137,10 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
         "cache": {
             "hits": STATS["hits"] - s0["hits"],
             "misses": STATS["misses"] - s0["misses"],
+            "damaged": STATS["damaged"] - s0["damaged"],
             "dir": str(ctx.cache.root),
             "enabled": ctx.cache.enabled,
+            "stored": ctx.cache.enabled and ctx.cache.writable,
         },
         "requests": ctx.log,
         "accuracy": accuracy,
@@ -158,16 +193,17 @@ def model_table(ctx: Context, models: tuple[str, ...]) -> list[dict[str, Any]] |
 
 def render_all(ctx: Context, out: Path | str, names: list[str] | None = None) -> list[dict[str, Any]] | None:
     """Every registered scene, then ``index.html``."""
-    from fem_band.app.scenes.catalog import TABLE_MODELS
-
-    out = Path(out)
+    out = writable_dir(out, "out")
     t0 = time.perf_counter()
     records = [render(n, ctx, out) for n in (names or scene_names())]
-    rows = model_table(ctx, TABLE_MODELS)
+    rows = model_table(ctx, catalog.TABLE_MODELS)
     if not ctx.root:
         return None
     total = time.perf_counter() - t0
-    write_index(out, records, rows or [], total, ctx)
+    try:
+        write_index(out, records, rows or [], total, ctx)
+    except OSError as exc:
+        raise InputError(f"out = {str(out)!r}: cannot write index.html there ({exc.strerror or exc})") from None
     return records
 
 
@@ -238,9 +274,6 @@ def write_index(
             f"{html.escape(rec['caption'])}{note} ({rec['run_time_s']:.1f} s; "
             f"<a href='{rec['scene']}.json'>numbers</a>)</figcaption></figure>"
         )
-    missing = [n for n in RESERVED if n not in {r["scene"] for r in records}]
-    if missing:
-        parts.append("<p>Not yet available (need banded states): " + ", ".join(missing) + ".</p>")
     parts.append("</body></html>")
     (out / "index.html").write_text("\n".join(parts))
 
