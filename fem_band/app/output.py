@@ -28,43 +28,52 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 
 
-def writable_dir(path: str | Path, param: str) -> Path:
-    """``path`` as a directory that exists and takes new files (created if missing),
-    else InputError naming ``param``. Probed by creating and removing a temporary
-    file, so it holds for root, read-only mounts and ACLs alike."""
-    p = Path(path)
+def _dir_problem(p: Path) -> str | None:
+    """Why directory ``p`` cannot take new files (created if missing), or None."""
     try:
         p.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
-        raise InputError(f"{param} = {str(path)!r} is not a directory (a file is in its place)") from None
+        return f"{p} is not a directory (a file is in its place)"
     except OSError as exc:
-        raise InputError(f"{param} = {str(path)!r}: cannot create the directory ({_reason(exc)})") from None
+        return f"cannot create the directory {p} ({_reason(exc)})"
     try:
         fd, tmp = tempfile.mkstemp(dir=p, prefix=".fem_band-probe-")
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise InputError(f"{param} = {str(path)!r}: cannot write into the directory ({_reason(exc)})") from None
+        return f"cannot write into the directory {p} ({_reason(exc)})"
+    return None
+
+
+def writable_dir(path: str | Path, param: str) -> Path:
+    """``path`` as a directory that exists and takes new files (created if missing),
+    else InputError naming ``param``. Probed by creating and removing a temporary
+    file, so it holds for root, read-only mounts and ACLs alike."""
+    p = Path(path)
+    why = _dir_problem(p)
+    if why:
+        raise InputError(f"{param} = {str(path)!r}: {why}")
     return p
 
 
 def writable_prefix(prefix: str | Path, param: str, suffixes: tuple[str, ...]) -> Path:
     """A file prefix whose files ``prefix + suffix`` can be written (their directory
-    is :func:`writable_dir`; none of them is a directory), else InputError."""
+    takes new files; none of them is a directory), else InputError naming ``param``."""
     p = Path(prefix)
-    if not p.name:
+    if not p.name or str(prefix).endswith(("/", os.sep)):
         raise InputError(f"{param} = {str(prefix)!r} names a directory, not a file prefix")
-    writable_dir(p.parent if str(p.parent) else Path("."), param)
+    why = _dir_problem(p.parent)
     for suf in suffixes:
         f = Path(str(p) + suf)
+        if why:
+            break
         if f.is_dir():
-            raise InputError(f"{param} = {str(prefix)!r}: {f} is a directory")
-        if f.exists() and not os.access(f, os.W_OK):
-            raise InputError(f"{param} = {str(prefix)!r}: {f} exists and is not writable")
+            why = f"{f} is a directory"
+        elif f.exists() and not os.access(f, os.W_OK):
+            why = f"{f} exists and is not writable"
+    if why:
+        raise InputError(f"{param} = {str(prefix)!r}: {why}")
     return p
-
-
-COLUMNS = ("y", "nu", "T", "u", "u_y")
 
 
 def write_csv(path: str | Path, prof: dict[str, np.ndarray], header: str = "") -> Path:

@@ -21,7 +21,7 @@ from scipy.optimize import minimize_scalar
 
 from fem_band.app.scenes.cache import STATS, Cache
 from fem_band.app.scenes.engine import Context, Criterion, compute
-from fem_band.app.scenes.registry import RESERVED, all_names, register_custom, scene_names
+from fem_band.app.scenes.registry import register_custom, scene_names
 from fem_band.app.scenes.render import render
 from fem_band.physics.uniform import neutral_gap
 
@@ -73,11 +73,10 @@ def run_scene(name: str, tmp: Path, method: str = "fem") -> tuple[dict, dict]:
 def test_every_figure_is_registered_and_listed(capsys):
     from fem_band.app.cli.main import main
 
-    assert set(ALL_FIGS) <= set(scene_names())
-    assert {"fig11", "bands-A", "bands-B", "bands-C", "bands-D"} <= set(RESERVED)
+    assert set(ALL_FIGS) | {"fig11", "bands-A", "bands-B", "bands-C", "bands-D"} <= set(scene_names())
     assert main(["scene", "--list"]) == 0
     out = capsys.readouterr().out
-    for n in all_names():
+    for n in scene_names():
         assert any(line.startswith(n + " ") for line in out.splitlines()), n
 
 

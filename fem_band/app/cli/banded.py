@@ -68,11 +68,13 @@ def _eig(w: complex | None) -> Any:
 
 
 def run_band(args: argparse.Namespace) -> int:
-    from fem_band.app.output import write_profile
+    from fem_band.app.output import writable_prefix, write_profile
     from fem_band.banded.api import banded_state, problem
 
     tic = time.perf_counter()
     model = model_from_args(args)
+    prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
+    writable_prefix(prefix, "--out", (".csv", ".xdmf", ".h5"))  # before any computation
     st, br = banded_state(
         model,
         args.nu,
@@ -85,7 +87,6 @@ def run_band(args: argparse.Namespace) -> int:
         adapt=args.adapt,
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
-    prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
     prof = st.disc.evaluator.profile(st.z, H=st.H)
     files = write_profile(
         prefix,

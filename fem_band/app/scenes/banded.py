@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.app.scenes.engine import Context, Request, route_digest
-from fem_band.app.scenes.registry import register
+from fem_band.app.scenes.engine import Context, Request, model_of, route_digest
+from fem_band.app.scenes.registry import Scene, register
 from fem_band.core.errors import ConvergenceError, InputError
 
 #: bifurcation diagrams computed with adaptive refinement at the full level (B: the interior
@@ -209,8 +209,6 @@ class BandedBranches(BandedRequest):
 
 
 def model_of_request(req: Request) -> Any:
-    from fem_band.app.scenes.engine import model_of
-
     return model_of(req.model, req.params)
 
 
@@ -352,8 +350,6 @@ def _with_meta(model: str, plot: Any) -> Any:
 
 def register_scenes() -> None:
     """Add fig11 and bands-A..D to the registry."""
-    from fem_band.app.scenes.registry import Scene
-
     register(
         Scene(
             "fig11",
