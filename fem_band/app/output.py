@@ -23,6 +23,8 @@ import numpy as np
 
 from fem_band.core.errors import InputError
 
+COLUMNS = ("y", "nu", "T", "u", "u_y")
+
 
 def _reason(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
