@@ -84,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     if args.name == "all":
         records = render_all(ctx, args.out, names)
     else:
-        records = [render(names[0], ctx, args.out)]
+        one = render(names[0], ctx, args.out)
+        records = None if one is None else [one]
     if not ctx.root:
         return 0
     untrustworthy = 0

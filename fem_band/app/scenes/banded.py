@@ -15,6 +15,7 @@ computed, so registering these scenes costs nothing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -94,7 +95,7 @@ class BandedProfiles(BandedRequest):
             "resolved": bool(rs["resolved"]),
             "beta_d_change": np.nan if rs["beta_d_change"] is None else float(rs["beta_d_change"]),
             "cells": int(st.cells),
-            "H_bifurcation": br.bifurcation.H,
+            "H_bifurcation": bifurcation_gap(br),
         }
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
@@ -174,7 +175,7 @@ class BandedBranches(BandedRequest):
         tab = branch_table(br)
         cols = {k: np.asarray(tab[k]) for k in BRANCH_COLUMNS}
         cols["folds"] = np.asarray(br.folds, dtype=float)
-        cols["H_bifurcation"] = np.asarray(br.bifurcation.H, dtype=float)
+        cols["H_bifurcation"] = np.asarray(bifurcation_gap(br), dtype=float)
         cols["unresolved"] = np.asarray(int(br.unresolved))
         cols["stopped"] = np.asarray(str(br.stopped))
         return ("ok", label, cols)
@@ -206,6 +207,11 @@ class BandedBranches(BandedRequest):
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:  # no branch below Hmax
         return self.assemble([], ctx)
+
+
+def bifurcation_gap(br: Any) -> float:
+    """H of the branch's bifurcation point (NaN if the branch records none)."""
+    return math.nan if br.bifurcation is None else float(br.bifurcation.H)
 
 
 def model_of_request(req: Request) -> Any:

@@ -131,9 +131,11 @@ class Cache:
                 data = {k: z[k] for k in names - {_KEY, _DIGEST}}
                 stored = str(z[_DIGEST])
         except Exception:  # noqa: BLE001 -- BadZipFile, EOFError, zlib.error, OSError, ValueError...
-            return self._damaged(p)
+            self._damaged(p)
+            return None
         if content_digest(key, data) != stored:
-            return self._damaged(p)
+            self._damaged(p)
+            return None
         return data
 
     def _damaged(self, p: Path) -> None:
@@ -145,7 +147,6 @@ class Cache:
             p.unlink()
         except OSError:
             pass
-        return None
 
     def save(self, quantity: str, model: str, key: str, data: dict[str, np.ndarray]) -> bool:
         """Store ``data`` atomically (temporary file + ``os.replace``) with its content
@@ -162,8 +163,9 @@ class Cache:
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=self.root, prefix=f".{p.stem}.", suffix=".tmp")
+            members: dict[str, Any] = {_KEY: np.array(key), _DIGEST: np.array(content_digest(key, arrays)), **arrays}
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **{_KEY: np.array(key), _DIGEST: np.array(content_digest(key, arrays))}, **arrays)
+                np.savez(fh, **members)
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, p)

@@ -702,10 +702,10 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
         STATS["misses"] += 1
         if n:
             res = _map_points(req, n, ctx, f"{req.quantity} {req.model}")
-            data = req.assemble(res, ctx) if ctx.root else None
+            data = req.assemble(res, ctx) if res is not None else None  # res: rank 0 only
         else:
             data = req.closed(ctx) if ctx.root else None
-        if ctx.root:
+        if data is not None:
             ctx.cache.save(req.quantity, req.model, key, data)
     ctx.log.append(
         {
@@ -724,7 +724,13 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
 
 def compute_all(requests: dict[str, Request], ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
     out = {name: compute(r, ctx) for name, r in requests.items()}
-    return out if ctx.root else None
+    if not ctx.root:
+        return None
+    done: dict[str, dict[str, np.ndarray]] = {}
+    for name, d in out.items():
+        assert d is not None, "rank 0 holds every result"
+        done[name] = d
+    return done
 
 
 __all__ = [

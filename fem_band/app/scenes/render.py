@@ -58,10 +58,12 @@ def render(name: str, ctx: Context, out: Path | str) -> dict[str, Any] | None:
         reqs = scene.requests(ctx)
         data = compute_all(reqs, ctx)
     else:
+        assert scene.compute is not None, "a scene has requests or compute (registry.register)"
         data = scene.compute(ctx)
     t_compute = time.perf_counter() - t0
     if not ctx.root:
         return None
+    assert data is not None, "rank 0 holds the scene's data"
     try:
         return _write(name, scene, ctx, out, data, reqs, t0, t_compute, s0)
     except OSError as exc:
@@ -92,7 +94,7 @@ def _write(
 
     plt.close(fig)
     t_plot = time.perf_counter() - t1
-    arrays = {f"{lab}__{k}": np.asarray(v) for lab, d in data.items() for k, v in d.items()}
+    arrays: dict[str, Any] = {f"{lab}__{k}": np.asarray(v) for lab, d in data.items() for k, v in d.items()}
     np.savez(out / f"{name}.npz", **arrays)
     keys = scene.key_numbers(data, ctx)
     accuracy = {}
@@ -160,7 +162,7 @@ def model_table(ctx: Context, models: tuple[str, ...]) -> list[dict[str, Any]] |
     desc = model_descriptions()
     for m in models:
         d = compute(ModelSummary(m, 0.9), ctx)
-        if not ctx.root:
+        if d is None:  # ranks > 0
             continue
         ns, nt = int(d["n_stationary"]), int(d["n_travelling"])
         char = (
@@ -195,10 +197,11 @@ def render_all(ctx: Context, out: Path | str, names: list[str] | None = None) ->
     """Every registered scene, then ``index.html``."""
     out = writable_dir(out, "out")
     t0 = time.perf_counter()
-    records = [render(n, ctx, out) for n in (names or scene_names())]
+    rendered = [render(n, ctx, out) for n in (names or scene_names())]
     rows = model_table(ctx, catalog.TABLE_MODELS)
     if not ctx.root:
         return None
+    records = [r for r in rendered if r is not None]  # every one on rank 0
     total = time.perf_counter() - t0
     try:
         write_index(out, records, rows or [], total, ctx)
