@@ -318,3 +318,16 @@ def test_verdict_lines():
     line, bad = verdict(missed)
     assert bad and "5.25e+03 > target 1e-08" in line and "24 of 24 points flagged" in line
     assert len(line.splitlines()) == 1
+
+
+def test_verdict_counts_unresolved_banded_states():
+    rec = {
+        "scene": "bands-B",
+        "accuracy": {},
+        "key_numbers": {"branch n=1": {"states": 30, "unresolved_states": 4}, "branch n=2,+": {"states": 9}},
+    }
+    line, bad = verdict(rec)
+    assert not bad and line == "fem-band: scene bands-B note: branch n=1: 4 of 30 states not resolved to 1e-9 in beta_d"
+    line, bad = verdict({"scene": "fig11", "key_numbers": {"resolved": [True, False, True]}})
+    assert not bad and "1 of 3 states not resolved" in line
+    assert verdict({"scene": "fig11", "key_numbers": {"resolved": [True, True]}}) == ("", False)

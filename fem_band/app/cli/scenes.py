@@ -112,7 +112,9 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
     A request whose largest deviation from the analytical route exceeds the target
     makes the scene untrustworthy (the caller exits 3: its files are written, but
     the numbers are not to be used); one that meets it with solver-flagged points
-    says how many. Empty line: nothing to say."""
+    says how many, and a banded scene with states not resolved to the banded
+    package's tolerance (1e-9 relative in β_d) says how many. Empty line:
+    nothing to say."""
     missed, flagged = [], []
     for lab, acc in (record.get("accuracy") or {}).items():
         nf, pts = acc.get("flagged_points", 0), acc.get("points", 0)
@@ -125,8 +127,17 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
             )
         elif nf:
             flagged.append(f"{lab}: {nf} of {pts} points flagged by the solver" + (f" ({fail} failed)" if fail else ""))
+    keys = record.get("key_numbers") or {}  # banded scenes: the resolution verdict of their states
+    if "resolved" in keys and not all(keys["resolved"]):  # banded profiles (fig11)
+        flagged.append(
+            f"{keys['resolved'].count(False)} of {len(keys['resolved'])} states not resolved to 1e-9 in beta_d"
+        )
+    for lab, b in keys.items():  # banded branches (bands-*)
+        if lab.startswith("branch ") and isinstance(b, dict) and b.get("unresolved_states"):
+            flagged.append(f"{lab}: {b['unresolved_states']} of {b['states']} states not resolved to 1e-9 in beta_d")
     if missed:
         return f"fem-band: scene {record['scene']} misses its accuracy target: " + "; ".join(missed), True
     if flagged:
-        return f"fem-band: scene {record['scene']} meets its accuracy target, but " + "; ".join(flagged), False
+        lead = "meets its accuracy target, but " if record.get("accuracy") else "note: "
+        return f"fem-band: scene {record['scene']} {lead}" + "; ".join(flagged), False
     return "", False
