@@ -138,6 +138,7 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
     if missed:
         return f"fem-band: scene {record['scene']} misses its accuracy target: " + "; ".join(missed), True
     if flagged:
-        lead = "meets its accuracy target, but " if record.get("accuracy") else "note: "
+        met = any(a.get("meets_target") for a in (record.get("accuracy") or {}).values())
+        lead = "meets its accuracy target, but " if met else "note: "
         return f"fem-band: scene {record['scene']} {lead}" + "; ".join(flagged), False
     return "", False
