@@ -241,9 +241,12 @@ def _mpirun() -> str | None:
 @needs_fem
 @pytest.mark.mpi
 @pytest.mark.skipif(_mpirun() is None, reason=f"no mpirun next to {sys.executable}")
-def test_mpi_two_ranks_equal_serial(tmp_path):
+@pytest.mark.parametrize("scene, exact", [("fig4a", False), ("fig11", True)])
+def test_mpi_two_ranks_equal_serial(tmp_path, scene, exact):
+    """Grid points (fig4a) and banded states (fig11: three gaps, dealt 2 + 1) over two
+    ranks give the serial arrays: to 1e-12 for eigenvalues, bit for bit for banded states."""
     env = {**os.environ, "FEM_BAND_CACHE": str(tmp_path / "unused")}
-    base = [sys.executable, "-m", "fem_band", "scene", "fig4a", "--resolution", "coarse", "--quiet"]
+    base = [sys.executable, "-m", "fem_band", "scene", scene, "--resolution", "coarse", "--quiet"]
     for tag, pre in (("serial", []), ("mpi", [_mpirun(), "-n", "2"])):
         r = subprocess.run(
             pre + base + ["--out", str(tmp_path / tag), "--cache-dir", str(tmp_path / f"cache-{tag}")],
@@ -253,14 +256,16 @@ def test_mpi_two_ranks_equal_serial(tmp_path):
             timeout=600,
         )
         assert r.returncode == 0, r.stderr
-    js = json.loads((tmp_path / "mpi" / "fig4a.json").read_text())
+    js = json.loads((tmp_path / "mpi" / f"{scene}.json").read_text())
     assert js["mpi_ranks"] == 2 and js["cache"]["misses"] > 0
-    a = np.load(tmp_path / "serial" / "fig4a.npz")
-    b = np.load(tmp_path / "mpi" / "fig4a.npz")
+    a = np.load(tmp_path / "serial" / f"{scene}.npz")
+    b = np.load(tmp_path / "mpi" / f"{scene}.npz")
     assert sorted(a.files) == sorted(b.files)
     for k in a.files:
         x, y = a[k], b[k]
-        if x.dtype.kind in "fc":
+        if exact:
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), k
+        elif x.dtype.kind in "fc":
             assert np.allclose(x, y, rtol=1e-12, atol=0.0, equal_nan=True), k
         else:
             assert np.array_equal(x, y), k

@@ -123,12 +123,11 @@ class Cache:
             return None
         try:
             with np.load(p, allow_pickle=False) as z:
-                names = set(z.files)
-                if _KEY not in names or _DIGEST not in names:
+                if _KEY not in z.files or _DIGEST not in z.files:
                     raise ValueError("no key or digest")
                 if str(z[_KEY]) != key:
                     return None  # a 24-hex-digit prefix collision: another entry, not damage
-                data = {k: z[k] for k in names - {_KEY, _DIGEST}}
+                data = {k: z[k] for k in z.files if k not in (_KEY, _DIGEST)}  # in stored order
                 stored = str(z[_DIGEST])
         except Exception:  # noqa: BLE001 -- BadZipFile, EOFError, zlib.error, OSError, ValueError...
             self._damaged(p)
