@@ -331,3 +331,54 @@ def test_verdict_counts_unresolved_banded_states():
     line, bad = verdict({"scene": "fig11", "key_numbers": {"resolved": [True, False, True]}})
     assert not bad and "1 of 3 states not resolved" in line
     assert verdict({"scene": "fig11", "key_numbers": {"resolved": [True, True]}}) == ("", False)
+
+
+# ------------------------------------------------------------------ a failing point under MPI
+_FAILING = """
+import sys
+from dataclasses import dataclass
+import numpy as np
+from fem_band.app.scenes.cache import Cache
+from fem_band.app.scenes.engine import Context, Request, compute
+from fem_band.app.scenes.parallel import world
+from fem_band.core.errors import ConvergenceError
+
+@dataclass(frozen=True)
+class Failing(Request):
+    quantity = "failing"
+    def points(self, ctx):
+        return 4
+    def solve_point(self, i, ctx):
+        if i == 3:
+            raise ConvergenceError("point 3 did not converge")
+        return float(i)
+    def assemble(self, results, ctx):
+        return {"x": np.asarray(results)}
+
+comm = world(need_fem=False)
+ctx = Context(method="analytic", comm=comm, cache=Cache(enabled=False), progress=False)
+try:
+    compute(Failing("A"), ctx)
+    said = "returned"
+except ConvergenceError as exc:
+    said = f"raised {exc}"
+with open(f"{sys.argv[1]}/rank{comm.rank}", "w") as fh:  # one file per rank: stdout lines interleave
+    fh.write(said)
+"""
+
+
+def test_a_failing_point_stops_every_rank_with_its_error(tmp_path):
+    """Point 3 (rank 1 of 2) fails: both ranks raise the same ConvergenceError
+    (before, rank 0 would wait in the gather forever); serially the same."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    mpirun = Path(sys.executable).parent / "mpirun"
+    runs = {1: [sys.executable, "-c", _FAILING]}
+    if mpirun.exists():
+        runs[2] = [str(mpirun), "-n", "2", sys.executable, "-c", _FAILING]
+    for ranks, cmd in runs.items():
+        d = tmp_path / f"n{ranks}"
+        d.mkdir()
+        r = subprocess.run(cmd + [str(d)], env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        said = {f.name: f.read_text() for f in d.iterdir()}
+        assert said == {f"rank{k}": "raised point 3 did not converge" for k in range(ranks)}, said

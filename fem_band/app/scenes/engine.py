@@ -655,7 +655,12 @@ def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | No
     Rank r takes every size-th point in the request's cost order
     (:meth:`Request.point_order`): costs vary by orders of magnitude along the
     grid (a point at H = 2 costs ~50 points at large H), so each cost class is
-    dealt out evenly instead of landing on one rank."""
+    dealt out evenly instead of landing on one rank.
+
+    A point that raises InputError or ConvergenceError stops this rank's share;
+    the first failure (in point order) is raised on *every* rank after the
+    gather, so under MPI all ranks stop with the same one-line error instead of
+    the others waiting forever."""
     comm = ctx.comm
     order = np.asarray(req.point_order(n)) if comm.size > 1 else np.arange(n)
     mine = sorted(int(i) for i in order[comm.rank :: comm.size])
@@ -666,17 +671,29 @@ def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | No
 
         bar = tqdm(total=len(mine), desc=desc, unit="pt", leave=False, file=sys.stderr)
     out = []
+    failed: tuple[int, str, str] | None = None
     for i in mine:
-        out.append((i, req.solve_point(i, ctx)))
+        try:
+            out.append((i, req.solve_point(i, ctx)))
+        except (InputError, ConvergenceError) as exc:
+            failed = (i, type(exc).__name__, str(exc))
+            break
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    parts = comm.gather(out, root=0)
+    parts = comm.gather((out, failed), root=0)
+    first = None
+    if comm.rank == 0:
+        fails = [f for _, f in parts if f is not None]
+        first = min(fails) if fails else None
+    first = comm.bcast(first, root=0)
+    if first is not None:
+        raise (InputError if first[1] == "InputError" else ConvergenceError)(first[2])
     if comm.rank != 0:
         return None
     res: list[Any] = [None] * n
-    for part in parts:
+    for part, _ in parts:
         for i, v in part:
             res[i] = v
     return res
