@@ -112,11 +112,18 @@ def write_xdmf(path: str | Path, prof: dict[str, np.ndarray]) -> Path:
     return path
 
 
-def write_profile(prefix: str | Path, prof: dict[str, np.ndarray], header: str = "") -> dict[str, str]:
-    """Both files, ``prefix``.csv and ``prefix``.xdmf; returns their paths."""
+def write_profile(
+    prefix: str | Path, prof: dict[str, np.ndarray], header: str = "", param: str = "--out"
+) -> dict[str, str]:
+    """Both files, ``prefix``.csv and ``prefix``.xdmf; returns their paths. A write that
+    fails all the same (the place changed since :func:`writable_prefix`, disk full)
+    is an InputError naming ``param``."""
     p = str(prefix)
-    out: dict[str, Any] = {"csv": str(write_csv(p + ".csv", prof, header))}
-    out["xdmf"] = str(write_xdmf(p + ".xdmf", prof))
+    try:
+        out: dict[str, Any] = {"csv": str(write_csv(p + ".csv", prof, header))}
+        out["xdmf"] = str(write_xdmf(p + ".xdmf", prof))
+    except OSError as exc:
+        raise InputError(f"{param} = {p!r}: cannot write the profile ({_reason(exc)})") from None
     return out
 
 

@@ -382,3 +382,12 @@ def test_a_failing_point_stops_every_rank_with_its_error(tmp_path):
         assert r.returncode == 0, r.stderr
         said = {f.name: f.read_text() for f in d.iterdir()}
         assert said == {f"rank{k}": "raised point 3 did not converge" for k in range(ranks)}, said
+
+
+def test_write_profile_that_fails_late_is_an_input_error(a_file):
+    """The place went bad after the up-front check: still exit 2 (InputError), no traceback."""
+    from fem_band.app.output import COLUMNS, write_profile
+
+    prof = {k: np.linspace(0.0, 1.0, 5) for k in COLUMNS}
+    with pytest.raises(InputError, match="--out"):
+        write_profile(a_file / "p", prof)

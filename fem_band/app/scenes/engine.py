@@ -12,7 +12,10 @@ parameter grid, which quantity. The engine
   StabilitySolver per (model, mesh) (:func:`scene_solver`), reused over the whole grid;
 * spreads grid points over MPI ranks (interleaved, each rank with its own
   COMM_SELF solver) and gathers them on rank 0, which alone writes;
-* caches every result on disk under a key of all its inputs (:mod:`.cache`);
+* caches every result on disk under a key of all its inputs, including the
+  digest of the source it runs (:func:`route_digest`; :mod:`.cache`);
+* computes other requests the same way: the banded states of
+  :mod:`.banded` are requests whose points are gaps or branches;
 * compares every eigen-solver grid with the analytical route on the same grid
   (:func:`analytic_least_stable`) and records the largest deviation.
 """
