@@ -12,18 +12,23 @@ parameter grid, which quantity. The engine
   StabilitySolver per (model, mesh) (:func:`scene_solver`), reused over the whole grid;
 * spreads grid points over MPI ranks (interleaved, each rank with its own
   COMM_SELF solver) and gathers them on rank 0, which alone writes;
-* caches every result on disk under a key of all its inputs (:mod:`.cache`);
+* caches every result on disk under a key of all its inputs, including the
+  digest of the source it runs (:func:`route_digest`; :mod:`.cache`);
+* computes other requests the same way: the banded states of
+  :mod:`.banded` are requests whose points are gaps or branches;
 * compares every eigen-solver grid with the analytical route on the same grid
   (:func:`analytic_least_stable`) and records the largest deviation.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -94,32 +99,52 @@ class Context:
         return {}
 
 
+#: What each route runs, as paths under the package root (a directory: every
+#: ``*.py`` below it). Every digest also covers the analytical reference the
+#: engine compares with, the physics, the core and this engine.
+ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
+    "fem": ("spectra/fem", "spectra/result.py"),
+    "chebyshev": ("spectra/chebyshev.py", "spectra/result.py"),
+    "analytic": (),
+    "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
+}
+_COMMON_SOURCES = (
+    "spectra/analytic.py",
+    "spectra/quartic.py",
+    "spectra/asymptotic.py",
+    "physics",
+    "core",
+    "app/scenes/engine.py",
+)
 _DIGEST: dict[str, str] = {}
 
 
-def route_digest(method: str) -> str:
-    """SHA-256 of the source of the route ``method`` (and the physics it uses), so a
-    cached eigen-solver result is recomputed when that code changes."""
-    if method not in _DIGEST:
-        import hashlib
-        from pathlib import Path
+def source_files(route: str) -> list[Path]:
+    """The source files behind ``route`` (:data:`ROUTE_SOURCES`), sorted; an entry
+    that names nothing is an error, so a moved module cannot silently drop out."""
+    pkg = Path(__file__).resolve().parents[2]
+    files: set[Path] = set()
+    for rel in ROUTE_SOURCES[route] + _COMMON_SOURCES:
+        p = pkg / rel
+        found = sorted(p.rglob("*.py")) if p.is_dir() else [p] if p.is_file() else []
+        if not found:
+            raise RuntimeError(f"scene source digest: {p} does not exist (update ROUTE_SOURCES)")
+        files.update(found)
+    return sorted(files)
 
-        pkg = Path(__file__).resolve().parent.parent
-        files = {"fem": sorted((pkg / "fem").glob("*.py")), "chebyshev": [pkg / "chebyshev.py"], "analytic": []}[method]
-        files += [
-            pkg / "analytic.py",
-            pkg / "quartic.py",
-            pkg / "models.py",
-            pkg / "uniform.py",
-            pkg / "spectrum.py",
-            pkg / "scenes" / "engine.py",
-        ]
+
+def route_digest(route: str) -> str:
+    """SHA-256 of the source of ``route`` (fem, chebyshev, analytic or banded) and
+    of the physics and reference it uses, so a cached result is recomputed when
+    any of that code changes."""
+    if route not in _DIGEST:
+        pkg = Path(__file__).resolve().parents[2]
         h = hashlib.sha256()
-        for f in files:
-            if f.exists():
-                h.update(f.read_bytes())
-        _DIGEST[method] = h.hexdigest()
-    return _DIGEST[method]
+        for f in source_files(route):
+            h.update(str(f.relative_to(pkg)).encode() + b"\0")
+            h.update(f.read_bytes())
+        _DIGEST[route] = h.hexdigest()
+    return _DIGEST[route]
 
 
 _MODELS: dict[tuple[str, tuple[tuple[str, Any], ...]], Any] = {}
@@ -217,6 +242,16 @@ class Request:
 
     quantity = "base"
     uses_method = False  # does the result depend on ctx.method / resolution?
+    fixed_method: ClassVar[str | None] = None  # a solver the request always uses, whatever ctx.method
+
+    def resolution(self, ctx: Context) -> dict[str, Any]:
+        """The resolution this request's result depends on (recorded in the log)."""
+        return ctx.resolution() if self.uses_method else {}
+
+    def method_label(self, ctx: Context) -> str:
+        if self.fixed_method:
+            return self.fixed_method
+        return ctx.method if self.uses_method else "closed form"
 
     def inputs(self, ctx: Context) -> dict[str, Any]:
         d = {"quantity": self.quantity, **asdict(self), "version": __version__, "engine": ENGINE_VERSION}
@@ -621,7 +656,12 @@ def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | No
     Rank r takes every size-th point in the request's cost order
     (:meth:`Request.point_order`): costs vary by orders of magnitude along the
     grid (a point at H = 2 costs ~50 points at large H), so each cost class is
-    dealt out evenly instead of landing on one rank."""
+    dealt out evenly instead of landing on one rank.
+
+    A point that raises InputError or ConvergenceError stops this rank's share;
+    the first failure (in point order) is raised on *every* rank after the
+    gather, so under MPI all ranks stop with the same one-line error instead of
+    the others waiting forever."""
     comm = ctx.comm
     order = np.asarray(req.point_order(n)) if comm.size > 1 else np.arange(n)
     mine = sorted(int(i) for i in order[comm.rank :: comm.size])
@@ -632,17 +672,29 @@ def _map_points(req: Request, n: int, ctx: Context, desc: str) -> list[Any] | No
 
         bar = tqdm(total=len(mine), desc=desc, unit="pt", leave=False, file=sys.stderr)
     out = []
+    failed: tuple[int, str, str] | None = None
     for i in mine:
-        out.append((i, req.solve_point(i, ctx)))
+        try:
+            out.append((i, req.solve_point(i, ctx)))
+        except (InputError, ConvergenceError) as exc:
+            failed = (i, type(exc).__name__, str(exc))
+            break
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    parts = comm.gather(out, root=0)
+    parts = comm.gather((out, failed), root=0)
+    first = None
+    if comm.rank == 0:
+        fails = [f for _, f in parts if f is not None]
+        first = min(fails) if fails else None
+    first = comm.bcast(first, root=0)
+    if first is not None:
+        raise (InputError if first[1] == "InputError" else ConvergenceError)(first[2])
     if comm.rank != 0:
         return None
     res: list[Any] = [None] * n
-    for part in parts:
+    for part, _ in parts:
         for i, v in part:
             res[i] = v
     return res
@@ -668,10 +720,10 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
         STATS["misses"] += 1
         if n:
             res = _map_points(req, n, ctx, f"{req.quantity} {req.model}")
-            data = req.assemble(res, ctx) if ctx.root else None
+            data = req.assemble(res, ctx) if res is not None else None  # res: rank 0 only
         else:
             data = req.closed(ctx) if ctx.root else None
-        if ctx.root:
+        if data is not None:
             ctx.cache.save(req.quantity, req.model, key, data)
     ctx.log.append(
         {
@@ -679,8 +731,8 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
             "model": req.model,
             "key": key[:24],
             "cached": bool(hit),
-            "method": ctx.method if req.uses_method else "closed form",
-            "resolution": ctx.resolution() if req.uses_method else {},
+            "method": req.method_label(ctx),
+            "resolution": req.resolution(ctx),
             "eigen_points": 0 if hit else int(n),
             "seconds": time.perf_counter() - t0,
         }
@@ -690,7 +742,13 @@ def compute(req: Request, ctx: Context) -> dict[str, np.ndarray] | None:
 
 def compute_all(requests: dict[str, Request], ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
     out = {name: compute(r, ctx) for name, r in requests.items()}
-    return out if ctx.root else None
+    if not ctx.root:
+        return None
+    done: dict[str, dict[str, np.ndarray]] = {}
+    for name, d in out.items():
+        assert d is not None, "rank 0 holds every result"
+        done[name] = d
+    return done
 
 
 __all__ = [

@@ -343,12 +343,12 @@ def large_gap_threshold(model: str, e: float = E) -> float:
     """ν where the large-H growth d K² of the travelling pair (3.12) changes sign (d = 0)."""
     from scipy.optimize import brentq
 
-    from fem_band.spectra.asymptotic import scaled_coefficients
+    from fem_band.spectra.asymptotic import expansion_coefficients
 
     def d(q: float) -> float:
-        c = scaled_coefficients(model, q, e)
+        c = expansion_coefficients(model, q, e)
         lam = c["lam"]
-        return float(np.real(c["A12"] / (2 * lam**2) - c["A22"] / (2 * lam) + c["A04"] / (2 * c["A12"])))
+        return float(np.real(c["A10"] / (2 * lam**2) - c["A20"] / (2 * lam) + c["A00"] / (2 * c["A10"])))
 
     return float(brentq(d, *TRAVELLING_NU, xtol=1e-13))
 
@@ -389,13 +389,14 @@ def travelling_on_routes(model: str, nu: float, H: float, fem: bool, e: float = 
     out["chebyshev"] = complex(wc[int(np.argmin(np.abs(wc - wa)))])
     if fem:
         from fem_band.spectra.fem import solver_for
-        from fem_band.spectra.fem.complex_shift import eigs_complex_shift
+        from fem_band.spectra.fem.sinvert import SlepcSettings, solve_complex_shift
 
         s = solver_for(model)
         s.set_uniform(st)
-        Ab, Bb = s.matrices()
-        pairs, _ = eigs_complex_shift(Ab, Bb, wa * (1 + 1e-3), 2, tol=1e-12, max_it=500, prefix="travelling_")
-        out["fem"] = min((complex(w) for w, _ in pairs), key=lambda x: abs(x - wa))
+        eigs = solve_complex_shift(
+            s.pencil(), wa * (1 + 1e-3), 2, SlepcSettings(tol=1e-12, max_it=500), "travelling_", "travelling pair"
+        )
+        out["fem"] = min((complex(w) for w, _ in eigs.pairs), key=lambda x: abs(x - wa))
     return out
 
 
