@@ -1,0 +1,133 @@
+"""Initial states: uniform shear plus a mode of its spectrum, seeded noise, or a saved state.
+
+``--init`` spellings: ``mode:N`` (``mode:N:-1`` for the other sign), ``noise:SEED``,
+``file:PATH`` (an npz with per-field profiles, as written by ``fem-band evolve``:
+keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fem_band.core.errors import InputError
+from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.spaces import StabilitySolver
+from fem_band.spectra.result import Mode, Spectrum
+
+
+@dataclass(frozen=True)
+class InitSpec:
+    kind: str  #: "mode", "noise" or "file"
+    mode: int = 1
+    sign: int = 1
+    seed: int = 0
+    path: str = ""
+
+
+def parse_init(text: str) -> InitSpec:
+    """Parse an ``--init`` value (InputError naming the allowed forms otherwise)."""
+    m = re.fullmatch(r"mode:(\d+)(?::([+-]?1))?", text)
+    if m and int(m.group(1)) >= 1:
+        return InitSpec("mode", mode=int(m.group(1)), sign=int(m.group(2) or 1))
+    m = re.fullmatch(r"noise:(\d+)", text)
+    if m:
+        return InitSpec("noise", seed=int(m.group(1)))
+    if text.startswith("file:") and len(text) > 5:
+        return InitSpec("file", path=text[5:])
+    raise InputError(f"init = {text!r} is not one of: mode:N[:+1|-1] (N >= 1), noise:SEED (SEED >= 0), file:PATH")
+
+
+def uniform_spectrum(pb: FlowProblem, nev: int = 6) -> Spectrum:
+    """Leading eigenpairs of uniform shear by the FEM eigen-solver on the time stepper's own
+    mesh and degree (so its pencil is the linearisation of the time stepper)."""
+    E = StabilitySolver(pb.model, degree=pb.degree, mesh=pb.mesh)
+    spec = E.spectrum(pb.uniform, nev, vectors=True)
+    E.release()
+    return spec
+
+
+def perturbation(pb: FlowProblem, mode: Mode, amplitude: float, sign: int = 1) -> np.ndarray:
+    """Uniform shear + sign·amplitude·Re(X̂) of an eigenvector normalised to max |ν'| = 1
+    (T' enters θ as T'/T0)."""
+    if mode.vector is None:
+        raise InputError("the eigen-solver returned no eigenvector")
+    x0 = pb.uniform_vector()
+    a = float(sign) * float(amplitude)
+    fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, i in (("nu", 0), ("u", 1), ("v", 2)):
+        y, f = mode.vector[name]
+        fields[name] = (y, pb.field(x0, i)[1] + a * np.real(f))
+    y, f = mode.vector["T"]
+    T0 = pb.uniform.T0
+    fields["theta"] = (y, np.log(T0) + a * np.real(f) / T0)
+    return pb.set_fields(x0, fields)
+
+
+def noise(pb: FlowProblem, amplitude: float, seed: int) -> np.ndarray:
+    """Uniform shear + seeded Gaussian noise on the ν nodes, of zero mass, scaled to
+    max |ν'| = amplitude."""
+    x0 = pb.uniform_vector()
+    rng = np.random.default_rng(int(seed))
+    d = np.zeros(pb.size)
+    d[pb.nu_dofs()] = rng.standard_normal(pb.nu_dofs().size)
+    d[pb.nu_dofs()] -= pb.mass(d)  # the gap has length 1; constants lie in the ν space
+    d *= float(amplitude) / np.abs(d).max()
+    return x0 + d
+
+
+def load_state(pb: FlowProblem, path: str) -> np.ndarray:
+    """A saved state (npz of per-field profiles), interpolated onto this mesh; its mass must
+    be this run's ν̄ (to 1e-10 relative)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"init = file:{path}: no such file")
+    try:
+        with np.load(p) as d:
+            prof: dict[str, Any] = {k: (d[f"y_{k}"], d[k]) for k in ("nu", "u", "v", "T")}
+    except (KeyError, ValueError, OSError) as exc:
+        raise InputError(f"init = file:{path}: not an npz with keys y_nu, nu, y_u, u, y_v, v, y_T, T ({exc})") from None
+    x = pb.set_fields(pb.uniform_vector(), prof)
+    pb.check_state(x, f"init = file:{path}")
+    m = pb.mass(x)
+    if abs(m - pb.nu_bar) > 1e-10 * pb.nu_bar:
+        raise InputError(f"init = file:{path}: its mean density {m:.12g} differs from nu = {pb.nu_bar:g}")
+    return x
+
+
+def save_state(pb: FlowProblem, x: np.ndarray, path: str | Path) -> None:
+    """Write the per-field profiles of x (the format :func:`load_state` reads)."""
+    out: dict[str, np.ndarray] = {}
+    for name, i in (("nu", 0), ("u", 1), ("v", 2), ("T", 3)):
+        y, f = pb.field(x, i)
+        out[f"y_{name}"], out[name] = y, (np.exp(f) if name == "T" else f)
+    np.savez(path, **out)
+
+
+def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: Spectrum | None) -> np.ndarray:
+    if spec.kind == "mode":
+        modes = [m for m in (spectrum.modes if spectrum else []) if m.n == spec.mode]
+        if not modes:
+            raise InputError(
+                f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear"
+            )
+        return perturbation(pb, modes[0], amplitude, spec.sign)
+    if spec.kind == "noise":
+        return noise(pb, amplitude, spec.seed)
+    return load_state(pb, spec.path)
+
+
+__all__ = [
+    "InitSpec",
+    "initial_state",
+    "load_state",
+    "noise",
+    "parse_init",
+    "perturbation",
+    "save_state",
+    "uniform_spectrum",
+]

@@ -1,0 +1,214 @@
+"""The semi-discrete flow F(t, U, U̇) = 0 of docs/physics.md §1 with ∂/∂x = 0, for PETSc TS.
+
+Unknowns U = (ν, u, v, θ) with θ = ln T, so T = e^θ > 0 by construction; ν itself
+(not a transform of it) is the unknown of the mass equation, whose weak form
+∫ ν_t q − ν v q_y is conservative: its test q = 1 lies in the space of ν, so the
+rows of the mass equation sum to d/dt ∫ν dy = 0. A linear multistep or
+Runge–Kutta step then conserves ∫ν dy to rounding, after a single Newton
+iteration (the sum of those rows is linear in U, so Newton makes it vanish).
+
+The residual is :func:`fem_band.physics.forms.residual` — the same form whose
+derivatives are the eigen-solver's operators — called with T = e^θ and the rate
+T_t = e^θ θ_t. The IJacobian is ``ufl.derivative(F, U) + a·ufl.derivative(F, U̇)``
+with the shift a that TS passes held in a ``fem.Constant`` (forms compile once).
+
+Walls: no slip, u(±1/2) = ±1/2 and v(±1/2) = 0, imposed as the algebraic rows
+U_i − g_i = 0 (Jacobian row = identity, independent of the shift); zero heat
+flux is the natural condition of the energy row. ν has no boundary condition.
+
+Admissible states: 0 < ν < ν_lim at every node and finite values. A trial state
+outside is reported to SNES as a non-finite residual, which fails that Newton
+solve; TS then retries the step smaller (``-ts_max_snes_failures`` unlimited).
+Nothing is clipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import ufl
+
+from fem_band.core.compat import PETSc, collapse, dolfinx
+from fem_band.core.errors import InputError
+from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, check_degree, gap_mesh, mixed_space_element
+from fem_band.physics.forms import residual, transport
+from fem_band.physics.models import NUMPY, Model, get_model
+from fem_band.physics.uniform import UniformState
+
+fem = dolfinx.fem
+
+FIELDS = ("nu", "u", "v", "theta")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Diagnostics of one state (plain numbers)."""
+
+    mass: float  #: ∫ ν dy
+    nu_min: float
+    nu_max: float
+    T_min: float
+    T_max: float
+    beta_d: float  #: gap-averaged shear stress over gap-averaged pressure, ∫μ u_y / ∫p
+
+
+class FlowProblem:
+    """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
+
+    def __init__(
+        self,
+        model: Model | str,
+        nu_bar: float,
+        H: float,
+        e: float = 0.9,
+        *,
+        mesh: str = DEFAULT_MESH,
+        degree: int = DEFAULT_DEGREE,
+    ):
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
+        self.mesh_name = mesh
+        self.mesh, self.nodes = gap_mesh(mesh)
+        msh = self.mesh
+        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
+        self.U = fem.Function(self.V, name="U")
+        self.Udot = fem.Function(self.V, name="Udot")
+        self.H = fem.Constant(msh, PETSc.ScalarType(self.H_value))
+        self.e = fem.Constant(msh, PETSc.ScalarType(self.e_value))
+        self.shift = fem.Constant(msh, PETSc.ScalarType(0.0))
+        self.quadrature_degree = 3 * self.degree + 2
+        dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
+
+        U, Ud = self.U, self.Udot
+        nu, u, v, th = (U[i] for i in range(4))
+        T = ufl.exp(th)
+        rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
+        W = ufl.TestFunction(self.V)
+        dU = ufl.TrialFunction(self.V)
+        F = residual(self.model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, self.quadrature_degree)
+        J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
+        c = transport(self.model, nu, T, self.H, self.e)
+        self._F = fem.form(F)
+        self._J = fem.form(J)
+        self._mass = fem.form(nu * dx)
+        self._stress = fem.form(c["mu"] * u.dx(0) * dx)
+        self._pressure = fem.form(c["p"] * dx)
+
+        self.sub = [collapse(self.V.sub(i)) for i in range(4)]
+        self.coords = [Vi.tabulate_dof_coordinates()[:, 0] for Vi, _ in self.sub]
+        self.order = [np.argsort(xc) for xc in self.coords]
+        walls = []
+        values = []
+        for i, g in ((1, lambda y: y), (2, lambda y: 0.0 * y)):
+            dofs = self.sub[i][1]
+            at = np.isclose(np.abs(self.coords[i]), 0.5)
+            walls.append(dofs[at])
+            values.append(g(self.coords[i][at]))
+        self.wall_dofs = np.concatenate(walls).astype(np.int32)
+        self.wall_values = np.concatenate(values)
+        self.size = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
+        self._Jcsr = fem.create_matrix(self._J)
+        self._bc_rows: np.ndarray | None = None
+        self._bc_diag: np.ndarray | None = None
+
+    # ----------------------------------------------------------------- states
+    def nu_dofs(self) -> np.ndarray:
+        return self.sub[0][1]
+
+    def field(self, x: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(ascending coordinates, values) of field i of the vector x."""
+        o = self.order[i]
+        return self.coords[i][o], x[self.sub[i][1][o]]
+
+    def uniform_vector(self) -> np.ndarray:
+        """Uniform shear ν̄, u = y, v = 0, θ = ln T0: an exact discrete steady state."""
+        x = np.zeros(self.size)
+        x[self.sub[0][1]] = self.nu_bar
+        x[self.sub[1][1]] = self.coords[1]
+        x[self.sub[3][1]] = np.log(self.uniform.T0)
+        return x
+
+    def set_fields(self, x: np.ndarray, fields: dict[str, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """x with each named field ("nu", "u", "v", "T" or "theta") replaced by its values
+        interpolated (linearly, or exactly where the nodes coincide) from (y, values)."""
+        out = x.copy()
+        for name, (y, f) in fields.items():
+            i = {"nu": 0, "u": 1, "v": 2, "T": 3, "theta": 3}[name]
+            vals = np.interp(self.coords[i], np.asarray(y, float), np.asarray(f, float))
+            out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
+        return out
+
+    def admissible(self, x: np.ndarray) -> bool:
+        """Finite values and 0 < ν < ν_lim at every node."""
+        nu = x[self.sub[0][1]]
+        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
+
+    def snapshot(self, x: np.ndarray) -> Snapshot:
+        self.U.x.array[:] = x
+        nu = x[self.sub[0][1]]
+        T = np.exp(x[self.sub[3][1]])
+        stress = fem.assemble_scalar(self._stress)
+        pressure = fem.assemble_scalar(self._pressure)
+        return Snapshot(
+            mass=float(fem.assemble_scalar(self._mass)),
+            nu_min=float(nu.min()),
+            nu_max=float(nu.max()),
+            T_min=float(T.min()),
+            T_max=float(T.max()),
+            beta_d=float(stress / pressure),
+        )
+
+    def mass(self, x: np.ndarray) -> float:
+        self.U.x.array[:] = x
+        return float(fem.assemble_scalar(self._mass))
+
+    # --------------------------------------------------------------- assembly
+    def residual(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """F(U, U̇) with the wall rows U_i − g_i; all-NaN for an inadmissible state."""
+        if not self.admissible(x) or not np.all(np.isfinite(xdot)):
+            return np.full(self.size, np.nan)
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        F = fem.assemble_vector(self._F).array.copy()
+        F[self.wall_dofs] = x[self.wall_dofs] - self.wall_values
+        return F
+
+    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
+        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        A = M.to_scipy()
+        if self._bc_rows is None:
+            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+            wall = np.isin(rows, self.wall_dofs)
+            self._bc_rows = np.nonzero(wall)[0]
+            self._bc_diag = np.nonzero(wall & (rows == A.indices))[0]
+            if self._bc_diag.size != self.wall_dofs.size:  # pragma: no cover - structural
+                raise RuntimeError("wall dofs without a diagonal entry in the Jacobian pattern")
+        A.data[self._bc_rows] = 0.0
+        A.data[self._bc_diag] = 1.0
+        return A
+
+    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
+        if x.shape != (self.size,):
+            raise InputError(f"{what}: {x.size} values, expected {self.size}")
+        if not self.admissible(x):
+            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
+
+    def T_of(self, x: np.ndarray) -> np.ndarray:
+        return np.exp(x[self.sub[3][1]])
+
+    def f1(self, nu: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model.f1(nu, self.e_value, NUMPY), dtype=float)
+
+
+__all__ = ["FIELDS", "FlowProblem", "Snapshot"]
