@@ -1,10 +1,10 @@
 """What a trajectory says: the modal amplitude, the fitted linear growth, the dominant mode.
 
-Modal amplitude z(t): the density perturbation ν − ν̄ projected (least squares on
-the ν nodes) on the real and imaginary parts of the leading eigenvector ν̂ of
-uniform shear; in the linear phase ν − ν̄ = Re(c ν̂ e^{ωt}), so the coefficients
-(α, β) of (Re ν̂, Im ν̂) give z = α − iβ = c e^{ωt}: ln|z| grows at ω_r and arg z
-turns at ω_i.
+Modal amplitude z(t): the perturbation X − X_uniform projected (weighted least
+squares, every field scaled by its size in the eigenvector) on the real and
+imaginary parts of an eigenvector X̂ of uniform shear; in the linear phase
+X − X_uniform = Re(c X̂ e^{ωt}), so the coefficients (α, β) of (Re X̂, Im X̂) give
+z = α − iβ = c e^{ωt}: ln|z| grows at ω_r and arg z turns at ω_i.
 
 Linear phase: the samples before max|ν − ν̄| first exceeds ``LINEAR_FACTOR`` times
 its initial value (the nonlinear terms are then ≤ that factor times the initial
@@ -34,17 +34,31 @@ class GrowthFit:
     samples: int
 
 
-def modal_amplitude(pb: FlowProblem, X: np.ndarray, mode: Mode) -> np.ndarray:
-    """z(t) of every row of X (see the module docstring)."""
+def mode_vectors(pb: FlowProblem, mode: Mode) -> tuple[np.ndarray, np.ndarray]:
+    """(Re X̂, Im X̂) of an eigenvector in the time stepper's unknowns (θ' = T'/T0)."""
     assert mode.vector is not None
-    y, f = mode.vector["nu"]
-    yn, _ = pb.field(X[0], 0)
-    f = np.asarray(f, dtype=complex)
-    basis = np.column_stack([np.interp(yn, y, f.real), np.interp(yn, y, f.imag)])
+    out = []
+    for part in (np.real, np.imag):
+        X = np.zeros(pb.size)
+        fields = {k: (mode.vector[k][0], part(np.asarray(mode.vector[k][1], dtype=complex))) for k in ("nu", "u", "v")}
+        fields["theta"] = (mode.vector["T"][0], part(np.asarray(mode.vector["T"][1], dtype=complex)) / pb.uniform.T0)
+        out.append(pb.set_fields(X, fields))
+    return out[0], out[1]
+
+
+def modal_amplitude(pb: FlowProblem, X: np.ndarray, mode: Mode) -> np.ndarray:
+    """z(t) of every row of X (see the module docstring). All four fields take part, each
+    weighted by the inverse of its size in the eigenvector: the ν part of a travelling
+    mode can be real to 1e-9 (a standing oscillation of the density), its phase is in u, v, T."""
+    Xr, Xi = mode_vectors(pb, mode)
+    w = np.ones(pb.size)
+    for _, dofs in pb.sub:
+        big = max(np.abs(Xr[dofs]).max(), np.abs(Xi[dofs]).max())
+        w[dofs] = 1.0 / big if big > 0 else 0.0
+    basis = np.column_stack([w * Xr, w * Xi])
     if np.linalg.norm(basis[:, 1]) <= 1e-12 * np.linalg.norm(basis[:, 0]):
         basis = basis[:, :1]
-    o = pb.sub[0][1][pb.order[0]]
-    D = (X[:, o] - pb.nu_bar).T
+    D = ((X - pb.uniform_vector()[None, :]) * w[None, :]).T
     coef = np.linalg.lstsq(basis, D, rcond=None)[0]
     return coef[0] - 1j * coef[1] if coef.shape[0] == 2 else coef[0].astype(complex)
 

@@ -74,6 +74,8 @@ def evolve(
     x0 = initial_state(pb, spec, amplitude, uspec)
     tr = Integrator(pb, settings).run(x0, monitor)
     lead = uspec.modes[0]
+    if spec.kind == "mode":  # the fit follows the mode that was excited
+        lead = next(m for m in uspec.modes if m.n == spec.mode)
     z = modal_amplitude(pb, tr.X, lead)
     size = perturbation_size(pb, tr.X)
     growth = fit_growth(tr.t, z, size, from_noise=spec.kind != "mode")
@@ -130,6 +132,8 @@ def evolve(
         "growth_rate_linear": lead.value.real,
         "frequency_linear": lead.value.imag,
         "mode_linear": lead.n,
+        "leading_eigenvalue_uniform": {"real": uspec.modes[0].value.real, "imag": uspec.modes[0].value.imag},
+        "leading_mode_uniform": uspec.modes[0].n,
         "mass_error": float(np.max(np.abs(tr.mass - mass0)) / abs(mass0)),
         "steps": tr.steps,
         "rejected_steps": tr.rejected,
@@ -168,9 +172,9 @@ def write_outputs(run: Run, out: str | Path, max_frames: int = 400) -> dict[str,
         beta_d=run.beta_d,
         amplitude_real=run.amplitude.real,
         amplitude_imag=run.amplitude.imag,
-        growth_rate_linear=run.spectrum.modes[0].value.real,
-        frequency_linear=run.spectrum.modes[0].value.imag,
-        **{k: np.array(v) for k, v in prof.items()},
+        growth_rate_linear=run.summary["growth_rate_linear"],
+        frequency_linear=run.summary["frequency_linear"],
+        **{k: np.array(v) for k, v in prof.items()},  # type: ignore[arg-type]
     )
     final = d / "final_state.npz"
     save_state(pb, tr.X[-1], final)

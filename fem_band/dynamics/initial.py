@@ -105,7 +105,7 @@ def save_state(pb: FlowProblem, x: np.ndarray, path: str | Path) -> None:
     for name, i in (("nu", 0), ("u", 1), ("v", 2), ("T", 3)):
         y, f = pb.field(x, i)
         out[f"y_{name}"], out[name] = y, (np.exp(f) if name == "T" else f)
-    np.savez(path, **out)
+    np.savez(path, **out)  # type: ignore[arg-type]
 
 
 def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: Spectrum | None) -> np.ndarray:

@@ -17,8 +17,9 @@ Stops (``Trajectory.reason``):
   ν, u, v and θ = ln T, i.e. ν_t, u_t, v_t and T_t/T, in units of the wall shear
   rate);
 * ``"limit"``   — ν_max ≥ ν_lim (1 − 1e-8): the dense band reaches the end of the
-  constitutive model's range, or TS cannot make a step (Δt collapsed) with
-  ν_max ≥ ν_lim (1 − 1e-3); the reason text says which;
+  constitutive model's range; or, with ν_max ≥ ν_lim (1 − 1e-3), TS cannot make a
+  step or the step has collapsed (the last 500 steps advanced t by less than
+  1e-4 t); the reason text says which;
 * ``"max_steps"``.
 
 Any other TS failure raises :class:`~fem_band.core.errors.ConvergenceError`.
@@ -39,8 +40,11 @@ from fem_band.dynamics.problem import FlowProblem
 
 #: relative distance from ν_lim at which a run stops cleanly
 LIMIT_MARGIN = 1e-8
-#: relative distance from ν_lim within which a failed step counts as running into the limit
+#: relative distance from ν_lim within which a failed or stalled run counts as running into the limit
 COLLAPSE_MARGIN = 1e-3
+#: stalled: the last STALL_STEPS accepted steps advanced t by less than STALL_FRACTION·t
+STALL_STEPS = 500
+STALL_FRACTION = 1e-4
 
 
 @dataclass(frozen=True)
@@ -122,10 +126,10 @@ class Integrator:
         x0[pb.wall_dofs] = pb.wall_values
         Jsp = pb.jacobian(x0, np.zeros(n), 1.0)
         J = aij_from_scipy(Jsp)
-        J.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+        J.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)  # type: ignore[arg-type]
         Fv = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
         X = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-        X.setArray(x0)
+        X.setArray(x0)  # type: ignore[arg-type]
 
         def ifunction(_ts: Any, _t: float, u: Any, udot: Any, f: Any) -> None:
             f.setArray(pb.residual(u.getArray(readonly=True).copy(), udot.getArray(readonly=True).copy()))
@@ -142,7 +146,7 @@ class Integrator:
 
         ts = PETSc.TS().create(PETSc.COMM_SELF)
         ts.setOptionsPrefix(self.prefix)
-        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
         ts.setType("bdf")
         ts.setIFunction(ifunction, Fv)
         ts.setIJacobian(ijacobian, J, J)
@@ -150,7 +154,7 @@ class Integrator:
         ts.setTimeStep(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value)
         ts.setMaxTime(float(s.t_end))
         ts.setMaxSteps(int(s.max_steps))
-        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
+        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
         ts.setTolerances(rtol=float(s.tol), atol=float(s.tol))
         ts.setMaxSNESFailures(-1)
         ts.setMaxStepRejections(-1)
@@ -170,7 +174,8 @@ class Integrator:
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
         rec: dict[str, list[Any]] = {"t": [0.0], "X": [x0.copy()], "dt": [0.0], "rate": [np.inf]}
         rec["mass"] = [pb.mass(x0)]
-        state = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
+        times: list[float] = []
+        state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
 
         def poststep(_ts: Any) -> None:
             t = float(_ts.getTime())
@@ -189,6 +194,16 @@ class Integrator:
                 )
             elif rate <= s.steady_tol:
                 stop = "steady"
+            times.append(t)
+            if len(times) > STALL_STEPS:
+                t_old = times.pop(0)
+                if numax >= pb.nu_lim * (1.0 - COLLAPSE_MARGIN) and t - t_old <= STALL_FRACTION * t:
+                    stop = "limit"
+                    state["message"] = (
+                        f"the time step collapsed at t = {t:.6g} (the last {STALL_STEPS} steps advanced t by "
+                        f"{t - t_old:.3g}) with nu_max = {numax:.10g} within {COLLAPSE_MARGIN:g} of nu_lim = "
+                        f"{pb.nu_lim:.6g}: the dense band crystallises; the constitutive model's range ends here"
+                    )
             keep = stop or state["count"] % s.keep_every == 0
             if keep:
                 rec["t"].append(t)
@@ -206,7 +221,7 @@ class Integrator:
         ts.setPostStep(poststep)
         try:
             ts.solve(X)
-            reason = int(ts.getConvergedReason())
+            reason = int(ts.getConvergedReason())  # type: ignore[call-overload]
             steps = int(ts.getStepNumber())
             rejected = int(ts.getStepRejections())
             fails = int(ts.getSNESFailures())

@@ -26,7 +26,7 @@ from fem_band.banded.api import banded_state
 from fem_band.banded.continuation import BandedProblem, BandedState
 from fem_band.core.compat import dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
-from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.problem import FlowProblem, scalar
 
 fem = dolfinx.fem
 
@@ -66,7 +66,7 @@ class Polisher:
     def _averages(self, x: np.ndarray) -> tuple[float, float]:
         pb = self.pb
         pb.U.x.array[:] = x
-        return float(fem.assemble_scalar(pb._pressure)), float(fem.assemble_scalar(pb._stress))
+        return scalar(pb._pressure), scalar(pb._stress)
 
     def polish(self, x: np.ndarray, n: int, branches: bool = True) -> Polished:
         pb, bp = self.pb, self.banded
@@ -97,7 +97,14 @@ class Polisher:
                 _, sb = Sb.field(bs.z)
                 dist = float(np.max(np.abs(S.nu_of(nu_f) - Sb.nu_of(sb)))) if sb.size == nu_f.size else None
                 out.branches.append(
-                    {"mode": n, "sign": sign, "distance": dist, "beta_d": bs.beta_d, "nu_max": bs.nu_max}
+                    {
+                        "mode": n,
+                        "sign": sign,
+                        "distance": dist,
+                        "beta_d": bs.beta_d,
+                        "nu_min": bs.nu_min,
+                        "nu_max": bs.nu_max,
+                    }
                 )
         return out
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import ufl
 
-from fem_band.core.compat import PETSc, collapse, dolfinx
+from fem_band.core.compat import collapse, dolfinx
 from fem_band.core.errors import InputError
 from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, check_degree, gap_mesh, mixed_space_element
 from fem_band.physics.forms import residual, transport
@@ -52,6 +52,11 @@ class Snapshot:
     T_min: float
     T_max: float
     beta_d: float  #: gap-averaged shear stress over gap-averaged pressure, ∫μ u_y / ∫p
+
+
+def scalar(form: Any) -> float:
+    """The value of an assembled functional (real PETSc: its real part is all of it)."""
+    return float(fem.assemble_scalar(form).real)
 
 
 class FlowProblem:
@@ -78,9 +83,9 @@ class FlowProblem:
         self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
         self.U = fem.Function(self.V, name="U")
         self.Udot = fem.Function(self.V, name="Udot")
-        self.H = fem.Constant(msh, PETSc.ScalarType(self.H_value))
-        self.e = fem.Constant(msh, PETSc.ScalarType(self.e_value))
-        self.shift = fem.Constant(msh, PETSc.ScalarType(0.0))
+        self.H = fem.Constant(msh, float(self.H_value))
+        self.e = fem.Constant(msh, float(self.e_value))
+        self.shift = fem.Constant(msh, 0.0)
         self.quadrature_degree = 3 * self.degree + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
 
@@ -152,10 +157,10 @@ class FlowProblem:
         self.U.x.array[:] = x
         nu = x[self.sub[0][1]]
         T = np.exp(x[self.sub[3][1]])
-        stress = fem.assemble_scalar(self._stress)
-        pressure = fem.assemble_scalar(self._pressure)
+        stress = scalar(self._stress)
+        pressure = scalar(self._pressure)
         return Snapshot(
-            mass=float(fem.assemble_scalar(self._mass)),
+            mass=scalar(self._mass),
             nu_min=float(nu.min()),
             nu_max=float(nu.max()),
             T_min=float(T.min()),
@@ -165,7 +170,7 @@ class FlowProblem:
 
     def mass(self, x: np.ndarray) -> float:
         self.U.x.array[:] = x
-        return float(fem.assemble_scalar(self._mass))
+        return scalar(self._mass)
 
     # --------------------------------------------------------------- assembly
     def residual(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
@@ -182,7 +187,7 @@ class FlowProblem:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
-        self.shift.value = float(shift)
+        self.shift.value = float(shift)  # type: ignore[assignment]
         M = self._Jcsr
         M.set_value(0.0)
         fem.assemble_matrix(M, self._J)
@@ -211,4 +216,4 @@ class FlowProblem:
         return np.asarray(self.model.f1(nu, self.e_value, NUMPY), dtype=float)
 
 
-__all__ = ["FIELDS", "FlowProblem", "Snapshot"]
+__all__ = ["FIELDS", "FlowProblem", "Snapshot", "scalar"]

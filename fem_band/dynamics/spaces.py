@@ -44,4 +44,13 @@ def check_degree(degree: int) -> int:
     return int(degree)
 
 
-__all__ = ["DEFAULT_DEGREE", "DEFAULT_MESH", "StabilitySolver", "check_degree", "field_element", "gap_mesh", "mesh_from_nodes", "mixed_space_element"]
+__all__ = [
+    "DEFAULT_DEGREE",
+    "DEFAULT_MESH",
+    "StabilitySolver",
+    "check_degree",
+    "field_element",
+    "gap_mesh",
+    "mesh_from_nodes",
+    "mixed_space_element",
+]

@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "fem_band.app.cli.uniform",
     "fem_band.app.cli.banded",
     "fem_band.app.cli.scenes",
+    "fem_band.app.cli.evolve",
     "fem_band.bench.cli",
 ]
 

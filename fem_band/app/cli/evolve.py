@@ -1,0 +1,136 @@
+"""``fem-band evolve``: perturbed uniform shear evolved by PETSc TS to its final state."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from fem_band.app.cli.main import emit_json, number
+from fem_band.app.cli.uniform import add_model_args, model_from_args
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "evolve",
+        help="time evolution (PETSc TS) of perturbed uniform shear to its final state",
+        description="PETSc TS options go under the prefix fem_band_dyn_ (e.g. "
+        "--petsc '-fem_band_dyn_ts_type rosw' or PETSC_OPTIONS).",
+    )
+    add_model_args(p)
+    p.add_argument("--init", default="mode:1", help="mode:N[:+1|-1], noise:SEED or file:PATH (default mode:1)")
+    p.add_argument(
+        "--amplitude",
+        default=1e-3,
+        type=number("amplitude", lo=0.0),
+        help="max |nu'| of the perturbation (default 1e-3)",
+    )
+    p.add_argument("--t-end", default=1e6, type=number("t-end", lo=0.0), help="final time (default 1e6)")
+    p.add_argument("--tol", default=1e-8, type=number("tol", lo=0.0, hi=1.0), help="TS atol = rtol (default 1e-8)")
+    p.add_argument(
+        "--steady-tol",
+        default=1e-9,
+        type=number("steady-tol", lo=0.0),
+        help="steady when max |dX/dt| (nu, u, v, ln T) is below this (default 1e-9)",
+    )
+    p.add_argument(
+        "--max-steps",
+        default=200000,
+        type=number("max-steps", lo=1, hi=1e9, lo_open=False, integer=True),
+    )
+    p.add_argument("--mesh", default=None, help="mesh name (default wall24, the steady solver's)")
+    p.add_argument(
+        "--degree", default=None, type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True)
+    )
+    p.add_argument("--no-branches", action="store_true", help="skip the distance to the steady branches")
+    p.add_argument(
+        "--petsc", default="", help="PETSc options, e.g. '-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3'"
+    )
+    p.add_argument("--out", default=None, help="output directory (default evolve-MODEL-nuNU-HH)")
+    p.set_defaults(func=run_evolve)
+
+
+class _Bar:
+    """A progress bar on stderr in log time, only on a terminal."""
+
+    def __init__(self, t_end: float):
+        self.t_end = t_end
+        self.on = sys.stderr.isatty()
+        self.last = 0.0
+
+    def __call__(self, t: float, rate: float) -> None:
+        if not self.on or time.monotonic() - self.last < 0.2:
+            return
+        self.last = time.monotonic()
+        import math
+
+        frac = min(1.0, max(0.0, math.log10(1.0 + t) / math.log10(1.0 + self.t_end)))
+        n = int(30 * frac)
+        sys.stderr.write(f"\r[{'#' * n}{'.' * (30 - n)}] t = {t:10.4g}  |dX/dt| = {rate:8.2e}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.on:
+            sys.stderr.write("\n")
+
+
+def run_evolve(args: argparse.Namespace) -> int:
+    from fem_band.core.compat import PETSc
+    from fem_band.dynamics.api import evolve, write_outputs
+    from fem_band.dynamics.integrator import Settings
+    from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH
+
+    tic = time.perf_counter()
+    model = model_from_args(args)
+    settings = Settings(t_end=args.t_end, tol=args.tol, steady_tol=args.steady_tol, max_steps=args.max_steps)
+    if args.petsc:
+        PETSc.Options().insertString(args.petsc)
+    bar = _Bar(args.t_end)
+    try:
+        run = evolve(
+            model,
+            args.nu,
+            args.H,
+            args.e,
+            init=args.init,
+            amplitude=args.amplitude,
+            settings=settings,
+            mesh=args.mesh or DEFAULT_MESH,
+            degree=args.degree or DEFAULT_DEGREE,
+            branches=not args.no_branches,
+            monitor=bar,
+        )
+    finally:
+        bar.close()
+    out = args.out or f"evolve-{model.name}-nu{args.nu:g}-H{args.H:g}"
+    files = write_outputs(run, out)
+    s = dict(run.summary)
+    s.update({"series_npz": files["npz"], "series_xdmf": files["xdmf"], "final_state_npz": files["final_state"]})
+    s["wall_time"] = time.perf_counter() - tic
+    if args.json:
+        emit_json(s)
+        return 0
+    print(
+        f"model {s['model']}  nu = {s['nu']:g}  H = {s['H']:g}  e = {s['e']:g}  init {s['init']} ({s['amplitude']:g})"
+    )
+    print(f"{s['scheme']}, tol {s['tol']:g}: {s['steps']} steps, {s['rejected_steps']} rejected; {s['stop_message']}")
+    gm = s["growth_rate_measured"]
+    print(
+        f"linear phase: growth {'n/a' if gm is None else f'{gm:.8g}'} measured, "
+        f"{s['growth_rate_linear']:.8g} eigen-solver (mode {s['mode_linear']})"
+    )
+    print(
+        f"final: {s['final_state']}, mode {s['mode_final']}, beta_d = {s['beta_d_final']:.10g} "
+        f"(uniform {s['beta_d_uniform']:.10g}), nu in [{s['nu_min']:.6g}, {s['nu_max']:.6g}], "
+        f"T in [{s['T_min']:.4g}, {s['T_max']:.4g}]"
+    )
+    if s["polished"]:
+        ev = s["leading_eigenvalue_final"]
+        print(
+            f"polished steady state: stable {s['stable_final']}, leading eigenvalue "
+            f"{'n/a' if ev is None else f'{ev["real"]:.6g}{ev["imag"]:+.3g}i'}, distance to branch "
+            f"{s['distance_to_branch']}"
+        )
+    print(f"mass error {s['mass_error']:.2e}; files {files['xdmf']}, {files['npz']}")
+    return 0
