@@ -201,3 +201,20 @@ def test_cli_json(tmp_path: Any) -> None:
     )  # fmt: skip
     assert r2.returncode == 0, r2.stderr
     assert json.loads(r2.stdout)["mass_error"] <= 1e-12
+
+
+def test_scenes_registered_and_pick_logic() -> None:
+    """The two scenes are registered; a run is matched to a known state only by β_d and mode."""
+    from fem_band.app.scenes.dynamics import picked
+    from fem_band.app.scenes.registry import get_scene
+
+    assert get_scene("dynamics-A").compute is not None and get_scene("dynamics-selection").compute is not None
+    known = [
+        {"state": "uniform", "exists": True, "beta_d": 0.3},
+        {"state": "banded n=1", "exists": True, "beta_d": 0.2},
+        {"state": "banded n=2", "exists": False},
+    ]
+    s = {"final_state": "steady", "beta_d_final": 0.2 * (1 + 1e-9), "mode_final": 1}
+    assert picked(s, known) == "banded n=1"
+    assert picked({**s, "mode_final": 2}, known).endswith("not a known state")
+    assert picked({**s, "final_state": "limit"}, known) == "limit"

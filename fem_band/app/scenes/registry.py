@@ -110,15 +110,16 @@ def _load_catalog() -> None:
     global _LOADED
     if not _LOADED:
         _LOADED = True
+        import importlib
+
         from fem_band.app.scenes import catalog  # noqa: F401  (registers the figures)
 
-        try:  # banded scenes, when that package provides them
-            import importlib
-
-            importlib.import_module("fem_band.app.scenes.banded")
-        except ModuleNotFoundError as exc:
-            if exc.name not in ("fem_band.banded", "fem_band.app.scenes.banded"):
-                raise
+        for mod, pkg in (("fem_band.app.scenes.banded", "fem_band.banded"), ("fem_band.app.scenes.dynamics", "")):
+            try:  # banded and dynamics scenes, when those packages provide them
+                importlib.import_module(mod)
+            except ModuleNotFoundError as exc:
+                if exc.name not in (pkg, mod, "fem_band.dynamics"):
+                    raise
 
 
 __all__ = ["RESERVED", "Scene", "all_names", "get_scene", "register", "register_custom", "scene_names"]
