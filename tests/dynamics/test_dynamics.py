@@ -136,7 +136,20 @@ def test_adaptive_error_falls_with_tolerance() -> None:
     assert e[1] <= e[0] / (100 ** (2 / 3) / 2)
 
 
-def test_clean_stop_at_the_packing_limit() -> None:
+def test_clean_stop_where_the_dense_band_reaches_the_limit() -> None:
+    """Model D, ν̄ 0.5, H 50 (no steady banded state there) from mode 2: the run stops
+    cleanly with a reason once ν_max ≥ ν_μ (1 − 1e-8), every value finite, mass kept
+    (coarse mesh: what is checked is the stop, not the time it happens)."""
+    s = evolve("D", 0.5, 50.0, 0.9, init="mode:2", mesh="wall12", degree=4, branches=False).summary
+    nu_lim = 0.71
+    assert s["final_state"] == "limit" and "crystallises" in s["stop_message"]
+    assert nu_lim * (1 - 1e-8) <= s["nu_max"] < nu_lim
+    assert all(np.isfinite(s[k]) for k in ("beta_d_final", "nu_min", "T_min", "T_max", "t_final"))
+    assert s["mass_error"] <= 1e-12 and s["polished"] is False
+    assert s["beta_d_final"] > s["beta_d_uniform"]
+
+
+def test_inadmissible_trial_state_has_no_finite_residual() -> None:
     """A trial state with ν ≥ ν_lim is never accepted: the residual there is not finite."""
     pb = FlowProblem("A", 0.5, 50.0, 0.9, mesh="wall8", degree=4)
     x = pb.uniform_vector()
