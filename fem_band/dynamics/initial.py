@@ -2,7 +2,7 @@
 
 ``--init`` spellings: ``mode:N`` (``mode:N:-1`` for the other sign), ``noise:SEED``,
 ``file:PATH`` (an npz with per-field profiles, as written by ``fem-band evolve``:
-keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``).
+keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``; or the CSV profile of ``fem-band band``).
 """
 
 from __future__ import annotations
@@ -81,21 +81,35 @@ def noise(pb: FlowProblem, amplitude: float, seed: int) -> np.ndarray:
 
 
 def load_state(pb: FlowProblem, path: str) -> np.ndarray:
-    """A saved state (npz of per-field profiles), interpolated onto this mesh; its mass must
-    be this run's ν̄ (to 1e-10 relative)."""
+    """A saved state interpolated onto this mesh: an npz of per-field profiles (written by
+    ``fem-band evolve``: keys y_nu, nu, y_u, u, y_v, v, y_T, T) or the CSV of
+    ``fem-band band`` (columns y, nu, T, u, u_y; v = 0). Profiles on other nodes are
+    interpolated linearly and ν then shifted by a constant to the mass ν̄ of this run
+    (constants lie in the ν space); a file whose mean density differs from ν̄ by more
+    than 1e-3 relative is refused."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"init = file:{path}: no such file")
+    prof: dict[str, Any]
     try:
-        with np.load(p) as d:
-            prof: dict[str, Any] = {k: (d[f"y_{k}"], d[k]) for k in ("nu", "u", "v", "T")}
-    except (KeyError, ValueError, OSError) as exc:
-        raise InputError(f"init = file:{path}: not an npz with keys y_nu, nu, y_u, u, y_v, v, y_T, T ({exc})") from None
+        if p.suffix == ".csv":
+            cols = np.loadtxt(p, delimiter=",", comments="#")
+            y = cols[:, 0]
+            prof = {"nu": (y, cols[:, 1]), "T": (y, cols[:, 2]), "u": (y, cols[:, 3]), "v": (y, 0.0 * y)}
+        else:
+            with np.load(p) as d:
+                prof = {k: (d[f"y_{k}"], d[k]) for k in ("nu", "u", "v", "T")}
+    except (KeyError, ValueError, OSError, IndexError) as exc:
+        raise InputError(
+            f"init = file:{path}: not an npz with keys y_nu, nu, y_u, u, y_v, v, y_T, T nor a band CSV ({exc})"
+        ) from None
     x = pb.set_fields(pb.uniform_vector(), prof)
-    pb.check_state(x, f"init = file:{path}")
+    x[pb.wall_dofs] = pb.wall_values
     m = pb.mass(x)
-    if abs(m - pb.nu_bar) > 1e-10 * pb.nu_bar:
+    if not abs(m - pb.nu_bar) <= 1e-3 * pb.nu_bar:
         raise InputError(f"init = file:{path}: its mean density {m:.12g} differs from nu = {pb.nu_bar:g}")
+    x[pb.nu_dofs()] += pb.nu_bar - m
+    pb.check_state(x, f"init = file:{path}")
     return x
 
 

@@ -231,3 +231,19 @@ def test_scenes_registered_and_pick_logic() -> None:
     assert picked(s, known) == "banded n=1"
     assert picked({**s, "mode_final": 2}, known).endswith("not a known state")
     assert picked({**s, "final_state": "limit"}, known) == "limit"
+
+
+def test_continue_from_a_band_profile(tmp_path: Any) -> None:
+    """init file: the CSV of a steady banded state (fem-band band's profile, model A, ν̄ 0.5,
+    H 50) is steady from the start: the run stops steady at once and polishes back to the
+    same state (β_d to ≤ 1e-8 relative), mass of the run = ν̄ to rounding."""
+    from fem_band.app.output import write_csv
+    from fem_band.banded.api import banded_state
+
+    st, _ = banded_state("A", 0.5, 50.0, 0.9, mode=1, stability=False)
+    path = write_csv(tmp_path / "band.csv", st.disc.evaluator.profile(st.z, H=st.H))
+    run = evolve("A", 0.5, 50.0, 0.9, init=f"file:{path}", settings=Settings(t_end=1e6), branches=False)
+    s = run.summary
+    assert s["final_state"] == "steady" and s["polished"]
+    assert abs(s["beta_d_final"] - st.beta_d) <= 1e-8 * st.beta_d
+    assert abs(run.trajectory.mass[0] - 0.5) <= 1e-14 and s["mass_error"] <= 1e-12
