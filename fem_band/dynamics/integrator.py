@@ -54,7 +54,7 @@ class Settings:
     t_end: float = 1e6
     tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ)
     steady_tol: float = 1e-9  #: ‖U̇‖∞ below which the state is steady
-    dt0: float | None = None  #: first step (None: 1e-2/H, the heat time scale)
+    dt0: float | None = None  #: first step (None: 1e-2/H)
     dt_max: float = 1e5
     max_steps: int = 200_000
     keep_every: int = 1  #: store every k-th accepted state (and always the last)
