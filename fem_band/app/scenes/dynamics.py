@@ -97,6 +97,7 @@ def selection_data(points: tuple[tuple[str, float, float], ...] = SELECTION_POIN
         for init in SELECTION_INITS:
             r = run_data(model, nu, H, init=init)
             s = r["summary"]
+            known[0]["stable"] = s["leading_eigenvalue_uniform"]["real"] < 0  # the eigen-solver's verdict
             pick = picked(s, known)
             rows.append(
                 {
