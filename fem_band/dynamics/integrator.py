@@ -98,10 +98,12 @@ class Integrator:
         self.settings = settings or Settings()
         self.prefix = prefix
 
-    def _defaults(self) -> None:
-        """Option defaults under the prefix; a value the user set wins."""
+    def _defaults(self) -> list[str]:
+        """Option defaults under the prefix (a value the user set wins); returns the keys set
+        here, removed again after the run so that they never look user-set to the next one."""
         s = self.settings
         opts = PETSc.Options(self.prefix)
+        mine = []
         for key, val in (
             ("ts_bdf_order", 2),
             ("ts_adapt_dt_min", 1e-12),
@@ -115,12 +117,14 @@ class Integrator:
         ):
             if not opts.hasName(key):
                 opts.setValue(key, val)
+                mine.append(key)
+        return mine
 
     def run(self, x0: np.ndarray, monitor: Callable[[float, float], None] | None = None) -> Trajectory:
         """Evolve from x0 to a stop (see the module docstring)."""
         pb, s = self.problem, self.settings
         pb.check_state(x0)
-        self._defaults()
+        mine = self._defaults()
         n = pb.size
         x0 = x0.copy()
         x0[pb.wall_dofs] = pb.wall_values
@@ -229,6 +233,9 @@ class Integrator:
             if scheme == "bdf":
                 scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
         finally:
+            opts = PETSc.Options(self.prefix)
+            for key in mine:
+                opts.delValue(key)
             ts.destroy()
             J.destroy()
             Fv.destroy()

@@ -211,9 +211,12 @@ def test_cli_json(tmp_path: Any) -> None:
     r2 = cli(
         "--model", "A", "--nu", "0.2", "--H", "20", "--t-end", "10", "--mesh", "wall8", "--degree", "4",
         "--init", f"file:{out['final_state_npz']}", "--out", str(tmp_path / "p"), "--json", "--no-branches",
+        "--petsc", "-fem_band_dyn_ts_type rosw -fem_band_dyn_not_an_option 1",
     )  # fmt: skip
+    # (PETSc reports the unused option at exit: not on stdout under --json)
     assert r2.returncode == 0, r2.stderr
-    assert json.loads(r2.stdout)["mass_error"] <= 1e-12
+    out2 = json.loads(r2.stdout)
+    assert out2["mass_error"] <= 1e-12 and out2["scheme"] == "rosw"
 
 
 def test_scenes_registered_and_pick_logic() -> None:

@@ -84,8 +84,12 @@ def run_evolve(args: argparse.Namespace) -> int:
     tic = time.perf_counter()
     model = model_from_args(args)
     settings = Settings(t_end=args.t_end, tol=args.tol, steady_tol=args.steady_tol, max_steps=args.max_steps)
+    opts = PETSc.Options()
     if args.petsc:
-        PETSc.Options().insertString(args.petsc)
+        opts.insertString(args.petsc)
+    if args.json and not opts.hasName("options_left"):
+        # PETSc reports unused options on stdout at exit: --json keeps stdout to one object
+        opts.setValue("options_left", "0")
     bar = _Bar(args.t_end)
     try:
         run = evolve(
