@@ -20,6 +20,8 @@ def check_range(
 ) -> float:
     """Return ``value`` as a float if it lies in the interval, else raise InputError."""
     try:
+        if isinstance(value, bool | str):
+            raise TypeError
         x = float(value)
     except (TypeError, ValueError):
         raise InputError(f"{name} = {value!r} is not a number") from None

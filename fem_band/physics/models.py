@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -47,6 +47,11 @@ NU_F = 0.7  #: freezing density
 M0 = 0.012  #: width of the merging function
 NU_MU = 0.71  #: density at which the viscosity of models C, D diverges
 NU_R = 0.82  #: random close packing
+#: Smallest mean density accepted for uniform shear (every route): below it the
+#: base temperature T0 ~ 1/(nu^2 H^2) and the scaled dispersion coefficients
+#: (~1/nu^2 and beyond) leave double precision's useful range (nu = 1e-30 gave
+#: garbage in route 1 and NaN pencils in routes 2 and 3).
+NU_MIN = 1e-6
 SQRT_PI = math.sqrt(math.pi)
 
 
@@ -137,6 +142,92 @@ def chi_torquato(nu: Any, xp: Any = NUMPY) -> Any:
     return xp.piecewise(nu, NU_F, below, above)
 
 
+# ------------------------------------------------------------- parameters
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+
+
+@dataclass(frozen=True)
+class Param:
+    """A model parameter declared with the model: type, allowed values, meaning.
+
+    ``kind``: "float" (finite, in ``lo``..``hi``; ``lo_open``/``hi_open`` say
+    whether the ends are excluded), "bool" (true/false, yes/no, on/off, 1/0) or
+    "choice" (one of ``choices``). ``optional``: None (or "none") is allowed
+    and means "off". :meth:`coerce` turns a command-line string or a Python
+    value into the typed value or raises InputError naming the parameter and
+    what it allows, so that ``--param`` and the API are checked alike.
+    """
+
+    name: str
+    kind: str
+    meaning: str
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+
+    def allowed(self) -> str:
+        """The allowed values in words, e.g. "a number in (0, 1]" or "one of: true, false"."""
+        if self.kind == "bool":
+            text = "true or false"
+        elif self.kind == "choice":
+            text = "one of: " + ", ".join(self.choices)
+        else:
+            lb, rb = ("(" if self.lo_open else "["), (")" if self.hi_open else "]")
+            text = f"a number in {lb}{self.lo:g}, {self.hi:g}{rb}"
+        return text + (" or none" if self.optional else "")
+
+    def coerce(self, value: Any, where: str = "") -> Any:
+        """The typed value of ``value`` (str from the command line, or a Python value)."""
+        suffix = f" {where}" if where else ""
+
+        def bad(why: str) -> InputError:
+            return InputError(f"{self.name} = {value} {why}; allowed: {self.allowed()}{suffix}")
+
+        if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
+            if self.optional:
+                return None
+            raise bad("is not set")
+        if self.kind == "bool":
+            if isinstance(value, bool | np.bool_):
+                return bool(value)
+            if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
+                return value.strip().lower() in _TRUE
+            raise bad("is not a boolean")
+        if self.kind == "choice":
+            if isinstance(value, str) and value.strip() in self.choices:
+                return value.strip()
+            raise bad("is not allowed")
+        if isinstance(value, bool | np.bool_):
+            raise bad("is not a number")
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise bad("is not a number") from None
+        ok = math.isfinite(x)
+        ok = ok and (x > self.lo if self.lo_open else x >= self.lo)
+        ok = ok and (x < self.hi if self.hi_open else x <= self.hi)
+        if not ok:
+            raise bad("is outside the allowed range")
+        return x
+
+
+def _params(*ps: Param) -> dict[str, Param]:
+    return {p.name: p for p in ps}
+
+
+def validate_params(model: Any) -> None:
+    """Check (and normalise) every declared parameter of a frozen-dataclass model in place."""
+    for p in getattr(model, "PARAMS", {}).values():
+        object.__setattr__(model, p.name, p.coerce(getattr(model, p.name), f"(model {model.name})"))
+
+
+_REGIMES = ("full", "dilute", "dense")
+
+
 # -------------------------------------------------------------------- models
 class Model:
     """A constitutive model: the five functions of docs/physics.md §2.
@@ -148,6 +239,9 @@ class Model:
 
     name: str = "unnamed"
     nu_limit: float = NU_M
+    #: the parameters a user may set (``get_model(name, **params)``, ``--param``),
+    #: each with its type and allowed values; empty for a model with none
+    PARAMS: ClassVar[dict[str, Param]] = {}
 
     def f1(self, nu: Any, e: Any, xp: Any = NUMPY) -> Any:  # pressure
         raise NotImplementedError
@@ -171,7 +265,7 @@ class Model:
 
     def check_nu(self, nu: Any) -> float:
         """ν as a float, or InputError naming the model's allowed range."""
-        return check_range("nu", nu, 0.0, self.nu_limit, where=f"of model {self.name}")
+        return check_range("nu", nu, NU_MIN, self.nu_limit, lo_open=False, where=f"of model {self.name}")
 
     def describe(self) -> str:
         return self.__doc__.strip().splitlines()[0] if self.__doc__ else self.name
@@ -205,14 +299,31 @@ class EnskogModel(Model):
     c_mu: float = 0.037
     viscosity_q: float | None = None
 
+    PARAMS: ClassVar[dict[str, Param]] = _params(
+        Param("regime", "choice", "full (kinetic + collisional), dilute (chi -> 1) or dense", choices=_REGIMES),
+        Param(
+            "chi", "choice", "contact value: Henderson's (2.12) or Torquato's (5.6)", choices=("henderson", "torquato")
+        ),
+        Param("nu_max", "float", "packing at which Henderson's chi diverges", lo=0.0, hi=1.0, lo_open=True),
+        Param("pressure_global", "bool", "global equation of state chi^p for the pressure (B^p)"),
+        Param("conductivity_global", "bool", "global chi^kappa for the conductivity (B^kappa)"),
+        Param("viscosity_divergence", "bool", "viscosity times 1 + c_mu/(nu_mu - nu) (models C, D)"),
+        Param("nu_mu", "float", "density at which that viscosity diverges", lo=0.0, hi=1.0, lo_open=True),
+        Param("c_mu", "float", "strength of that divergence", lo=0.0, hi=10.0),
+        Param(
+            "viscosity_q",
+            "float",
+            "exponent q of the viscosity's chi^mu = (1-7nu/16)/(1-nu/nu_m)^q",
+            lo=0.0,
+            hi=10.0,
+            lo_open=True,
+            hi_open=True,
+            optional=True,
+        ),
+    )
+
     def __post_init__(self) -> None:
-        if self.regime not in ("full", "dilute", "dense"):
-            raise InputError(f"regime = {self.regime!r} is not one of full, dilute, dense")
-        if self.chi not in ("henderson", "torquato"):
-            raise InputError(f"chi = {self.chi!r} is not one of henderson, torquato")
-        check_range("nu_max", self.nu_max, 0.0, 1.0, hi_open=False)
-        if self.viscosity_q is not None:
-            check_range("q", self.viscosity_q, 0.0, 10.0)
+        validate_params(self)
 
     # ---- ingredients
     @property
@@ -292,6 +403,26 @@ class UltraDenseModel(Model):
     c_mu: float = 0.037
     f4_factor: float = 1.0 / math.pi + 9.0 / 8.0
 
+    PARAMS: ClassVar[dict[str, Param]] = _params(
+        Param(
+            "chi", "choice", "contact value: Henderson's or Losert's 1/(1 - nu/nu_r)", choices=("henderson", "losert")
+        ),
+        Param(
+            "viscosity",
+            "choice",
+            "viscosity's contact value: same as chi (E), km (Khain-Meerson) or losert",
+            choices=("same", "km", "losert"),
+        ),
+        Param("nu_mu", "float", "density at which the km viscosity diverges", lo=0.0, hi=1.0, lo_open=True),
+        Param("c_mu", "float", "strength of the km divergence", lo=0.0, hi=10.0),
+        Param(
+            "f4_factor", "float", "the conductivity's factor (the paper's 1/pi + 9/8)", lo=0.0, hi=10.0, lo_open=True
+        ),
+    )
+
+    def __post_init__(self) -> None:
+        validate_params(self)
+
     @property
     def nu_limit(self) -> float:  # type: ignore[override]
         lim = NU_R if self.chi == "losert" else NU_M
@@ -360,6 +491,8 @@ class FunctionModel(Model):
 
 # ------------------------------------------------------------------ registry
 _REGISTRY: dict[str, tuple[Callable[..., Model], str]] = {}
+#: declared parameters of each registered model (None: the factory declares none)
+_PARAM_SPECS: dict[str, dict[str, Param] | None] = {}
 
 
 def register(name: str, description: str = "") -> Callable[[Any], Any]:
@@ -379,6 +512,8 @@ def register(name: str, description: str = "") -> Callable[[Any], Any]:
             return m
 
         _REGISTRY[name] = (make, doc)
+        spec = getattr(factory, "PARAMS", None)
+        _PARAM_SPECS[name] = dict(spec) if isinstance(spec, dict) and spec else None
         return factory
 
     return deco
@@ -389,6 +524,7 @@ def _enskog(name: str, doc: str, **kw: Any) -> None:
         return replace(EnskogModel(name=name, **kw), **params)
 
     _REGISTRY[name] = (factory, doc)
+    _PARAM_SPECS[name] = EnskogModel.PARAMS
 
 
 def _ultra(name: str, doc: str, **kw: Any) -> None:
@@ -396,6 +532,7 @@ def _ultra(name: str, doc: str, **kw: Any) -> None:
         return replace(UltraDenseModel(name=name, **kw), **params)
 
     _REGISTRY[name] = (factory, doc)
+    _PARAM_SPECS[name] = UltraDenseModel.PARAMS
 
 
 for _suffix, _regime, _what in (("", "full", ""), ("0", "dilute", ", dilute limit"), ("d", "dense", ", dense limit")):
@@ -444,17 +581,35 @@ def model_descriptions() -> dict[str, str]:
     return {k: v[1] for k, v in _REGISTRY.items()}
 
 
-def get_model(name: str | Model, **params: Any) -> Model:
-    """The model registered as ``name``, with parameters overridden (e.g.
-    ``get_model("A", nu_max=0.82)``). A Model instance is returned as is."""
-    if isinstance(name, Model):
-        return name
+def model_params(name: str) -> dict[str, Param] | None:
+    """The declared parameters of the registered model ``name`` (None if it declares none)."""
     if name not in _REGISTRY:
         raise InputError(f"model = {name!r} is not one of: {', '.join(_REGISTRY)}")
+    return _PARAM_SPECS.get(name)
+
+
+def get_model(name: str | Model, /, **params: Any) -> Model:
+    """The model registered as ``name``, with parameters overridden (e.g.
+    ``get_model("A", nu_max=0.82)``). A Model instance is returned as is.
+
+    Parameters are checked against the model's declaration (:class:`Param`):
+    an unknown name is refused listing the known ones, a value of the wrong
+    type or outside its range is refused naming what is allowed; strings (from
+    the command line) are converted, e.g. ``pressure_global="false"``."""
+    if isinstance(name, Model):
+        if params:
+            raise InputError(f"parameters {sorted(params)} cannot be applied to a model instance")
+        return name
+    spec = model_params(name)
+    if spec is not None:
+        unknown = sorted(set(params) - set(spec))
+        if unknown:
+            raise InputError(f"param = {unknown[0]!r} is not a parameter of model {name}: known are {', '.join(spec)}")
+        params = {k: spec[k].coerce(v, f"(model {name})") for k, v in params.items()}
     try:
         return _REGISTRY[name][0](**params)
     except TypeError as exc:
-        raise InputError(f"model {name}: bad parameter ({exc})") from None
+        raise InputError(f"param: model {name} does not accept these parameters ({exc})") from None
 
 
 # ------------------------------------------------------------- derivatives

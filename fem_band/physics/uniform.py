@@ -17,6 +17,48 @@ from scipy.optimize import brentq
 from fem_band.core.errors import InputError, check_range
 from fem_band.physics.models import NUMPY, Model, _check_e, coefficients_and_derivatives, get_model
 
+#: Allowed gaps H (in particle diameters) of uniform shear, every route. Inside,
+#: T0 = f2/(f5 H^2) and every coefficient of the scaled problems are normal
+#: doubles for nu >= NU_MIN (at H = 1e300 T0 underflowed to 0 and route 1
+#: returned 0.0 for every eigenvalue); beyond 1e12 the leading mode number
+#: n ~ H k*/pi (k* = the leading k/H, a property of model, nu, e) is far past
+#: what any route can enumerate or resolve.
+H_MIN = 1e-10
+H_MAX = 1e12
+
+
+def check_density(model: Model, nu: Any, name: str = "nu") -> Any:
+    """``nu`` unchanged if every (real part of an) element is a finite density of
+    ``model``, 0 < nu < nu_limit; else InputError naming the range. Arrays are
+    checked at their extremes; complex input (the complex step) by its real part."""
+    x = np.real(np.asarray(nu))
+    if x.dtype.kind not in "fiu" or x.dtype == bool:
+        raise InputError(f"{name} = {nu!r} is not a number")
+    if x.size:
+        lim = float(model.nu_limit)
+        lo, hi = float(np.min(x)), float(np.max(x))
+        for v in (lo, hi) if np.all(np.isfinite(x)) else (float("nan"),):
+            check_range(name, v, 0.0, lim, where=f"of model {model.name}")
+    return nu
+
+
+def _check_gap(H: Any) -> Any:
+    x = np.asarray(H)
+    if x.dtype.kind not in "fiu" or x.dtype == bool:
+        raise InputError(f"H = {H!r} is not a number")
+    if x.size:
+        for v in (float(np.min(x)), float(np.max(x))) if np.all(np.isfinite(x)) else (float("nan"),):
+            check_range("H", v, 0.0, np.inf, where="(the gap in particle diameters)")
+    return H
+
+
+def _check_mode_number(n: Any) -> int:
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) and not (isinstance(n, float) and n.is_integer()):
+        raise InputError(f"n = {n!r} is not an integer mode number n >= 1")
+    if int(n) < 1:
+        raise InputError(f"n = {n} is outside the allowed range n >= 1")
+    return int(n)
+
 
 @dataclass(frozen=True)
 class UniformState:
@@ -33,7 +75,10 @@ class UniformState:
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", get_model(self.model))
         object.__setattr__(self, "nu", self.model.check_nu(self.nu))
-        object.__setattr__(self, "H", check_range("H", self.H, 0.0, np.inf))
+        H = check_range(
+            "H", self.H, H_MIN, H_MAX, lo_open=False, hi_open=False, where="(the gap in particle diameters)"
+        )
+        object.__setattr__(self, "H", H)
         object.__setattr__(self, "e", _check_e(self.e))
 
     @property
@@ -49,12 +94,18 @@ class UniformState:
 def temperature(model: Model, nu: Any, H: Any, e: float) -> Any:
     """Uniform-shear temperature T0 = f2/(f5 H²) (dimensionless)."""
     model = get_model(model)
+    check_density(model, nu), _check_e(e), _check_gap(H)
     return model.f2(nu, e, NUMPY) / (model.f5(nu, e, NUMPY) * np.asarray(H, dtype=float) ** 2)
 
 
 def beta_d(model: Model | str, nu: Any, e: float = 0.9) -> Any:
     """Dynamic friction β_d = sqrt(f2 f5)/f1 of uniform shear (independent of H)."""
     model = get_model(model)
+    check_density(model, nu), _check_e(e)
+    return _beta_d(model, nu, e)
+
+
+def _beta_d(model: Model, nu: Any, e: float) -> Any:
     f1, f2, _, _, f5 = model.coefficients(nu, e, NUMPY)
     return np.sqrt(f2 * f5) / f1
 
@@ -62,15 +113,17 @@ def beta_d(model: Model | str, nu: Any, e: float = 0.9) -> Any:
 def dbeta_d(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
     """dβ_d/dν, exact to rounding (complex step through the constitutive functions)."""
     model = get_model(model)
+    check_density(model, nu), _check_e(e)
     nu = np.asarray(nu, dtype=float)
     z = nu + 1j * 1e-30
-    return np.imag(beta_d(model, z, e)) / 1e-30
+    return np.imag(_beta_d(model, z, e)) / 1e-30
 
 
 def psi(model: Model | str, nu: Any, e: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
     """(Ψ1, Ψ2) of the neutral curve (5.1): Ψ1 = f4/f5,
     Ψ2 = (f5'/f5 + f2'/f2) f1/f1' − 2."""
     model = get_model(model)
+    check_density(model, nu), _check_e(e)
     f, df = coefficients_and_derivatives(model, nu, e)
     psi1 = f[3] / f[4]
     psi2 = (df[4] / f[4] + df[1] / f[1]) * f[0] / df[0] - 2.0
@@ -83,11 +136,10 @@ def psi(model: Model | str, nu: Any, e: float = 0.9) -> tuple[np.ndarray, np.nda
 def neutral_gap(model: Model | str, nu: Any, e: float = 0.9, n: int = 1) -> np.ndarray:
     """Closed-form gap H_n(ν) = nπ sqrt(Ψ1/Ψ2) at which the stationary mode n is
     neutral; NaN where Ψ2 <= 0 (that mode is stable at every gap)."""
-    if int(n) < 1:
-        raise InputError(f"n = {n} is outside the allowed range n >= 1")
+    n = _check_mode_number(n)
     psi1, psi2 = psi(model, nu, e)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h = np.where(psi2 > 0, int(n) * np.pi * np.sqrt(np.abs(psi1 / psi2)), np.nan)
+        h = np.where(psi2 > 0, n * np.pi * np.sqrt(np.abs(psi1 / psi2)), np.nan)
     return h
 
 
@@ -96,6 +148,7 @@ def thermal_mode_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray
     ω = (μ_T − D_T)/ν = −sqrt(f2 f5)/ν, independent of H. A genuine damped
     mode; its partner in the n = 0 block is the neutral mass mode."""
     model = get_model(model)
+    check_density(model, nu), _check_e(e)
     f = model.coefficients(nu, e, NUMPY)
     return -np.sqrt(f[1] * f[4]) / np.asarray(nu, dtype=float)
 
@@ -111,6 +164,7 @@ def accumulation_rate(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray
     accumulation point, not a resolvable eigenfunction.
     """
     model = get_model(model)
+    check_density(model, nu), _check_e(e)
     f, df = coefficients_and_derivatives(model, nu, e)
     return -np.asarray(nu, dtype=float) * df[0] * np.sqrt(f[1] / f[4]) / (f[1] + f[2])
 
@@ -127,6 +181,8 @@ def critical_densities(
     """
     model = get_model(model)
     e = _check_e(e)
+    if isinstance(samples, bool) or not isinstance(samples, int | np.integer) or not 3 <= samples <= 10**7:
+        raise InputError(f"samples = {samples!r} is outside the allowed range [3, 1e7] (an integer)")
     lim = model.nu_limit
     s = np.linspace(0.0, 1.0, samples)
     # graded towards 0 and the limit: tanh-like map
@@ -146,14 +202,17 @@ def critical_densities(
             continue
         if last_i is not None and si != last_s:
             a, b = nu[last_i], nu[i]
-            r = brentq(lambda q: float(dbeta_d(model, q, e)), a, b, xtol=1e-14, rtol=1e-15)
+            r = brentq(lambda q: float(np.imag(_beta_d(model, q + 1e-30j, e)) / 1e-30), a, b, xtol=1e-14, rtol=1e-15)
             roots.append(float(r))
         last_i, last_s = i, si
     return roots
 
 
 __all__ = [
+    "H_MAX",
+    "H_MIN",
     "UniformState",
+    "check_density",
     "accumulation_rate",
     "beta_d",
     "thermal_mode_rate",

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.errors import InputError, check_range
+from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import Model, _check_e, coefficients_and_derivatives, get_model
 from fem_band.physics.uniform import UniformState, accumulation_rate, thermal_mode_rate
 from fem_band.spectra import quartic
@@ -98,42 +98,69 @@ def mode_eigenvalues(model: Model | str, nu: Any, H: Any, e: float, n: Any) -> n
     return quartic.mode_eigenvalues(model, nu, H, e, n)
 
 
+#: Most modes n the analytical route enumerates for one state (memory ~130 B per mode).
+N_MODES_MAX = 2**18
+
+
 def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> Spectrum:
     """The ``nev`` leading eigenvalues of the uniform state over all modes.
 
-    Modes n = 1, 2, ... are added until the highest ones lie below the nev-th
-    eigenvalue (real parts fall like −k² for large n, except the density root,
-    which tends to the accumulation point ω∞). The n = 0 block holds the
-    temperature mode ω = −sqrt(f2 f5)/ν (listed) and the neutral mass mode
-    (never listed). When ω∞ lies above the nev-th eigenvalue, only the
-    eigenvalues above ω∞ (plus a margin) are listed and ``accumulation`` = ω∞.
+    The eigenvalues of mode n depend on H and n only through K = nπ/H, so the
+    leading ones sit at a K fixed by (model, ν, e) and their mode numbers grow
+    like H. Modes n = 1 … n_hi are enumerated, n_hi doubling from
+    max(2 nev, 8) until the top quarter of the window lies below the nev-th
+    eigenvalue found (real parts fall like −K² at large K, except the density
+    root, which tends to the accumulation point ω∞). If that needs more than
+    :data:`N_MODES_MAX` modes (model A, ν = 0.5: H ≳ 5e6), the result carries a warning and is
+    not complete: the leading eigenvalues may lie beyond the window. The n = 0
+    block holds the temperature mode ω = −sqrt(f2 f5)/ν (listed) and the
+    neutral mass mode (never listed). When ω∞ lies above the nev-th
+    eigenvalue, only the eigenvalues above ω∞ (plus a margin) are listed and
+    ``accumulation`` = ω∞. ``nmax`` fixes the window n <= nmax instead.
     """
-    if nev < 1:
-        raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
+    if isinstance(nev, bool) or not isinstance(nev, int | np.integer) or not 1 <= nev <= 10**4:
+        raise InputError(f"nev = {nev!r} is outside the allowed range [1, 10000] (an integer)")
+    if nmax is not None and (
+        isinstance(nmax, bool) or not isinstance(nmax, int | np.integer) or not 1 <= nmax <= N_MODES_MAX
+    ):
+        raise InputError(f"nmax = {nmax!r} is outside the allowed range [1, {N_MODES_MAX}] (an integer)")
+    nev = int(nev)
     w_inf = float(accumulation_rate(state.model, state.nu, state.e))
     w_T = complex(float(thermal_mode_rate(state.model, state.nu, state.e)))
-    n_hi = nmax or max(2 * nev, 8)
+    n_hi = int(nmax or max(2 * nev, 8))
+    warnings_: list[str] = []
     while True:
         ns = np.arange(1, n_hi + 1)
         w = mode_eigenvalues(state.model, state.nu, state.H, state.e, ns)  # (n_hi, 4)
         flat = np.concatenate([[w_T], w.ravel()])
+        if not np.all(np.isfinite(flat)):
+            raise ConvergenceError(
+                f"analytic: the dispersion relation has non-finite roots at nu = {state.nu:g}, H = {state.H:g}"
+            )
         labels = np.concatenate([[0], np.repeat(ns, 4)])
         order = np.lexsort((-flat.imag, -flat.real))
         cut = flat[order[min(nev, flat.size) - 1]].real
         tail = w[-max(2, n_hi // 4) :]
         # complete when the top block sits below the nev-th value, or when the
         # only roots above it are those converging to the accumulation point
-        if nmax is not None or tail.real.max() < max(cut, w_inf + 1e-6 * abs(w_inf)) or n_hi > 4096:
+        if nmax is not None or tail.real.max() < max(cut, w_inf + 1e-6 * abs(w_inf)):
+            break
+        if 2 * n_hi > N_MODES_MAX:
+            warnings_.append(
+                f"incomplete: the modes n <= {n_hi} (k/H <= {np.pi * n_hi / state.H:.3g}) do not reach "
+                f"where the leading eigenvalues lie at H = {state.H:g}; the analytical route enumerates "
+                f"at most {N_MODES_MAX} modes"
+            )
             break
         n_hi *= 2
     acc = None
     if w_inf >= cut:
         # list only eigenvalues clearly above the accumulation point
         keep = flat.real > w_inf + 1e-6 * abs(w_inf)
-        order = [i for i in order if keep[i]]
+        order = np.array([i for i in order if keep[i]], dtype=int)
         acc = w_inf
     modes = [Mode(complex(flat[i]), int(labels[i]), kind_of(complex(flat[i]))) for i in order[:nev]]
-    return Spectrum("analytic", sort_modes(modes), nev, info={"nmax": int(n_hi)}, accumulation=acc)
+    return Spectrum("analytic", sort_modes(modes), nev, info={"nmax": int(n_hi)}, accumulation=acc, warnings=warnings_)
 
 
 def least_stable_grid(

@@ -121,7 +121,7 @@ import scipy.linalg
 
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import coefficients_and_derivatives
-from fem_band.physics.uniform import UniformState, accumulation_rate
+from fem_band.physics.uniform import UniformState, accumulation_rate, thermal_mode_rate
 from fem_band.spectra.result import (
     Mode,
     Spectrum,
@@ -366,6 +366,29 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
     return Pencil(A=A, B=B, grid=g, E=E, bordered=mass_constraint, coeffs=c)
 
 
+def _missed_temperature_mode(state: UniformState, modes: list[Mode], nev: int, acc: float | None) -> str:
+    """A warning if the n = 0 temperature mode, an exact eigenvalue
+    ω_T = −sqrt(f2 f5)/ν of every state, belongs in the list but is not in it.
+
+    Why: at small H or ν the pencil's rounding (entries ~1/H², 1/ν²) can lose it
+    (ν = 1e-6, H = 50; H = 1e-10), and the list left is then either short or,
+    cut at the accumulation point, empty — which would read as a complete
+    spectrum with nothing above ω∞. Empty is right only where ω_T < ω∞."""
+    w_t = float(thermal_mode_rate(state.model, state.nu, state.e))
+    floor = -np.inf if acc is None else acc + 1e-6 * abs(acc)
+    if w_t <= floor:
+        return ""
+    if len(modes) >= nev and modes[-1].value.real > w_t + 1e-6 * abs(w_t):
+        return ""  # the list is full above ω_T: it need not contain it
+    if any(abs(m.value - w_t) <= 1e-6 * abs(w_t) for m in modes):
+        return ""
+    return (
+        f"incomplete: the n = 0 temperature mode (omega = {w_t:.6e}) was not resolved by the collocation "
+        f"at nu = {state.nu:g}, H = {state.H:g} (the pencil is too ill-conditioned here); "
+        f"use method analytic or fem"
+    )
+
+
 # ------------------------------------------------------------------ solve
 @dataclass(frozen=True)
 class Eigensystem:
@@ -403,6 +426,8 @@ def solve(p: Pencil) -> Eigensystem:
     """Dense QZ of the pencil (scipy.linalg.eig). The pencil's known number of
     infinite eigenvalues (those of smallest |β|/|α|) is discarded; complex
     conjugate pairs (consecutive in LAPACK's output) are made exactly conjugate."""
+    if not (np.all(np.isfinite(p.A)) and np.all(np.isfinite(p.B))):
+        raise ConvergenceError("chebyshev: the collocation pencil has non-finite entries (coefficients overflow)")
     ab, X = scipy.linalg.eig(p.A, p.B, right=True, homogeneous_eigvals=True)
     alpha, beta = ab
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -623,6 +648,9 @@ def spectrum(
         "max_backward_error": max(berr) if berr else float("nan"),
     }
     warnings_: list[str] = []
+    missed = _missed_temperature_mode(state, modes, nev, acc)
+    if missed:
+        warnings_.append(missed)
     if crosscheck:
         other = spectrum(state, nev, N=N + int(crosscheck), vectors=False)
         k = min(len(modes), len(other.modes))

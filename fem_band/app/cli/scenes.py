@@ -42,7 +42,9 @@ def add_parser(sub: Any) -> None:
         "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="fem: number of cells"
     )
     p.add_argument(
-        "--N", type=number("N", lo=4, hi=2000, lo_open=False, integer=True), help="chebyshev: polynomial degree"
+        "--N",
+        type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
+        help="chebyshev: polynomial degree, 8 <= N <= 400",
     )
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default $FEM_BAND_CACHE or ~/.cache/fem_band)")

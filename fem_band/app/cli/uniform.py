@@ -63,7 +63,9 @@ def add_parser(sub: Any) -> None:
         "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="fem: number of cells"
     )
     p.add_argument(
-        "--N", type=number("N", lo=4, hi=2000, lo_open=False, integer=True), help="chebyshev: polynomial degree"
+        "--N",
+        type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
+        help="chebyshev: polynomial degree, 8 <= N <= 400",
     )
     p.set_defaults(func=run_eig)
 
