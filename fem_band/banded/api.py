@@ -11,9 +11,52 @@ from typing import Any
 import numpy as np
 
 from fem_band.banded.continuation import BandedProblem, BandedState, Branch
-from fem_band.banded.meshes import DEFAULT_MESH
+from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
 from fem_band.banded.steady import DEFAULT_DEGREE
-from fem_band.physics.models import Model, get_model
+from fem_band.core.errors import ConvergenceError, InputError, check_range
+from fem_band.physics.models import Model, _check_e, get_model
+from fem_band.physics.uniform import H_MAX
+
+#: polynomial degrees the banded solver accepts (as ``--degree``)
+DEGREES = (2, 10)
+
+
+def _check_integer(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= value <= hi:
+        raise InputError(f"{name} = {value!r} is outside the allowed range [{lo}, {hi}] (an integer)")
+    return int(value)
+
+
+def _check_problem(model: Model, e: Any, mesh: Any, degree: Any) -> float:
+    """e, mesh and degree of a banded problem, checked as the command line checks them."""
+    e = _check_e(e)
+    if mesh is not None:
+        mesh_nodes(mesh)
+    if degree is not None:
+        _check_integer("degree", degree, *DEGREES)
+    return e
+
+
+def _check_state(model: Model, nu: Any, H: Any, mode: Any, sign: Any, name: str = "H") -> tuple[float, float]:
+    nu = model.check_nu(nu)
+    H = check_range(name, H, 0.0, H_MAX, hi_open=False, where="(the gap in particle diameters)")
+    _check_integer("mode", mode, 1, 100)
+    if isinstance(sign, bool) or sign not in (1, -1):
+        raise InputError(f"sign = {sign!r} is not one of: 1, -1")
+    return nu, H
+
+
+def extent(br: Branch) -> str:
+    """Where a branch went, in words: from H_n through its folds to its last state."""
+    bif = br.bifurcation
+    parts = [] if bif is None else [f"from H_{bif.n} = {bif.H:.6g}"]
+    if br.folds:
+        parts.append("through fold(s) at H = " + ", ".join(f"{h:.6g}" for h in br.folds))
+    last = br.last if br.last is not None else (br.states[-1].H if br.states else None)
+    if last is not None:
+        parts.append(f"to its last state at H = {last:.6g}")
+    return " ".join(parts) or "nowhere"
+
 
 _PROBLEMS: dict[tuple[Any, ...], BandedProblem] = {}
 
@@ -23,6 +66,7 @@ def problem(
 ) -> BandedProblem:
     """The cached BandedProblem of (model, e, mesh, degree, adapt)."""
     m = get_model(model)
+    e = _check_problem(m, e, mesh, degree)
     key = (m, float(e), mesh or DEFAULT_MESH, int(degree or DEFAULT_DEGREE), bool(adapt))
     try:
         return _PROBLEMS[key]
@@ -58,10 +102,27 @@ def banded_state(
     refinement along the way (:mod:`.adapt`). ``subcritical``: H may be below H_n
     (the first state of the branch at H, after a fold; e.g. model B).
     Raises InputError when H is not above the bifurcation gap H_n (or mode n
-    never bifurcates at ν̄), ConvergenceError when a solve fails.
+    never bifurcates at ν̄) and not ``subcritical``, ConvergenceError when a
+    solve fails or the branch ends before H (the message says where it went:
+    its folds and its last state).
     """
     pb = problem(model, e, mesh, degree, adapt)
-    br = pb.branch_from_bifurcation(nu, float(H), n=mode, sign=sign, record=False, subcritical=subcritical)
+    nu, H = _check_state(pb.model, nu, H, mode, sign)
+    bif = pb.bifurcation(nu, mode)
+    if H <= bif.H and not subcritical:
+        raise InputError(
+            f"H = {H:g} is outside the allowed range (H_{mode} = {bif.H:.6g}, inf) of the banded branch of "
+            f"mode {mode} (model {pb.model.name}, nu = {nu:g}); a branch that turns back at a fold has states "
+            "below H_n: ask for them with --subcritical (API: subcritical=True)"
+        )
+    br = pb.branch_from_bifurcation(
+        nu, H, n=mode, sign=sign, record=False, subcritical=subcritical, bif=bif, require_target=False
+    )
+    if br.stopped != "target" or not br.states:
+        raise ConvergenceError(
+            f"the banded branch of mode {mode} did not reach H = {H:g}: it went {extent(br)} "
+            f"(stopped: {br.stopped or 'no state'})"
+        )
     st = br.states[-1]
     if stability and st.leading_eigenvalue is None:
         pb.add_stability(st)
@@ -83,7 +144,8 @@ def banded_branch(
     """The banded branch of ``mode`` from H_n to Hmax, every state with its stability and
     resolution verdict (``adapt``: adaptive refinement where a state fails it)."""
     pb = problem(model, e, mesh, degree, adapt)
-    return pb.branch_from_bifurcation(nu, float(Hmax), n=mode, sign=sign, record=True, require_target=False)
+    nu, Hmax = _check_state(pb.model, nu, Hmax, mode, sign, name="Hmax")
+    return pb.branch_from_bifurcation(nu, Hmax, n=mode, sign=sign, record=True, require_target=False)
 
 
 def branch_table(br: Branch) -> dict[str, np.ndarray]:
@@ -114,4 +176,4 @@ def branch_table(br: Branch) -> dict[str, np.ndarray]:
     }
 
 
-__all__ = ["banded_branch", "banded_state", "branch_table", "problem"]
+__all__ = ["banded_branch", "banded_state", "branch_table", "extent", "problem"]

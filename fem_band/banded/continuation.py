@@ -144,6 +144,8 @@ class Branch:
     wall_time: float
     bifurcation: Bifurcation | None = None
     stopped: str = ""
+    #: the continuation parameter's value at the last accepted point (recorded or not)
+    last: float | None = None
 
     @property
     def unresolved(self) -> int:
@@ -625,7 +627,9 @@ class BandedProblem:
             k = info.iterations
             factor = 2.0 if k <= 2 else 1.5 if k <= 3 else 1.2 if k <= 4 else 1.0 if k <= 5 else 0.6
             ds = math.copysign(min(abs(ds) * factor, ds_max), ds)
-        return Branch(free, states, folds, steps, its_log, time.perf_counter() - tic, stopped=stopped)
+        return Branch(
+            free, states, folds, steps, its_log, time.perf_counter() - tic, stopped=stopped, last=float(z[-1])
+        )
 
     def branch_from_bifurcation(
         self,

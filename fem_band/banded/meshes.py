@@ -38,25 +38,60 @@ def wall_nodes(cells: int, a: float = 0.9) -> np.ndarray:
     return y
 
 
+#: A mesh name: letters, digits, "_", "-", "." (no path: ``--mesh ../x`` never reads outside MESH_DIR).
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
 def mesh_nodes(name: str) -> np.ndarray:
-    """The ascending node coordinates of the mesh called ``name``."""
+    """The ascending node coordinates of the mesh called ``name``: a rule
+    (uniform<N>, wall<N>[-<a>], N >= 1 cells) or a file MESH_DIR/<name>.json
+    holding {"nodes": [...]} or {"cells": N, "a": a}. Anything else, including a
+    malformed file, is an InputError naming the mesh."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise InputError(
+            f"mesh = {name!r} is not a mesh name (letters, digits, _ - .): a file of {MESH_DIR} "
+            "or uniform<N>, wall<N>[-<a>]"
+        )
     m = re.fullmatch(r"uniform(\d+)", name)
     if m:
-        return np.linspace(-0.5, 0.5, int(m.group(1)) + 1)
+        return np.linspace(-0.5, 0.5, _cells(name, m.group(1)) + 1)
     m = re.fullmatch(r"wall(\d+)(?:-([0-9.]+))?", name)
     if m:
-        return wall_nodes(int(m.group(1)), float(m.group(2)) if m.group(2) else 0.9)
+        try:
+            a = float(m.group(2)) if m.group(2) else 0.9
+        except ValueError:
+            raise InputError(f"mesh = {name!r}: grading a = {m.group(2)!r} is not a number in [0, 1)") from None
+        return wall_nodes(_cells(name, m.group(1)), a)
     path = MESH_DIR / f"{name}.json"
     if path.is_file():
-        spec = json.loads(path.read_text())
-        if "nodes" in spec:
-            y = np.asarray(spec["nodes"], dtype=float)
-        else:
-            y = wall_nodes(int(spec["cells"]), float(spec.get("a", 0.9)))
+        try:
+            spec = json.loads(path.read_text())
+            if "nodes" in spec:
+                y = np.asarray(spec["nodes"], dtype=float)
+            else:
+                y = wall_nodes(_cells(name, spec["cells"]), float(spec.get("a", 0.9)))
+        except InputError:
+            raise
+        except (OSError, ValueError, TypeError, KeyError, AttributeError) as exc:
+            raise InputError(
+                f"mesh = {name!r}: {path.name} is not a mesh file ({{'nodes': [...]}} or {{'cells': N, 'a': a}}): "
+                f"{type(exc).__name__}"
+            ) from None
         if y.ndim != 1 or y.size < 2 or not np.all(np.diff(y) > 0) or y[0] != -0.5 or y[-1] != 0.5:
             raise InputError(f"mesh {name}: nodes must ascend strictly from -0.5 to 0.5")
         return y
     raise InputError(f"mesh = {name!r} is not a file in {MESH_DIR} nor of the form uniform<N>, wall<N>[-<a>]")
+
+
+def _cells(name: str, value: Any) -> int:
+    """The cell count of a mesh rule or file: an integer >= 1."""
+    try:
+        cells = int(value)
+    except (TypeError, ValueError):
+        cells = 0
+    if isinstance(value, bool) or cells < 1 or (isinstance(value, float) and value != cells):
+        raise InputError(f"mesh = {name!r}: cells = {value!r} is outside the allowed range (an integer >= 1)")
+    return cells
 
 
 def load_mesh(name: str, comm: Any = None) -> Any:

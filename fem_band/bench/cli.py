@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fem_band.app.cli.main import emit_json
+from fem_band.app.cli.main import emit_json, number
+from fem_band.core.errors import InputError
 
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 SECTIONS = ("fem", "chebyshev", "analytic", "grid", "dedalus", "banded", "memory")
@@ -68,12 +69,20 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary (targets, recommendation) as JSON")
     p.add_argument("--out", default="out/bench", help="output directory (default out/bench)")
     p.add_argument(
-        "--stress", action="store_true", help="also the stress grid of extremes (table of achieved accuracy per cell)"
+        "--stress",
+        action="store_true",
+        help="also the stress grid of extremes (table of achieved accuracy per cell); the fuzzed command-line "
+        "contract runs longer with FEM_BAND_FUZZ_EXAMPLES=N pytest tests/app/test_contract.py",
     )
     p.add_argument("--stress-only", action="store_true", help="only the stress grid")
     p.add_argument("--no-dedalus", action="store_true", help="skip the Dedalus peer")
     p.add_argument("--no-memory", action="store_true", help="skip the 120 x 120 FEM phase-diagram memory run")
-    p.add_argument("--repeats", type=int, default=None, help="repeats per timing (default 5, quick 3)")
+    p.add_argument(
+        "--repeats",
+        type=number("repeats", lo=1, hi=1000, lo_open=False, hi_open=False, integer=True),
+        default=None,
+        help="repeats per timing, 1 <= repeats <= 1000 (default 5, quick 3)",
+    )
     p.add_argument(
         "--sections",
         default=",".join(SECTIONS),
@@ -92,7 +101,32 @@ def _single_threaded() -> bool:
     return all(os.environ.get(k) == "1" for k in THREAD_VARS[:2])
 
 
+def _check_args(args: argparse.Namespace) -> dict[str, Any]:
+    """Bad arguments are refused before any measurement (and before the re-run):
+    unknown sections, a --reuse DIR without a readable bench.json. Returns the
+    reused run (empty without --reuse)."""
+    want = {x.strip() for x in args.sections.split(",") if x.strip()}
+    unknown = want - set(SECTIONS)
+    if unknown or not want:
+        raise InputError(f"sections = {args.sections!r} is not a subset of {', '.join(SECTIONS)}")
+    if not args.reuse:
+        return {}
+    import json
+
+    path = Path(args.reuse) / "bench.json"
+    try:
+        old = json.loads(path.read_text())
+        if not isinstance(old, dict) or not isinstance(old.get("machine"), dict):
+            raise ValueError("no machine record")
+    except (OSError, ValueError) as exc:
+        raise InputError(
+            f"reuse = {args.reuse!r}: {path} is not a readable bench.json of an earlier run ({exc})"
+        ) from None
+    return old
+
+
 def run_bench(args: argparse.Namespace) -> int:
+    old = _check_args(args)
     if not _single_threaded() and not os.environ.get("FEM_BAND_BENCH_CHILD"):
         env = dict(os.environ, FEM_BAND_BENCH_CHILD="1", **{k: "1" for k in THREAD_VARS})
         argv = (
@@ -119,16 +153,7 @@ def run_bench(args: argparse.Namespace) -> int:
     recs = result["records"]
     t_start = time.perf_counter()
     want = {x.strip() for x in args.sections.split(",") if x.strip()}
-    unknown = want - set(SECTIONS)
-    if unknown:
-        from fem_band.core.errors import InputError
-
-        raise InputError(f"sections = {sorted(unknown)} is not a subset of {', '.join(SECTIONS)}")
-    old: dict[str, Any] = {}
     if args.reuse:
-        import json
-
-        old = json.loads((Path(args.reuse) / "bench.json").read_text())
         kept = [
             dict(
                 r,

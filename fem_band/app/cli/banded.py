@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from typing import Any
 
@@ -49,6 +50,12 @@ def add_parser(sub: Any) -> None:
     add_model_args(b)
     _common(b)
     b.add_argument(
+        "--subcritical",
+        action="store_true",
+        help="allow H below the bifurcation gap H_n: the first state of the branch at H after it "
+        "turns back at a fold (e.g. model C, nu = 0.5, H = 23; API: subcritical=True)",
+    )
+    b.add_argument(
         "--out",
         default=None,
         help="profile file prefix (writes PREFIX.csv and PREFIX.xdmf; default "
@@ -83,6 +90,7 @@ def run_band(args: argparse.Namespace) -> int:
         mesh=args.mesh,
         degree=args.degree,
         adapt=args.adapt,
+        subcritical=args.subcritical,
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
@@ -161,7 +169,7 @@ def _verdict_line(st: Any) -> str:
 
 
 def run_branch(args: argparse.Namespace) -> int:
-    from fem_band.banded.api import banded_branch, branch_table, problem
+    from fem_band.banded.api import banded_branch, branch_table, extent, problem
 
     tic = time.perf_counter()
     model = model_from_args(args)
@@ -218,9 +226,17 @@ def run_branch(args: argparse.Namespace) -> int:
         "degree": pb.degree,
         "wall_time": time.perf_counter() - tic,
     }
+    status = 0
+    if br.stopped != "target":
+        # the requested target was not reached: the table is what exists, the status says so
+        sys.stderr.write(
+            f"fem-band: not converged: the banded branch did not reach Hmax = {args.Hmax:g}: it went "
+            f"{extent(br)} (stopped: {br.stopped})\n"
+        )
+        status = 3
     if args.json:
         emit_json(out)
-        return 0
+        return status
     print(
         f"model {model.name}  nu = {args.nu:g}  e = {args.e:g}  mode {args.mode}: banded branch from "
         f"H_{args.mode} = {bif.H:.8g} to {args.Hmax:g} (uniform beta_d = {out['beta_d_uniform']:.10f})"
@@ -253,7 +269,7 @@ def run_branch(args: argparse.Namespace) -> int:
         f"{br.steps} steps, mean Newton iterations per step "
         f"{sum(br.newton_iterations) / max(1, len(br.newton_iterations)):.2f}"
     )
-    return 0
+    return status
 
 
 __all__ = ["add_parser", "run_band", "run_branch"]

@@ -29,7 +29,12 @@ COMMAND_MODULES = [
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with usage errors as one line naming the parameter, status 2."""
+    """argparse with usage errors as one line naming the parameter, status 2,
+    and no abbreviated options (``branch --H 50`` is not ``--Hmax 50``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"fem-band: error: {message}\n")
@@ -88,22 +93,57 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Environment variables in which MPI launchers (MPICH/Hydra, Open MPI, PMIx) give the rank.
+_RANK_VARS = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK")
+
+
+def launcher_rank() -> int:
+    """This process's rank under an MPI launcher (0 when not launched by one),
+    read from the launcher's environment, so that no MPI is imported for it."""
+    for var in _RANK_VARS:
+        value = os.environ.get(var, "")
+        if value.isdigit():
+            return int(value)
+    return 0
+
+
+def _silence_nonroot() -> None:
+    """On ranks other than 0, send stdout and stderr (the file descriptors too,
+    so PETSc's C-level messages as well) to the null device: under ``mpiexec``
+    every command prints once, from rank 0 (one JSON object for ``--json``)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    os.close(null)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit status (0 ok, 2 bad input, 3 not
+    converged or incomplete, 130 interrupted), never raises."""
     # One BLAS/OpenMP thread per process (set before numpy loads BLAS): every
     # matrix here is small, and threads contending for shared cores, or MPI
     # ranks each spawning threads, cost 30-100x. A value set by the caller wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    if launcher_rank() != 0:
+        _silence_nonroot()
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
         return int(args.func(args) or 0)
+    except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except InputError as exc:
         sys.stderr.write(f"fem-band: error: {exc}\n")
         return 2
     except ConvergenceError as exc:
         sys.stderr.write(f"fem-band: not converged: {exc}\n")
         return 3
+    except KeyboardInterrupt:
+        sys.stderr.write("fem-band: interrupted\n")
+        return 130
     except BrokenPipeError:
         return 0
 

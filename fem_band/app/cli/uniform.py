@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from fem_band.app.cli.main import emit_json, number
@@ -10,19 +11,31 @@ from fem_band.core.errors import InputError
 
 
 def model_from_args(args: argparse.Namespace) -> Any:
-    """The model named by ``--model`` with ``--param KEY=VALUE`` overrides."""
-    from fem_band.physics.models import get_model
+    """The model named by ``--model`` with ``--param KEY=VALUE`` overrides.
 
+    Values stay strings: the model's parameter declarations convert and check
+    them (``pressure_global=false`` is False, ``c_mu=nan`` is refused). For a
+    user model that declares none, numbers are passed as floats."""
+    from fem_band.physics.models import get_model, model_params
+
+    declared = model_params(args.model) is not None
     params: dict[str, Any] = {}
     for item in args.param or []:
-        if "=" not in item:
+        k, sep, v = item.partition("=")
+        k = k.strip()
+        if not sep or not k:
             raise InputError(f"param = {item!r} is not of the form KEY=VALUE")
-        k, v = item.split("=", 1)
-        try:
-            params[k] = float(v)
-        except ValueError:
-            params[k] = v
+        if k in params:
+            raise InputError(f"param = {k!r} is given more than once")
+        params[k] = v if declared else _number_or_text(v)
     return get_model(args.model, **params)
+
+
+def _number_or_text(v: str) -> Any:
+    try:
+        return float(v)
+    except ValueError:
+        return v
 
 
 def add_model_args(p: argparse.ArgumentParser, *, nu: bool = True, H: bool = True) -> None:
@@ -44,7 +57,8 @@ def add_model_args(p: argparse.ArgumentParser, *, nu: bool = True, H: bool = Tru
         "--param",
         action="append",
         metavar="KEY=VALUE",
-        help="model parameter override, e.g. nu_max=0.82 or viscosity_q=2.25",
+        help="model parameter override, e.g. nu_max=0.82 or viscosity_q=2.25 (fem-band models --json lists each "
+        "model's parameters and their allowed values)",
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
@@ -104,7 +118,7 @@ def run_eig(args: argparse.Namespace) -> int:
     }
     if args.json:
         emit_json(out)
-        return 0 if spec.complete else 3
+        return _status(spec)
     print(
         f"model {model.name}  nu = {state.nu:g}  H = {state.H:g}  e = {state.e:g}  "
         f"T0 = {state.T0:.6e}  method = {args.method} {_res_text(spec.info)}"
@@ -131,11 +145,23 @@ def run_eig(args: argparse.Namespace) -> int:
         print(f"WARNING: {w}")
     if spec.holes:
         print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
-    if not spec.complete:
-        if spec.converged < spec.requested and spec.accumulation is None:
-            print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
-        return 3
-    return 0
+    if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
+        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+    return _status(spec)
+
+
+def _status(spec: Any) -> int:
+    """0 for a complete spectrum; else 3, with one line on stderr saying why."""
+    if spec.complete:
+        return 0
+    if spec.warnings:
+        why = spec.warnings[0]
+    elif spec.holes:
+        why = f"{spec.holes} under-resolved eigenvalue(s) above the last one listed"
+    else:
+        why = f"only {spec.converged} of {spec.requested} eigenvalues converged"
+    sys.stderr.write(f"fem-band: not converged: {spec.method} spectrum incomplete: {why}\n")
+    return 3
 
 
 def _res_text(info: dict[str, Any]) -> str:
@@ -176,8 +202,21 @@ def run_models(args: argparse.Namespace) -> int:
 
     d = model_descriptions()
     if args.json:
-        emit_json({k: {"description": v, "nu_limit": get_model(k).nu_limit} for k, v in d.items()})
+        emit_json(
+            {k: {"description": v, "nu_limit": get_model(k).nu_limit, "params": _param_table(k)} for k, v in d.items()}
+        )
         return 0
     for k, v in d.items():
         print(f"{k:<12} nu < {get_model(k).nu_limit:<8.6g} {v}")
+    print("parameters (--param KEY=VALUE): fem-band models --json")
     return 0
+
+
+def _param_table(name: str) -> dict[str, Any]:
+    from fem_band.physics.models import get_model, model_params
+
+    spec = model_params(name) or {}
+    m = get_model(name)
+    return {
+        p.name: {"default": getattr(m, p.name), "allowed": p.allowed(), "meaning": p.meaning} for p in spec.values()
+    }
