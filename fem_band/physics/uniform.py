@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from fem_band.core.errors import InputError, check_range
-from fem_band.physics.models import NUMPY, Model, _check_e, coefficients_and_derivatives, get_model
+from fem_band.physics.models import NU_MIN, NUMPY, Model, _check_e, coefficients_and_derivatives, get_model
 
 #: Allowed gaps H (in particle diameters) of uniform shear, every route. Inside,
 #: T0 = f2/(f5 H^2) and every coefficient of the scaled problems are normal
@@ -29,8 +29,10 @@ H_MAX = 1e12
 
 def check_density(model: Model, nu: Any, name: str = "nu") -> Any:
     """``nu`` unchanged if every (real part of an) element is a finite density of
-    ``model``, 0 < nu < nu_limit; else InputError naming the range. Arrays are
-    checked at their extremes; complex input (the complex step) by its real part."""
+    ``model``, NU_MIN <= nu < nu_limit (the range of uniform shear on every
+    route; below NU_MIN the complex-step derivatives, step 1e-30, and T0 lose
+    their digits); else InputError naming the range. Arrays are checked at their
+    extremes; complex input (the complex step) by its real part."""
     x = np.real(np.asarray(nu))
     if x.dtype.kind not in "fiu" or x.dtype == bool:
         raise InputError(f"{name} = {nu!r} is not a number")
@@ -38,7 +40,7 @@ def check_density(model: Model, nu: Any, name: str = "nu") -> Any:
         lim = float(model.nu_limit)
         lo, hi = float(np.min(x)), float(np.max(x))
         for v in (lo, hi) if np.all(np.isfinite(x)) else (float("nan"),):
-            check_range(name, v, 0.0, lim, where=f"of model {model.name}")
+            check_range(name, v, NU_MIN, lim, lo_open=False, where=f"of model {model.name}")
     return nu
 
 
@@ -114,6 +116,10 @@ def dbeta_d(model: Model | str, nu: Any, e: float = 0.9) -> np.ndarray:
     """dβ_d/dν, exact to rounding (complex step through the constitutive functions)."""
     model = get_model(model)
     check_density(model, nu), _check_e(e)
+    return _dbeta_d(model, nu, e)
+
+
+def _dbeta_d(model: Model, nu: Any, e: float) -> np.ndarray:
     nu = np.asarray(nu, dtype=float)
     z = nu + 1j * 1e-30
     return np.imag(_beta_d(model, z, e)) / 1e-30
@@ -202,7 +208,7 @@ def critical_densities(
             continue
         if last_i is not None and si != last_s:
             a, b = nu[last_i], nu[i]
-            r = brentq(lambda q: float(np.imag(_beta_d(model, q + 1e-30j, e)) / 1e-30), a, b, xtol=1e-14, rtol=1e-15)
+            r = brentq(lambda q: float(_dbeta_d(model, q, e)), a, b, xtol=1e-14, rtol=1e-15)
             roots.append(float(r))
         last_i, last_s = i, si
     return roots

@@ -9,6 +9,7 @@ from typing import Any
 
 from fem_band.app.cli.main import emit_json, number
 from fem_band.app.cli.uniform import add_model_args, model_from_args
+from fem_band.core.errors import ConvergenceError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -70,6 +71,13 @@ def add_parser(sub: Any) -> None:
     r.set_defaults(func=run_branch)
 
 
+def _bifurcation(br: Any) -> Any:
+    """The branch's bifurcation point (every branch from the API has one)."""
+    if br.bifurcation is None:
+        raise ConvergenceError("the banded branch has no bifurcation point")
+    return br.bifurcation
+
+
 def _eig(w: complex | None) -> Any:
     return None if w is None else {"real": float(w.real), "imag": float(w.imag)}
 
@@ -100,7 +108,7 @@ def run_band(args: argparse.Namespace) -> int:
         prof,
         header=f"model {model.name} nu_bar {st.nu_bar:g} H {st.H:g} e {st.e:g} mode {args.mode} sign {args.sign}",
     )
-    bif = br.bifurcation
+    bif = _bifurcation(br)
     out = {
         "model": model.name,
         "nu": st.nu_bar,
@@ -150,7 +158,10 @@ def run_band(args: argparse.Namespace) -> int:
     print(_verdict_line(st))
     print(f"nu in [{st.nu_min:.6f}, {st.nu_max:.6f}]   T in [{st.T_min:.6e}, {st.T_max:.6e}]")
     lead = st.leading_eigenvalue
-    print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
+    if lead is None:
+        print("leading eigenvalue not computed: stability undetermined")
+    else:
+        print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
     print(f"{br.steps} continuation steps, Newton iterations {br.newton_iterations}")
     print(f"profile: {files['xdmf']}  {files['csv']}")
     return 0
@@ -186,7 +197,7 @@ def run_branch(args: argparse.Namespace) -> int:
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     tab = branch_table(br)
-    bif = br.bifurcation
+    bif = _bifurcation(br)
     states = [
         {
             "H": s.H,

@@ -98,10 +98,10 @@ def run_eig(args: argparse.Namespace) -> int:
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)
-    if args.method != "fem" and (args.degree or args.cells):
-        raise InputError(f"--degree/--cells apply to method fem, not {args.method}")
-    if args.method != "chebyshev" and args.N:
-        raise InputError(f"--N applies to method chebyshev, not {args.method}")
+    for name in ("degree", "cells", "N"):
+        own = "chebyshev" if name == "N" else "fem"
+        if getattr(args, name) is not None and args.method != own:
+            raise InputError(f"{name} = {getattr(args, name)} applies to method {own} only, not {args.method}")
     res = {"fem": {"degree": args.degree, "cells": args.cells}, "chebyshev": {"N": args.N}, "analytic": {}}[args.method]
     spec = spectrum(state, args.nev, args.method, **res)
     h1 = float(neutral_gap(model, state.nu, state.e, 1))

@@ -1,0 +1,520 @@
+"""The command-line and API contract: every answer right or refused.
+
+Every run of ``fem-band`` ends in exactly one of
+(a) exit 0 with a complete result (``--json``: one JSON object on stdout, nothing else);
+(b) exit 2 with one line on stderr naming the parameter and its allowed range or values;
+(c) exit 3 with one readable line on stderr saying what did not converge (a
+    ``--json`` result, if printed, says ``complete: false``);
+never a traceback, never a garbage number marked complete. The defects of the
+issue that opened this file each have a test below; the property-based tests
+(hypothesis) generate arguments, valid and invalid, over every sub-command.
+
+Budget: ``FEM_BAND_FUZZ_EXAMPLES`` examples per fuzz test (default 25, the FEM one a third of it; five
+tests, ~10 s in all). Run longer, e.g.
+``FEM_BAND_FUZZ_EXAMPLES=500 pytest tests/app/test_contract.py``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fem_band.app.cli.main import main
+from fem_band.core.errors import InputError
+
+EXAMPLES = int(os.environ.get("FEM_BAND_FUZZ_EXAMPLES", "25"))
+FUZZ = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+
+
+def call(*argv: str) -> tuple[int, str, str]:
+    """``main(argv)`` in process with stdout and stderr captured."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, out.getvalue(), err.getvalue()
+
+
+def check_contract(argv: tuple[str, ...], code: int, out: str, err: str) -> dict[str, Any] | None:
+    """Assert the contract for one run; returns the JSON object when there is one."""
+    where = f"fem-band {' '.join(argv)}: exit {code}\nstdout: {out[-800:]}\nstderr: {err[-800:]}"
+    assert "Traceback" not in err and "Traceback" not in out, where
+    assert code in (0, 2, 3), where
+    lines = [x for x in err.splitlines() if x.strip()]
+    if code == 2:
+        assert out == "", where
+        assert len(lines) == 1 and lines[0].startswith("fem-band: error: "), where
+        msg = lines[0]
+        # names the parameter and what is allowed (argparse's own wording for options and choices)
+        assert " = " in msg or "argument " in msg or "required" in msg or "unrecognized" in msg, where
+        return None
+    if code == 3:
+        assert len(lines) == 1 and lines[0].startswith("fem-band: not converged: "), where
+        assert len(lines[0]) > 40, where
+    obj = None
+    if "--json" in argv and out.strip():
+        obj = json.loads(out)  # one valid JSON object and nothing else
+        assert isinstance(obj, dict), where
+        if "complete" in obj:
+            assert obj["complete"] is (code == 0), where
+        for ev in obj.get("eigenvalues", []):
+            assert ev["real"] is not None and math.isfinite(ev["real"]), where
+    elif code == 0 and "--json" in argv and "--help" not in argv and "-h" not in argv:
+        raise AssertionError(f"no JSON: {where}")
+    return obj
+
+
+# --------------------------------------------------------------- the defects
+def test_analytic_route_follows_the_leader_to_large_gaps() -> None:
+    # was 7.12e-5 at n = 6144, complete; the leader is 3.442e-4 at n = 18776. Its K = n pi/H is
+    # a property of (model, nu, e): the same at H = 1e5, 1e6 (n scales with H) to 1e-9.
+    code, out, _ = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e6", "--method", "analytic", "--json")
+    big = json.loads(out)
+    assert code == 0 and big["complete"]
+    lead = big["eigenvalues"][0]
+    assert lead["mode"] == 18776 and lead["real"] == pytest.approx(3.442e-4, rel=1e-3)
+    small = json.loads(call("eig", "--model", "A", "--nu", "0.5", "--H", "1e5", "--method", "analytic", "--json")[1])
+    k_big, k_small = lead["mode"] * math.pi / 1e6, small["eigenvalues"][0]["mode"] * math.pi / 1e5
+    assert abs(k_big - k_small) <= math.pi / 1e5  # one mode spacing at the smaller gap
+    assert lead["real"] == pytest.approx(small["eigenvalues"][0]["real"], rel=1e-6)
+
+
+def test_analytic_route_flags_what_it_cannot_enumerate_and_huge_gaps_are_refused(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from fem_band.spectra import analytic
+
+    # with a window of 2^12 modes, H = 1e6 (leader at n = 18776) cannot be complete: flagged, exit 3
+    monkeypatch.setattr(analytic, "N_MODES_MAX", 2**12)
+    code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e6", "--method", "analytic", "--json")
+    assert code == 3 and json.loads(out)["complete"] is False and "incomplete" in err and "4096" in err
+    code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e300", "--method", "analytic")
+    assert code == 2 and "H = 1e+300" in err and "[1e-10, 1e+12]" in err
+
+
+@pytest.mark.parametrize(
+    "argv,name",
+    [
+        (["--param", "chi=losret", "--model", "E"], "chi"),
+        (["--param", "c_mu=nan", "--model", "C"], "c_mu"),
+        (["--param", "c_mu=-1", "--model", "C"], "c_mu"),
+        (["--param", "name=x", "--model", "C"], "name"),
+        (["--param", "pressure_global=maybe", "--model", "A"], "pressure_global"),
+        (["--param", "c_mu", "--model", "C"], "param"),
+        (["--param", "c_mu=1", "--param", "c_mu=2", "--model", "C"], "param"),
+    ],
+)
+def test_bad_parameters_are_exit_2(argv: list[str], name: str) -> None:
+    code, out, err = call("criterion", *argv)
+    check_contract(tuple(argv), code, out, err)
+    assert code == 2 and (f"{name} = " in err or f"param = {name!r}" in err), err
+
+
+def test_pressure_global_false_is_model_a() -> None:
+    a = json.loads(call("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "analytic", "--json")[1])
+    b = call(
+        "eig",
+        "--model",
+        "A",
+        "--nu",
+        "0.5",
+        "--H",
+        "50",
+        "--method",
+        "analytic",
+        "--json",
+        "--param",
+        "pressure_global=false",
+    )
+    assert b[0] == 0 and json.loads(b[1])["eigenvalues"] == a["eigenvalues"]  # was 7.62e-3 (B^p)
+
+
+@pytest.mark.parametrize("nu,H", [("1e-6", "50"), ("0.5", "1e-10")])
+def test_chebyshev_never_reports_an_empty_spectrum_as_complete(nu: str, H: str) -> None:
+    # the analytic route lists the n = 0 temperature mode above the accumulation point
+    ref = json.loads(call("eig", "--model", "A", "--nu", nu, "--H", H, "--method", "analytic", "--json")[1])
+    assert ref["complete"] and ref["eigenvalues"][0]["mode"] == 0
+    argv = ("eig", "--model", "A", "--nu", nu, "--H", H, "--method", "chebyshev", "--json")
+    code, out, err = call(*argv)
+    obj = check_contract(argv, code, out, err)
+    assert obj is not None
+    if obj["complete"]:  # right: the same leading eigenvalue
+        assert obj["eigenvalues"][0]["real"] == pytest.approx(ref["eigenvalues"][0]["real"], rel=1e-8)
+    else:  # or flagged, saying which mode it missed
+        assert code == 3 and "temperature mode" in err
+
+
+@pytest.mark.parametrize(
+    "argv,name",
+    [
+        (["--nu", "1e-300", "--H", "50", "--method", "analytic"], "nu"),
+        (["--nu", "1e-30", "--H", "50", "--method", "analytic"], "nu"),
+        (["--nu", "1e-30", "--H", "50", "--method", "chebyshev"], "nu"),
+        (["--nu", "1e-30", "--H", "50", "--method", "fem"], "nu"),
+        (["--nu", "0.5", "--H", "1e-300", "--method", "chebyshev"], "H"),
+        (["--nu", "0.5", "--H", "50", "--method", "chebyshev", "--N", "401"], "N"),
+        (["--nu", "0.5", "--H", "50", "--method", "chebyshev", "--N", "7"], "N"),
+    ],
+)
+def test_extreme_inputs_are_refused_with_the_same_range_on_every_route(argv: list[str], name: str) -> None:
+    full = ("eig", "--model", "A", *argv)
+    code, out, err = call(*full)
+    check_contract(full, code, out, err)
+    assert code == 2 and (f"{name} = " in err or f"param = {name!r}" in err), err
+    if name == "nu":
+        assert "[1e-06, 0.9069)" in err
+
+
+def test_abbreviated_options_are_not_accepted() -> None:
+    code, out, err = call("branch", "--model", "C", "--nu", "0.5", "--H", "50")
+    assert code == 2 and out == "" and "--Hmax" in err  # was silently --Hmax 50
+
+
+def test_bench_bad_arguments_are_refused_before_any_work(tmp_path: Any) -> None:
+    for argv in (["--repeats", "0"], ["--reuse", str(tmp_path / "missing")], ["--sections", "nope"]):
+        code, out, err = call("bench", *argv, "--out", str(tmp_path / "b"))
+        check_contract(("bench", *argv), code, out, err)
+        assert code == 2
+    assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("mesh", ["../pyproject", "/etc/passwd", "wall12-x.y.z", "uniform0", "wall0", ""])
+def test_bad_mesh_names_are_exit_2(mesh: str) -> None:
+    argv = ("band", "--model", "A", "--nu", "0.5", "--H", "60", "--mesh", mesh)
+    code, out, err = call(*argv)
+    check_contract(argv, code, out, err)
+    assert code == 2 and "mesh = " in err
+
+
+def test_malformed_mesh_file_is_exit_2(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    from fem_band.banded import meshes
+
+    (tmp_path / "broken.json").write_text("{not json")
+    (tmp_path / "nocells.json").write_text('{"a": 0.5}')
+    monkeypatch.setattr(meshes, "MESH_DIR", tmp_path)
+    for name in ("broken", "nocells"):
+        with pytest.raises(InputError, match=f"mesh = '{name}'"):
+            meshes.mesh_nodes(name)
+
+
+def test_branch_short_of_hmax_is_exit_3_with_its_real_extent() -> None:
+    # model C, nu = 0.5: from H_1 = 24.6054 up to a fold at 24.74, back to 22.33 where nu_max -> nu_mu
+    argv = ("branch", "--model", "C", "--nu", "0.5", "--Hmax", "30", "--json")
+    code, out, err = call(*argv)
+    obj = check_contract(argv, code, out, err)
+    assert code == 3 and obj is not None and obj["stopped"] != "target"
+    assert "24.7399" in err and "22.3311" in err
+
+
+def test_band_reaches_the_state_past_the_fold_and_says_where_the_branch_went(tmp_path: Any) -> None:
+    base = ("band", "--model", "C", "--nu", "0.5", "--out", str(tmp_path / "p"))
+    code, _, err = call(*base, "--H", "23")
+    assert code == 2 and "--subcritical" in err and "H_1 = 24.6054" in err
+    code, out, err = call(*base, "--H", "23", "--subcritical", "--json")
+    assert code == 0, err
+    # beta_d of the state below H_1, confirmed by the independent solve_bvp route (issue #13)
+    assert json.loads(out)["beta_d"] == pytest.approx(0.2949297, abs=1e-7)
+    code, out, err = call(*base, "--H", "30")
+    assert code == 3 and out == "" and "fold(s) at H = 24.7399" in err and "last state at H = 22.3311" in err
+
+
+def test_banded_api_validates_before_continuing() -> None:
+    from fem_band.banded.api import banded_branch, banded_state
+
+    t = time.perf_counter()
+    for kw in ({"H": float("nan")}, {"H": -1.0}, {"H": 60.0, "mode": 1.5}, {"H": 60.0, "sign": 0}):
+        with pytest.raises(InputError):
+            banded_state("A", 0.5, e=0.9, **kw)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="Hmax"):
+        banded_branch("A", 0.5, float("inf"))
+    with pytest.raises(InputError, match="degree"):
+        banded_state("A", 0.5, 60.0, degree=11)
+    assert time.perf_counter() - t < 5.0  # refused up front, no continuation
+
+
+def test_spectrum_api_validates_nev() -> None:
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+
+    with pytest.raises(InputError, match="nev = 2.5"):
+        analytic.spectrum(UniformState("A", 0.5, 50.0), nev=2.5)  # type: ignore[arg-type]  # was IndexError
+
+
+def test_cli_n_range_is_the_enforced_one() -> None:
+    from fem_band.spectra import chebyshev
+
+    lo = call(
+        "eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "chebyshev", "--N", str(chebyshev.N_MIN - 1)
+    )
+    hi = call(
+        "eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "chebyshev", "--N", str(chebyshev.N_MAX + 1)
+    )
+    assert lo[0] == hi[0] == 2 and f"[{chebyshev.N_MIN}, {chebyshev.N_MAX}]" in lo[2]
+
+
+# ---------------------------------------------------------- real processes
+ENV = {**os.environ, "PYTHONWARNINGS": "ignore", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+def test_ctrl_c_is_one_line_and_status_130() -> None:
+    p = subprocess.Popen(
+        [sys.executable, "-m", "fem_band", "eig", "--model", "A", "--nu", "0.5", "--H", "1e12", "--method", "analytic"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
+    time.sleep(2.5)  # imports done, enumerating modes
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and err.strip() == "fem-band: interrupted", err
+
+
+def test_json_in_a_real_process_is_one_object() -> None:
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fem_band",
+            "eig",
+            "--model",
+            "A",
+            "--nu",
+            "0.5",
+            "--H",
+            "1e-10",
+            "--method",
+            "chebyshev",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=120,
+    )
+    check_contract(("eig", "--json"), r.returncode, r.stdout, r.stderr)
+    assert r.returncode == 3
+
+
+# --------------------------------------------------------------- the fuzz
+NUS = ["0.5", "0.3", "0.05", "0.85", "1e-6", "1e-7", "0", "-0.1", "0.95", "1", "nan", "inf", "x", "1e-300"]
+HS = ["50", "10", "1", "300", "1e4", "1e-10", "1e-11", "1e12", "2e12", "0", "-5", "nan", "1e300", "abc"]
+ES = ["0.9", "0.5", "0.99", "0.999", "0", "1", "1.5", "nan"]
+MODELS = ["A", "Ad", "A0", "B", "Bp", "Bk", "C", "Cd", "D", "E", "KM", "Losert", "A_q", "A_torquato", "nope"]
+PARAMS = [
+    "pressure_global=false",
+    "pressure_global=true",
+    "pressure_global=2",
+    "chi=losret",
+    "chi=torquato",
+    "chi=losert",
+    "c_mu=0.05",
+    "c_mu=nan",
+    "c_mu=-1",
+    "viscosity_q=2.0",
+    "viscosity_q=none",
+    "nu_max=0.82",
+    "nu_max=0",
+    "name=x",
+    "regime=dense",
+    "=3",
+    "junk",
+]
+
+
+def _opt(flag: str, values: list[str]) -> st.SearchStrategy[list[str]]:
+    return st.one_of(st.just([]), st.sampled_from(values).map(lambda v: [flag, v]))
+
+
+def _model_args(nu: bool = True, H: bool = True) -> st.SearchStrategy[list[str]]:
+    parts = [st.sampled_from(MODELS).map(lambda m: ["--model", m])]
+    if nu:
+        parts.append(st.sampled_from(NUS).map(lambda v: ["--nu", v]))
+    if H:
+        parts.append(st.sampled_from(HS).map(lambda v: ["--H", v]))
+    parts.append(_opt("--e", ES))
+    parts.append(st.lists(st.sampled_from(PARAMS), max_size=2).map(lambda ps: [x for p in ps for x in ("--param", p)]))
+    parts.append(st.sampled_from([[], ["--json"]]))
+    return st.tuples(*parts).map(lambda xs: [a for x in xs for a in x])
+
+
+def _check_eig(argv: tuple[str, ...], code: int, out: str, err: str) -> None:
+    obj = check_contract(argv, code, out, err)
+    if obj is None or code != 0 or obj["method"] != "chebyshev" or not obj["eigenvalues"]:
+        return
+    # a complete Chebyshev answer agrees with the analytical route (shares no code with it)
+    from fem_band.app.cli.uniform import model_from_args
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+
+    ns = type("A", (), {"model": obj["model"], "param": [argv[i + 1] for i, a in enumerate(argv) if a == "--param"]})
+    ref = analytic.spectrum(UniformState(model_from_args(ns), obj["nu"], obj["H"], obj["e"]), 1)  # type: ignore[arg-type]
+    if ref.modes and ref.accumulation is None:
+        lead = complex(obj["eigenvalues"][0]["real"], obj["eigenvalues"][0]["imag"])
+        assert abs(lead - ref.modes[0].value) <= 1e-6 * abs(ref.modes[0].value), (argv, lead, ref.modes[0])
+
+
+@FUZZ
+@given(
+    args=_model_args(),
+    method=st.sampled_from(["analytic", "chebyshev"]),
+    extra=st.one_of(
+        st.just([]),
+        st.sampled_from(["--nev", "--N"]).flatmap(
+            lambda f: st.sampled_from(["1", "3", "6", "0", "2.5", "-1", "20", "1001", "24", "400", "401"]).map(
+                lambda v: [f, v]
+            )
+        ),
+    ),
+)
+def test_fuzz_eig_analytic_and_chebyshev(args: list[str], method: str, extra: list[str]) -> None:
+    argv = ("eig", *args, "--method", method, *extra)
+    _check_eig(argv, *call(*argv))
+
+
+@settings(FUZZ, max_examples=max(5, EXAMPLES // 3))
+@given(
+    nu=st.sampled_from(["0.5", "0.2", "0.6", "1e-6", "0.01"]),
+    H=st.sampled_from(["50", "10", "100", "1", "1e-10"]),
+    model=st.sampled_from(["A", "Ad", "C", "Bp"]),
+    res=st.sampled_from(
+        [[], ["--cells", "2"], ["--cells", "1", "--degree", "2"], ["--degree", "4", "--cells", "3"], ["--degree", "11"]]
+    ),
+    json_=st.booleans(),
+)
+def test_fuzz_eig_fem(nu: str, H: str, model: str, res: list[str], json_: bool) -> None:
+    argv = ("eig", "--model", model, "--nu", nu, "--H", H, "--nev", "2", *res, *(["--json"] if json_ else []))
+    _check_eig(argv, *call(*argv))
+
+
+@FUZZ
+@given(args=_model_args(nu=False, H=False), which=st.sampled_from(["criterion", "models"]))
+def test_fuzz_criterion_and_models(args: list[str], which: str) -> None:
+    argv = ("criterion", *args) if which == "criterion" else ("models", *[a for a in args if a == "--json"])
+    code, out, err = call(*argv)
+    obj = check_contract(argv, code, out, err)
+    if which == "criterion" and obj is not None:
+        assert all(0 < r < obj["nu_limit"] for r in obj["nu_cr"])
+        assert all(math.isfinite(b) for b in obj["beta_d_at_nu_cr"])
+
+
+@FUZZ
+@given(
+    cmd=st.sampled_from(["band", "branch", "scene", "bench", "eig", "nope"]),
+    junk=st.lists(
+        st.sampled_from(
+            [
+                "--nu",
+                "0.5",
+                "--H",
+                "-1",
+                "--Hmax",
+                "nan",
+                "--mode",
+                "0",
+                "--mode",
+                "1.5",
+                "--sign",
+                "2",
+                "--mesh",
+                "../x",
+                "--mesh",
+                "uniform0",
+                "--degree",
+                "1",
+                "--model",
+                "Q",
+                "--repeats",
+                "0",
+                "--reuse",
+                "/nonexistent",
+                "--sections",
+                "bogus",
+                "--resolution",
+                "huge",
+                "--cells",
+                "0",
+                "--N",
+                "3",
+                "--method",
+                "magic",
+                "--bogus",
+                "--Hm",
+                "30",
+                "--json",
+                "--help",
+            ]
+        ),
+        max_size=6,
+    ),
+)
+def test_fuzz_bad_arguments_never_trace(cmd: str, junk: list[str]) -> None:
+    """Arguments that cannot all be right: a usage line, exit 2 (or --help, exit 0) — never a traceback,
+    never a computation (each run here ends before any solve)."""
+    bad = (
+        ["--H", "-1"]
+        if cmd == "band"
+        else ["--Hmax", "nan"]
+        if cmd == "branch"
+        else ["--repeats", "0"]
+        if cmd == "bench"
+        else []
+    )
+    base = {
+        "band": ["--model", "A", "--nu", "0.5"],
+        "branch": ["--model", "A", "--nu", "0.5"],
+        "eig": ["--model", "A", "--nu", "-1", "--H", "50"],
+    }
+    argv = (cmd, *base.get(cmd, []), *junk, *bad)
+    if cmd == "scene" and "--help" not in junk:
+        argv = (cmd, "nosuchscene", *junk)
+    code, out, err = call(*argv)
+    if "--help" in junk and code == 0:
+        assert "usage" in out and err == ""
+        return
+    check_contract(argv, code, out, err)
+    assert code == 2, (argv, err)
+
+
+@FUZZ
+@given(
+    nu=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.5, 1e-6, 0.9068, 2.0, -1.0])),
+    e=st.one_of(st.floats(-1, 2), st.just(0.9)),
+    H=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just(50.0)),
+    n=st.sampled_from([1, 2, 1.5, 0, -3, True]),
+)
+def test_fuzz_public_api(nu: float, e: float, H: float, n: Any) -> None:
+    """The Python API: every public closed form and UniformState returns finite numbers or raises InputError."""
+    from fem_band.physics.uniform import UniformState, accumulation_rate, beta_d, neutral_gap, thermal_mode_rate
+
+    for label, f in (
+        ("beta_d", lambda: beta_d("A", nu, e)),
+        ("thermal_mode_rate", lambda: thermal_mode_rate("C", nu, e)),
+        ("accumulation_rate", lambda: accumulation_rate("A", nu, e)),
+        ("neutral_gap", lambda: neutral_gap("A", nu, e, n)),
+        ("T0", lambda: UniformState("A", nu, H, e).T0),
+    ):
+        try:
+            v = np.asarray(f(), dtype=float)
+        except InputError as exc:
+            assert "\n" not in str(exc) and " = " in str(exc)
+            continue
+        # NaN only from neutral_gap, meaning "this mode is stable at every gap"
+        assert np.all(np.isfinite(v)) or (np.all(np.isnan(v)) and label == "neutral_gap"), (label, nu, e, H, n, v)
