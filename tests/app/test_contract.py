@@ -287,6 +287,13 @@ def test_ctrl_c_is_one_line_and_status_130() -> None:
     assert p.returncode == 130 and err.strip() == "fem-band: interrupted", err
 
 
+def test_a_cheap_scene_keeps_the_contract(tmp_path: Any) -> None:
+    argv = ("scene", "fig9", "--resolution", "coarse", "--method", "analytic", "--no-cache", "--quiet")
+    code, out, err = call(*argv, "--out", str(tmp_path))
+    check_contract(argv, code, out, err)
+    assert code == 0 and (tmp_path / "fig9.json").is_file()
+
+
 def test_json_in_a_real_process_is_one_object() -> None:
     r = subprocess.run(
         [
@@ -343,31 +350,45 @@ def _opt(flag: str, values: list[str]) -> st.SearchStrategy[list[str]]:
     return st.one_of(st.just([]), st.sampled_from(values).map(lambda v: [flag, v]))
 
 
+def _log_uniform(lo: float, hi: float) -> st.SearchStrategy[str]:
+    """A number 10^x, x uniform in [log10 lo, log10 hi], as text."""
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda x: repr(10.0**x))
+
+
 def _model_args(nu: bool = True, H: bool = True) -> st.SearchStrategy[list[str]]:
     parts = [st.sampled_from(MODELS).map(lambda m: ["--model", m])]
     if nu:
-        parts.append(st.sampled_from(NUS).map(lambda v: ["--nu", v]))
+        parts.append(st.one_of(st.sampled_from(NUS), _log_uniform(1e-7, 0.9)).map(lambda v: ["--nu", v]))
     if H:
-        parts.append(st.sampled_from(HS).map(lambda v: ["--H", v]))
-    parts.append(_opt("--e", ES))
+        parts.append(st.one_of(st.sampled_from(HS), _log_uniform(1e-11, 1e4)).map(lambda v: ["--H", v]))
+    parts.append(st.one_of(_opt("--e", ES), st.floats(0.0, 1.0).map(lambda v: ["--e", repr(v)])))
     parts.append(st.lists(st.sampled_from(PARAMS), max_size=2).map(lambda ps: [x for p in ps for x in ("--param", p)]))
     parts.append(st.sampled_from([[], ["--json"]]))
     return st.tuples(*parts).map(lambda xs: [a for x in xs for a in x])
 
 
 def _check_eig(argv: tuple[str, ...], code: int, out: str, err: str) -> None:
+    """The contract, and for a complete answer its numbers against independent truth:
+    a Chebyshev or FEM leader against the analytical route (they share no code), an
+    analytical leader against the k/H invariance (the modes of H are modes of 2H:
+    k_n/H = k_2n/(2H), so the leader at 2H is at least the leader at H)."""
     obj = check_contract(argv, code, out, err)
-    if obj is None or code != 0 or obj["method"] != "chebyshev" or not obj["eigenvalues"]:
+    if obj is None or code != 0 or not obj["eigenvalues"] or obj["accumulation_point"] is not None:
         return
-    # a complete Chebyshev answer agrees with the analytical route (shares no code with it)
     from fem_band.app.cli.uniform import model_from_args
     from fem_band.physics.uniform import UniformState
     from fem_band.spectra import analytic
 
     ns = type("A", (), {"model": obj["model"], "param": [argv[i + 1] for i, a in enumerate(argv) if a == "--param"]})
-    ref = analytic.spectrum(UniformState(model_from_args(ns), obj["nu"], obj["H"], obj["e"]), 1)  # type: ignore[arg-type]
+    model = model_from_args(ns)  # type: ignore[arg-type]
+    lead = complex(obj["eigenvalues"][0]["real"], obj["eigenvalues"][0]["imag"])
+    if obj["method"] == "analytic":
+        if 2 * obj["H"] <= 1e4:
+            twice = analytic.spectrum(UniformState(model, obj["nu"], 2 * obj["H"], obj["e"]), 1)
+            assert twice.growth_rate >= lead.real - 1e-12 * abs(lead), (argv, lead, twice.growth_rate)
+        return
+    ref = analytic.spectrum(UniformState(model, obj["nu"], obj["H"], obj["e"]), 1)
     if ref.modes and ref.accumulation is None:
-        lead = complex(obj["eigenvalues"][0]["real"], obj["eigenvalues"][0]["imag"])
         assert abs(lead - ref.modes[0].value) <= 1e-6 * abs(ref.modes[0].value), (argv, lead, ref.modes[0])
 
 
@@ -518,3 +539,43 @@ def test_fuzz_public_api(nu: float, e: float, H: float, n: Any) -> None:
             continue
         # NaN only from neutral_gap, meaning "this mode is stable at every gap"
         assert np.all(np.isfinite(v)) or (np.all(np.isnan(v)) and label == "neutral_gap"), (label, nu, e, H, n, v)
+
+
+def test_petsc_failures_are_said_in_words() -> None:
+    # the FEM's exit-3 line at nu = 1e-30 was "<cyfunction EPS.solve at 0x...> returned a result with an exception set"
+    from fem_band.app.cli.main import readable
+    from fem_band.core.errors import ConvergenceError
+
+    exc = ConvergenceError(
+        "SLEPc/PETSc failed at shift 1.0e-01 (model A): "
+        "<cyfunction EPS.solve at 0x7f9214b6c3b0> returned a result with an exception set"
+    )
+    assert readable(exc) == "SLEPc/PETSc failed at shift 1.0e-01 (model A): PETSc error in EPS.solve (no result)"
+    assert readable(InputError("two\nlines")) == "two lines"
+
+
+MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+
+
+@pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
+def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    argv = ["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "analytic", "--json"]
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", "-genv", "PYTHONPATH", root, sys.executable, "-m", "fem_band", *argv],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)  # one object, not one per rank
+    assert obj["complete"] and obj["eigenvalues"][0]["mode"] == 1
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", "-genv", "PYTHONPATH", root, sys.executable, "-m", "fem_band", *argv[:-1], "--nev", "0"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=120,
+    )
+    assert r.returncode == 2 and r.stdout == "" and len(r.stderr.strip().splitlines()) == 1, r.stderr

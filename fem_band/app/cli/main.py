@@ -14,6 +14,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 from typing import Any
 
@@ -93,6 +94,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_CYFUNCTION = re.compile(r"<cyfunction ([\w.]+) at 0x[0-9a-fA-F]+> returned a result with an exception set")
+
+
+def readable(exc: BaseException) -> str:
+    """The message of ``exc`` on one line, with Cython's object reprs (petsc4py's
+    SystemError "<cyfunction EPS.solve at 0x…> returned a result with an
+    exception set") said in words."""
+    text = _CYFUNCTION.sub(r"PETSc error in \1 (no result)", str(exc))
+    return " ".join(text.split())
+
+
 #: Environment variables in which MPI launchers (MPICH/Hydra, Open MPI, PMIx) give the rank.
 _RANK_VARS = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK")
 
@@ -136,10 +148,10 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except InputError as exc:
-        sys.stderr.write(f"fem-band: error: {exc}\n")
+        sys.stderr.write(f"fem-band: error: {readable(exc)}\n")
         return 2
     except ConvergenceError as exc:
-        sys.stderr.write(f"fem-band: not converged: {exc}\n")
+        sys.stderr.write(f"fem-band: not converged: {readable(exc)}\n")
         return 3
     except KeyboardInterrupt:
         sys.stderr.write("fem-band: interrupted\n")
