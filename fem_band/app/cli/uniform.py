@@ -155,7 +155,7 @@ def _status(spec: Any) -> int:
     if spec.complete:
         return 0
     if spec.warnings:
-        why = spec.warnings[0]
+        why = spec.warnings[0].removeprefix("incomplete: ")
     elif spec.holes:
         why = f"{spec.holes} under-resolved eigenvalue(s) above the last one listed"
     else:
