@@ -21,8 +21,9 @@ from fem_band.physics.models import NU_MIN, NUMPY, Model, _check_e, coefficients
 #: T0 = f2/(f5 H^2) and every coefficient of the scaled problems are normal
 #: doubles for nu >= NU_MIN (at H = 1e300 T0 underflowed to 0 and route 1
 #: returned 0.0 for every eigenvalue); beyond 1e12 the leading mode number
-#: n ~ H k*/pi (k* = the leading k/H, a property of model, nu, e) is far past
-#: what any route can enumerate or resolve.
+#: n ~ H k*/pi (k* = the leading k/H, a property of model, nu, e) nears 2^53,
+#: where mode numbers stop being exact doubles, and no discretising route
+#: resolves it.
 H_MIN = 1e-10
 H_MAX = 1e12
 

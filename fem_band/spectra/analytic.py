@@ -98,8 +98,106 @@ def mode_eigenvalues(model: Model | str, nu: Any, H: Any, e: float, n: Any) -> n
     return quartic.mode_eigenvalues(model, nu, H, e, n)
 
 
-#: Most modes n the analytical route enumerates for one state (memory ~130 B per mode).
+#: Mode numbers up to this are enumerated one by one (every state with H ≲ 1e5).
+N_DENSE = 2**13
+#: Most modes enumerated one by one beyond N_DENSE, in the windows where the
+#: leading eigenvalues can lie (memory ~130 B per mode).
 N_MODES_MAX = 2**18
+#: Samples per level of the K-windowed search (log-spaced, then zoomed).
+WINDOW_SAMPLES = 2048
+#: Largest K = nπ/H searched: every root but the density one has fallen like −K² long before.
+K_MAX = 1e8
+
+
+def _roots(state: UniformState, ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All four roots of modes ``ns`` (flat, with their mode numbers), finite or ConvergenceError."""
+    w = mode_eigenvalues(state.model, state.nu, state.H, state.e, ns.astype(float))
+    if not np.all(np.isfinite(w)):
+        raise ConvergenceError(
+            f"analytic: the dispersion relation has non-finite roots at nu = {state.nu:g}, H = {state.H:g}"
+        )
+    return w.ravel(), np.repeat(ns, 4)
+
+
+def _nth(values: np.ndarray, nev: int) -> float:
+    """The nev-th largest real part (the smallest if there are fewer)."""
+    r = np.sort(values.real)[::-1]
+    return float(r[min(nev, r.size) - 1])
+
+
+def _hot_intervals(ns: np.ndarray, top: np.ndarray, thr: float) -> list[tuple[int, int]]:
+    """Integer intervals [a, b] of mode numbers that contain every sample at or above
+    ``thr``, each widened to the neighbouring samples (the crossing lies between them)."""
+    hot = np.nonzero(top >= thr)[0]
+    out: list[tuple[int, int]] = []
+    for i in hot:
+        a, b = int(ns[max(i - 1, 0)]), int(ns[min(i + 1, ns.size - 1)])
+        if out and a <= out[-1][1] + 1:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _windowed(
+    state: UniformState, nev: int, w_t: complex, thr_floor: float
+) -> tuple[np.ndarray, np.ndarray, int, list[str]]:
+    """Candidates for the nev leading eigenvalues when they lie beyond N_DENSE modes.
+
+    The roots depend on n and H only through K = nπ/H, smoothly, so the search
+    runs over K: modes 1..N_DENSE one by one; beyond, WINDOW_SAMPLES log-spaced
+    mode numbers up to where the top quarter of them lies below the nev-th value
+    found (at most K = K_MAX); then the intervals around samples at or above it
+    are zoomed (WINDOW_SAMPLES per level, the threshold rising as it goes) until
+    they hold at most N_MODES_MAX modes, which are enumerated one by one. Every
+    eigenvalue above the final threshold lies in those intervals (barring a peak
+    narrower than the sample spacing, 0.5 % in K at the first level)."""
+    dense = np.arange(1, N_DENSE + 1)
+    vals, labs = _roots(state, dense)
+    vals = np.concatenate([[w_t], vals])
+    labs = np.concatenate([[0], labs])
+    n_far = 4 * N_DENSE
+    while True:
+        nc = np.unique(np.rint(np.geomspace(N_DENSE + 1, n_far, WINDOW_SAMPLES)).astype(np.int64))
+        wc, _ = _roots(state, nc)
+        top = wc.reshape(-1, 4).real.max(axis=1)
+        thr = max(_nth(np.concatenate([vals, wc]), nev), thr_floor)
+        if top[-max(2, nc.size // 4) :].max() < thr:
+            break
+        if np.pi * n_far / state.H > K_MAX or n_far > 2**52:
+            return (
+                vals,
+                labs,
+                n_far,
+                [
+                    f"incomplete: the roots do not fall below the leading ones up to k/H = "
+                    f"{np.pi * n_far / state.H:.3g} (n = {n_far:.3g}) at H = {state.H:g}"
+                ],
+            )
+        n_far *= 4
+    samples, tops = nc, top
+    for _level in range(8):
+        iv = _hot_intervals(samples, tops, thr)
+        count = sum(b - a + 1 for a, b in iv)
+        if count <= N_MODES_MAX:
+            if not iv:
+                return vals, labs, n_far, []
+            ns = np.unique(np.concatenate([np.arange(a, b + 1) for a, b in iv]))
+            ns = ns[ns > N_DENSE]
+            wv, lv = _roots(state, ns)
+            return np.concatenate([vals, wv]), np.concatenate([labs, lv]), n_far, []
+        zs = np.unique(np.concatenate([np.rint(np.linspace(a, b, WINDOW_SAMPLES)).astype(np.int64) for a, b in iv]))
+        zs = zs[zs > N_DENSE]
+        wz, _ = _roots(state, zs)
+        # distinct modes (none counted twice), so the threshold is a true nev-th value; it only rises
+        thr = max(thr, _nth(np.concatenate([vals, wz]), nev), thr_floor)
+        samples, tops = zs, wz.reshape(-1, 4).real.max(axis=1)
+    return (
+        vals,
+        labs,
+        n_far,
+        [f"incomplete: the windows of the leading eigenvalues at H = {state.H:g} hold more than {N_MODES_MAX} modes"],
+    )
 
 
 def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> Spectrum:
@@ -110,10 +208,11 @@ def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> S
     like H. Modes n = 1 … n_hi are enumerated, n_hi doubling from
     max(2 nev, 8) until the top quarter of the window lies below the nev-th
     eigenvalue found (real parts fall like −K² at large K, except the density
-    root, which tends to the accumulation point ω∞). If that needs more than
-    :data:`N_MODES_MAX` modes (model A, ν = 0.5: H ≳ 5e6), the result carries a warning and is
-    not complete: the leading eigenvalues may lie beyond the window. The n = 0
-    block holds the temperature mode ω = −sqrt(f2 f5)/ν (listed) and the
+    root, which tends to the accumulation point ω∞). Beyond :data:`N_DENSE`
+    modes the search goes on in K (:func:`_windowed`): only the modes in the
+    windows where the leading eigenvalues can lie are enumerated. A result
+    that cannot be made complete carries a warning (``complete`` False). The
+    n = 0 block holds the temperature mode ω = −sqrt(f2 f5)/ν (listed) and the
     neutral mass mode (never listed). When ω∞ lies above the nev-th
     eigenvalue, only the eigenvalues above ω∞ (plus a margin) are listed and
     ``accumulation`` = ω∞. ``nmax`` fixes the window n <= nmax instead.
@@ -127,36 +226,30 @@ def spectrum(state: UniformState, nev: int = 6, *, nmax: int | None = None) -> S
     nev = int(nev)
     w_inf = float(accumulation_rate(state.model, state.nu, state.e))
     w_T = complex(float(thermal_mode_rate(state.model, state.nu, state.e)))
+    thr_floor = w_inf + 1e-6 * abs(w_inf)
     n_hi = int(nmax or max(2 * nev, 8))
     warnings_: list[str] = []
     while True:
         ns = np.arange(1, n_hi + 1)
-        w = mode_eigenvalues(state.model, state.nu, state.H, state.e, ns)  # (n_hi, 4)
-        flat = np.concatenate([[w_T], w.ravel()])
-        if not np.all(np.isfinite(flat)):
-            raise ConvergenceError(
-                f"analytic: the dispersion relation has non-finite roots at nu = {state.nu:g}, H = {state.H:g}"
-            )
-        labels = np.concatenate([[0], np.repeat(ns, 4)])
-        order = np.lexsort((-flat.imag, -flat.real))
-        cut = flat[order[min(nev, flat.size) - 1]].real
-        tail = w[-max(2, n_hi // 4) :]
+        w, labels = _roots(state, ns)
+        flat = np.concatenate([[w_T], w])
+        labels = np.concatenate([[0], labels])
+        cut = _nth(flat, nev)
+        tail = w.reshape(-1, 4)[-max(2, n_hi // 4) :]
         # complete when the top block sits below the nev-th value, or when the
         # only roots above it are those converging to the accumulation point
-        if nmax is not None or tail.real.max() < max(cut, w_inf + 1e-6 * abs(w_inf)):
+        if nmax is not None or tail.real.max() < max(cut, thr_floor):
             break
-        if 2 * n_hi > N_MODES_MAX:
-            warnings_.append(
-                f"incomplete: the modes n <= {n_hi} (k/H <= {np.pi * n_hi / state.H:.3g}) do not reach "
-                f"where the leading eigenvalues lie at H = {state.H:g}; the analytical route enumerates "
-                f"at most {N_MODES_MAX} modes"
-            )
+        if 2 * n_hi > N_DENSE:
+            flat, labels, n_hi, warnings_ = _windowed(state, nev, w_T, thr_floor)
             break
         n_hi *= 2
+    order = np.lexsort((-flat.imag, -flat.real))
+    cut = flat[order[min(nev, flat.size) - 1]].real
     acc = None
     if w_inf >= cut:
         # list only eigenvalues clearly above the accumulation point
-        keep = flat.real > w_inf + 1e-6 * abs(w_inf)
+        keep = flat.real > thr_floor
         order = np.array([i for i in order if keep[i]], dtype=int)
         acc = w_inf
     modes = [Mode(complex(flat[i]), int(labels[i]), kind_of(complex(flat[i]))) for i in order[:nev]]

@@ -652,14 +652,16 @@ def spectrum(
     if missed:
         warnings_.append(missed)
     if crosscheck:
-        other = spectrum(state, nev, N=N + int(crosscheck), vectors=False)
+        # N + m, or N − m where N + m is past N_MAX (N = 400 was refused as "N = 408" after the first solve)
+        N2 = N + int(crosscheck) if N + int(crosscheck) <= N_MAX else N - int(crosscheck)
+        other = spectrum(state, nev, N=N2, vectors=False)
         k = min(len(modes), len(other.modes))
         diffs = [abs(a.value - b.value) / max(abs(b.value), 1e-300) for a, b in zip(modes[:k], other.modes[:k])]
         worst = max(diffs, default=0.0)
-        info["crosscheck"] = {"N2": N + int(crosscheck), "max_rel_diff": worst}
+        info["crosscheck"] = {"N2": N2, "max_rel_diff": worst}
         if worst > CROSSCHECK_TOL or len(other.modes) != len(modes):
             warnings_.append(
-                f"inconsistent: N = {N} and N = {N + int(crosscheck)} differ by {worst:.1e} "
+                f"inconsistent: N = {N} and N = {N2} differ by {worst:.1e} "
                 f"(relative) in the leading eigenvalues ({len(modes)} vs {len(other.modes)} found)"
             )
     return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc, holes=holes, warnings=warnings_)

@@ -96,17 +96,41 @@ def test_analytic_route_follows_the_leader_to_large_gaps() -> None:
     assert lead["real"] == pytest.approx(small["eigenvalues"][0]["real"], rel=1e-6)
 
 
-def test_analytic_route_flags_what_it_cannot_enumerate_and_huge_gaps_are_refused(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_analytic_route_is_complete_up_to_the_largest_gap() -> None:
+    # the windowed search in K: at H = 1e12 the leader (n ~ 1.9e10) is the sup over K of the
+    # growth rate, which H = 1e6 already approaches to (pi/H)^2 curvature: 2.2e-9 measured
+    argv = ("eig", "--model", "A", "--nu", "0.5", "--H", "1e12", "--method", "analytic", "--json")
+    code, out, err = call(*argv)
+    obj = check_contract(argv, code, out, err)
+    assert code == 0 and obj is not None and obj["complete"]
+    lead = obj["eigenvalues"][0]
+    assert lead["real"] == pytest.approx(3.441855159772e-4, rel=1e-8)
+    assert lead["mode"] * math.pi / 1e12 == pytest.approx(18776 * math.pi / 1e6, rel=1e-4)
+
+
+def test_analytic_route_flags_what_it_cannot_search_and_huge_gaps_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     from fem_band.spectra import analytic
 
-    # with a window of 2^12 modes, H = 1e6 (leader at n = 18776) cannot be complete: flagged, exit 3
-    monkeypatch.setattr(analytic, "N_MODES_MAX", 2**12)
-    code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e6", "--method", "analytic", "--json")
-    assert code == 3 and json.loads(out)["complete"] is False and "incomplete" in err and "4096" in err
+    # a search that stops at k/H = 1e-3 cannot reach the leader at k/H = 0.059: flagged, exit 3
+    monkeypatch.setattr(analytic, "K_MAX", 1e-3)
+    code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e7", "--method", "analytic", "--json")
+    assert code == 3 and json.loads(out)["complete"] is False and "do not fall below" in err
     code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e300", "--method", "analytic")
     assert code == 2 and "H = 1e+300" in err and "[1e-10, 1e+12]" in err
+
+
+def test_windowed_search_finds_what_enumeration_finds() -> None:
+    """Beyond N_DENSE modes only the K-windows are enumerated: the same six eigenvalues
+    (bit for bit, same modes) as enumerating every n <= 2^18, for stationary (A, C) and
+    travelling (Ad) leaders at H = 1e6."""
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+
+    for model, nu in (("A", 0.5), ("Ad", 0.1), ("C", 0.6)):
+        s = UniformState(model, nu, 1e6, 0.9)
+        a, b = analytic.spectrum(s, 6), analytic.spectrum(s, 6, nmax=analytic.N_MODES_MAX)
+        assert a.complete and a.info["nmax"] > analytic.N_DENSE
+        assert np.array_equal(a.values, b.values) and [m.n for m in a.modes] == [m.n for m in b.modes]
 
 
 @pytest.mark.parametrize(
@@ -257,6 +281,16 @@ def test_spectrum_api_validates_nev() -> None:
         analytic.spectrum(UniformState("A", 0.5, 50.0), nev=2.5)  # type: ignore[arg-type]  # was IndexError
 
 
+def test_the_largest_n_cross_checks_below_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    # --N 400 (= N_MAX) was refused as "N = 408" by the dispatcher's cross-check, after its first solve
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import chebyshev
+
+    monkeypatch.setattr(chebyshev, "N_MAX", 40)  # the same rule at a cheap size
+    sp = chebyshev.spectrum(UniformState("A", 0.5, 50.0), 2, N=40, crosscheck=8)
+    assert sp.info["crosscheck"]["N2"] == 32 and sp.complete
+
+
 def test_cli_n_range_is_the_enforced_one() -> None:
     from fem_band.spectra import chebyshev
 
@@ -273,17 +307,18 @@ def test_cli_n_range_is_the_enforced_one() -> None:
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
-def test_ctrl_c_is_one_line_and_status_130() -> None:
+@pytest.mark.parametrize("delay", [1.0, 4.0])  # during the imports, during the continuation
+def test_ctrl_c_is_one_line_and_status_130(delay: float) -> None:
     p = subprocess.Popen(
-        [sys.executable, "-m", "fem_band", "eig", "--model", "A", "--nu", "0.5", "--H", "1e12", "--method", "analytic"],
+        [sys.executable, "-m", "fem_band", "branch", "--model", "A", "--nu", "0.5", "--Hmax", "300"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         env=ENV,
     )
-    time.sleep(2.5)  # imports done, enumerating modes
+    time.sleep(delay)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=120)
     assert p.returncode == 130 and err.strip() == "fem-band: interrupted", err
 
 
