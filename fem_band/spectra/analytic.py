@@ -130,7 +130,7 @@ def _hot_intervals(ns: np.ndarray, top: np.ndarray, thr: float) -> list[tuple[in
     ``thr``, each widened to the neighbouring samples (the crossing lies between them)."""
     hot = np.nonzero(top >= thr)[0]
     out: list[tuple[int, int]] = []
-    for i in hot:
+    for i in (int(j) for j in hot):
         a, b = int(ns[max(i - 1, 0)]), int(ns[min(i + 1, ns.size - 1)])
         if out and a <= out[-1][1] + 1:
             out[-1] = (out[-1][0], max(out[-1][1], b))
