@@ -121,7 +121,7 @@ import scipy.linalg
 
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.transport import LinearCoefficients, linear_coefficients
-from fem_band.physics.uniform import UniformState, accumulation_rate
+from fem_band.physics.uniform import UniformState, accumulation_rate, thermal_mode_rate
 from fem_band.spectra.result import (
     Mode,
     Spectrum,
@@ -325,6 +325,29 @@ def pencil(state: UniformState, N: int = DEFAULT_N, *, mass_constraint: bool = T
     return Pencil(A=A, B=B, grid=g, E=E, bordered=mass_constraint, coeffs=c, H=float(H), T0=state.T0)
 
 
+def _missed_temperature_mode(state: UniformState, modes: list[Mode], nev: int, acc: float | None) -> str:
+    """A warning if the n = 0 temperature mode, an exact eigenvalue
+    ω_T = −sqrt(f2 f5)/ν of every state, belongs in the list but is not in it.
+
+    Why: at small H or ν the pencil's rounding (entries ~1/H², 1/ν²) can lose it
+    (ν = 1e-6, H = 50; H = 1e-10), and the list left is then either short or,
+    cut at the accumulation point, empty — which would read as a complete
+    spectrum with nothing above ω∞. Empty is right only where ω_T < ω∞."""
+    w_t = float(thermal_mode_rate(state.model, state.nu, state.e))
+    floor = -np.inf if acc is None else acc + 1e-6 * abs(acc)
+    if w_t <= floor:
+        return ""
+    if len(modes) >= nev and modes[-1].value.real > w_t + 1e-6 * abs(w_t):
+        return ""  # the list is full above ω_T: it need not contain it
+    if any(abs(m.value - w_t) <= 1e-6 * abs(w_t) for m in modes):
+        return ""
+    return (
+        f"incomplete: the n = 0 temperature mode (omega = {w_t:.6e}) was not resolved by the collocation "
+        f"at nu = {state.nu:g}, H = {state.H:g} (the pencil is too ill-conditioned here); "
+        f"use method analytic or fem"
+    )
+
+
 # ------------------------------------------------------------------ solve
 @dataclass(frozen=True)
 class Eigensystem:
@@ -362,6 +385,8 @@ def solve(p: Pencil) -> Eigensystem:
     """Dense QZ of the pencil (scipy.linalg.eig). The pencil's known number of
     infinite eigenvalues (those of smallest |β|/|α|) is discarded; complex
     conjugate pairs (consecutive in LAPACK's output) are made exactly conjugate."""
+    if not (np.all(np.isfinite(p.A)) and np.all(np.isfinite(p.B))):
+        raise ConvergenceError("chebyshev: the collocation pencil has non-finite entries (coefficients overflow)")
     ab, X = scipy.linalg.eig(p.A, p.B, right=True, homogeneous_eigvals=True)
     alpha, beta = ab
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -582,15 +607,20 @@ def spectrum(
         "max_backward_error": max(berr) if berr else float("nan"),
     }
     warnings_: list[str] = []
+    missed = _missed_temperature_mode(state, modes, nev, acc)
+    if missed:
+        warnings_.append(missed)
     if crosscheck:
-        other = spectrum(state, nev, N=N + int(crosscheck), vectors=False)
+        # N + m, or N − m where N + m is past N_MAX (N = 400 was refused as "N = 408" after the first solve)
+        N2 = N + int(crosscheck) if N + int(crosscheck) <= N_MAX else N - int(crosscheck)
+        other = spectrum(state, nev, N=N2, vectors=False)
         k = min(len(modes), len(other.modes))
         diffs = [abs(a.value - b.value) / max(abs(b.value), 1e-300) for a, b in zip(modes[:k], other.modes[:k])]
         worst = max(diffs, default=0.0)
-        info["crosscheck"] = {"N2": N + int(crosscheck), "max_rel_diff": worst}
+        info["crosscheck"] = {"N2": N2, "max_rel_diff": worst}
         if worst > CROSSCHECK_TOL or len(other.modes) != len(modes):
             warnings_.append(
-                f"inconsistent: N = {N} and N = {N + int(crosscheck)} differ by {worst:.1e} "
+                f"inconsistent: N = {N} and N = {N2} differ by {worst:.1e} "
                 f"(relative) in the leading eigenvalues ({len(modes)} vs {len(other.modes)} found)"
             )
     return Spectrum("chebyshev", modes, nev, info=info, accumulation=acc, holes=holes, warnings=warnings_)

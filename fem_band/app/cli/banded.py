@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from typing import Any
 
 from fem_band.app.cli.main import emit_json, number
 from fem_band.app.cli.uniform import add_model_args, model_from_args
+from fem_band.core.errors import ConvergenceError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -49,6 +51,12 @@ def add_parser(sub: Any) -> None:
     add_model_args(b)
     _common(b)
     b.add_argument(
+        "--subcritical",
+        action="store_true",
+        help="allow H below the bifurcation gap H_n: the first state of the branch at H after it "
+        "turns back at a fold (e.g. model C, nu = 0.5, H = 23; API: subcritical=True)",
+    )
+    b.add_argument(
         "--out",
         default=None,
         help="profile file prefix (writes PREFIX.csv and PREFIX.xdmf; default "
@@ -61,6 +69,13 @@ def add_parser(sub: Any) -> None:
     r.add_argument("--Hmax", required=True, type=number("Hmax", lo=0.0), help="last gap of the branch")
     _common(r)
     r.set_defaults(func=run_branch)
+
+
+def _bifurcation(br: Any) -> Any:
+    """The branch's bifurcation point (every branch from the API has one)."""
+    if br.bifurcation is None:
+        raise ConvergenceError("the banded branch has no bifurcation point")
+    return br.bifurcation
 
 
 def _eig(w: complex | None) -> Any:
@@ -85,6 +100,7 @@ def run_band(args: argparse.Namespace) -> int:
         mesh=args.mesh,
         degree=args.degree,
         adapt=args.adapt,
+        subcritical=args.subcritical,
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     prof = st.disc.evaluator.profile(st.z, H=st.H)
@@ -93,7 +109,7 @@ def run_band(args: argparse.Namespace) -> int:
         prof,
         header=f"model {model.name} nu_bar {st.nu_bar:g} H {st.H:g} e {st.e:g} mode {args.mode} sign {args.sign}",
     )
-    bif = br.bifurcation
+    bif = _bifurcation(br)
     out = {
         "model": model.name,
         "nu": st.nu_bar,
@@ -143,7 +159,10 @@ def run_band(args: argparse.Namespace) -> int:
     print(_verdict_line(st))
     print(f"nu in [{st.nu_min:.6f}, {st.nu_max:.6f}]   T in [{st.T_min:.6e}, {st.T_max:.6e}]")
     lead = st.leading_eigenvalue
-    print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
+    if lead is None:
+        print("leading eigenvalue not computed: stability undetermined")
+    else:
+        print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
     print(f"{br.steps} continuation steps, Newton iterations {br.newton_iterations}")
     print(f"profile: {files['xdmf']}  {files['csv']}")
     return 0
@@ -162,7 +181,7 @@ def _verdict_line(st: Any) -> str:
 
 
 def run_branch(args: argparse.Namespace) -> int:
-    from fem_band.banded.api import banded_branch, branch_table, problem
+    from fem_band.banded.api import banded_branch, branch_table, extent, problem
 
     tic = time.perf_counter()
     model = model_from_args(args)
@@ -179,7 +198,7 @@ def run_branch(args: argparse.Namespace) -> int:
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     tab = branch_table(br)
-    bif = br.bifurcation
+    bif = _bifurcation(br)
     states = [
         {
             "H": s.H,
@@ -219,9 +238,17 @@ def run_branch(args: argparse.Namespace) -> int:
         "degree": pb.degree,
         "wall_time": time.perf_counter() - tic,
     }
+    status = 0
+    if br.stopped != "target":
+        # the requested target was not reached: the table is what exists, the status says so
+        sys.stderr.write(
+            f"fem-band: not converged: the banded branch did not reach Hmax = {args.Hmax:g}: it went "
+            f"{extent(br)} (stopped: {br.stopped})\n"
+        )
+        status = 3
     if args.json:
         emit_json(out)
-        return 0
+        return status
     print(
         f"model {model.name}  nu = {args.nu:g}  e = {args.e:g}  mode {args.mode}: banded branch from "
         f"H_{args.mode} = {bif.H:.8g} to {args.Hmax:g} (uniform beta_d = {out['beta_d_uniform']:.10f})"
@@ -254,7 +281,7 @@ def run_branch(args: argparse.Namespace) -> int:
         f"{br.steps} steps, mean Newton iterations per step "
         f"{sum(br.newton_iterations) / max(1, len(br.newton_iterations)):.2f}"
     )
-    return 0
+    return status
 
 
 __all__ = ["add_parser", "run_band", "run_branch"]
