@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from fem_band.physics.models import get_model
 from fem_band.physics.uniform import UniformState
 from fem_band.spectra import analytic
 from fem_band.spectra import quartic as dispersion
@@ -117,7 +118,7 @@ def fem_records(
     out = []
     warmed: set[tuple[str, int]] = set()
     for m, nu, H in points:
-        state = UniformState(m, nu, H, E)
+        state = UniformState(get_model(m), nu, H, E)
         ref, _ = reference(state)
         for p in degrees:
             if (m, p) not in warmed:  # first compilation (or disk-cache load) not timed here
@@ -196,7 +197,7 @@ def fem_fresh_cache_record(degree: int, cells: int, point: tuple[str, float, flo
         rec["error"] = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"
         return rec
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    ref, _ = reference(UniformState(point[0], point[1], point[2], E))
+    ref, _ = reference(UniformState(get_model(point[0]), point[1], point[2], E))
     vals = np.array([complex(a, b) for a, b in d["values"]])
     rec.update(
         errors(vals, ref),
@@ -217,7 +218,7 @@ def chebyshev_records(
         return [{"method": "chebyshev", "skipped": f"fem_band.spectra.chebyshev is absent ({exc})"}]
     out = []
     for m, nu, H in points:
-        state = UniformState(m, nu, H, E)
+        state = UniformState(get_model(m), nu, H, E)
         ref, _ = reference(state)
         for N in Ns:
             rec = {"method": "chebyshev", "resolution": f"N={N}", "N": N, **_point(m, nu, H)}
@@ -240,7 +241,7 @@ def analytic_records(repeats: int, points: list[tuple[str, float, float]] = POIN
     """The analytical route per point (analytic.spectrum and the scaled quartic)."""
     out = []
     for m, nu, H in points:
-        state = UniformState(m, nu, H, E)
+        state = UniformState(get_model(m), nu, H, E)
         ref, diff = reference(state)
         spec, t = timed(lambda: analytic.spectrum(state, NEV), repeats)
         out.append(
@@ -302,7 +303,7 @@ def grid_records(
 def dedalus_python(venv: str | None = None) -> Path | None:
     """Python of the Dedalus venv (FEM_BAND_DEDALUS_VENV or <repo>/.venv-dedalus), if it works."""
     root = Path(__file__).resolve().parents[2]
-    v = Path(venv or os.environ.get("FEM_BAND_DEDALUS_VENV", root / ".venv-dedalus"))
+    v = Path(venv or os.environ.get("FEM_BAND_DEDALUS_VENV") or root / ".venv-dedalus")
     py = v / "bin" / "python"
     return py if py.exists() else None
 
@@ -325,7 +326,7 @@ def dedalus_records(
         ]
     cases, refs, sweep_refs = [], {}, {}
     for m, nu, H in points:
-        state = UniformState(m, nu, H, E)
+        state = UniformState(get_model(m), nu, H, E)
         refs[(m, nu, H)] = reference(state)[0]
         c = analytic.base_coefficients(state.model, nu, H, E)
         lead = refs[(m, nu, H)][0]
@@ -346,7 +347,7 @@ def dedalus_records(
                 "sweep": sweep,
             }
         )
-        sweep_refs[(m, nu, H)] = [reference(UniformState(m, nu * (1 + d), H, E))[0][0] for d in SWEEP_DNU]
+        sweep_refs[(m, nu, H)] = [reference(UniformState(get_model(m), nu * (1 + d), H, E))[0][0] for d in SWEEP_DNU]
     script = Path(__file__).with_name("dedalus_peer.py")
     env = dict(os.environ)
     for k in ("PYTHONPATH", "PYTHONHOME"):
@@ -588,7 +589,7 @@ def banded_records(repeats: int, cases: Any = None) -> list[dict[str, Any]]:
     (``cases``: the output of :func:`bench_cases`, computed when None)."""
     from fem_band.core.errors import ConvergenceError
 
-    out = []
+    out: list[dict[str, Any]] = []
     for label, run, ref in bench_cases() if cases is None else cases:
         try:
             beta, t = timed(run, repeats)

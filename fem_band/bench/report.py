@@ -155,7 +155,7 @@ def pareto_plot(result: dict[str, Any], out: Path) -> list[Path]:
 
 def pareto_front(pts: list[tuple[float, float, str]]) -> list[tuple[float, float, str]]:
     """Points not dominated in (time, error)."""
-    front = []
+    front: list[tuple[float, float, str]] = []
     for t, e, lab in sorted(pts):
         if not front or e < front[-1][1]:
             front.append((t, e, lab))

@@ -216,7 +216,7 @@ def spectrum_level(
         w_inf=ref["w_inf"],
         accumulation=ref["accumulation"],
     )
-    state = UniformState(m, nu, H, e)
+    state = UniformState(get_model(m), nu, H, e)
     for route in routes:
         if route == "fem":
             from fem_band.spectra.fem.eigen import default_cells

@@ -221,8 +221,8 @@ def dominant_mode_number(
         norm2 = float(np.sum(weights * np.abs(f) ** 2))
         if norm2 <= 0.0:
             continue
-        basis = cos if name in ("nu", "T") else sin
-        coeff = basis @ (weights * f)
+        b = cos if name in ("nu", "T") else sin
+        coeff = b @ (weights * f)
         # normalisation: ∫cos² = 1/2 (n>0), 1 (n=0); ∫sin² = 1/2
         nrm = np.where(n == 0, 1.0, 0.5)
         energy += np.abs(coeff) ** 2 / nrm / norm2
