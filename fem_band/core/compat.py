@@ -34,6 +34,7 @@ __all__ = [
     "collapse",
     "dolfinx",
     "set_line_search",
+    "unused_options",
 ]
 
 
@@ -89,3 +90,21 @@ def bind_form(compiled: Any, spaces: list, mesh: Any, coefficients: dict, consta
     present = set(ufl.algorithms.analysis.extract_constants(form))
     kmap = {k: v for k, v in constants.items() if k in present}
     return dolfinx.fem.create_form(compiled, spaces, mesh, {}, cmap, kmap)
+
+
+def unused_options() -> list[str]:
+    """PETSc options that are set (``PETSC_OPTIONS``, the command line, code) but
+    that no PETSc object read, as ``-name``; and PETSc told not to list them itself.
+
+    PETSc lists such options at finalisation on *stdout* ("WARNING! There are
+    options you set that were not used!"), which would corrupt a ``--json``
+    answer; the command line reports them on stderr instead (a misspelt
+    ``-fem_band_eps_...`` is still said). A user's explicit ``-options_left``
+    is respected."""
+    opts = PETSc.Options()
+    if opts.hasName("options_left"):
+        return []
+    names = sorted(opts.getAll())
+    left = [f"-{k}" for k in names if hasattr(opts, "used") and not opts.used(k)]
+    opts.setValue("options_left", "false")
+    return left

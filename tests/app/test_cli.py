@@ -86,3 +86,23 @@ def test_bad_input_is_one_line_exit_2(args: list[str], param: str) -> None:
     assert len(lines) == 1 and "Traceback" not in r.stderr
     assert f"{param} = " in lines[0] or f"{param} =" in lines[0], lines[0]
     assert r.stdout == ""
+
+
+def test_unused_petsc_option_is_said_on_stderr_not_stdout() -> None:
+    """PETSc lists options nothing used on stdout at exit; with --json stdout
+    must stay one JSON object, and the misspelt option is still reported."""
+    pytest.importorskip("dolfinx")
+    env = dict(os.environ, PETSC_OPTIONS="-fem_band_eps_tolx 1e-12 -fem_band_eps_tol 1e-13")
+    out = subprocess.run(
+        [sys.executable, "-m", "fem_band", "eig", "--model", "A", "--nu", "0.5", "--H", "50", "--nev", "2", "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["complete"] is True
+    from fem_band.core.compat import PETSc
+
+    if hasattr(PETSc.Options(), "used"):  # petsc4py can tell which options were read
+        assert out.stderr.strip() == "fem-band: warning: PETSc options set but not used: -fem_band_eps_tolx"

@@ -132,6 +132,16 @@ def _silence_nonroot() -> None:
     os.close(null)
 
 
+def _report_unused_petsc_options() -> None:
+    """One stderr line naming the PETSc options nothing used (PETSc itself would
+    print them on stdout at exit); only when the PETSc stack was loaded."""
+    if "fem_band.core.compat" not in sys.modules:
+        return
+    left = sys.modules["fem_band.core.compat"].unused_options()
+    if left:
+        sys.stderr.write(f"fem-band: warning: PETSc options set but not used: {', '.join(left)}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status (0 ok, 2 bad input, 3 not
     converged or incomplete, 130 interrupted), never raises."""
@@ -145,7 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        try:
+            return int(args.func(args) or 0)
+        finally:
+            _report_unused_petsc_options()
     except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except InputError as exc:
