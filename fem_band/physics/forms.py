@@ -20,11 +20,30 @@ with p = f1 T, μ = f2 √T/H, ζ = f3 √T/H, κ = f4 √T/H, D = H f5 T^{3/2}.
 Boundary terms vanish: v = 0 and w = z = 0 at the walls (no slip), κ T_y = 0
 (adiabatic walls). Testing the mass equation with q = 1 gives d/dt ∫ν = 0
 exactly, the discrete form of mass conservation.
+
+Streamwise variation (docs/physics.md §1 in two dimensions). With the optional
+``x`` slots (:class:`XDerivatives`: ∂/∂x of each field and ∂²/∂x² of u, v, T)
+the same residual is the full 2D balance, weak in y and strong in x (the x
+direction is never integrated by parts: the fluxes' x-derivatives are built by
+the chain rule from the slots, c_x = ∂c/∂ν ν_x + ∂c/∂T T_x by ``ufl.diff``,
+and ∂_y of a slot is its ``.dx(0)``). With P = (p − ζ∇·u)I − 2μS, S the 2D
+deviatoric rate of strain, i.e. P_xx = p − (ζ+μ)u_x − (ζ−μ)v_y,
+P_yy = p − (ζ+μ)v_y − (ζ−μ)u_x, P_xy = −μ(u_y + v_x), the added terms are
+
+    mass     + ∂x(ν u) q
+    x-mom.   + ν u u_x w + ∂x(P_xx) w + μ v_x w_y
+    y-mom.   + ν u v_x z + ∂x(P_xy) z + (ζ − μ) u_x z_y
+    energy   + ν u T_x s − ∂x(κ T_x) s
+               + (p u_x − (ζ+μ)u_x² − 2(ζ−μ)u_x v_y − 2μ u_y v_x − μ v_x²) s
+
+(the last line completes P:∇u). Without the slots these terms are absent and
+the form is, expression for expression, the y-only one above.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import ufl
@@ -47,6 +66,7 @@ def residual(
     H: Any,
     e: Any,
     quadrature_degree: int | None = None,
+    x: XDerivatives | None = None,
 ) -> ufl.Form:
     """The residual form of the four balance equations.
 
@@ -57,7 +77,8 @@ def residual(
     ``quadrature_degree``: the constitutive functions are not polynomials, and
     UFL's estimate for them is absurdly high (~17 p); pass an explicit degree
     (the solvers use 3p + 2, exact for a uniform base state and converged for
-    smooth banded ones).
+    smooth banded ones). ``x``: the x-derivative slots of the 2D equations
+    (module docstring); None is the x-invariant problem.
     """
     nu, u, v, T = fields
     q, w, z, s = tests
@@ -75,7 +96,50 @@ def residual(
     F += (
         nu * (T_t + v * T_y) * s + kappa * T_y * s.dx(0) - (mu * u_y**2 - p * v_y + (zeta + mu) * v_y**2 - D) * s
     ) * dx
+    if x is not None:
+        F += _streamwise_terms(model, fields, tests, H, e, c, x) * dx
     return F
+
+
+@dataclass(frozen=True)
+class XDerivatives:
+    """The x-derivative slots of :func:`residual`: ``first`` = (ν_x, u_x, v_x, T_x),
+    ``second`` = (ν_xx, u_xx, v_xx, T_xx) (ν_xx is not used: no flux differentiates
+    ν_x in x). UFL expressions whose y-derivative ``.dx(0)`` is the mixed one
+    (e.g. components of Functions). For a mode X̂(y) e^{i k x} about an
+    x-invariant base they are the directions i k X and −k² X of ``ufl.derivative``."""
+
+    first: Sequence[Any]
+    second: Sequence[Any]
+
+
+def _streamwise_terms(
+    model: Model, fields: Sequence[Any], tests: Sequence[Any], H: Any, e: Any, c: dict[str, Any], x: XDerivatives
+) -> Any:
+    """The integrand the x-derivatives add to :func:`residual` (module docstring)."""
+    nu, u, v, T = fields
+    q, w, z, s = tests
+    nu_x, u_x, v_x, T_x = x.first
+    _, u_xx, v_xx, T_xx = x.second
+    p, mu, zeta, kappa = c["p"], c["mu"], c["zeta"], c["kappa"]
+    u_y, v_y = u.dx(0), v.dx(0)
+    # x-derivatives of the transport coefficients by the chain rule in (ν, T)
+    nu_v, T_v = ufl.variable(nu), ufl.variable(T)
+    cv = transport(model, nu_v, T_v, H, e)
+    p_x, mu_x, zeta_x, kappa_x = (
+        ufl.diff(cv[k], nu_v) * nu_x + ufl.diff(cv[k], T_v) * T_x for k in ("p", "mu", "zeta", "kappa")
+    )
+    Pxx_x = p_x - (zeta_x + mu_x) * u_x - (zeta + mu) * u_xx - (zeta_x - mu_x) * v_y - (zeta - mu) * v_x.dx(0)
+    Pxy_x = -mu_x * (u_y + v_x) - mu * (u_x.dx(0) + v_xx)
+    work = p * u_x - (zeta + mu) * u_x**2 - 2 * (zeta - mu) * u_x * v_y - 2 * mu * u_y * v_x - mu * v_x**2
+    return (
+        (nu_x * u + nu * u_x) * q
+        + (nu * u * u_x + Pxx_x) * w
+        + mu * v_x * w.dx(0)
+        + (nu * u * v_x + Pxy_x) * z
+        + (zeta - mu) * u_x * z.dx(0)
+        + (nu * u * T_x - kappa_x * T_x - kappa * T_xx + work) * s
+    )
 
 
 def stability_forms(
@@ -105,4 +169,48 @@ def stability_forms(
     return a, b
 
 
-__all__ = ["residual", "stability_forms", "transport"]
+def stability_forms_kx(
+    model: Model, U0: Any, H: Any, e: Any, quadrature_degree: int | None = None
+) -> tuple[ufl.Form, ufl.Form, ufl.Form, ufl.Form]:
+    """Real bilinear forms (a0, a1, a2, b) of the eigenproblem for perturbations
+    X̂(y) e^{i k x + ω t} about the x-invariant steady base state ``U0``:
+
+        (a0 + i k a1 − k² a2)(X, W) = ω b(X, W).
+
+    The 2D residual (``x`` slots as Functions Uₓ, Uₓₓ) is differentiated by
+    ``ufl.derivative`` at Uₓ = Uₓₓ = 0 in the directions X (fields), i k X (Uₓ)
+    and −k² X (Uₓₓ): a_j = −∂F/∂(slot j)·X, b = ∂F/∂U_t·X. a0 and b are the
+    y-only pair of :func:`stability_forms`.
+    """
+    from dolfinx import fem
+
+    V = U0.function_space
+    W = ufl.TestFunction(V)
+    X = ufl.TrialFunction(V)
+    Udot = fem.Function(V, name="rates")
+    Ux = fem.Function(V, name="d_dx")
+    Uxx = fem.Function(V, name="d2_dx2")
+    slots = XDerivatives([Ux[i] for i in range(4)], [Uxx[i] for i in range(4)])
+    F = residual(
+        model,
+        [U0[i] for i in range(4)],
+        [Udot[i] for i in range(4)],
+        [W[i] for i in range(4)],
+        H,
+        e,
+        quadrature_degree,
+        x=slots,
+    )
+    zero = ufl.as_vector([0.0] * 4)
+    base = {Udot: zero, Ux: zero, Uxx: zero}
+    forms = (
+        -ufl.derivative(F, U0, X),
+        -ufl.derivative(F, Ux, X),
+        -ufl.derivative(F, Uxx, X),
+        ufl.derivative(F, Udot, X),
+    )
+    a0, a1, a2, b = (ufl.replace(f, base) for f in forms)
+    return a0, a1, a2, b
+
+
+__all__ = ["XDerivatives", "residual", "stability_forms", "stability_forms_kx", "transport"]
