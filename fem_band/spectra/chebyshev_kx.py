@@ -64,14 +64,8 @@ FIELDS = ("nu", "u", "v", "T")
 
 
 def check_kx(kx: Any) -> float:
-    """k_x as a finite float (any sign: ω(−k) = conj ω(k)), else InputError."""
-    try:
-        k = float(kx)
-    except (TypeError, ValueError):
-        raise InputError(f"kx = {kx!r} is not a number") from None
-    if not np.isfinite(k):
-        raise InputError(f"kx = {kx} is outside the allowed range (-inf, inf) (finite, in units of 1/gap)")
-    return k
+    """k_x (units of the inverse gap) as a finite float of any sign, else InputError."""
+    return check_range("kx", kx, -np.inf, np.inf, where="(finite, in units of 1/gap)")
 
 
 @dataclass(frozen=True)
@@ -214,13 +208,25 @@ def _polish(M: np.ndarray, w: complex, x: np.ndarray, steps: int = 2) -> tuple[c
     return new, xr
 
 
-def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int = DEFAULT_N, vectors: bool = False) -> Spectrum:
+def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int | None = None, vectors: bool = False) -> Spectrum:
     """The ``nev`` leading resolved eigenvalues of ``state`` at wavenumber ``kx``
     (largest real part first; ``vectors``: physical eigenfunctions on the nodes,
-    max |ν'| = 1). Method "chebyshev-kx"; ``info`` has kx, N, unresolved counts."""
+    max |ν'| = 1). Method "chebyshev-kx"; ``info`` has kx, N, unresolved counts.
+
+    ``N`` None: from DEFAULT_N up by factors 1.5 (to N_MAX) until the list is
+    complete (nev resolved eigenvalues, none unresolved above them): the
+    leading modes at k ≠ 0 can be wall modes that need N ~ 120 (Ad, ν = 0.1,
+    H = 100, k = 2: at N = 80 all but 4 eigenvectors are unresolved)."""
     if isinstance(nev, bool) or int(nev) != nev or nev < 1:
         raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
     k = check_kx(kx)
+    if N is None:
+        n_try = DEFAULT_N
+        while True:
+            out = spectrum(state, k, nev, N=n_try, vectors=vectors)
+            if out.complete or n_try >= chebyshev.N_MAX:
+                return out
+            n_try = min(int(1.5 * n_try), chebyshev.N_MAX)
     if k == 0.0:
         sp0 = chebyshev.spectrum(state, nev, N=N, vectors=vectors)
         sp0.info["kx"] = 0.0
