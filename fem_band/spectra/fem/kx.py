@@ -78,6 +78,7 @@ class KxSettings:
     (the real form computes twice as many). ``tol``/``max_it``: SLEPc's.
     ``residual_tol``: a candidate (ω, x) of L is kept when
     ‖(L − ωB)x‖ ≤ residual_tol·(‖L‖ + |ω|‖B‖)‖x‖ (1-norms, scaled matrices).
+    ``polish_steps``/``polish_jump``: see :meth:`KxSolver._polish` (0 steps: none).
     """
 
     target: float = 0.1
@@ -87,6 +88,8 @@ class KxSettings:
     tol: float = 1e-13
     max_it: int = 1000
     residual_tol: float = 1e-9
+    polish_steps: int = 2
+    polish_jump: float = 1e-6
 
 
 class KxSolver:
@@ -117,6 +120,10 @@ class KxSolver:
         forms = stability_forms_kx(self.model, self.U0, self.H, self.e, 3 * self.degree + 2)
         self._forms = [fem.form(f) for f in forms]
         import ufl
+
+        # the same forms as functionals f(X, Y) of two Functions, for the quotient of _polish
+        self._X, self._Y = fem.Function(self.V), fem.Function(self.V)
+        self._functionals = [fem.form(ufl.action(ufl.action(f, self._X), self._Y)) for f in forms]
 
         self._r = fem.form(ufl.TestFunction(self.V)[0] * ufl.dx)
         self._sub = [collapse(self.V.sub(c)) for c in range(4)]
@@ -179,6 +186,7 @@ class KxSolver:
         keep[self._dirichlet] = 0.0
         R, S = R * keep, S * keep
         out = [(sp.diags(R) @ M @ sp.diags(S)).tocsr() for M in mats]
+        self._R, self._S = R, S
         self._col_scale = np.where(keep > 0, S, 1.0)
         self._mats = tuple(out)  # type: ignore[assignment]
         return self._mats  # type: ignore[return-value]
@@ -218,6 +226,7 @@ class KxSolver:
             break
         else:
             raise ConvergenceError(f"fem-kx: leading eigenvalue still right of the shift after {len(shifts)} shifts")
+        found = [self._polish(K, B2, L, B, k, w, x) for w, x in found[: nev + 2]]
         modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in found]
         modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation)
         self.last_info = {"kx": k, "dofs": int(n), "cells": int(self.cells), "degree": self.degree, "shifts": shifts}
@@ -301,6 +310,68 @@ class KxSolver:
                 out.append((complex(om), x))
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return out
+
+    def _polish(
+        self,
+        K: sp.csr_matrix,
+        B2: sp.csr_matrix,
+        L: sp.csr_matrix,
+        B: sp.csr_matrix,
+        k: float,
+        w: complex,
+        x: np.ndarray,
+    ) -> tuple[complex, np.ndarray]:
+        """Two-sided Rayleigh quotient ω = a_k(x, y)/b(x, y) after ``polish_steps``
+        inverse iterations (right x, left y in the transpose sense) at the fixed
+        shift w, on L(k) (k ≠ 0) or the bordered pencil (k = 0), the functionals
+        evaluated from the forms at quadrature points, not through the matrices.
+        Why (as the y-only solver's polish): SLEPc's value is backward stable for
+        the assembled pencil, whose entries are far larger than small eigenvalues
+        (A ν = 0.5 H = 50 k = 0: 1.6e-12 relative off at 3.4e-4 even with the
+        quotient through the matrices); the form quotient is second order in the
+        vectors' error and forms no cancelling sums A·x. A quotient that moves w
+        by more than ``polish_jump`` relative is rejected (SLEPc's pair kept)."""
+        s = self.settings
+        if s.polish_steps <= 0:
+            return w, x
+        if k == 0.0:
+            A, Bm = K.astype(complex), B2.astype(complex)
+            xr = np.append(x, 0.0).astype(complex)
+        else:
+            A, Bm = L.astype(complex), B.astype(complex)
+            xr = x.astype(complex)
+        m = x.size
+        lu = sp.linalg.splu((A - w * Bm).tocsc())
+        yl = Bm.T @ xr
+        for _ in range(s.polish_steps):
+            xr = lu.solve(Bm @ xr)
+            xr[m:] = 0.0  # the multiplier of a mode with ω ≠ 0 (k = 0 border)
+            xr /= np.linalg.norm(xr)
+            yl = lu.solve(Bm.T @ yl, trans="T")
+            yl /= np.linalg.norm(yl)
+        xf, yf = xr[:m] * self._S, yl[:m] * self._R
+        a0, a1, a2, b = (self._form_value(f, xf, yf) for f in self._functionals)
+        den = b
+        new = complex((a0 + 1j * k * a1 - k**2 * a2) / den) if den != 0 else w
+        if not np.isfinite(new) or abs(new - w) > s.polish_jump * max(abs(w), 1e-300):
+            return w, x
+        if k == 0.0 and w.imag == 0.0:
+            new = complex(new.real, 0.0)
+        return new, xr[:m]
+
+    def _form_value(self, form: Any, x: np.ndarray, y: np.ndarray) -> complex:
+        """form(X = x, Y = y) of a bilinear functional, complex vectors by linearity."""
+        out = 0j
+        for xp, cx in ((x.real, 1.0), (x.imag, 1j)):
+            if not xp.any():
+                continue
+            for yp, cy in ((y.real, 1.0), (y.imag, 1j)):
+                if not yp.any():
+                    continue
+                self._X.x.array[:] = xp
+                self._Y.x.array[:] = yp
+                out += cx * cy * fem.assemble_scalar(form)
+        return complex(out)
 
     def _fields(self, x: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Physical eigenfunction per field on its dofs sorted by y, max |ν'| = 1 (ν' real there)."""
