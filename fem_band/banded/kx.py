@@ -1,0 +1,112 @@
+"""Streamwise-varying perturbations (k_x ≠ 0) of uniform and banded states: k_x scans.
+
+A banded steady state (ν0(y), u0(y), T0(y), v0 = 0, from
+:func:`fem_band.banded.api.banded_state`) is set as the base of the FEM k_x
+solver (:mod:`fem_band.spectra.fem.kx`) on the state's own mesh and degree, so
+the base is an exact steady state of that discretisation's y-only problem
+(the same Function the y-only stability uses). A scan solves k_x ≥ 0 only
+(ω(−k) = conj ω(k), tested in tests/banded/test_kx_banded.py) on
+a grid that resolves k → 0: logarithmic from 1e-4 up to the linear range, then
+linear to KMAX; k is in units of the inverse gap.
+
+k = 0 and k → 0⁺ differ: at k = 0 the neutral mass mode is bordered out (and,
+for a banded state, the y-only problem has the neutral translation-like modes
+of the family it belongs to), while at k > 0 these become long-wave modes
+whose growth rate tends to 0 (O(k²) measured for uniform A). The scan reports
+both: ``kx0`` (the y-only leader) and ``kx0_plus`` (the leader at the smallest k).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fem_band.banded.api import banded_state, problem
+from fem_band.core.errors import InputError, check_range
+from fem_band.physics.models import Model
+from fem_band.spectra.fem.kx import KxSolver
+
+#: smallest k of every scan (the k → 0⁺ limit)
+KX_MIN = 1e-4
+
+
+def kx_grid(kmax: float, linear: int = 16, per_decade: int = 2) -> np.ndarray:
+    """0, then 1e-4 … min(0.1, kmax/linear) logarithmically (``per_decade``), then
+    ``linear`` points up to ``kmax`` (> 0)."""
+    kmax = check_range("kx_max", kmax, 0.0, 1e6, hi_open=False, where="(in units of 1/gap)")
+    top = min(0.1, kmax / linear)
+    logs = np.logspace(np.log10(KX_MIN), np.log10(top), max(2, int(round(per_decade * np.log10(top / KX_MIN))) + 1))
+    lin = np.linspace(0.0, kmax, linear + 1)[1:]
+    return np.unique(np.concatenate([[0.0], logs[logs < lin[0]], lin]))
+
+
+@dataclass(frozen=True)
+class KxScan:
+    """Leading ω over k_x of one base state."""
+
+    kx: np.ndarray
+    omega: np.ndarray  #: leading eigenvalue at each kx
+    kx0: complex  #: at k = 0 (y-only, mass mode bordered out)
+    kx0_plus: complex  #: at the smallest k > 0
+
+    @property
+    def most_dangerous(self) -> float:
+        return float(self.kx[int(np.argmax(self.omega.real))])
+
+    @property
+    def growth_max(self) -> float:
+        return float(np.max(self.omega.real))
+
+    @property
+    def stable_2d(self) -> bool:
+        """Re ω < 0 at every scanned k > 0 and at k = 0; the long-wave limit Re ω → 0⁺
+        is decided by ``kx0_plus`` (rounding-level values count as neutral, not unstable)."""
+        return bool(self.growth_max < 0 or (self.growth_max <= 1e-12 * np.max(np.abs(self.omega))))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "kx_scan": [
+                {"kx": float(k), "real": float(w.real), "imag": float(w.imag)} for k, w in zip(self.kx, self.omega)
+            ],
+            "kx_most_dangerous": self.most_dangerous,
+            "growth_max": self.growth_max,
+            "stable_2d": self.stable_2d,
+            "kx0": {"real": float(self.kx0.real), "imag": float(self.kx0.imag)},
+            "kx0_plus": {
+                "kx": float(self.kx[self.kx > 0][0]),
+                "real": float(self.kx0_plus.real),
+                "imag": float(self.kx0_plus.imag),
+            },
+        }
+
+
+def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4) -> KxScan:
+    """Leading ω at each k of ``kx`` (ascending, starting at 0) for the solver's base state."""
+    kx = np.asarray(kx, dtype=float)
+    if kx.size < 2 or kx[0] != 0.0 or np.any(np.diff(kx) <= 0):
+        raise InputError("kx grid: must start at 0 and increase")
+    om = np.array([solver.solve(float(k), nev).modes[0].value for k in kx])
+    return KxScan(kx=kx, omega=om, kx0=complex(om[0]), kx0_plus=complex(om[1]))
+
+
+def banded_kx_solver(
+    model: Model | str, nu: float, H: float, e: float = 0.9, *, mode: int = 1, sign: int = 1, **kw: Any
+) -> tuple[KxSolver, Any]:
+    """The k_x solver about the banded state of ``mode`` at (ν̄, H) on the state's own
+    mesh and degree, and the state."""
+    st, _ = banded_state(model, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
+    return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
+
+
+def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
+    """A k_x solver whose base is the banded state ``st`` (its disc's mesh)."""
+    pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
+    disc = st.disc or pb.disc
+    S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
+    S.set_base(pb.base_function(st.z, st.H, disc), st.H, e)
+    return S
+
+
+__all__ = ["KX_MIN", "KxScan", "banded_kx_solver", "kx_grid", "scan", "solver_about"]
