@@ -100,11 +100,19 @@ def banded_kx_solver(
     return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
 
 
+_KX_SOLVERS: list[tuple[Any, int, KxSolver]] = []
+
+
 def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
-    """A k_x solver whose base is the banded state ``st`` (its disc's mesh)."""
+    """A k_x solver whose base is the banded state ``st`` (on its disc's mesh and
+    degree; one solver per mesh object is kept, so a branch compiles once)."""
     pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
     disc = st.disc or pb.disc
-    S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
+    S = next((s for m, d, s in _KX_SOLVERS if m is disc.mesh and d == disc.degree and s.model == pb.model), None)
+    if S is None:
+        S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
+        _KX_SOLVERS.append((disc.mesh, disc.degree, S))
+        del _KX_SOLVERS[:-4]  # adaptive runs visit many meshes: keep the last few
     S.set_base(pb.base_function(st.z, st.H, disc), st.H, e)
     return S
 

@@ -54,12 +54,24 @@ def add_parser(sub: Any) -> None:
         help="profile file prefix (writes PREFIX.csv and PREFIX.xdmf; default "
         "band-MODEL-nuNU-HH-nN in the current directory)",
     )
+    b.add_argument(
+        "--kx-scan",
+        type=number("kx-scan", lo=0.0),
+        metavar="KMAX",
+        help="also the leading eigenvalue over streamwise wavenumbers kx in [0, KMAX] (units of 1/gap)",
+    )
     b.set_defaults(func=run_band)
 
     r = sub.add_parser("branch", help="bifurcation diagram beta_d(H) of the banded branch, with stability")
     add_model_args(r, H=False)
     r.add_argument("--Hmax", required=True, type=number("Hmax", lo=0.0), help="last gap of the branch")
     _common(r)
+    r.add_argument(
+        "--kx-max",
+        type=number("kx-max", lo=0.0),
+        metavar="KMAX",
+        help="also, per state, the largest growth rate over kx in [0, KMAX] (units of 1/gap): stable in 2D?",
+    )
     r.set_defaults(func=run_branch)
 
 
@@ -130,6 +142,11 @@ def run_band(args: argparse.Namespace) -> int:
         },
         "wall_time": time.perf_counter() - tic,
     }
+    if getattr(args, "kx_scan", None) is not None:  # streamwise-varying perturbations (docs/kx.md)
+        from fem_band.app.cli.kx import band_kx_scan
+
+        band_kx_scan(out, st, model, args)
+        out["wall_time"] = time.perf_counter() - tic
     if args.json:
         emit_json(out)
         return 0
@@ -218,6 +235,11 @@ def run_branch(args: argparse.Namespace) -> int:
         "degree": pb.degree,
         "wall_time": time.perf_counter() - tic,
     }
+    if getattr(args, "kx_max", None) is not None:  # streamwise-varying perturbations (docs/kx.md)
+        from fem_band.app.cli.kx import branch_kx
+
+        branch_kx(out, br, model, args)
+        out["wall_time"] = time.perf_counter() - tic
     if args.json:
         emit_json(out)
         return 0

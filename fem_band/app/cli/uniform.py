@@ -65,6 +65,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--N", type=number("N", lo=4, hi=2000, lo_open=False, integer=True), help="chebyshev: polynomial degree"
     )
+    p.add_argument("--kx", type=number("kx", lo=0.0, lo_open=False), help=_kx_help())
     p.set_defaults(func=run_eig)
 
     c = sub.add_parser("criterion", help="dynamic-friction criterion: critical densities nu_cr")
@@ -76,9 +77,20 @@ def add_parser(sub: Any) -> None:
     m.set_defaults(func=run_models)
 
 
+def _kx_help() -> str:
+    from fem_band.app.cli.kx import KX_HELP
+
+    return KX_HELP
+
+
 def run_eig(args: argparse.Namespace) -> int:
     from fem_band.physics.uniform import UniformState, neutral_gap
     from fem_band.spectra.dispatch import spectrum
+
+    if getattr(args, "kx", None) is not None:  # streamwise-varying perturbations (docs/kx.md)
+        from fem_band.app.cli.kx import run_eig_kx
+
+        return run_eig_kx(args)
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)

@@ -341,7 +341,17 @@ class KxSolver:
             A, Bm = L.astype(complex), B.astype(complex)
             xr = x.astype(complex)
         m = x.size
-        lu = sp.linalg.splu((A - w * Bm).tocsc())
+        # A − wB can be exactly singular in floating point (a zero pivot, e.g. w = 0 at
+        # a bifurcation point); the inverse iteration needs only a shift near w
+        lu, d = None, 1e-10 * max(abs(w), 1e-6)
+        for shift in (w, w + d, w - 10 * d):
+            try:
+                lu = sp.linalg.splu((A - shift * Bm).tocsc())
+                break
+            except RuntimeError:
+                continue
+        if lu is None:
+            return w, x
         yl = Bm.T @ xr
         for _ in range(s.polish_steps):
             xr = lu.solve(Bm @ xr)
