@@ -61,9 +61,10 @@ class KxScan:
 
     @property
     def stable_2d(self) -> bool:
-        """Re ω < 0 at every scanned k > 0 and at k = 0; the long-wave limit Re ω → 0⁺
-        is decided by ``kx0_plus`` (rounding-level values count as neutral, not unstable)."""
-        return bool(self.growth_max < 0 or (self.growth_max <= 1e-12 * np.max(np.abs(self.omega))))
+        """Re ω < 0 at k = 0 and at every scanned k > 0 (a grid verdict: a growing band
+        narrower than the grid's spacing would be missed; the long-wave end is
+        resolved by the logarithmic part down to 1e-4)."""
+        return bool(self.growth_max < 0)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -117,4 +118,31 @@ def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
     return S
 
 
-__all__ = ["KX_MIN", "KxScan", "banded_kx_solver", "kx_grid", "scan", "solver_about"]
+def bvp_base(st: Any, model: Model | str, e: float) -> Any:
+    """The banded state ``st`` re-solved by the independent reduced BVP
+    (:func:`fem_band.banded.bvp.solve_banded`, started from the FEM profile) as a
+    :class:`fem_band.spectra.chebyshev_kx.Base` for the Chebyshev route: ν, u from its
+    solution, T = P/f1(ν), and the exact gradients u_y = S/μ, T_y = q/κ."""
+    from fem_band.banded.bvp import ReducedODE, solve_banded
+    from fem_band.physics.models import coefficients_and_derivatives
+    from fem_band.spectra.chebyshev_kx import Base
+
+    prof = st.disc.evaluator.profile(st.z, H=st.H)
+    guess = {"y": prof["y"], "nu": prof["nu"], "nu_y": prof["nu_y"], "u": prof["u"], "P": st.P, "S": st.tau}
+    b = solve_banded(model, st.nu_bar, st.H, e, guess)
+    ode = ReducedODE(model, st.nu_bar, st.H, e)
+    H = float(st.H)
+
+    def profile(y: np.ndarray) -> dict[str, np.ndarray]:
+        s, qh, u, _ = b.sol(np.asarray(y, dtype=float))
+        nu = ode.nu_of(s)
+        f, _df = coefficients_and_derivatives(ode.model, nu, e)
+        T = b.P / f[0]
+        mu, kappa = f[1] * np.sqrt(T) / H, f[3] * np.sqrt(T) / H
+        return {"nu": nu, "T": T, "u": u, "u_y": b.S / mu, "T_y": qh * ode.D0 / kappa}
+
+    T_mean = float(np.mean(profile(np.linspace(-0.5, 0.5, 201))["T"]))
+    return Base(ode.model, H, float(e), profile, T_mean)
+
+
+__all__ = ["KX_MIN", "KxScan", "banded_kx_solver", "bvp_base", "kx_grid", "scan", "solver_about"]

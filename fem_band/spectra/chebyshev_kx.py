@@ -44,6 +44,7 @@ At k = 0 this module defers to :func:`fem_band.spectra.chebyshev.spectrum`
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,6 +67,30 @@ FIELDS = ("nu", "u", "v", "T")
 def check_kx(kx: Any) -> float:
     """k_x (units of the inverse gap) as a finite float of any sign, else InputError."""
     return check_range("kx", kx, -np.inf, np.inf, where="(finite, in units of 1/gap)")
+
+
+@dataclass(frozen=True)
+class Base:
+    """An x-invariant steady base state (v0 = 0) as functions of y: ``profile(y)``
+    returns arrays ``nu``, ``T``, ``u``, ``u_y``, ``T_y`` at the points y (the
+    gradients exact, not differentiated numerically: for a banded state they come
+    from its ODE, u_y = S/μ, T_y = q/κ), plus the model, H and e."""
+
+    model: Any
+    H: float
+    e: float
+    profile: Callable[[np.ndarray], dict[str, np.ndarray]]
+    T_scale: float
+
+
+def uniform_base(state: UniformState) -> Base:
+    """Uniform shear: ν̄, T0, u0 = y, u0_y = 1, T0_y = 0."""
+
+    def prof(y: np.ndarray) -> dict[str, np.ndarray]:
+        one = np.ones_like(y)
+        return {"nu": state.nu * one, "T": state.T0 * one, "u": y.copy(), "u_y": one, "T_y": 0 * one}
+
+    return Base(state.model, state.H, state.e, prof, state.T0)
 
 
 @dataclass(frozen=True)
@@ -96,74 +121,86 @@ class KxPencil:
         }
 
 
-def kx_pencil(state: UniformState, kx: float, N: int = DEFAULT_N) -> KxPencil:
-    """The collocation operator B⁻¹A of the module docstring (scaled unknowns)."""
+def kx_pencil(state: UniformState | Base, kx: float, N: int = DEFAULT_N) -> KxPencil:
+    """The collocation operator B⁻¹A of the module docstring (scaled unknowns) about a
+    uniform state or any x-invariant :class:`Base` (variable coefficients: every
+    product is collocated, every ∂y acts on the product)."""
     N = int(check_range("N", N, chebyshev.N_MIN, chebyshev.N_MAX, lo_open=False, hi_open=False))
     k = check_kx(kx)
+    base = uniform_base(state) if isinstance(state, UniformState) else state
     g = chebyshev.grid(N)
-    f, df = coefficients_and_derivatives(state.model, state.nu, state.e)
-    H, n0 = state.H, state.nu
-    T0 = f[1] / (f[4] * H**2)
+    b = base.profile(g.y)
+    H = float(base.H)
+    nu0, T0, u0, u0_y, T0_y = (np.asarray(b[key], dtype=float) for key in ("nu", "T", "u", "u_y", "T_y"))
+    f, df = coefficients_and_derivatives(base.model, nu0, base.e)
     sT = np.sqrt(T0)
     p0, p_nu, p_T = f[0] * T0, df[0] * T0, f[0]
     mu0, mu_nu, mu_T = f[1] * sT / H, df[1] * sT / H, f[1] / (2.0 * sT * H)
-    zeta0, kappa0 = f[2] * sT / H, f[3] * sT / H
+    zeta0 = f[2] * sT / H
+    kappa0, kappa_nu, kappa_T = f[3] * sT / H, df[3] * sT / H, f[3] / (2.0 * sT * H)
     D_nu, D_T = H * df[4] * T0**1.5, 1.5 * H * f[4] * sT
     ik = 1j * k
     inner = slice(1, N)
     walls = [0, N]
     D = g.D
-    D2 = D @ D
     E = np.zeros((N + 1, N - 1))
     E[inner] = np.eye(N - 1)
     E[walls] = -np.linalg.solve(D[np.ix_(walls, walls)], D[np.ix_(walls, range(1, N))])
-    P = g.T[:, :N]  # φ̂ -> nodal ν'
     I_in = np.eye(N + 1)[:, inner]  # interior values -> nodal (zero walls)
-    Y = np.diag(g.y)
     m = N - 1
     n = N + 3 * m
-    # physical unknowns: ν' coefficients, u', v' interior, T' interior; nodal maps
-    Z = np.zeros((N + 1, n), dtype=complex)
-    nu_, u_, v_, T_ = Z.copy(), Z.copy(), Z.copy(), Z.copy()
-    nu_[:, :N] = P
+    # nodal values of each perturbation field as linear maps of the unknowns
+    nu_ = np.zeros((N + 1, n))
+    u_, v_, T_ = nu_.copy(), nu_.copy(), nu_.copy()
+    nu_[:, :N] = g.T[:, :N]
     u_[:, N : N + m] = I_in
     v_[:, N + m : N + 2 * m] = I_in
     T_[:, N + 2 * m :] = E
-    pp = p_nu * nu_ + p_T * T_
-    mup = mu_nu * nu_ + mu_T * T_
-    Dp = D_nu * nu_ + D_T * T_
+
+    def c(a: np.ndarray) -> np.ndarray:  # pointwise coefficient (column vector)
+        return np.asarray(a)[:, None]
+
+    pp = c(p_nu) * nu_ + c(p_T) * T_
+    mup = c(mu_nu) * nu_ + c(mu_T) * T_
+    kap = c(kappa_nu) * nu_ + c(kappa_T) * T_
+    Dp = c(D_nu) * nu_ + c(D_T) * T_
+    Du, Dv, DT = D @ u_, D @ v_, D @ T_
     A = np.zeros((n, n), dtype=complex)
-    # mass on the coefficients 0..N−1 of the degree-N nodal right-hand side
-    A[:N] = (g.C @ (-ik * (Y @ nu_) - ik * n0 * u_ - n0 * (D @ v_)))[:N]
+    # mass on the coefficients 0..N−1: ω ν' = −ik(u0 ν' + ν0 u') − ∂y(ν0 v')
+    A[:N] = (g.C @ (-ik * (c(u0) * nu_ + c(nu0) * u_) - D @ (c(nu0) * v_)))[:N]
     rows = {
-        "u": -ik * n0 * (Y @ u_)
-        - n0 * v_
+        # ν0 ω u' = −ik ν0 u0 u' − ν0 u0_y v' − ik P_xx' − ∂y P_xy'
+        "u": -ik * c(nu0 * u0) * u_
+        - c(nu0 * u0_y) * v_
         - ik * pp
-        - k**2 * (zeta0 + mu0) * u_
-        + ik * zeta0 * (D @ v_)
-        + D @ mup
-        + mu0 * (D2 @ u_),
-        "v": -ik * n0 * (Y @ v_)
-        + ik * mup
-        + ik * zeta0 * (D @ u_)
-        - k**2 * mu0 * v_
+        - k**2 * c(zeta0 + mu0) * u_
+        + ik * c(zeta0 - mu0) * Dv
+        + D @ (c(u0_y) * mup + c(mu0) * Du + ik * c(mu0) * v_),
+        # ν0 ω v' = −ik ν0 u0 v' − ik P_xy' − ∂y P_yy'
+        "v": -ik * c(nu0 * u0) * v_
+        + ik * c(u0_y) * mup
+        + ik * c(mu0) * Du
+        - k**2 * c(mu0) * v_
         - D @ pp
-        + (zeta0 + mu0) * (D2 @ v_),
-        "T": -ik * n0 * (Y @ T_)
-        - k**2 * kappa0 * T_
-        + kappa0 * (D2 @ T_)
-        - ik * p0 * u_
-        - p0 * (D @ v_)
-        + mup
-        + 2 * mu0 * (D @ u_ + ik * v_)
+        + D @ (c(zeta0 + mu0) * Dv)
+        + ik * (D @ (c(zeta0 - mu0) * u_)),
+        # ν0 ω T' = −ik ν0 u0 T' − ν0 T0_y v' − ∂x q_x' − ∂y q_y' − (P:∇u)' − D'
+        "T": -ik * c(nu0 * u0) * T_
+        - c(nu0 * T0_y) * v_
+        - k**2 * c(kappa0) * T_
+        + D @ (c(T0_y) * kap + c(kappa0) * DT)
+        - c(p0) * (ik * u_ + Dv)
+        + c(u0_y**2) * mup
+        + 2 * c(mu0 * u0_y) * (Du + ik * v_)
         - Dp,
     }
     for j, name in enumerate(("u", "v", "T")):
-        A[N + j * m : N + (j + 1) * m] = rows[name][inner] / n0  # B⁻¹: ν0 on the momentum/energy rows
-    # diagonal similarity: unknowns U = H u', V = H v', θ = T'/T0 (rows scaled inversely)
-    s = np.concatenate([np.ones(N), np.full(2 * m, 1.0 / H), np.full(m, T0)])
+        A[N + j * m : N + (j + 1) * m] = rows[name][inner] / c(nu0[inner])  # B⁻¹: ν0 on these rows
+    # diagonal similarity: unknowns U = H u', V = H v', θ = T'/T̄ (rows scaled inversely)
+    Ts = float(base.T_scale)
+    s = np.concatenate([np.ones(N), np.full(2 * m, 1.0 / H), np.full(m, Ts)])
     M = (A * s[None, :]) / s[:, None]
-    return KxPencil(M=M, grid=g, E=E, H=H, T0=T0, kx=k)
+    return KxPencil(M=M, grid=g, E=E, H=H, T0=Ts, kx=k)
 
 
 def _tail(p: KxPencil, X: np.ndarray) -> np.ndarray:
@@ -208,7 +245,9 @@ def _polish(M: np.ndarray, w: complex, x: np.ndarray, steps: int = 2) -> tuple[c
     return new, xr
 
 
-def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int | None = None, vectors: bool = False) -> Spectrum:
+def spectrum(
+    state: UniformState | Base, kx: float, nev: int = 6, *, N: int | None = None, vectors: bool = False
+) -> Spectrum:
     """The ``nev`` leading resolved eigenvalues of ``state`` at wavenumber ``kx``
     (largest real part first; ``vectors``: physical eigenfunctions on the nodes,
     max |ν'| = 1). Method "chebyshev-kx"; ``info`` has kx, N, unresolved counts.
@@ -228,6 +267,8 @@ def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int | None = No
                 return out
             n_try = min(int(1.5 * n_try), chebyshev.N_MAX)
     if k == 0.0:
+        if not isinstance(state, UniformState):
+            raise InputError("kx = 0 about a non-uniform base: outside this route (no mass-mode border)")
         sp0 = chebyshev.spectrum(state, nev, N=N, vectors=vectors)
         sp0.info["kx"] = 0.0
         return Spectrum("chebyshev-kx", sp0.modes, sp0.requested, sp0.info, sp0.accumulation, sp0.holes, sp0.warnings)
@@ -255,7 +296,10 @@ def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int | None = No
             sc = 1.0 / f["nu"][j] if abs(f["nu"][j]) > 0 else 1.0
             vec = {kk: (p.grid.y.copy(), v * sc) for kk, v in f.items()}
         modes.append(Mode(wi, None, kind_of(wi), vec))
-    w_inf = float(accumulation_rate(state.model, state.nu, state.e))
+    if isinstance(state, UniformState):
+        w_inf = float(accumulation_rate(state.model, state.nu, state.e))
+    else:  # the local accumulation rate's largest value over the gap
+        w_inf = float(np.max(accumulation_rate(state.model, state.profile(p.grid.y)["nu"], state.e)))
     modes, acc = cut_at_accumulation(sort_modes(modes), int(nev), w_inf, dropped)
     info = {"kx": k, "N": p.grid.N, "size": int(p.M.shape[0]), "dropped_unresolved": len(dropped)}
     return Spectrum(
@@ -263,4 +307,4 @@ def spectrum(state: UniformState, kx: float, nev: int = 6, *, N: int | None = No
     )
 
 
-__all__ = ["DEFAULT_N", "KxPencil", "check_kx", "kx_pencil", "spectrum"]
+__all__ = ["DEFAULT_N", "Base", "KxPencil", "check_kx", "kx_pencil", "spectrum", "uniform_base"]
