@@ -1,0 +1,72 @@
+"""The k_x command line: eig --kx, band --kx-scan, branch --kx-max (JSON contract, exit 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
+UNIFORM = ("--model", "A", "--nu", "0.5", "--H", "50")
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "fem_band", *args], capture_output=True, text=True, env=ENV, timeout=300
+    )
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (("eig", *UNIFORM, "--kx", "-1"), "kx = -1"),
+        (("eig", *UNIFORM, "--kx", "nan"), "kx = nan"),
+        (("eig", *UNIFORM, "--kx", "inf"), "kx = inf"),
+        (("eig", *UNIFORM, "--kx", "1", "--method", "analytic"), "--kx"),
+        (("band", *UNIFORM, "--kx-scan", "0"), "kx-scan = 0"),
+        (("band", *UNIFORM, "--kx-scan", "-2"), "kx-scan = -2"),
+        (("branch", "--model", "A", "--nu", "0.5", "--Hmax", "60", "--kx-max", "0"), "kx-max = 0"),
+    ],
+)
+def test_bad_kx_gives_one_line_and_exit_2(argv: tuple[str, ...], needle: str) -> None:
+    r = run(*argv)
+    assert r.returncode == 2 and needle in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_eig_kx_zero_is_eig_and_kx_is_in_the_json() -> None:
+    a = json.loads(run("eig", *UNIFORM, "--json").stdout)
+    r = run("eig", *UNIFORM, "--kx", "0", "--json")
+    assert r.returncode == 0, r.stderr
+    b = json.loads(r.stdout)
+    assert b["kx"] == 0.0 and len(b["eigenvalues"]) == 6
+    for x, y in zip(a["eigenvalues"], b["eigenvalues"], strict=True):
+        wa, wb = complex(x["real"], x["imag"]), complex(y["real"], y["imag"])
+        assert abs(wa - wb) <= 1e-12 * abs(wa)
+
+
+def test_eig_kx_routes_agree_through_the_cli() -> None:
+    f = json.loads(run("eig", *UNIFORM, "--kx", "1", "--json").stdout)
+    c = json.loads(run("eig", *UNIFORM, "--kx", "1", "--method", "chebyshev", "--json").stdout)
+    assert f["kx"] == c["kx"] == 1.0 and f["complete"] and c["complete"]
+    wc = [complex(y["real"], y["imag"]) for y in c["eigenvalues"]]
+    for x in f["eigenvalues"]:
+        w = complex(x["real"], x["imag"])
+        assert min(abs(w - v) for v in wc) <= 1e-8 * abs(w)
+
+
+def test_band_kx_scan_json(tmp_path) -> None:
+    r = run("band", *UNIFORM, "--kx-scan", "1", "--out", str(tmp_path / "b"), "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    scan = out["kx_scan"]
+    assert scan[0]["kx"] == 0.0 and scan[1]["kx"] == pytest.approx(1e-4) and scan[-1]["kx"] == 1.0
+    assert set(scan[0]) == {"kx", "real", "imag"}
+    assert out["growth_max"] == max(x["real"] for x in scan)
+    best = max(scan, key=lambda x: x["real"])
+    assert out["kx_most_dangerous"] == best["kx"] and out["stable_2d"] is (out["growth_max"] < 0)
+    # k = 0 of the scan is the state's own y-only leading eigenvalue
+    assert abs(scan[0]["real"] - out["leading_eigenvalue"]["real"]) <= 1e-10 * abs(scan[0]["real"])
