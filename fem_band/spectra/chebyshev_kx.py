@@ -62,6 +62,9 @@ DEFAULT_N = 64
 #: an eigenvector whose top Chebyshev coefficients exceed this fraction of its peak is unresolved
 TAIL_THRESHOLD = 1e-6
 FIELDS = ("nu", "u", "v", "T")
+#: relative agreement of the leading eigenvalues between two successive N (auto N);
+#: the last one is left out of the comparison (a conjugate pair may straddle the cut)
+CROSSCHECK_TOL = 1e-10
 
 
 def check_kx(kx: Any) -> float:
@@ -252,20 +255,29 @@ def spectrum(
     (largest real part first; ``vectors``: physical eigenfunctions on the nodes,
     max |ν'| = 1). Method "chebyshev-kx"; ``info`` has kx, N, unresolved counts.
 
-    ``N`` None: from DEFAULT_N up by factors 1.5 (to N_MAX) until the list is
-    complete (nev resolved eigenvalues, none unresolved above them): the
-    leading modes at k ≠ 0 can be wall modes that need N ~ 120 (Ad, ν = 0.1,
-    H = 100, k = 2: at N = 80 all but 4 eigenvectors are unresolved)."""
+    ``N`` None: from DEFAULT_N up by factors 1.5 (to N_MAX) until two successive
+    N give complete lists (nev resolved eigenvalues, none unresolved above them)
+    that agree to ``CROSSCHECK_TOL``; the finer one is returned (``info["crosscheck"]``).
+    Why both: the leading modes at k ≠ 0 can be wall modes that need N ~ 120
+    (Ad, ν = 0.1, H = 100, k = 2: at N = 80 all but 4 eigenvectors are
+    unresolved), and a complete list can still miss a leader (A, ν = 0.5,
+    H = 150, k = 1: N = 48 is 0.2 off, N = 64 right to 1e-13)."""
     if isinstance(nev, bool) or int(nev) != nev or nev < 1:
         raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
     k = check_kx(kx)
     if N is None:
-        n_try = DEFAULT_N
+        n_try, prev = DEFAULT_N, None
         while True:
             out = spectrum(state, k, nev, N=n_try, vectors=vectors)
-            if out.complete or n_try >= chebyshev.N_MAX:
+            if out.complete and prev is not None and prev.complete:
+                worst = max(float(np.min(np.abs(prev.values - w))) / abs(w) for w in out.values[: nev - 1])
+                out.info["crosscheck"] = {"N2": prev.info["N"], "max_rel_diff": worst}
+                if worst <= CROSSCHECK_TOL:
+                    return out
+            if n_try >= chebyshev.N_MAX:
+                out.warnings.append(f"no two successive N up to {n_try} agree to {CROSSCHECK_TOL:g}")
                 return out
-            n_try = min(int(1.5 * n_try), chebyshev.N_MAX)
+            prev, n_try = out, min(int(1.5 * n_try), chebyshev.N_MAX)
     if k == 0.0:
         if not isinstance(state, UniformState):
             raise InputError("kx = 0 about a non-uniform base: outside this route (no mass-mode border)")

@@ -119,6 +119,7 @@ def _load_catalog() -> None:
         except ModuleNotFoundError as exc:
             if exc.name not in ("fem_band.banded", "fem_band.app.scenes.banded"):
                 raise
+        from fem_band.app.scenes import kx  # noqa: F401  (streamwise-varying perturbations, docs/kx.md)
 
 
 __all__ = ["RESERVED", "Scene", "all_names", "get_scene", "register", "register_custom", "scene_names"]
