@@ -88,7 +88,11 @@ def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4) -> KxScan:
     kx = np.asarray(kx, dtype=float)
     if kx.size < 2 or kx[0] != 0.0 or np.any(np.diff(kx) <= 0):
         raise InputError("kx grid: must start at 0 and increase")
-    om = np.array([solver.solve(float(k), nev).modes[0].value for k in kx])
+    om = np.full(kx.size, np.nan + 0j)
+    hint = None
+    for i, k in enumerate(kx):  # continuation in k: each leader is the next shift's hint
+        om[i] = solver.solve(float(k), nev, hint=hint).modes[0].value
+        hint = om[i] if k > 0 else None  # k = 0 → 0⁺: the mass mode appears near 0
     return KxScan(kx=kx, omega=om, kx0=complex(om[0]), kx0_plus=complex(om[1]))
 
 

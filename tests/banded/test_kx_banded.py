@@ -82,4 +82,7 @@ def test_scan_resolves_kx_to_zero(banded) -> None:
     assert d["growth_max"] == max(x["real"] for x in d["kx_scan"])
     assert d["kx0_plus"]["kx"] == pytest.approx(1e-4)
     assert abs(res.kx0_plus) < 1e-3  # the long-wave mode: ω → 0 as k → 0⁺
+    # the scan's continuation in k (each leader the next shift's hint) changes nothing
+    alone = np.array([S.solve(float(k), 2).modes[0].value for k in g])
+    assert np.all(np.abs(res.omega - alone) <= 1e-10 * np.abs(alone))
     assert res.kx0.real < 0 and d["stable_2d"] is False

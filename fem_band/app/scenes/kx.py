@@ -23,7 +23,7 @@ import numpy as np
 from fem_band.app.scenes.registry import register_custom
 
 E = 0.9
-KMAX = 10.0
+KMAX = 3.0
 #: (log points in [1e-4, 0.1], linear points in (0.1, KMAX], points along H or ν) per level
 SIZES = {"coarse": (4, 6, 6), "default": (10, 20, 16), "fine": (16, 40, 32)}
 H_RANGE = (5.0, 150.0)
@@ -60,12 +60,15 @@ def _column(model: str, nu: float, H: float, ks: np.ndarray, method: str, ctx: A
     cells = ctx.cells or fkx.kx_cells(H, E, float(ks.max()), degree)
     S = fkx.solver_for(model, degree=degree, cells=cells)
     S.set_uniform(st)
+    hint = None
     for i, k in enumerate(ks):
         try:
-            sp = S.solve(float(k), 2)
+            sp = S.solve(float(k), 2, hint=hint)
         except ConvergenceError:
+            hint = None
             continue  # NaN: not converged, counted in the key numbers
         out[i] = sp.modes[0].value if sp.modes else np.nan
+        hint = out[i] if k > 0 and sp.modes else None  # continuation in k
     return out
 
 

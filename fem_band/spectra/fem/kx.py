@@ -79,6 +79,9 @@ class KxSettings:
     ``residual_tol``: a candidate (ω, x) of L is kept when
     ‖(L − ωB)x‖ ≤ residual_tol·(‖L‖ + |ω|‖B‖)‖x‖ (1-norms, scaled matrices).
     ``polish_steps``/``polish_jump``: see :meth:`KxSolver._polish` (0 steps: none).
+    ``locate_tol``: tolerance of a first SLEPc pass at ``target`` that locates the
+    leader w0; the solve proper then starts at w0 + max(margin·|w0|, ``locate_gap``)
+    (0: no first pass).
     """
 
     target: float = 0.1
@@ -90,6 +93,8 @@ class KxSettings:
     residual_tol: float = 1e-9
     polish_steps: int = 2
     polish_jump: float = 1e-6
+    locate_tol: float = 1e-5
+    locate_gap: float = 1e-3
 
 
 class KxSolver:
@@ -201,9 +206,11 @@ class KxSolver:
         return L, B
 
     # ------------------------------------------------------------------ solve
-    def solve(self, kx: float, nev: int = 6, *, vectors: bool = False) -> Spectrum:
+    def solve(self, kx: float, nev: int = 6, *, vectors: bool = False, hint: complex | None = None) -> Spectrum:
         """The ``nev`` leading eigenvalues at wavenumber ``kx`` (units of 1/gap, any
-        sign), largest real part first. Method "fem-kx"; ``info``: kx, dofs, shifts."""
+        sign), largest real part first. Method "fem-kx"; ``info``: kx, dofs, shifts.
+        ``hint``: an estimate of the leader (e.g. at the previous k of a scan): the
+        first shift is placed just right of it and the locating pass is skipped."""
         if isinstance(nev, bool) or int(nev) != nev or int(nev) < 1:
             raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
         k, nev = check_kx(kx), int(nev)
@@ -216,9 +223,21 @@ class KxSolver:
             K = sp.bmat([[L.real, -L.imag], [L.imag, L.real]], format="csr")
             B2 = sp.block_diag([B, B], format="csr")
         target, shifts = s.target, []
+        if hint is not None and np.isfinite(hint):
+            w0 = float(np.real(hint))
+            target = w0 + max(s.margin * abs(w0), s.locate_gap)
+        elif s.locate_tol > 0:
+            # a loose first pass locates the leader; the shift then sits just right of it,
+            # where shift-and-invert separates the leading eigenvalues in few iterations
+            # (A, ν = 0.05, H = 50, 25 cells: 9 s at the shift 0.1 against 0.4 s)
+            shifts.append(target)
+            rough = self._of_L(self._eigs(K, B2, 2 * (nev + 2), target, s.locate_tol), n, L, B, k, check=False)
+            if rough and rough[0][0].real < target - s.margin * abs(target):
+                w0 = rough[0][0].real
+                target = w0 + max(s.margin * abs(w0), s.locate_gap)
         for _ in range(s.max_retargets + 1):
             shifts.append(target)
-            pairs = self._eigs(K, B2, 2 * (nev + s.extra), target)
+            pairs = self._eigs(K, B2, (1 if k == 0.0 else 2) * (nev + s.extra), target, s.tol)
             found = self._of_L(pairs, n, L, B, k)
             if found and found[0][0].real > target - s.margin * abs(target):
                 target = found[0][0].real + max(1.0, 2 * abs(found[0][0].real)) * s.margin + 0.05
@@ -249,15 +268,19 @@ class KxSolver:
         Bb = sp.bmat([[B, None], [None, sp.csr_matrix((1, 1))]], format="csr")
         return Ab, Bb
 
-    def _eigs(self, K: sp.csr_matrix, B: sp.csr_matrix, nreq: int, target: float) -> list[tuple[complex, np.ndarray]]:
+    def _eigs(
+        self, K: sp.csr_matrix, B: sp.csr_matrix, nreq: int, target: float, tol: float
+    ) -> list[tuple[complex, np.ndarray]]:
         """SLEPc shift-and-invert of the real pencil (K, B) at ``target``: finite pairs."""
         s = self.settings
         Kp, Bp = aij_from_scipy(K), aij_from_scipy(B)
-        eps = shift_invert_eps(self.prefix, SLEPc.EPS.Which.TARGET_REAL, s.tol, s.max_it)
+        eps = shift_invert_eps(self.prefix, SLEPc.EPS.Which.TARGET_REAL, tol, s.max_it)
         out: list[tuple[complex, np.ndarray]] = []
         try:
             eps.setOperators(Kp, Bp)
-            eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
+            # a wide subspace: Krylov–Schur restarts far less (A ν = 0.05 H = 50 k = 10:
+            # 6.7 s with ncv = 48, 2.2 s with 96)
+            eps.setDimensions(nreq, max(4 * nreq, nreq + 64))
             eps.setFromOptions()
             eps.setTarget(target)
             v0 = Kp.createVecRight()
@@ -285,7 +308,13 @@ class KxSolver:
         return out
 
     def _of_L(
-        self, pairs: list[tuple[complex, np.ndarray]], n: int, L: sp.csr_matrix, B: sp.csr_matrix, k: float
+        self,
+        pairs: list[tuple[complex, np.ndarray]],
+        n: int,
+        L: sp.csr_matrix,
+        B: sp.csr_matrix,
+        k: float,
+        check: bool = True,
     ) -> list[tuple[complex, np.ndarray]]:
         """Eigenpairs of L(k) from those of its real form (module docstring), each
         verified by its residual, deduplicated, largest real part first."""
@@ -303,9 +332,14 @@ class KxSolver:
                 if nx <= 1e-8 * np.linalg.norm(w, 1):
                     continue
                 res = np.linalg.norm(L @ x - om * (B @ x), 1) / ((nL + abs(om) * nB) * nx)
-                if res > self.settings.residual_tol:
+                if check and res > self.settings.residual_tol:
                     continue
-                if any(abs(om - q) <= 1e-9 * max(abs(om), 1e-12) for q, _ in out):
+                if not check and res > 1e-3:  # the loose first pass: a rough value suffices
+                    continue
+                # the real form doubles every eigenvalue of L it has twice (real ones
+                # always): the copies differ by rounding, relative to the spectrum's scale
+                scale = max(abs(om), 1e-6 * max((abs(p[0]) for p in pairs), default=1.0))
+                if any(abs(om - q) <= 1e-9 * scale for q, _ in out):
                     continue
                 out.append((complex(om), x))
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
