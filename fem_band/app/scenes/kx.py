@@ -42,9 +42,10 @@ def _method(ctx: Any) -> str:
 
 def _column(model: str, nu: float, H: float, ks: np.ndarray, method: str, ctx: Any) -> np.ndarray:
     """Leading ω at every k of one uniform state (one assembly for all k with the FEM)."""
+    from fem_band.physics.models import get_model
     from fem_band.physics.uniform import UniformState
 
-    st = UniformState(model, nu, H, E)
+    st = UniformState(get_model(model), nu, H, E)
     out = np.full(ks.size, np.nan + 0j)
     if method == "chebyshev":
         from fem_band.spectra import chebyshev_kx

@@ -120,8 +120,8 @@ class KxSolver:
         self.prefix = prefix
         self.V = fem.functionspace(self.mesh, mixed_space_element(self.mesh, self.degree))
         self.U0 = fem.Function(self.V, name="base")
-        self.H = fem.Constant(self.mesh, PETSc.ScalarType(1.0))
-        self.e = fem.Constant(self.mesh, PETSc.ScalarType(0.9))
+        self.H = fem.Constant(self.mesh, np.float64(1.0))
+        self.e = fem.Constant(self.mesh, np.float64(0.9))
         forms = stability_forms_kx(self.model, self.U0, self.H, self.e, 3 * self.degree + 2)
         self._forms = [fem.form(f) for f in forms]
         import ufl
@@ -165,7 +165,7 @@ class KxSolver:
         self._set_parameters(H, e)
 
     def _set_parameters(self, H: float, e: float) -> None:
-        self.H.value, self.e.value = float(H), float(e)
+        self.H.value, self.e.value = float(H), float(e)  # type: ignore[assignment]
         nu = self.U0.x.array[self._sub[0][1]]
         # the local accumulation rate −ν p_ν/(ζ + μ) bounds the continuous spectrum
         self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
@@ -293,7 +293,7 @@ class KxSolver:
             nconv = eps.getConverged()
             if nconv == 0:
                 raise ConvergenceError(f"fem-kx: SLEPc found no eigenpair (reason {eps.getConvergedReason()})")
-            vr, vi = Kp.createVecs()
+            vr, vi = Kp.createVecs()  # type: ignore[misc]
             for i in range(nconv):
                 w = complex(eps.getEigenpair(i, vr, vi))
                 if np.isfinite(w) and abs(w) < 1e12:
