@@ -255,8 +255,8 @@ def _bands_plot(fig: Any, data: dict[str, Any], ctx: Any) -> None:
         ax2.semilogx(s["kx"][pos], s["growth"][i, pos], label=f"H = {b['H'][i]:.1f}")
     ax2.axhline(0.0, color="k", lw=0.8)
     ax2.set_xlabel(r"$k_x$ (1/gap)")
-    ax2.set_ylabel(r"Re $\omega$ (leading)")
-    ax2.set_ylim(max(-0.05, float(np.nanmin(s["growth"]))), None)
+    ax2.set_ylabel(r"Re $\omega$ (leading; symlog, linear within $10^{-6}$)")
+    ax2.set_yscale("symlog", linthresh=1e-6)
     ax2.legend(fontsize=7)
 
 
