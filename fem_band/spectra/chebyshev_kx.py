@@ -108,7 +108,9 @@ class KxPencil:
     kx: float
 
     def fields(self, X: np.ndarray) -> dict[str, np.ndarray]:
-        """Physical nodal fields (ν', u', v', T') on all N + 1 nodes (descending y)."""
+        """Scaled nodal fields (φ, U, V, θ) on all N + 1 nodes (descending y), as
+        :meth:`fem_band.spectra.chebyshev.Pencil.fields` (so route 2's resolution
+        measure :func:`~fem_band.spectra.chebyshev.tail_ratio` applies as it is)."""
         N = self.grid.N
         m = N - 1
         X = np.asarray(X)
@@ -116,12 +118,11 @@ class KxPencil:
         V = np.zeros_like(U)
         U[1:N] = X[N : N + m]
         V[1:N] = X[N + m : N + 2 * m]
-        return {
-            "nu": self.grid.T[:, :N] @ X[:N],
-            "u": U / self.H,
-            "v": V / self.H,
-            "T": self.T0 * (self.E @ X[N + 2 * m :]),
-        }
+        return {"nu": self.grid.T[:, :N] @ X[:N], "u": U, "v": V, "T": self.E @ X[N + 2 * m :]}
+
+    def physical(self, scaled: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Undo the scaling: ν' = φ, u' = U/H, v' = V/H, T' = T̄ θ."""
+        return {"nu": scaled["nu"], "u": scaled["u"] / self.H, "v": scaled["v"] / self.H, "T": scaled["T"] * self.T0}
 
 
 def kx_pencil(state: UniformState | Base, kx: float, N: int = DEFAULT_N) -> KxPencil:
@@ -207,23 +208,8 @@ def kx_pencil(state: UniformState | Base, kx: float, N: int = DEFAULT_N) -> KxPe
 
 
 def _tail(p: KxPencil, X: np.ndarray) -> np.ndarray:
-    """Per eigenvector (columns): max over fields of the top max(4, N//8) Chebyshev
-    coefficients over the field's peak; fields below 1e-6 of the largest are ignored."""
-    N = p.grid.N
-    nt = max(4, N // 8)
-    H, T0 = p.H, p.T0
-    f = p.fields(X)
-    scaled = {"nu": f["nu"], "u": f["u"] * H, "v": f["v"] * H, "T": f["T"] / T0}
-    peaks, tails = [], []
-    for name in FIELDS:
-        a = np.abs(p.grid.C @ scaled[name])
-        peaks.append(a.max(axis=0))
-        tails.append(a[N + 1 - nt :].max(axis=0))
-    pk, tl = np.array(peaks), np.array(tails)
-    big = pk.max(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(pk >= 1e-6 * big, tl / np.maximum(pk, 1e-8 * big), 0.0)
-    return r.max(axis=0)
+    """Route 2's resolution measure of eigenvectors (columns of X), unchanged."""
+    return chebyshev.tail_ratio(p, X)  # type: ignore[arg-type]  # KxPencil has Pencil's grid and fields
 
 
 def _polish(M: np.ndarray, w: complex, x: np.ndarray, steps: int = 2) -> tuple[complex, np.ndarray]:
@@ -302,7 +288,7 @@ def spectrum(
         wi, xi = _polish(p.M, wi, xi)
         vec = None
         if vectors:
-            f = p.fields(xi[:, None])
+            f = p.physical(p.fields(xi[:, None]))
             f = {kk: v[:, 0] for kk, v in f.items()}
             j = int(np.argmax(np.abs(f["nu"])))
             sc = 1.0 / f["nu"][j] if abs(f["nu"][j]) > 0 else 1.0
