@@ -70,3 +70,18 @@ def test_band_kx_scan_json(tmp_path) -> None:
     assert out["kx_most_dangerous"] == best["kx"] and out["stable_2d"] is (out["growth_max"] < 0)
     # k = 0 of the scan is the state's own y-only leading eigenvalue
     assert abs(scan[0]["real"] - out["leading_eigenvalue"]["real"]) <= 1e-10 * abs(scan[0]["real"])
+
+
+def test_branch_kx_max_json() -> None:
+    """A short branch (H_1 ≈ 37.2 to 38): every state gets its 2D verdict; the banded
+    states of model A are y-stable and unstable to long streamwise waves (docs/kx.md)."""
+    r = run("branch", "--model", "A", "--nu", "0.5", "--Hmax", "38", "--kx-max", "0.5", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["kx_max"] == 0.5 and out["states"]
+    for s in out["states"]:
+        assert {"growth_2d", "kx_most_dangerous", "stable_2d"} <= set(s)
+        w0 = s["leading_eigenvalue"]["real"]
+        assert s["growth_2d"] >= w0 - 1e-12 * abs(w0)  # k = 0 is among the scanned k
+        assert s["stable_2d"] is (s["growth_2d"] < 0)
+    assert out["all_stable_2d"] is all(s["stable_2d"] for s in out["states"])
