@@ -44,20 +44,23 @@ def kx_grid(kmax: float, linear: int = 16, per_decade: int = 2) -> np.ndarray:
 
 @dataclass(frozen=True)
 class KxScan:
-    """Leading ω over k_x of one base state."""
+    """Leading ω over k_x of one base state, and its maximum over k."""
 
     kx: np.ndarray
     omega: np.ndarray  #: leading eigenvalue at each kx
     kx0: complex  #: at k = 0 (y-only, mass mode bordered out)
     kx0_plus: complex  #: at the smallest k > 0
+    kx_best: float  #: most dangerous k (the grid's, refined between its neighbours)
+    omega_best: complex  #: the leading ω there
+    refined: bool = False  #: whether kx_best was refined off the grid
 
     @property
     def most_dangerous(self) -> float:
-        return float(self.kx[int(np.argmax(self.omega.real))])
+        return float(self.kx_best)
 
     @property
     def growth_max(self) -> float:
-        return float(np.max(self.omega.real))
+        return float(self.omega_best.real)
 
     @property
     def stable_2d(self) -> bool:
@@ -73,6 +76,8 @@ class KxScan:
             ],
             "kx_most_dangerous": self.most_dangerous,
             "growth_max": self.growth_max,
+            "omega_most_dangerous": {"real": float(self.omega_best.real), "imag": float(self.omega_best.imag)},
+            "kx_most_dangerous_refined": self.refined,
             "stable_2d": self.stable_2d,
             "kx0": {"real": float(self.kx0.real), "imag": float(self.kx0.imag)},
             "kx0_plus": {
@@ -83,8 +88,12 @@ class KxScan:
         }
 
 
-def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4) -> KxScan:
-    """Leading ω at each k of ``kx`` (ascending, starting at 0) for the solver's base state."""
+def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4, *, refine: bool = True) -> KxScan:
+    """Leading ω at each k of ``kx`` (ascending, starting at 0) for the solver's base
+    state. ``refine``: when the grid's largest growth is at an interior k > 0, the
+    maximum is refined between its two neighbours (bounded Brent in log k, 1 % in k)."""
+    from scipy.optimize import minimize_scalar
+
     kx = np.asarray(kx, dtype=float)
     if kx.size < 2 or kx[0] != 0.0 or np.any(np.diff(kx) <= 0):
         raise InputError("kx grid: must start at 0 and increase")
@@ -93,7 +102,21 @@ def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4) -> KxScan:
     for i, k in enumerate(kx):  # continuation in k: each leader is the next shift's hint
         om[i] = solver.solve(float(k), nev, hint=hint).modes[0].value
         hint = om[i] if k > 0 else None  # k = 0 → 0⁺: the mass mode appears near 0
-    return KxScan(kx=kx, omega=om, kx0=complex(om[0]), kx0_plus=complex(om[1]))
+    i = int(np.argmax(om.real))
+    k_best, w_best, refined = float(kx[i]), complex(om[i]), False
+    if refine and 1 < i < kx.size - 1:
+
+        def minus_growth(t: float) -> float:
+            return -float(solver.solve(float(np.exp(t)), nev, hint=om[i]).modes[0].value.real)
+
+        res = minimize_scalar(
+            minus_growth, bounds=(np.log(kx[i - 1]), np.log(kx[i + 1])), method="bounded", options={"xatol": 1e-2}
+        )
+        if -res.fun > w_best.real:
+            k_best = float(np.exp(res.x))
+            w_best = complex(solver.solve(k_best, nev, hint=om[i]).modes[0].value)
+            refined = True
+    return KxScan(kx, om, complex(om[0]), complex(om[1]), k_best, w_best, refined)
 
 
 def banded_kx_solver(

@@ -65,9 +65,12 @@ def test_band_kx_scan_json(tmp_path) -> None:
     scan = out["kx_scan"]
     assert scan[0]["kx"] == 0.0 and scan[1]["kx"] == pytest.approx(1e-4) and scan[-1]["kx"] == 1.0
     assert set(scan[0]) == {"kx", "real", "imag"}
-    assert out["growth_max"] == max(x["real"] for x in scan)
-    best = max(scan, key=lambda x: x["real"])
-    assert out["kx_most_dangerous"] == best["kx"] and out["stable_2d"] is (out["growth_max"] < 0)
+    # the grid's best point, refined between its neighbours: never below the grid's maximum
+    i = max(range(len(scan)), key=lambda j: scan[j]["real"])
+    assert out["growth_max"] >= scan[i]["real"] and out["stable_2d"] is (out["growth_max"] < 0)
+    lo, hi = scan[max(i - 1, 0)]["kx"], scan[min(i + 1, len(scan) - 1)]["kx"]
+    assert lo <= out["kx_most_dangerous"] <= hi
+    assert out["omega_most_dangerous"]["real"] == out["growth_max"]
     # k = 0 of the scan is the state's own y-only leading eigenvalue
     assert abs(scan[0]["real"] - out["leading_eigenvalue"]["real"]) <= 1e-10 * abs(scan[0]["real"])
 

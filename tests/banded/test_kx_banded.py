@@ -79,7 +79,11 @@ def test_scan_resolves_kx_to_zero(banded) -> None:
     res = scan(S, g, nev=2)
     d = res.as_dict()
     assert [x["kx"] for x in d["kx_scan"]] == list(g)
-    assert d["growth_max"] == max(x["real"] for x in d["kx_scan"])
+    # the maximum refined off the grid (here between 1e-4 and 1e-2): at least the grid's,
+    # and the growth of an actual solve at the reported k
+    assert d["growth_max"] >= max(x["real"] for x in d["kx_scan"])
+    w = S.solve(d["kx_most_dangerous"], 2).modes[0].value
+    assert abs(w.real - d["growth_max"]) <= 1e-10 * abs(w)
     assert d["kx0_plus"]["kx"] == pytest.approx(1e-4)
     assert abs(res.kx0_plus) < 1e-3  # the long-wave mode: ω → 0 as k → 0⁺
     # the scan's continuation in k (each leader the next shift's hint) changes nothing

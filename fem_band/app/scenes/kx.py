@@ -215,7 +215,7 @@ def _bands_compute(ctx: Any) -> dict[str, Any] | None:
 
         def work(i: int) -> np.ndarray:
             S = solver_about(states[i], "A", E, mesh=mesh)
-            return scan(S, ks, nev=2).omega
+            return scan(S, ks, nev=2, refine=False).omega
 
         rows = _dealt(ctx, list(range(len(states))), work)
         if rows is None:
