@@ -9,15 +9,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fem_band.app.cli.main import emit_json, number
+from fem_band.app.cli.main import emit_json
 from fem_band.core.errors import InputError
-
-KX_HELP = "streamwise wavenumber k_x >= 0 in units of 1/gap (perturbations X(y) exp(i k_x x + w t))"
-
-
-def kx_type(name: str, *, zero: bool) -> Any:
-    """argparse type of a wavenumber: finite, ≥ 0 (``zero``) or > 0."""
-    return number(name, lo=0.0, lo_open=not zero)
 
 
 def run_eig_kx(args: argparse.Namespace) -> int:
@@ -111,4 +104,4 @@ def branch_kx(out: dict[str, Any], br: Any, model: Any, args: argparse.Namespace
             )
 
 
-__all__ = ["KX_HELP", "band_kx_scan", "branch_kx", "kx_type", "run_eig_kx"]
+__all__ = ["band_kx_scan", "branch_kx", "run_eig_kx"]

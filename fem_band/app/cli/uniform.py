@@ -65,7 +65,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--N", type=number("N", lo=4, hi=2000, lo_open=False, integer=True), help="chebyshev: polynomial degree"
     )
-    p.add_argument("--kx", type=number("kx", lo=0.0, lo_open=False), help=_kx_help())
+    p.add_argument(
+        "--kx",
+        type=number("kx", lo=0.0, lo_open=False),
+        help="streamwise wavenumber k_x >= 0 in units of 1/gap: perturbations X(y) exp(i k_x x + w t) (docs/kx.md)",
+    )
     p.set_defaults(func=run_eig)
 
     c = sub.add_parser("criterion", help="dynamic-friction criterion: critical densities nu_cr")
@@ -75,12 +79,6 @@ def add_parser(sub: Any) -> None:
     m = sub.add_parser("models", help="list the constitutive models")
     m.add_argument("--json", action="store_true")
     m.set_defaults(func=run_models)
-
-
-def _kx_help() -> str:
-    from fem_band.app.cli.kx import KX_HELP
-
-    return KX_HELP
 
 
 def run_eig(args: argparse.Namespace) -> int:
