@@ -81,6 +81,11 @@ def add_parser(sub: Any) -> None:
         type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
         help="chebyshev: polynomial degree, 8 <= N <= 400",
     )
+    p.add_argument(
+        "--kx",
+        type=number("kx", lo=0.0, lo_open=False),
+        help="streamwise wavenumber k_x >= 0 in units of 1/gap: perturbations X(y) exp(i k_x x + w t) (docs/kx.md)",
+    )
     p.set_defaults(func=run_eig)
 
     c = sub.add_parser("criterion", help="dynamic-friction criterion: critical densities nu_cr")
@@ -100,6 +105,11 @@ def add_parser(sub: Any) -> None:
 def run_eig(args: argparse.Namespace) -> int:
     from fem_band.physics.uniform import UniformState, neutral_gap
     from fem_band.spectra.dispatch import spectrum
+
+    if getattr(args, "kx", None) is not None:  # streamwise-varying perturbations (docs/kx.md)
+        from fem_band.app.cli.kx import run_eig_kx
+
+        return run_eig_kx(args)
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)

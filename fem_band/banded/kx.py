@@ -1,0 +1,175 @@
+"""Streamwise-varying perturbations (k_x ≠ 0) of uniform and banded states: k_x scans.
+
+A banded steady state (ν0(y), u0(y), T0(y), v0 = 0, from
+:func:`fem_band.banded.api.banded_state`) is set as the base of the FEM k_x
+solver (:mod:`fem_band.spectra.fem.kx`) on the state's own mesh and degree, so
+the base is an exact steady state of that discretisation's y-only problem
+(the same Function the y-only stability uses). A scan solves k_x ≥ 0 only
+(ω(−k) = conj ω(k), tested in tests/banded/test_kx_banded.py) on
+a grid that resolves k → 0: logarithmic from 1e-4 up to the linear range, then
+linear to KMAX; k is in units of the inverse gap.
+
+k = 0 and k → 0⁺ differ: at k = 0 the neutral mass mode is bordered out (and,
+for a banded state, the y-only problem has the neutral translation-like modes
+of the family it belongs to), while at k > 0 these become long-wave modes
+whose growth rate tends to 0 (O(k²) measured for uniform A). The scan reports
+both: ``kx0`` (the y-only leader) and ``kx0_plus`` (the leader at the smallest k).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fem_band.banded.api import banded_state, problem
+from fem_band.core.errors import InputError, check_range
+from fem_band.physics.models import Model
+from fem_band.spectra.fem.kx import KxSolver
+
+#: smallest k of every scan (the k → 0⁺ limit)
+KX_MIN = 1e-4
+
+
+def kx_grid(kmax: float, linear: int = 16, per_decade: int = 2) -> np.ndarray:
+    """0, then 1e-4 … min(0.1, kmax/linear) logarithmically (``per_decade``), then
+    ``linear`` points up to ``kmax`` (> 0)."""
+    kmax = check_range("kx_max", kmax, 0.0, 1e6, hi_open=False, where="(in units of 1/gap)")
+    top = min(0.1, kmax / linear)
+    logs = np.logspace(np.log10(KX_MIN), np.log10(top), max(2, int(round(per_decade * np.log10(top / KX_MIN))) + 1))
+    lin = np.linspace(0.0, kmax, linear + 1)[1:]
+    return np.unique(np.concatenate([[0.0], logs[logs < lin[0]], lin]))
+
+
+@dataclass(frozen=True)
+class KxScan:
+    """Leading ω over k_x of one base state, and its maximum over k."""
+
+    kx: np.ndarray
+    omega: np.ndarray  #: leading eigenvalue at each kx
+    kx0: complex  #: at k = 0 (y-only, mass mode bordered out)
+    kx0_plus: complex  #: at the smallest k > 0
+    kx_best: float  #: most dangerous k (the grid's, refined between its neighbours)
+    omega_best: complex  #: the leading ω there
+    refined: bool = False  #: whether kx_best was refined off the grid
+
+    @property
+    def most_dangerous(self) -> float:
+        return float(self.kx_best)
+
+    @property
+    def growth_max(self) -> float:
+        return float(self.omega_best.real)
+
+    @property
+    def stable_2d(self) -> bool:
+        """Re ω < 0 at k = 0 and at every scanned k > 0 (a grid verdict: a growing band
+        narrower than the grid's spacing would be missed; the long-wave end is
+        resolved by the logarithmic part down to 1e-4)."""
+        return bool(self.growth_max < 0)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "kx_scan": [
+                {"kx": float(k), "real": float(w.real), "imag": float(w.imag)} for k, w in zip(self.kx, self.omega)
+            ],
+            "kx_most_dangerous": self.most_dangerous,
+            "growth_max": self.growth_max,
+            "omega_most_dangerous": {"real": float(self.omega_best.real), "imag": float(self.omega_best.imag)},
+            "kx_most_dangerous_refined": self.refined,
+            "stable_2d": self.stable_2d,
+            "kx0": {"real": float(self.kx0.real), "imag": float(self.kx0.imag)},
+            "kx0_plus": {
+                "kx": float(self.kx[self.kx > 0][0]),
+                "real": float(self.kx0_plus.real),
+                "imag": float(self.kx0_plus.imag),
+            },
+        }
+
+
+def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4, *, refine: bool = True) -> KxScan:
+    """Leading ω at each k of ``kx`` (ascending, starting at 0) for the solver's base
+    state. ``refine``: when the grid's largest growth is at an interior k > 0, the
+    maximum is refined between its two neighbours (bounded Brent in log k, 1 % in k)."""
+    from scipy.optimize import minimize_scalar
+
+    kx = np.asarray(kx, dtype=float)
+    if kx.size < 2 or kx[0] != 0.0 or np.any(np.diff(kx) <= 0):
+        raise InputError("kx grid: must start at 0 and increase")
+    om = np.full(kx.size, np.nan + 0j)
+    hint = None
+    for i, k in enumerate(kx):  # continuation in k: each leader is the next shift's hint
+        om[i] = solver.solve(float(k), nev, hint=hint).modes[0].value
+        hint = om[i] if k > 0 else None  # k = 0 → 0⁺: the mass mode appears near 0
+    i = int(np.argmax(om.real))
+    k_best, w_best, refined = float(kx[i]), complex(om[i]), False
+    if refine and 1 < i < kx.size - 1:
+
+        def minus_growth(t: float) -> float:
+            return -float(solver.solve(float(np.exp(t)), nev, hint=om[i]).modes[0].value.real)
+
+        res = minimize_scalar(
+            minus_growth, bounds=(np.log(kx[i - 1]), np.log(kx[i + 1])), method="bounded", options={"xatol": 1e-2}
+        )
+        if -res.fun > w_best.real:
+            k_best = float(np.exp(res.x))
+            w_best = complex(solver.solve(k_best, nev, hint=om[i]).modes[0].value)
+            refined = True
+    return KxScan(kx, om, complex(om[0]), complex(om[1]), k_best, w_best, refined)
+
+
+def banded_kx_solver(
+    model: Model | str, nu: float, H: float, e: float = 0.9, *, mode: int = 1, sign: int = 1, **kw: Any
+) -> tuple[KxSolver, Any]:
+    """The k_x solver about the banded state of ``mode`` at (ν̄, H) on the state's own
+    mesh and degree, and the state."""
+    st, _ = banded_state(model, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
+    return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
+
+
+_KX_SOLVERS: list[tuple[Any, int, KxSolver]] = []
+
+
+def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
+    """A k_x solver whose base is the banded state ``st`` (on its disc's mesh and
+    degree; one solver per mesh object is kept, so a branch compiles once)."""
+    pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
+    disc = st.disc or pb.disc
+    S = next((s for m, d, s in _KX_SOLVERS if m is disc.mesh and d == disc.degree and s.model == pb.model), None)
+    if S is None:
+        S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
+        _KX_SOLVERS.append((disc.mesh, disc.degree, S))
+        del _KX_SOLVERS[:-4]  # adaptive runs visit many meshes: keep the last few
+    S.set_base(pb.base_function(st.z, st.H, disc), st.H, e)
+    return S
+
+
+def bvp_base(st: Any, model: Model | str, e: float) -> Any:
+    """The banded state ``st`` re-solved by the independent reduced BVP
+    (:func:`fem_band.banded.bvp.solve_banded`, started from the FEM profile) as a
+    :class:`fem_band.spectra.chebyshev_kx.Base` for the Chebyshev route: ν, u from its
+    solution, T = P/f1(ν), and the exact gradients u_y = S/μ, T_y = q/κ."""
+    from fem_band.banded.bvp import ReducedODE, solve_banded
+    from fem_band.physics.models import coefficients_and_derivatives
+    from fem_band.spectra.chebyshev_kx import Base
+
+    prof = st.disc.evaluator.profile(st.z, H=st.H)
+    guess = {"y": prof["y"], "nu": prof["nu"], "nu_y": prof["nu_y"], "u": prof["u"], "P": st.P, "S": st.tau}
+    b = solve_banded(model, st.nu_bar, st.H, e, guess)
+    ode = ReducedODE(model, st.nu_bar, st.H, e)
+    H = float(st.H)
+
+    def profile(y: np.ndarray) -> dict[str, np.ndarray]:
+        s, qh, u, _ = b.sol(np.asarray(y, dtype=float))
+        nu = ode.nu_of(s)
+        f, _df = coefficients_and_derivatives(ode.model, nu, e)
+        T = b.P / f[0]
+        mu, kappa = f[1] * np.sqrt(T) / H, f[3] * np.sqrt(T) / H
+        return {"nu": nu, "T": T, "u": u, "u_y": b.S / mu, "T_y": qh * ode.D0 / kappa}
+
+    T_mean = float(np.mean(profile(np.linspace(-0.5, 0.5, 201))["T"]))
+    return Base(ode.model, H, float(e), profile, T_mean)
+
+
+__all__ = ["KX_MIN", "KxScan", "banded_kx_solver", "bvp_base", "kx_grid", "scan", "solver_about"]
