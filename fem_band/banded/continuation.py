@@ -47,7 +47,7 @@ from fem_band.physics.models import Model, get_model
 from fem_band.physics.transport import reduced_steady, reduced_temperature_slope
 from fem_band.physics.uniform import UniformState, beta_d, neutral_gap
 from fem_band.spectra.fem.eigen import StabilitySolver
-from fem_band.spectra.result import Spectrum
+from fem_band.spectra.result import Spectrum, orientation
 
 
 @dataclass
@@ -378,7 +378,7 @@ class BandedProblem:
                 break
             H, H1, w = H1, H1 - w1.real * (H1 - H) / (w1.real - w.real), w1
         w, mode = self._mode_eigenvalue(nu_bar, H, n)
-        return Bifurcation(int(n), hn, float(H), w, self._direction(mode.vector, nu_bar, H))
+        return Bifurcation(int(n), hn, float(H), w, self._direction(mode.vector, nu_bar, H, n))
 
     def _mode_eigenvalue(self, nu_bar: float, H: float, n: int) -> tuple[complex, Any]:
         spec = self.eig.spectrum(UniformState(self.model, nu_bar, H, self.e), max(3, n + 2), vectors=True)
@@ -388,15 +388,18 @@ class BandedProblem:
         m = min(cands, key=lambda m: abs(m.value))
         return m.value, m
 
-    def _direction(self, vec: dict[str, Any], nu_bar: float, H: float) -> np.ndarray:
+    def _direction(self, vec: dict[str, Any], nu_bar: float, H: float, n: int) -> np.ndarray:
         """Branch direction in the solver's variables from the FEM eigenvector at H_n.
 
         s' = ν'/(ν̄(1 − ν̄/ν_lim)), with the eigenvector's ν' ∈ P_{p−1} evaluated at the
         nodes of s ∈ P_p (exact: P_{p−1} ⊂ P_p); π', σ' (the perturbations of ln P, ln S)
         by least squares of the steady Jacobian at the uniform state,
-        min ‖J_s s' + J_π π' + J_σ σ'‖ with rows scaled to unit max-norm."""
+        min ‖J_s s' + J_π π' + J_σ σ'‖ with rows scaled to unit max-norm. Oriented
+        so that ν' has a non-negative cos(nπ(y + 1/2)) coefficient (``--sign +1``:
+        positive amplitude on every platform; :func:`fem_band.spectra.result.orientation`)."""
         S, E = self.steady, self.eig
         y, vals = vec["nu"]
+        vals = orientation(y, vals, n) * np.asarray(vals)
         dofs, xc = E.layout.dofs[0], E.layout.coords[0]
         if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
             raise ConvergenceError("eigenvector and steady meshes do not match")

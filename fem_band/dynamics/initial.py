@@ -17,7 +17,7 @@ import numpy as np
 from fem_band.core.errors import InputError
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import StabilitySolver
-from fem_band.spectra.result import Mode, Spectrum
+from fem_band.spectra.result import Mode, Spectrum, orientation
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,10 @@ def perturbation(pb: FlowProblem, mode: Mode, amplitude: float, sign: int = 1) -
     if mode.vector is None:
         raise InputError("the eigen-solver returned no eigenvector")
     x0 = pb.uniform_vector()
-    a = float(sign) * float(amplitude)
+    # sign +1: the density part's cos(nπ(y + 1/2)) coefficient is positive, as for
+    # the banded branches' --sign (the eigenvector's own sign is arbitrary)
+    y_nu, f_nu = mode.vector["nu"]
+    a = float(sign) * float(amplitude) * (orientation(y_nu, f_nu, mode.n) if mode.n is not None else 1.0)
     fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, i in (("nu", 0), ("u", 1), ("v", 2)):
         y, f = mode.vector[name]

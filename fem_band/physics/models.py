@@ -583,6 +583,12 @@ class GlobalChiModel(EnskogModel):
 
     name: str = "A_chip"
 
+    #: chi, nu_max and pressure_global would not act here (χ^p is every contact
+    #: value), so they are not parameters of this model; the rest act as in model A.
+    PARAMS: ClassVar[dict[str, Param]] = {
+        k: v for k, v in EnskogModel.PARAMS.items() if k not in ("chi", "nu_max", "pressure_global")
+    }
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.regime == "dilute":
@@ -597,6 +603,7 @@ def _two_lobe(name: str, doc: str, regime: str) -> None:
         return replace(GlobalChiModel(name=name, regime=regime), **params)
 
     register(name, doc)(factory)
+    _PARAM_SPECS[name] = GlobalChiModel.PARAMS
 
 
 _two_lobe("A_chip", "two-lobe model: chi^p (2.20) in every coefficient (section 5.1)", "full")

@@ -236,7 +236,23 @@ def dominant_mode_number(
     return best
 
 
+def orientation(y: np.ndarray, nu: np.ndarray, n: int) -> float:
+    """+1 or −1: the sign that makes the density part of an eigenvector of mode n
+    have a non-negative cosine coefficient ∫ Re ν̂ cos(nπ(y + 1/2)) dy.
+
+    An eigenvector's sign is arbitrary (SLEPc's depends on the platform's
+    rounding); this convention makes "sign +1" of a branch or of an initial
+    perturbation name the same member of a symmetric pair on every stack: for
+    n = 1 the density excess at the wall y = −1/2."""
+    order = np.argsort(y)
+    ys = np.asarray(y, dtype=float)[order]
+    f = np.real(np.asarray(nu))[order] * np.cos(int(n) * np.pi * (ys + 0.5))
+    c = float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(ys)))
+    return -1.0 if c < 0.0 else 1.0
+
+
 __all__ = [
+    "orientation",
     "Mode",
     "Spectrum",
     "count_holes",

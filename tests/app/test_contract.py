@@ -597,20 +597,20 @@ def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     argv = ["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "analytic", "--json"]
     r = subprocess.run(
-        [MPIEXEC, "-n", "2", "-genv", "PYTHONPATH", root, sys.executable, "-m", "fem_band", *argv],
+        [MPIEXEC, "-n", "2", sys.executable, "-m", "fem_band", *argv],
         capture_output=True,
         text=True,
-        env=ENV,
+        env={**ENV, "PYTHONPATH": root},  # inherited by the ranks (MPICH and Open MPI alike)
         timeout=120,
     )
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)  # one object, not one per rank
     assert obj["complete"] and obj["eigenvalues"][0]["mode"] == 1
     r = subprocess.run(
-        [MPIEXEC, "-n", "2", "-genv", "PYTHONPATH", root, sys.executable, "-m", "fem_band", *argv[:-1], "--nev", "0"],
+        [MPIEXEC, "-n", "2", sys.executable, "-m", "fem_band", *argv[:-1], "--nev", "0"],
         capture_output=True,
         text=True,
-        env=ENV,
+        env={**ENV, "PYTHONPATH": root},
         timeout=120,
     )
     assert r.returncode == 2 and r.stdout == "" and len(r.stderr.strip().splitlines()) == 1, r.stderr

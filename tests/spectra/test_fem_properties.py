@@ -29,7 +29,11 @@ from fem_band.physics.models import get_model  # noqa: E402
 from fem_band.physics.uniform import UniformState, neutral_gap  # noqa: E402
 from fem_band.spectra.fem import StabilitySolver, default_cells  # noqa: E402
 
-SLOW = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# filter_too_much: the neutral-gap test needs H_n finite (ν above ν_cr), which
+# many drawn densities are not; the health check fires by chance on some stacks
+SLOW = settings(
+    max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+)
 
 
 def _nu(model: str, x: float) -> float:
