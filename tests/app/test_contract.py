@@ -613,4 +613,8 @@ def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
         env={**ENV, "PYTHONPATH": root},
         timeout=120,
     )
-    assert r.returncode == 2 and r.stdout == "" and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    # one line from fem-band (rank 0); Open MPI's launcher adds its own report of
+    # a non-zero exit status after it, MPICH's does not
+    ours = [ln for ln in r.stderr.splitlines() if ln.startswith("fem-band")]
+    assert r.returncode == 2 and r.stdout == "" and len(ours) == 1, r.stderr
+    assert r.stderr.startswith(ours[0]), r.stderr
