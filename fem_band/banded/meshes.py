@@ -118,9 +118,4 @@ def mesh_from_nodes(y: np.ndarray, comm: Any = None) -> Any:
     return interval_mesh(cells, comm, grading=lambda x: np.interp(x, xi, y))
 
 
-def available_meshes() -> list[str]:
-    """Names of the mesh files in meshes/."""
-    return sorted(p.stem for p in MESH_DIR.glob("*.json"))
-
-
-__all__ = ["DEFAULT_MESH", "MESH_DIR", "available_meshes", "load_mesh", "mesh_from_nodes", "mesh_nodes", "wall_nodes"]
+__all__ = ["DEFAULT_MESH", "MESH_DIR", "load_mesh", "mesh_from_nodes", "mesh_nodes", "wall_nodes"]

@@ -35,7 +35,8 @@ import ufl
 from fem_band.core.compat import PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import stability_forms
-from fem_band.physics.models import NUMPY, Model, get_model
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.transport import transport_laws
 from fem_band.physics.uniform import UniformState, accumulation_rate
 from fem_band.spectra.fem import checks
 from fem_band.spectra.fem.checks import ROUNDING_SLACK, CheckSettings
@@ -248,8 +249,8 @@ class StabilitySolver:
             U0.x.array[dofs] = v
         self.H.value = state.H
         self.e.value = state.e
-        f2 = float(self.model.f2(state.nu, state.e, NUMPY))
-        self.rate_scale = f2 * np.sqrt(state.T0) / state.H * np.pi**2 / state.nu
+        mu0 = float(transport_laws(self.model, state.nu, state.T0, state.H, state.e).mu)
+        self.rate_scale = mu0 * np.pi**2 / state.nu
         self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
         self.uniform = True
 
@@ -262,7 +263,7 @@ class StabilitySolver:
         T = self.U0.x.array[self.layout.dofs[3]]
         if np.any(T <= 0) or np.any(nu <= 0):
             raise InputError("base state: T and nu must be positive everywhere")
-        mu = np.asarray(self.model.f2(nu, float(e), NUMPY)) * np.sqrt(np.mean(T)) / float(H)
+        mu = np.asarray(transport_laws(self.model, nu, np.mean(T), float(H), float(e)).mu)
         self.rate_scale = float(np.mean(mu) * np.pi**2 / np.mean(nu))
         # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
         # largest value bounds the accumulating part of the spectrum
