@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.banded.continuation import BandedProblem, BandedState, Branch
+from fem_band.banded.continuation import BandedProblem
 from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
+from fem_band.banded.state import BandedState, Branch
 from fem_band.banded.steady import DEFAULT_DEGREE
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import Model, _check_e, get_model

@@ -17,7 +17,7 @@ unknown any more: no slip u(±1/2) = ±1/2 becomes the global constraint
     ∫_{−1/2}^{1/2} S/μ dy = 1,
 
 and u(y) = −1/2 + ∫_{−1/2}^{y} S/μ is reconstructed by quadrature (the
-Evaluator of :mod:`.continuation`) for output and stability.
+Evaluator of :mod:`.evaluate`) for output and stability.
 
 Unknowns and equations. The one field left is s (ν = ν_lim·sigmoid(s), so
 0 < ν < ν_lim whatever Newton does; ν_lim is the model's limit density, ν_m

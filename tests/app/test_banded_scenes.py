@@ -53,6 +53,7 @@ def test_banded_cache_key_digests_everything_the_banded_scenes_run(monkeypatch):
     pkg = Path(engine.__file__).resolve().parents[2]
     files = {str(f.relative_to(pkg)) for f in source_files("banded")}
     must = {"banded/steady.py", "banded/continuation.py", "banded/adapt.py", "banded/meshes.py", "banded/api.py"}
+    must |= {"banded/state.py", "banded/evaluate.py", "banded/discretisation.py", "banded/problem.py"}
     must |= {"physics/models.py", "physics/forms.py", "physics/uniform.py", "spectra/fem/eigen.py"}
     must |= {"app/scenes/banded.py", "app/scenes/engine.py", "core/compat.py"}
     assert must <= files, must - files

@@ -1,0 +1,372 @@
+"""Banded steady states of one model: meshes, resolution, bifurcation points, stability.
+
+* **Resolution**: every state carries the verdict of :mod:`.adapt` (the β_d change
+  under one uniform refinement); with ``adapt`` a state that fails is refined and
+  re-solved on a cached :class:`~.discretisation.Discretisation` of the new mesh.
+* **Bifurcation point** of mode n: closed form H_n = uniform.neutral_gap, refined
+  by the FEM eigen-solver (secant on H until the stationary eigenvalue of mode n
+  vanishes), whose eigenvector's density part ν' at H_n, mapped to the solver's
+  variable (s' = ν'/(ν(1 − ν/ν_lim))) and completed by the perturbations of
+  ln P, ln S (least squares of the steady Jacobian), is the branch direction.
+  ``sign`` = ±1 picks the member of the symmetric pair (for n = 1: the dense
+  band at one wall or the other).
+* **Stability** of every state with the FEM eigen-solver about the banded base
+  state (StabilitySolver.set_base; ν, u, T built from s, P, S by
+  :meth:`~.evaluate.Evaluator.on_space`), leading eigenvalue and verdict.
+
+Continuation along branches is :mod:`.continuation` (its
+:class:`~.continuation.BandedProblem` extends the class here).
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from fem_band.banded.adapt import (
+    DEFAULT_MAX_CELLS,
+    DEFAULT_THETA,
+    DEFAULT_TOL,
+    Resolution,
+    bisect_all,
+    cell_indicator,
+    mark,
+    refine_nodes,
+    transfer,
+)
+from fem_band.banded.discretisation import DISC_CACHE, Discretisation
+from fem_band.banded.evaluate import Evaluator, _basix_element, _cell_dofs
+from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
+from fem_band.banded.state import BandedState, Bifurcation
+from fem_band.banded.steady import DEFAULT_DEGREE, SteadySolver
+from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.uniform import UniformState, beta_d, neutral_gap
+from fem_band.spectra.fem.eigen import StabilitySolver
+from fem_band.spectra.result import orientation
+
+
+class BandedSteadyProblem:
+    """Banded steady states of one model, e, base mesh and degree (forms compile once per mesh).
+
+    Every state made by :meth:`state` carries a resolution verdict (:mod:`.adapt`: the β_d
+    change under one uniform refinement against ``tol``) unless ``verify=False``. With
+    ``adapt=True`` a state that fails is refined (cells of large local indicator
+    bisected) and re-solved until it passes or the mesh would exceed ``max_cells``; a
+    continuation then goes on on the refined mesh. ``self.disc`` is the current
+    discretisation (``self.steady``, ``self.evaluator``, ``self.eig`` are its); branches
+    start on the base mesh ``self.base``; a state's own mesh is ``state.disc``."""
+
+    def __init__(
+        self,
+        model: Model | str,
+        *,
+        e: float = 0.9,
+        mesh: str | Any = None,
+        degree: int = DEFAULT_DEGREE,
+        stability: bool = True,
+        adapt: bool = False,
+        tol: float = DEFAULT_TOL,
+        max_cells: int = DEFAULT_MAX_CELLS,
+        theta: float = DEFAULT_THETA,
+        verify: bool = True,
+    ):
+        self.model = get_model(model)
+        self.e = float(e)
+        UniformState(self.model, 0.5 * self.model.nu_limit, 1.0, self.e)  # validates e
+        self.degree = int(degree)
+        if isinstance(mesh, (str, type(None))):
+            self.mesh_name = mesh or DEFAULT_MESH
+            nodes, msh = mesh_nodes(self.mesh_name), None
+        else:
+            self.mesh_name, msh = "custom", mesh
+            nodes = np.sort(np.asarray(mesh.geometry.x[:, 0], dtype=float))
+        if not (tol > 0 and math.isfinite(tol)):
+            raise InputError(f"tol = {tol} is outside the allowed range (0, inf)")
+        if int(max_cells) < 1:
+            raise InputError(f"max_cells = {max_cells} is outside the allowed range max_cells >= 1")
+        if not 0.0 < theta <= 1.0:
+            raise InputError(f"theta = {theta} is outside the allowed range (0, 1]")
+        self.adapt, self.tol, self.max_cells, self.theta = bool(adapt), float(tol), int(max_cells), float(theta)
+        self.verify = bool(verify)
+        self.base = Discretisation(self.model, nodes, self.e, self.degree, msh)
+        self.disc = self.base
+        self._discs: dict[bytes, Discretisation] = {nodes.tobytes(): self.base}
+        self.want_stability = stability
+
+    # ---------------------------------------------------------------- pieces
+    @property
+    def steady(self) -> SteadySolver:
+        return self.disc.steady
+
+    @property
+    def evaluator(self) -> Evaluator:
+        return self.disc.evaluator
+
+    @property
+    def mesh(self) -> Any:
+        return self.disc.mesh
+
+    @property
+    def eig(self) -> StabilitySolver:
+        return self.disc.eig
+
+    @property
+    def _gauss(self) -> Callable[..., dict[str, np.ndarray]]:
+        return self.disc.gauss
+
+    def discretisation(self, nodes: np.ndarray) -> Discretisation:
+        """The (cached) discretisation of the mesh with these nodes."""
+        nodes = np.asarray(nodes, dtype=float)
+        key = nodes.tobytes()
+        d = self._discs.pop(key, None)
+        if d is None:
+            old = [k for k, v in self._discs.items() if v is not self.base and v is not self.disc]
+            if len(old) >= DISC_CACHE:  # least recently used first (dict order)
+                for k in old[: len(old) - DISC_CACHE + 1]:
+                    gone = self._discs.pop(k)
+                    gone.release()
+                gc.collect()  # free their MPI communicators now (see Discretisation.release)
+            d = Discretisation(self.model, nodes, self.e, self.degree)
+        self._discs[key] = d
+        return d
+
+    # ------------------------------------------------------------- resolution
+    def resolution(
+        self, z: np.ndarray, disc: Discretisation, H: float, nu_bar: float
+    ) -> tuple[Resolution, np.ndarray | None, np.ndarray | None, Discretisation]:
+        """The verdict of state z on ``disc`` (β_d change under one uniform refinement), the
+        local indicator η_K, and the solution on the refined mesh (None if Newton failed)."""
+        S = disc.steady
+        fine = self.discretisation(bisect_all(disc.nodes))
+        Sf = fine.steady
+        Sf.set_parameters(H=H, nu_bar=nu_bar)
+        zf0 = transfer(disc.evaluator, z[: S.N + S.NGLOBAL], Sf)
+        try:
+            zf, _ = Sf.solve(zf0)
+        except ConvergenceError as exc:
+            return (
+                Resolution(
+                    False,
+                    None,
+                    self.tol,
+                    disc.cells,
+                    reason=f"Newton failed on the uniformly refined mesh ({fine.cells} cells): {exc}",
+                ),
+                None,
+                None,
+                fine,
+            )
+        b = float(np.exp(z[S.N + 1] - z[S.N]))
+        bf = float(np.exp(zf[Sf.N + 1] - zf[Sf.N]))
+        change = abs(bf - b) / b
+        eta = cell_indicator(disc.evaluator, fine.evaluator, Sf.nu_of(zf[: Sf.N]) - Sf.nu_of(zf0[: Sf.N]))
+        ok = change <= self.tol
+        why = (
+            ""
+            if ok
+            else (
+                f"beta_d changes by {change:.2e} relative (> tol {self.tol:g}) under "
+                f"uniform refinement of the {disc.cells}-cell mesh"
+            )
+        )
+        return Resolution(ok, change, self.tol, disc.cells, reason=why), eta, zf, fine
+
+    def resolve(
+        self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation | None = None
+    ) -> tuple[np.ndarray, Discretisation, Resolution]:
+        """The verdict of state z (on ``disc``, default the current one) and, with
+        ``adapt``, adaptive refinement until it passes (see :mod:`.adapt`). Returns the
+        (possibly re-solved) state, its discretisation and its verdict."""
+        disc = disc or self.disc
+        res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
+        passes = 0
+        while self.adapt and not res.resolved:
+            if eta is None:
+                res.reason += "; adaptive refinement cannot mark cells without the refined solution"
+                break
+            new_nodes = refine_nodes(disc.nodes, mark(eta, self.theta))
+            if new_nodes.size - 1 > self.max_cells:
+                res.reason += (
+                    f"; adaptive refinement stopped: the next mesh would have "
+                    f"{new_nodes.size - 1} cells > max_cells = {self.max_cells}"
+                )
+                break
+            new = self.discretisation(new_nodes)
+            new.steady.set_parameters(H=H, nu_bar=nu_bar)
+            assert zf is not None  # eta is only computed from a refined solution
+            try:
+                znew, _ = new.steady.solve(transfer(fine.evaluator, zf, new.steady))
+            except ConvergenceError as exc:
+                res.reason += f"; Newton failed on the adapted mesh ({new.cells} cells): {exc}"
+                break
+            passes += 1
+            z, disc = znew, new
+            res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
+        res.refinements = passes
+        return z, disc, res
+
+    def check(self, nu_bar: float, n: int) -> float:
+        """Validate (ν̄, n); return the closed-form H_n, or InputError if mode n never bifurcates."""
+        st = UniformState(self.model, nu_bar, 1.0, self.e)
+        if int(n) < 1:
+            raise InputError(f"mode = {n} is outside the allowed range mode >= 1")
+        hn = float(neutral_gap(self.model, st.nu, self.e, int(n)))
+        if not math.isfinite(hn):
+            raise InputError(
+                f"nu = {nu_bar} gives no banded branch for model {self.model.name}: "
+                f"d beta_d/d nu <= 0 there, mode {n} is stable at every H"
+            )
+        return hn
+
+    def bifurcation(self, nu_bar: float, n: int = 1) -> Bifurcation:
+        """Bifurcation point of mode n, refined by the FEM eigen-solver, and its direction."""
+        hn = self.check(nu_bar, n)
+        self.disc = self.base
+        H, w = hn, self._mode_eigenvalue(nu_bar, hn, n)[0]
+        H1 = hn * (1.0 + 1e-4)
+        for _ in range(8):  # secant on ω_n(H) = 0
+            if abs(w.real) < 1e-13:
+                break
+            w1 = self._mode_eigenvalue(nu_bar, H1, n)[0]
+            if w1.real == w.real:
+                break
+            H, H1, w = H1, H1 - w1.real * (H1 - H) / (w1.real - w.real), w1
+        w, mode = self._mode_eigenvalue(nu_bar, H, n)
+        return Bifurcation(int(n), hn, float(H), w, self._direction(mode.vector, nu_bar, H, n))
+
+    def _mode_eigenvalue(self, nu_bar: float, H: float, n: int) -> tuple[complex, Any]:
+        spec = self.eig.spectrum(UniformState(self.model, nu_bar, H, self.e), max(3, n + 2), vectors=True)
+        cands = [m for m in spec.modes if m.n == n and m.kind == "stationary"]
+        if not cands:
+            raise ConvergenceError(f"the FEM eigen-solver found no stationary mode {n} at H = {H:g}")
+        m = min(cands, key=lambda m: abs(m.value))
+        return m.value, m
+
+    def _direction(self, vec: dict[str, Any], nu_bar: float, H: float, n: int) -> np.ndarray:
+        """Branch direction in the solver's variables from the FEM eigenvector at H_n.
+
+        s' = ν'/(ν̄(1 − ν̄/ν_lim)), with the eigenvector's ν' ∈ P_{p−1} evaluated at the
+        nodes of s ∈ P_p (exact: P_{p−1} ⊂ P_p); π', σ' (the perturbations of ln P, ln S)
+        by least squares of the steady Jacobian at the uniform state,
+        min ‖J_s s' + J_π π' + J_σ σ'‖ with rows scaled to unit max-norm. Oriented
+        so that ν' has a non-negative cos(nπ(y + 1/2)) coefficient (``--sign +1``:
+        positive amplitude on every platform; :func:`fem_band.spectra.result.orientation`)."""
+        S, E = self.steady, self.eig
+        y, vals = vec["nu"]
+        vals = orientation(y, vals, n) * np.asarray(vals)
+        dofs, xc = E.layout.dofs[0], E.layout.coords[0]
+        if y.size != xc.size or not np.allclose(np.sort(xc), y, atol=1e-12):
+            raise ConvergenceError("eigenvector and steady meshes do not match")
+        parent = np.zeros(E.V.dofmap.index_map.size_local * E.V.dofmap.index_map_bs)
+        parent[dofs[E.layout.by_y[0]]] = np.real(vals)
+        src = _cell_dofs(E.V.sub(0))
+        tab = _basix_element(E.V.sub(0)).tabulate(0, _basix_element(S.W).points)[0, :, :, 0]
+        dst = _cell_dofs(S.W)
+        d = np.zeros(S.N + S.NGLOBAL + 1)
+        d[dst.ravel()] = (parent[src] @ tab.T).ravel()
+        d[: S.N] /= nu_bar * (1.0 - nu_bar / S.nu_lim)
+        S.set_parameters(H=H, nu_bar=nu_bar)
+        z0 = S.uniform(nu_bar, H)
+        J = S.jacobian(z0).toarray()
+        J /= np.abs(J).max(axis=1, keepdims=True)
+        rhs = -J[:, : S.N] @ d[: S.N]
+        d[S.N : S.N + 2] = np.linalg.lstsq(J[:, S.N : S.N + 2], rhs, rcond=None)[0]
+        d /= S.norm(d)
+        return d
+
+    # ------------------------------------------------------------ diagnostics
+    def state(
+        self,
+        z: np.ndarray,
+        H: float,
+        nu_bar: float,
+        n: int,
+        its: int = 0,
+        res: float = 0.0,
+        stability: bool | None = None,
+        resolution: Resolution | None = None,
+        disc: Discretisation | None = None,
+    ) -> BandedState:
+        """Diagnostics, resolution verdict (``resolution``, or computed here when
+        ``self.verify``) and, if asked, stability of a converged solver vector z on
+        ``disc`` (default: the current discretisation)."""
+        disc = disc or self.disc
+        S, ev = disc.steady, disc.evaluator
+        z = z[: S.N + S.NGLOBAL]
+        g = disc.gauss(z, H)
+        nodes = ev.at(z, _basix_element(S.W).points[:, 0], H)
+        P, tau = float(np.exp(z[S.N])), float(np.exp(z[S.N + 1]))
+        mass = float(np.sum(g["w"] * g["nu"]))
+        amp = float(2.0 * np.sum(g["w"] * (g["nu"] - nu_bar) * np.cos(n * np.pi * (g["y"] + 0.5))))
+        u_lo, u_hi = ev.wall_velocity(z, H)
+        p = np.concatenate([g["p"], nodes["p"]])
+        stress = np.concatenate([g["stress"], nodes["stress"]])
+        escale = float(np.sum(g["w"] * g["D"]))
+        ebal = np.concatenate([g["energy_balance"], nodes["energy_balance"]])
+        st = BandedState(
+            z=z.copy(),
+            H=float(H),
+            nu_bar=float(nu_bar),
+            e=self.e,
+            beta_d=tau / P,
+            beta_d_uniform=float(beta_d(self.model, nu_bar, self.e)),
+            amplitude=amp,
+            nu_min=float(min(g["nu"].min(), nodes["nu"].min())),
+            nu_max=float(max(g["nu"].max(), nodes["nu"].max())),
+            T_min=float(min(g["T"].min(), nodes["T"].min())),
+            T_max=float(max(g["T"].max(), nodes["T"].max())),
+            P=P,
+            tau=tau,
+            mass_error=mass - nu_bar,
+            p_variation=float(np.max(np.abs(p - P)) / P),
+            stress_variation=float(np.max(np.abs(stress - tau)) / tau),
+            wall_u_error=float(max(abs(u_lo + 0.5), abs(u_hi - 0.5))),
+            energy_balance_error=float(np.max(np.abs(ebal)) / escale),
+            newton_iterations=int(its),
+            residual_norm=float(res),
+            disc=disc,
+        )
+        if resolution is None and self.verify:
+            resolution = self.resolution(z, disc, H, nu_bar)[0]
+        st.resolution = resolution
+        if stability if stability is not None else self.want_stability:
+            try:
+                self.add_stability(st)
+            except ConvergenceError:
+                pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
+        return st
+
+    def base_function(self, z: np.ndarray, H: float | None = None, disc: Discretisation | None = None) -> Any:
+        """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T):
+        ν interpolated into its P_{p−1}, u (reconstructed) and T = P/f1(ν) into P_p."""
+        disc = disc or self.disc
+        E = disc.eig
+        from fem_band.core.compat import dolfinx
+
+        U = dolfinx.fem.Function(E.V)
+        U.x.array[:] = 0.0
+        for c, name in ((0, "nu"), (1, "u"), (3, "T")):
+            dofs, vals = disc.evaluator.on_space(z, E.V.sub(c), name, H)
+            U.x.array[dofs] = vals
+        return U
+
+    def add_stability(self, st: BandedState, nev: int = 4) -> None:
+        """Leading eigenvalue of the banded base state (FEM eigen-solver on the state's own
+        mesh, mass mode bordered out)."""
+        disc = st.disc or self.disc
+        disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
+        spec = disc.eig.solve(nev, vectors=False)
+        if disc is not self.disc and disc is not self.base:
+            disc.release()
+        if not spec.modes:
+            raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
+        lead = spec.modes[0].value
+        st.spectrum, st.leading_eigenvalue, st.stable = spec, complex(lead), bool(lead.real < 0)
+
+
+__all__ = ["BandedSteadyProblem"]
