@@ -618,3 +618,23 @@ def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
     ours = [ln for ln in r.stderr.splitlines() if ln.startswith("fem-band")]
     assert r.returncode == 2 and r.stdout == "" and len(ours) == 1, r.stderr
     assert r.stderr.startswith(ours[0]), r.stderr
+
+
+def test_interrupt_inside_a_petsc_callback_is_status_130(monkeypatch: Any, tmp_path: Any) -> None:
+    """Ctrl-C while SNES runs a Python callback reaches the command line wrapped in a
+    PETSc error (seen under load in the real-process test above): still one line, 130."""
+    pytest.importorskip("dolfinx")
+    from fem_band.banded import steady
+
+    import inspect
+
+    real = steady.SteadySolver.jacobian
+
+    def interrupted(self: Any, *args: Any, **kwargs: Any) -> Any:
+        if any(f.function == "jac" for f in inspect.stack()[1:3]):  # called back by SNES
+            raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(steady.SteadySolver, "jacobian", interrupted)
+    code, out, err = call("band", "--model", "A", "--nu", "0.5", "--H", "50", "--out", str(tmp_path / "p"))
+    assert code == 130 and out == "" and err.strip() == "fem-band: interrupted", err

@@ -132,6 +132,20 @@ def _silence_nonroot() -> None:
     os.close(null)
 
 
+def _interrupted(exc: BaseException) -> bool:
+    """True if a KeyboardInterrupt is among the causes of ``exc`` (petsc4py turns one
+    raised in a Python callback of SNES/TS/KSP into a PETSc error, which the solvers
+    may in turn report as not converged)."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def _report_unused_petsc_options() -> None:
     """One stderr line naming the PETSc options nothing used (PETSc itself would
     print them on stdout at exit); only when the PETSc stack was loaded."""
@@ -161,17 +175,22 @@ def main(argv: list[str] | None = None) -> int:
             _report_unused_petsc_options()
     except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    except InputError as exc:
-        sys.stderr.write(f"fem-band: error: {readable(exc)}\n")
-        return 2
-    except ConvergenceError as exc:
-        sys.stderr.write(f"fem-band: not converged: {readable(exc)}\n")
-        return 3
     except KeyboardInterrupt:
         sys.stderr.write("fem-band: interrupted\n")
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as exc:
+        if _interrupted(exc):  # Ctrl-C inside a PETSc callback arrives wrapped in a PETSc error
+            sys.stderr.write("fem-band: interrupted\n")
+            return 130
+        if isinstance(exc, InputError):
+            sys.stderr.write(f"fem-band: error: {readable(exc)}\n")
+            return 2
+        if isinstance(exc, ConvergenceError):
+            sys.stderr.write(f"fem-band: not converged: {readable(exc)}\n")
+            return 3
+        raise
 
 
 if __name__ == "__main__":
