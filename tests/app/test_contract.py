@@ -624,9 +624,9 @@ def test_interrupt_inside_a_petsc_callback_is_status_130(monkeypatch: Any, tmp_p
     """Ctrl-C while SNES runs a Python callback reaches the command line wrapped in a
     PETSc error (seen under load in the real-process test above): still one line, 130."""
     pytest.importorskip("dolfinx")
-    from fem_band.banded import steady
-
     import inspect
+
+    from fem_band.banded import steady
 
     real = steady.SteadySolver.jacobian
 
