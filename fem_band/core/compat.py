@@ -9,6 +9,8 @@
 from __future__ import annotations
 
 import importlib.util
+import signal
+import threading
 from typing import Any
 
 import numpy as np
@@ -21,6 +23,14 @@ import dolfinx.fem.petsc  # noqa: E402,F401
 from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 from slepc4py import SLEPc  # noqa: E402
+
+# PETSc's initialisation installs its own C-level SIGINT handler over Python's
+# (Ctrl-C then either killed the process without a word or was lost inside a
+# solve); give SIGINT back to Python, so that it raises KeyboardInterrupt and the
+# command line stops with "fem-band: interrupted", exit 130. Other signals keep
+# PETSc's handlers (its SIGSEGV/SIGFPE reports are useful).
+if threading.current_thread() is threading.main_thread():
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 
