@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from fem_band.app.cli.main import number
+from fem_band.app.cli.uniform import add_resolution_args
 from fem_band.core.errors import InputError
 
 
@@ -35,19 +36,7 @@ def add_parser(sub: Any) -> None:
         choices=["coarse", "default", "fine"],
         help="grid sizes of the scenes (recorded in each JSON)",
     )
-    p.add_argument(
-        "--degree",
-        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
-        help="fem: polynomial degree",
-    )
-    p.add_argument(
-        "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="fem: number of cells"
-    )
-    p.add_argument(
-        "--N",
-        type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
-        help="chebyshev: polynomial degree, 8 <= N <= 400",
-    )
+    add_resolution_args(p)
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default $FEM_BAND_CACHE or ~/.cache/fem_band)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or per-scene lines")

@@ -63,11 +63,9 @@ def add_model_args(p: argparse.ArgumentParser, *, nu: bool = True, H: bool = Tru
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("eig", help="leading eigenvalues of uniform shear")
-    add_model_args(p)
-    p.add_argument("--method", default="fem", choices=["fem", "chebyshev", "analytic"])
-    p.add_argument("--nev", default=6, type=number("nev", lo=1, hi=1000, lo_open=False, integer=True))
+def add_resolution_args(p: argparse.ArgumentParser) -> None:
+    """``--degree``, ``--cells`` (FEM) and ``--N`` (Chebyshev) with their allowed
+    ranges: one definition for every sub-command that takes them."""
     p.add_argument(
         "--degree",
         type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
@@ -81,6 +79,14 @@ def add_parser(sub: Any) -> None:
         type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
         help="chebyshev: polynomial degree, 8 <= N <= 400",
     )
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("eig", help="leading eigenvalues of uniform shear")
+    add_model_args(p)
+    p.add_argument("--method", default="fem", choices=["fem", "chebyshev", "analytic"])
+    p.add_argument("--nev", default=6, type=number("nev", lo=1, hi=1000, lo_open=False, integer=True))
+    add_resolution_args(p)
     p.add_argument(
         "--kx",
         type=number("kx", lo=0.0, lo_open=False),

@@ -50,6 +50,7 @@ from fem_band.physics.models import Model, get_model
 from fem_band.physics.uniform import UniformState, accumulation_rate
 
 # the y-only engine's parts this solver shares: spaces, resolution policy, the one SLEPc set-up
+from fem_band.spectra.fem.polish import bilinear_value
 from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, default_cells
 from fem_band.spectra.fem.sinvert import _run as run_eps
 from fem_band.spectra.fem.sinvert import shift_invert_eps
@@ -388,7 +389,7 @@ class KxSolver:
             yl = lu.solve(Bm.T @ yl, trans="T")
             yl /= np.linalg.norm(yl)
         xf, yf = xr[:m] * self._S, yl[:m] * self._R
-        a0, a1, a2, b = (self._form_value(f, xf, yf) for f in self._functionals)
+        a0, a1, a2, b = (bilinear_value(f, self._X, self._Y, xf, yf) for f in self._functionals)
         den = b
         new = complex((a0 + 1j * k * a1 - k**2 * a2) / den) if den != 0 else w
         if not np.isfinite(new) or abs(new - w) > s.polish_jump * max(abs(w), 1e-300):
@@ -396,20 +397,6 @@ class KxSolver:
         if k == 0.0 and w.imag == 0.0:
             new = complex(new.real, 0.0)
         return new, xr[:m]
-
-    def _form_value(self, form: Any, x: np.ndarray, y: np.ndarray) -> complex:
-        """form(X = x, Y = y) of a bilinear functional, complex vectors by linearity."""
-        out = 0j
-        for xp, cx in ((x.real, 1.0), (x.imag, 1j)):
-            if not xp.any():
-                continue
-            for yp, cy in ((y.real, 1.0), (y.imag, 1j)):
-                if not yp.any():
-                    continue
-                self._X.x.array[:] = xp
-                self._Y.x.array[:] = yp
-                out += cx * cy * fem.assemble_scalar(form)
-        return complex(out)
 
     def _fields(self, x: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Physical eigenfunction per field on its dofs sorted by y, max |ν'| = 1 (ν' real there)."""

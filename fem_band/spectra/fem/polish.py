@@ -35,8 +35,25 @@ fem = dolfinx.fem
 BORDER_SCALE = 1e-12
 #: Polished error over SLEPc's a-priori rounding estimate eps·r/|ω| (measured in
 #: docs/methods-fem.md): a polished value whose estimate times this exceeds
-#: ``cond_tol`` is flagged "ill-conditioned" even when its last step is still
+#: ``cond_tol`` is flagged "ill-conditioned" even when its last step is still (not moving).
 POLISHED_SHARE = 1e-4
+
+
+def bilinear_value(form: Any, X: Any, Y: Any, x: np.ndarray, y: np.ndarray) -> complex:
+    """A compiled functional ``form`` of the real Functions X, Y evaluated at complex
+    vectors (X = x, Y = y), by linearity over their real and imaginary parts (the
+    PETSc stack is real)."""
+    out = 0j
+    for xp, cx in ((x.real, 1.0), (x.imag, 1j)):
+        if not xp.any():
+            continue
+        for yp, cy in ((y.real, 1.0), (y.imag, 1j)):
+            if not yp.any():
+                continue
+            X.x.array[:] = xp
+            Y.x.array[:] = yp
+            out += cx * cy * fem.assemble_scalar(form)
+    return complex(out)
 
 
 @dataclass(frozen=True)
@@ -61,23 +78,9 @@ class RayleighQuotient:
         self._a = fem.form(ufl.action(ufl.action(a, self._X), self._Y))
         self._b = fem.form(ufl.action(ufl.action(b, self._X), self._Y))
 
-    def _value(self, form: Any, x: np.ndarray, y: np.ndarray) -> complex:
-        """form(X = x, Y = y), complex vectors by linearity."""
-        out = 0j
-        for xp, cx in ((x.real, 1.0), (x.imag, 1j)):
-            if not xp.any():
-                continue
-            for yp, cy in ((y.real, 1.0), (y.imag, 1j)):
-                if not yp.any():
-                    continue
-                self._X.x.array[:] = xp
-                self._Y.x.array[:] = yp
-                out += cx * cy * fem.assemble_scalar(form)
-        return complex(out)
-
     def __call__(self, x: np.ndarray, y: np.ndarray) -> complex:
         """a(x, y) / b(x, y)."""
-        return self._value(self._a, x, y) / self._value(self._b, x, y)
+        return bilinear_value(self._a, self._X, self._Y, x, y) / bilinear_value(self._b, self._X, self._Y, x, y)
 
 
 def polish(
@@ -241,4 +244,12 @@ def polish_modes(
     return out, stats, warnings
 
 
-__all__ = ["BORDER_SCALE", "POLISHED_SHARE", "PolishSettings", "RayleighQuotient", "polish", "polish_modes"]
+__all__ = [
+    "bilinear_value",
+    "BORDER_SCALE",
+    "POLISHED_SHARE",
+    "PolishSettings",
+    "RayleighQuotient",
+    "polish",
+    "polish_modes",
+]
