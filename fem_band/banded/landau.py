@@ -223,16 +223,16 @@ class LandauSolver:
         """(c, q1, q1*, pencil): the stationary mode n's eigenvalue and its right and left
         eigenvectors (field dofs, arbitrary scale) at ``state``."""
         spec = self.eig.spectrum(state, max(3, n + 2))
-        cands = [m for m in spec.modes if m.n == n]
+        modes = [m for m in spec.modes if m.n == n]
+        cands = [m for m in modes if m.kind == "stationary"]
         if not cands:
-            raise ConvergenceError(f"the FEM eigen-solver found no mode {n} at nu = {state.nu:g}, H = {state.H:g}")
+            near = f" (the nearest mode {n} is travelling, omega = {modes[0].value:.6g})" if modes else ""
+            raise ConvergenceError(
+                f"no stationary mode {n} among the leading eigenvalues at nu = {state.nu:g}, H = {state.H:g}"
+                f"{near}: the amplitude expansion covers stationary modes only (a finer mesh may resolve one)"
+            )
         m = min(cands, key=lambda m: abs(m.value))
         scale = self.eig.rate_scale
-        if abs(m.value.imag) > MATCH_TOL * scale:
-            raise InputError(
-                f"mode = {n} is a travelling mode at nu = {state.nu:g}, H = {state.H:g} (omega = {m.value:.6g}): "
-                "the amplitude expansion here covers stationary modes only"
-            )
         c = float(m.value.real)
         pencil = self.eig.pencil()
         target = c + 1e-3 * scale  # near c, never exactly on it (the shifted matrix stays regular)
@@ -256,26 +256,27 @@ class LandauSolver:
         interpolant against the exact cosine, Gauss quadrature of degree 2p + 8)."""
         if self._cos_form is None:
             self._cos_form = fem.form(
-                self._qf[0] * ufl.cos(self._nf * np.pi * (ufl.SpatialCoordinate(self.eig.mesh)[0] + 0.5))
+                self._qf[0]
+                * ufl.cos(self._nf * np.pi * (ufl.SpatialCoordinate(self.eig.mesh)[0] + 0.5))
                 * ufl.dx(metadata={"quadrature_degree": 2 * self.degree + 8})
             )
         self._qf.x.array[:] = q
-        self._nf.value = float(n)
-        return float(2.0 * fem.assemble_scalar(self._cos_form))
+        self._nf.value = np.asarray(float(n), dtype=PETSc.ScalarType)
+        return 2.0 * float(np.real(fem.assemble_scalar(self._cos_form)))
 
     # ------------------------------------------------------------- expansion
     def expand(self, state: UniformState, n: int, order: int, q1: Any = None, q1adj: Any = None) -> Expansion:
         """The expansion of mode n at ``state`` to ``order`` (3 or 5). ``q1``, ``q1adj``:
         eigenvectors to use instead of SLEPc's (any scale; the convention is applied
         here): the normalisation test passes rescaled ones."""
-        c, r, l, pencil = self.mode(state, n)
+        c, r, adj, pencil = self.mode(state, n)
         r = r if q1 is None else np.asarray(q1, dtype=float)
-        l = l if q1adj is None else np.asarray(q1adj, dtype=float)
+        adj = adj if q1adj is None else np.asarray(q1adj, dtype=float)
         r = r * (state.nu / self.cos_coefficient(r, n))
         R, S, keep = pencil.row_scale, pencil.col_scale, pencil.pattern.keep
         nf = pencil.fields
         x1 = r / S
-        y1 = l / R
+        y1 = adj / R
         Bs = pencil.B[:nf, :nf]
         Bx1 = Bs @ x1
         norm = float(y1 @ Bx1)
@@ -294,7 +295,7 @@ class LandauSolver:
         self._dU0.x.array[:] = 0.0
         self._dU0.x.array[self.eig.layout.dofs[3]] = -2.0 * state.T0 / state.H
         dL = fem.assemble_vector(self._dc_dH_form()).array
-        c_H = float(-(l @ dL) / norm)
+        c_H = float(-(adj @ dL) / norm)
         border_col = np.concatenate([Bx1, [0.0]])
         border_row = np.concatenate([Bs.T @ y1, [0.0]])
         for k in range(2, order + 1):
@@ -303,7 +304,7 @@ class LandauSolver:
             self._P[k - 1].x.array[:] = sum(g[m] * (k - m) * q[k - m] for m in range(1, k))
             self._P[k].x.array[:] = sum((g[m] * (k - m + 1) * q[k - m + 1] for m in range(2, k)), np.zeros(nf))
             Rk = fem.assemble_vector(self.forcing_form(k)).array.copy()
-            g[k] = float(-(l @ Rk) / norm)
+            g[k] = float(-(adj @ Rk) / norm)
             rhs = keep * R * Rk + g[k] * Bx1
             K = sp.bmat(
                 [
@@ -381,6 +382,8 @@ def landau(
             gg[4] = 0.0
     kind = "transcritical" if not symmetric else ("supercritical" if a3 < 0 else "subcritical")
     eq = _equilibria(gg, order)
+    if symmetric:  # ±A are one state and its mirror image: report A > 0 (the convention's sign)
+        eq = [(A, s) for A, s in eq if A > 0]
     stable = [A for A, s in eq if s]
     unstable = [A for A, s in eq if not s]
     branch = eq[0][0] if eq else None
@@ -396,6 +399,8 @@ def landau(
     if order >= 5 and symmetric and a5 is not None and a5 != 0.0 and -a3 / (2 * a5) > 0:
         c_fold = a3**2 / (4.0 * a5)
         H_fold = float(state.H + (c_fold - c) / ex.c_H)
+        if H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
+            H_fold = None
     return LandauResult(
         model=m.name,
         nu=state.nu,

@@ -1,0 +1,79 @@
+"""``fem-band landau``: the amplitude (Landau) equation of mode n of uniform shear at
+(ν̄, H) — super-, sub- or transcritical, the saturated and threshold amplitudes
+(:func:`fem_band.banded.landau.landau`; docs/landau.md)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from fem_band.app.cli.main import emit_json, number
+
+
+def add_parser(sub: Any) -> None:
+    from fem_band.app.cli.uniform import add_model_args
+
+    p = sub.add_parser("landau", help="Landau coefficients of the banding bifurcation of mode n (super-/subcritical)")
+    add_model_args(p)
+    p.add_argument(
+        "--mode",
+        default=1,
+        type=number("mode", lo=1, hi=100, lo_open=False, hi_open=False, integer=True),
+        help="mode number n, 1 <= n <= 100 (default 1)",
+    )
+    p.add_argument(
+        "--order",
+        default=3,
+        type=number("order", lo=3, hi=5, lo_open=False, hi_open=False, integer=True),
+        help="order of the expansion: 3 (c, b, a3) or 5 (also a4, a5 and the fold)",
+    )
+    p.add_argument(
+        "--degree",
+        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
+        help="polynomial degree of u, v, T (nu has one less); default that of fem-band eig",
+    )
+    p.add_argument(
+        "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="number of cells"
+    )
+    p.set_defaults(func=run)
+
+
+def _fmt(x: float | None, spec: str = ".6e") -> str:
+    return "none" if x is None else format(x, spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fem_band.app.cli.uniform import model_from_args
+    from fem_band.core.errors import InputError
+
+    if args.order not in (3, 5):
+        raise InputError(f"order = {args.order} is not one of: 3, 5")
+    model = model_from_args(args)
+    from fem_band.banded.landau import landau
+
+    res = landau(model, args.nu, args.H, args.e, mode=args.mode, order=args.order, cells=args.cells, degree=args.degree)
+    if args.json:
+        emit_json(res.as_dict())
+        return 0
+    print(
+        f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
+        f"(H_{res.n} = {res.H_n:.8g}; {res.cells} cells, degree {res.degree})"
+    )
+    print(f"dA/dt = c A + b A^2 + a3 A^3{' + a4 A^4 + a5 A^5' if res.order >= 5 else ''}")
+    print(f"  c  = {res.c:.10e}   (dc/dH = {res.c_H:.10e})")
+    print(f"  b  = {res.b:.10e}")
+    print(f"  a3 = {res.a3:.10e}")
+    if res.order >= 5:
+        print(f"  a4 = {_fmt(res.a4, '.10e')}")
+        print(f"  a5 = {_fmt(res.a5, '.10e')}")
+    print(f"bifurcation: {res.kind}")
+    print(f"saturated amplitude A_eq: {_fmt(res.amplitude_equilibrium)}")
+    print(f"threshold amplitude A_th: {_fmt(res.amplitude_threshold)}")
+    print(f"max |nu - nu_bar| of the predicted banded state: {_fmt(res.nu_deviation_predicted)}")
+    if res.order >= 5:
+        print(f"fold of the quintic branch: H = {_fmt(res.H_fold_predicted, '.8g')}")
+    print(f"convention: {res.convention}")
+    return 0
+
+
+__all__ = ["add_parser", "run"]

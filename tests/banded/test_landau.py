@@ -1,0 +1,154 @@
+"""The Landau coefficients of mode n (fem_band.banded.landau) against independent truth:
+the computed banded branch (SNES continuation), the eigenvalue's finite difference,
+refinement, and the exact invariances of the equations (docs/landau.md)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from fem_band.banded.api import problem
+from fem_band.banded.landau import landau, solver_for
+from fem_band.physics.models import get_model
+from fem_band.physics.uniform import UniformState, neutral_gap
+
+E = 0.9
+
+# (model, ν̄, side of H_n where the branch is, ε of the order-3 check, ε of the order-5 check).
+# The ε ranges are where the leading error term dominates (measured, docs/landau.md):
+# B, C, D at ν̄ = 0.5 have their fold (or a fast-varying a5) within 1e-2 of H_1.
+CASES = [
+    ("A", 0.5, +1, (1e-2, 1e-3, 1e-4), (1e-2, 1e-3, 1e-4)),
+    ("B", 0.5, +1, (1e-4, 1e-5), (1e-4, 1e-5)),
+    ("C", 0.5, +1, (1e-4, 1e-5), (1e-4, 1e-5)),
+    ("D", 0.5, +1, (1e-4, 1e-5), (1e-4, 1e-5)),
+    ("B", 0.3, -1, (1e-3, 1e-4), (1e-3, 1e-4)),
+    ("C", 0.3, -1, (1e-3, 1e-4), (1e-2, 1e-3)),
+    ("D", 0.3, -1, (1e-3, 1e-4), (1e-3, 1e-4)),
+]
+
+
+@lru_cache(maxsize=64)
+def _banded_deviation(model: str, nu: float, H: float, side: int, eps: float) -> float:
+    """max|ν − ν̄| of the banded state at H, continued from the FEM bifurcation point."""
+    pb = problem(model, E)
+    bif = pb.bifurcation(nu, 1)
+    br = pb.branch_from_bifurcation(
+        nu, H, n=1, sign=1, ds=min(0.05, 2 * eps), record=False, require_target=True, bif=bif, subcritical=side < 0
+    )
+    st = br.states[-1]
+    assert abs(st.H - H) <= 1e-9 * H
+    return max(st.nu_max - nu, nu - st.nu_min)
+
+
+@pytest.mark.parametrize("model,nu,side,eps3,eps5", CASES, ids=[f"{c[0]}-{c[1]}" for c in CASES])
+def test_predicted_band_matches_the_branch_with_error_falling_like_eps(
+    model: str, nu: float, side: int, eps3: tuple[float, ...], eps5: tuple[float, ...]
+) -> None:
+    """nu_deviation_predicted at H = H_1(1 ± ε) vs the continued branch: the order-3
+    relative error falls like ε (each tenfold step in ε: ratio in [0.05, 0.2]), the
+    order-5 one like ε² (ratio in [0.003, 0.03]); at the smallest ε below 2e-3 and 1e-6."""
+    Hn = float(neutral_gap(model, nu, E, 1))
+    for order, eps_list, (lo, hi), floor in ((3, eps3, (0.05, 0.2), 2e-3), (5, eps5, (0.003, 0.03), 1e-6)):
+        rel = []
+        for eps in eps_list:
+            H = Hn * (1 + side * eps)
+            r = landau(model, nu, H, E, order=order)
+            assert r.kind == ("supercritical" if side > 0 else "subcritical")
+            assert r.nu_deviation_predicted is not None
+            dev = _banded_deviation(model, nu, H, side, eps)
+            rel.append(abs(r.nu_deviation_predicted - dev) / dev)
+        ratios = [b / a for a, b in zip(rel, rel[1:])]
+        assert all(lo <= q <= hi for q in ratios), (order, rel)
+        assert rel[-1] < floor, (order, rel)
+
+
+def test_b_is_zero_for_odd_n_and_mode_2_at_2H_is_mode_1_at_H() -> None:
+    """b = 0 to rounding for n = 1 (the reflection y → −y, u → −u, v → −v maps the mode onto
+    minus itself). Mode 2 at gap 2H is mode 1 at gap H mirrored about the mid-plane (the
+    equations have no length but the gap): c, a3, a5 coincide to 1e-9 and b vanishes too."""
+    Hn = float(neutral_gap("A", 0.5, E, 1))
+    r1 = landau("A", 0.5, Hn * 1.001, E, order=5)
+    r2 = landau("A", 0.5, 2 * Hn * 1.001, E, mode=2, order=5)
+    for r in (r1, r2):
+        assert abs(r.b) <= 1e-10 * abs(r.a3)
+        assert r.a4 is not None and abs(r.a4) <= 1e-10 * abs(r.a3)
+    assert abs(r2.c - r1.c) <= 1e-9 * abs(r1.c)
+    assert abs(r2.a3 - r1.a3) <= 1e-9 * abs(r1.a3)
+    assert r1.a5 is not None and r2.a5 is not None and abs(r2.a5 - r1.a5) <= 1e-9 * abs(r1.a5)
+    assert abs(2 * r2.c_H - r1.c_H) <= 1e-9 * abs(r1.c_H)  # dc/dH scales as 1/H
+
+
+def test_coefficients_converge_under_degree_and_mesh_refinement() -> None:
+    """a3, a5 converge spectrally in the degree (6 cells: 5 → 8 changes a3 by < 1e-7
+    relative, 7 → 8 by < 1e-11) and as h^6 at degree 3 (16, 32, 64 cells: successive
+    error ratios ≥ 32, measured 58 and 62)."""
+    Hn = float(neutral_gap("A", 0.5, E, 1))
+    H = Hn * 1.001
+    ref = landau("A", 0.5, H, E, order=5, cells=6, degree=8)
+    for deg, tol in ((5, 1e-7), (7, 1e-11)):
+        r = landau("A", 0.5, H, E, order=5, cells=6, degree=deg)
+        assert abs(r.a3 - ref.a3) <= tol * abs(ref.a3)
+        assert ref.a5 is not None and r.a5 is not None and abs(r.a5 - ref.a5) <= 10 * tol * abs(ref.a5)
+    err = [abs(landau("A", 0.5, H, E, order=3, cells=c, degree=3).a3 - ref.a3) for c in (16, 32, 64)]
+    assert err[0] / err[1] >= 32 and err[1] / err[2] >= 32, err
+
+
+def test_coefficients_do_not_depend_on_the_eigenvectors_normalisation() -> None:
+    """The expansion from q1 × (−3.7) and q1* × 1e4 (the convention applied to q1, the
+    adjoint entering only as ratios) gives the same coefficients to 1e-12."""
+    m = get_model("A")
+    Hn = float(neutral_gap(m, 0.5, E, 1))
+    st = UniformState(m, 0.5, Hn * 1.001, E)
+    S = solver_for(m, 9, 8)
+    _, r, left, _ = S.mode(st, 1)
+    a = S.expand(st, 1, 5)
+    b = S.expand(st, 1, 5, q1=-3.7 * r, q1adj=1e4 * left)
+    for k in range(1, 6):
+        assert abs(a.g[k] - b.g[k]) <= 1e-12 * max(abs(a.g[3]), abs(a.g[k])), k
+    assert np.allclose(a.q[2], b.q[2], rtol=0, atol=1e-12 * np.abs(a.q[2]).max())
+
+
+def test_mass_and_solvability_hold_at_every_order_and_dc_dH_is_the_eigenvalue_slope() -> None:
+    """∫ν_k = 0 and the two border multipliers (mass, adjoint) vanish to rounding (1e-11
+    of the forcing) at each order; dc/dH by perturbation of the pencil matches the centred
+    difference of the FEM eigenvalue (δH = 1e-4 H) to 1e-6."""
+    m = get_model("A")
+    H = float(neutral_gap(m, 0.5, E, 1)) * 1.001
+    r = landau(m, 0.5, H, E, order=5, cells=9, degree=8)
+    assert set(r.checks) == {
+        f"order{k}_{w}" for k in range(2, 6) for w in ("mass", "mass_multiplier", "adjoint_multiplier")
+    }
+    assert all(v <= 1e-11 for v in r.checks.values()), r.checks
+    S = solver_for(m, 9, 8)
+    d = 1e-4 * H
+    cp, cm = (S.mode(UniformState(m, 0.5, h, E), 1)[0] for h in (H + d, H - d))
+    assert abs(r.c_H - (cp - cm) / (2 * d)) <= 1e-6 * abs(r.c_H)
+    # and the predictions follow from the coefficients: A_eq² = −c/a3 at order 3
+    r3 = landau(m, 0.5, H, E, order=3, cells=9, degree=8)
+    assert r3.amplitude_equilibrium is not None
+    assert abs(r3.amplitude_equilibrium**2 + r3.c / r3.a3) <= 1e-12 * abs(r3.c / r3.a3)
+    assert r3.amplitude_threshold is None
+
+
+def test_subcritical_threshold_on_the_stable_side() -> None:
+    """Below H_1 of a subcritical case (B, ν̄ = 0.3) the uniform state is linearly stable
+    (c < 0) and the threshold amplitude is the unstable branch state, A_th² = −c/a3 at order 3;
+    there is no saturated state at order 3."""
+    Hn = float(neutral_gap("B", 0.3, E, 1))
+    r = landau("B", 0.3, Hn * 0.999, E, order=3)
+    assert r.kind == "subcritical" and r.c < 0 < r.a3
+    assert r.amplitude_threshold is not None and r.amplitude_equilibrium is None
+    assert abs(r.amplitude_threshold**2 + r.c / r.a3) <= 1e-12 * abs(r.c / r.a3)
+
+
+def test_bad_input_names_the_parameter() -> None:
+    from fem_band.core.errors import InputError
+
+    for kw, needle in (({"order": 4}, "order"), ({"mode": 0}, "mode"), ({"mode": 1.5}, "mode")):
+        with pytest.raises(InputError, match=needle):
+            landau("A", 0.5, 40.0, E, **kw)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="nu"):
+        landau("A", 1.5, 40.0, E)
