@@ -117,6 +117,9 @@ class LandauResult:
     cells: int
     degree: int
     checks: dict[str, float] = field(default_factory=dict)
+    #: every nonzero real equilibrium of the truncated equation: A, stable, physical
+    #: (its predicted density within (0, ν_lim)); only physical ones are reported above
+    equilibria: list[dict[str, Any]] = field(default_factory=list)
     convention: str = CONVENTION
 
     def as_dict(self) -> dict[str, Any]:
@@ -141,6 +144,7 @@ class LandauResult:
             "amplitude_threshold": self.amplitude_threshold,
             "nu_deviation_predicted": self.nu_deviation_predicted,
             "H_fold_predicted": self.H_fold_predicted,
+            "equilibria": self.equilibria,
             "convention": self.convention,
             "resolution": {"cells": self.cells, "degree": self.degree},
             "checks": self.checks,
@@ -384,6 +388,16 @@ def landau(
     eq = _equilibria(gg, order)
     if symmetric:  # ±A are one state and its mirror image: report A > 0 (the convention's sign)
         eq = [(A, s) for A, s in eq if A > 0]
+
+    def density(A: float) -> np.ndarray:
+        return state.nu + sum(A**k * ex.q[k][ex.nu_dofs] for k in range(1, order + 1))
+
+    # an equilibrium whose predicted density leaves (0, ν_lim) is no state of the flow:
+    # the truncated polynomial extrapolated far beyond its range (listed, not used)
+    lim = float(m.nu_limit)
+    physical = {A: bool(density(A).min() > 0.0 and density(A).max() < lim) for A, _ in eq}
+    listed = [{"A": A, "stable": s, "physical": physical[A]} for A, s in eq]
+    eq = [(A, s) for A, s in eq if physical[A]]
     stable = [A for A, s in eq if s]
     unstable = [A for A, s in eq if not s]
     branch = eq[0][0] if eq else None
@@ -391,8 +405,7 @@ def landau(
     threshold = unstable[0] if (unstable and c < 0) else None
     deviation = None
     if branch is not None:
-        dnu = sum(branch**k * ex.q[k][ex.nu_dofs] for k in range(1, order + 1))
-        deviation = float(np.max(np.abs(dnu)))
+        deviation = float(np.max(np.abs(density(branch) - state.nu)))
     H_fold = None
     a4 = g.get(4) if order >= 5 else None
     a5 = g.get(5) if order >= 5 else None
@@ -424,6 +437,7 @@ def landau(
         cells=solver.cells,
         degree=solver.degree,
         checks=ex.checks,
+        equilibria=listed,
     )
 
 
