@@ -152,3 +152,24 @@ def test_bad_input_names_the_parameter() -> None:
             landau("A", 0.5, 40.0, E, **kw)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="nu"):
         landau("A", 1.5, 40.0, E)
+
+
+def test_quintic_fold_approaches_the_computed_fold_as_it_nears_H1() -> None:
+    """C near its tricritical density (a3 = 0 at ν̄_c = 0.52748 at H_1, a5 > 0): the branch
+    leaves H_1 upwards and folds back. The order-5 fold's distance from H_1 over the
+    computed one (continuation) tends to 1 as the fold nears H_1: measured 1.51, 1.25, 1.14
+    at ν̄ = 0.50748, 0.51748, 0.52248 (fold 2.9e-3, 7.9e-4, 2.1e-4 of H_1 above it)."""
+    pb = problem("C", E)
+    ratios = []
+    for nu in (0.50748, 0.51748, 0.52248):
+        Hn = float(neutral_gap("C", nu, E, 1))
+        r = landau("C", nu, Hn, E, order=5)
+        assert r.kind == "supercritical" and r.a5 is not None and r.a5 > 0 and r.H_fold_predicted is not None
+        bif = pb.bifurcation(nu, 1)
+        br = pb.branch_from_bifurcation(
+            nu, Hn * (1 - 1e-3), n=1, sign=1, ds=0.01, record=False, bif=bif, subcritical=True
+        )
+        assert len(br.folds) == 1
+        ratios.append((r.H_fold_predicted - Hn) / (br.folds[0] - Hn))
+    assert ratios[0] > ratios[1] > ratios[2] > 1.0, ratios
+    assert ratios[2] < 1.2, ratios

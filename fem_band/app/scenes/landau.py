@@ -1,0 +1,142 @@
+"""The Landau map (docs/landau.md): super- or subcritical banding along the neutral curve.
+
+* ``landau-map``: for models A, B, C, D (e = 0.9) the first Landau coefficient a3 of
+  mode 1 at H = H_1(ν) along the neutral curve (symlog axis; a3 < 0 supercritical,
+  a3 > 0 subcritical) with the densities where it changes sign marked; right: the
+  threshold max|ν'| = ν̄ A_th above which the linearly stable flow at H = 0.95 H_1
+  bands, where the bifurcation is subcritical.
+
+Points are dealt over the MPI ranks round-robin and cached in the scene cache keyed by
+every input; a point whose expansion does not converge is NaN (counted in the key
+numbers), never a guess.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from fem_band.app.scenes.registry import register_custom
+
+E = 0.9
+MODELS = ("A", "B", "C", "D")
+#: points along ν per level
+POINTS = {"coarse": 8, "default": 24, "fine": 48}
+#: the stable side where the threshold is shown: H = STABLE_SIDE · H_1
+STABLE_SIDE = 0.95
+NU_LOW = 0.25
+
+
+def _nus(model: str, level: str) -> np.ndarray:
+    from fem_band.physics.models import get_model
+
+    top = float(get_model(model).nu_limit) - 0.02
+    return np.linspace(NU_LOW, top, POINTS[level])
+
+
+def _point(model: str, nu: float) -> tuple[float, float, float, float]:
+    """(H_1, a3 at H_1, c at H_1, ν̄ A_th at STABLE_SIDE · H_1), NaN where not defined."""
+    from fem_band.banded.landau import landau
+    from fem_band.core.errors import ConvergenceError
+    from fem_band.physics.uniform import neutral_gap
+
+    Hn = float(neutral_gap(model, nu, E, 1))
+    if not np.isfinite(Hn):
+        return (np.nan, np.nan, np.nan, np.nan)
+    try:
+        r = landau(model, nu, Hn, E, order=3)
+        th = np.nan
+        if r.a3 > 0:
+            rs = landau(model, nu, STABLE_SIDE * Hn, E, order=3)
+            th = nu * rs.amplitude_threshold if rs.amplitude_threshold is not None else np.nan
+    except ConvergenceError:
+        return (Hn, np.nan, np.nan, np.nan)
+    return (Hn, r.a3, r.c, th)
+
+
+def _compute(ctx: Any) -> dict[str, Any] | None:
+    from fem_band import __version__
+    from fem_band.app.scenes.cache import STATS, key_of
+
+    out: dict[str, Any] = {}
+    for model in MODELS:
+        nus = _nus(model, ctx.level)
+        inputs = {"quantity": "landau-map", "version": __version__, "model": model, "e": E, "nu": nus}
+        key = key_of(inputs)
+        hit = ctx.cache.load("landau-map", model, key) if ctx.root else None
+        if ctx.comm.bcast(hit is not None, root=0):
+            STATS["hits"] += 1 if ctx.root else 0
+            data = hit
+        else:
+            mine = [(i, _point(model, float(nu))) for i, nu in enumerate(nus) if i % ctx.comm.size == ctx.comm.rank]
+            parts = ctx.comm.gather(mine, root=0)
+            data = None
+            if ctx.root:
+                rows = np.full((nus.size, 4), np.nan)
+                for part in parts:
+                    for i, v in part:
+                        rows[i] = v
+                data = {"nu": nus, "H1": rows[:, 0], "a3": rows[:, 1], "c": rows[:, 2], "threshold": rows[:, 3]}
+                STATS["misses"] += 1
+                ctx.cache.save("landau-map", model, key, data)
+        if ctx.root:
+            out[model] = data
+    return out if ctx.root else None
+
+
+def sign_changes(nu: np.ndarray, a3: np.ndarray) -> list[float]:
+    """Densities where a3 changes sign between neighbouring finite points (linear interpolation)."""
+    out = []
+    for i in range(nu.size - 1):
+        a, b = a3[i], a3[i + 1]
+        if np.isfinite(a) and np.isfinite(b) and a * b < 0:
+            out.append(float(nu[i] - a * (nu[i + 1] - nu[i]) / (b - a)))
+    return out
+
+
+def _plot(fig: Any, data: dict[str, Any], ctx: Any) -> None:
+    ax1, ax2 = fig.subplots(1, 2)
+    for model, d in data.items():
+        (line,) = ax1.plot(d["nu"], d["a3"], "-o", ms=3, label=f"model {model}")
+        for x in sign_changes(d["nu"], d["a3"]):
+            ax1.axvline(x, color=line.get_color(), lw=0.6, ls=":")
+        ax2.semilogy(d["nu"], d["threshold"], "-o", ms=3, color=line.get_color(), label=f"model {model}")
+    ax1.axhline(0.0, color="k", lw=0.8)
+    ax1.set_yscale("symlog", linthresh=1e-4)
+    ax1.set_xlabel(r"$\bar\nu$")
+    ax1.set_ylabel(r"$a_3$ at $H = H_1(\bar\nu)$ (> 0: subcritical)")
+    ax1.set_title(f"first Landau coefficient of mode 1, e = {E:g}", fontsize=10)
+    ax1.legend(fontsize=8)
+    ax2.set_xlabel(r"$\bar\nu$")
+    ax2.set_ylabel(rf"threshold max$|\nu'|$ at $H = {STABLE_SIDE:g} H_1$")
+    ax2.set_title("finite-amplitude banding of a stable flow", fontsize=10)
+    ax2.legend(fontsize=8)
+
+
+def _keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {"e": E, "stable_side": STABLE_SIDE}
+    for model, d in data.items():
+        a3 = d["a3"]
+        ok = np.isfinite(a3)
+        out[model] = {
+            "nu": [float(x) for x in d["nu"]],
+            "a3": [float(x) for x in a3],
+            "kind": ["none" if not f else ("subcritical" if x > 0 else "supercritical") for x, f in zip(a3, ok)],
+            "sign_changes_nu": sign_changes(d["nu"], a3),
+            "threshold_nu_amplitude": [float(x) for x in d["threshold"]],
+            "failed_points": int(np.count_nonzero(np.isfinite(d["H1"]) & ~ok)),
+        }
+    return out
+
+
+register_custom(
+    "landau-map",
+    "Models A–D, e = 0.9: the first Landau coefficient a3 of mode 1 along the neutral curve "
+    "H_1(ν) (a3 < 0 supercritical, > 0 subcritical; dotted: sign changes) and, where subcritical, "
+    f"the threshold density amplitude above which the linearly stable flow at H = {STABLE_SIDE:g} H_1 bands.",
+    _compute,
+    _plot,
+    _keys,
+    size=(11.0, 4.4),
+)
