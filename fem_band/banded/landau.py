@@ -117,6 +117,8 @@ class LandauResult:
     cells: int
     degree: int
     checks: dict[str, float] = field(default_factory=dict)
+    #: what the numbers do not say by themselves (e.g. no bifurcation of this mode at ν̄)
+    note: str | None = None
     #: every nonzero real equilibrium of the truncated equation: A, stable, physical
     #: (its predicted density within (0, ν_lim)); only physical ones are reported above
     equilibria: list[dict[str, Any]] = field(default_factory=list)
@@ -145,6 +147,7 @@ class LandauResult:
             "nu_deviation_predicted": self.nu_deviation_predicted,
             "H_fold_predicted": self.H_fold_predicted,
             "equilibria": self.equilibria,
+            "note": self.note,
             "convention": self.convention,
             "resolution": {"cells": self.cells, "degree": self.degree},
             "checks": self.checks,
@@ -180,7 +183,6 @@ class LandauSolver:
         self._nf = fem.Constant(msh, np.asarray(1.0, dtype=PETSc.ScalarType))
         lay = self.eig.layout
         self._nu_dofs = np.asarray(lay.dofs[0])
-        self._nu_y = lay.coords[0]
         self._adjoint_eps = RealShiftSolver(prefix + "landau_adjoint_", SlepcSettings())
         self._right_eps = RealShiftSolver(prefix + "landau_", SlepcSettings())
         q0 = ufl.TestFunction(V)[0]
@@ -438,6 +440,12 @@ def landau(
         degree=solver.degree,
         checks=ex.checks,
         equilibria=listed,
+        note=None
+        if math.isfinite(H_n)
+        else (
+            f"mode {n} is stable at every gap at nu = {state.nu:g} (no H_{n}): no bifurcation here; "
+            "kind gives only the sign of a3 of the damped mode"
+        ),
     )
 
 

@@ -9,6 +9,8 @@ import sys
 
 import pytest
 
+pytest.importorskip("dolfinx")
+
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
 POINT = ("--model", "A", "--nu", "0.5", "--H", "37.3")
 

@@ -9,10 +9,12 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from fem_band.banded.api import problem
-from fem_band.banded.landau import landau, solver_for
-from fem_band.physics.models import get_model
-from fem_band.physics.uniform import UniformState, neutral_gap
+pytest.importorskip("dolfinx")
+
+from fem_band.banded.api import problem  # noqa: E402
+from fem_band.banded.landau import landau, solver_for  # noqa: E402
+from fem_band.physics.models import get_model  # noqa: E402
+from fem_band.physics.uniform import UniformState, neutral_gap  # noqa: E402
 
 E = 0.9
 
@@ -142,6 +144,12 @@ def test_subcritical_threshold_on_the_stable_side() -> None:
     assert r.kind == "subcritical" and r.c < 0 < r.a3
     assert r.amplitude_threshold is not None and r.amplitude_equilibrium is None
     assert abs(r.amplitude_threshold**2 + r.c / r.a3) <= 1e-12 * abs(r.c / r.a3)
+    # at order 5 (a5 < 0) the quintic has a second, stable root at A ≈ 2: ν would leave
+    # (0, ν_lim) there, so it is listed as unphysical and not reported as saturation
+    r5 = landau("B", 0.3, Hn * 0.999, E, order=5)
+    assert r5.a5 is not None and r5.a5 < 0 and r5.amplitude_equilibrium is None
+    far = [q for q in r5.equilibria if q["stable"]]
+    assert len(far) == 1 and far[0]["A"] > 1.5 and far[0]["physical"] is False
 
 
 def test_bad_input_names_the_parameter() -> None:

@@ -5,11 +5,14 @@ and the threshold of a subcritical one (docs/landau.md)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from fem_band.banded.landau import landau
-from fem_band.dynamics.api import Run, evolve
-from fem_band.dynamics.integrator import Settings
-from fem_band.physics.uniform import neutral_gap
+pytest.importorskip("dolfinx")
+
+from fem_band.banded.landau import landau  # noqa: E402
+from fem_band.dynamics.api import Run, evolve  # noqa: E402
+from fem_band.dynamics.integrator import Settings  # noqa: E402
+from fem_band.physics.uniform import neutral_gap  # noqa: E402
 
 E = 0.9
 

@@ -39,7 +39,7 @@ def add_parser(sub: Any) -> None:
 
 
 def _fmt(x: float | None, spec: str = ".6e") -> str:
-    return "none" if x is None else format(x, spec)
+    return "none" if x is None or x != x else format(x, spec)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(
         f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
-        f"(H_{res.n} = {res.H_n:.8g}; {res.cells} cells, degree {res.degree})"
+        f"(H_{res.n} = {_fmt(res.H_n, '.8g')}; {res.cells} cells, degree {res.degree})"
     )
     print(f"dA/dt = c A + b A^2 + a3 A^3{' + a4 A^4 + a5 A^5' if res.order >= 5 else ''}")
     print(f"  c  = {res.c:.10e}   (dc/dH = {res.c_H:.10e})")
@@ -67,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  a4 = {_fmt(res.a4, '.10e')}")
         print(f"  a5 = {_fmt(res.a5, '.10e')}")
     print(f"bifurcation: {res.kind}")
+    if res.note:
+        print(f"note: {res.note}")
     print(f"saturated amplitude A_eq: {_fmt(res.amplitude_equilibrium)}")
     print(f"threshold amplitude A_th: {_fmt(res.amplitude_threshold)}")
     print(f"max |nu - nu_bar| of the predicted banded state: {_fmt(res.nu_deviation_predicted)}")
