@@ -80,13 +80,15 @@ def _cplx(z: complex) -> dict[str, float]:
 @dataclass(frozen=True)
 class Expansion:
     """The amplitude expansion at one point: coefficients g_k (g[1] = c, g[2] = b, …),
-    the eigenvector and corrections q_k (field dof values, index k), the density dofs,
+    the eigenvector and corrections q_k (field dof values, index k), the density dofs
+    and their y,
     dc/dH, and the checks (per order: the mass and adjoint multipliers of the
     bordered solve, relative to the forcing)."""
 
     g: dict[int, float]
     q: dict[int, np.ndarray]
     nu_dofs: np.ndarray
+    nu_y: np.ndarray
     c_H: float
     checks: dict[str, float]
 
@@ -119,6 +121,9 @@ class LandauResult:
     checks: dict[str, float] = field(default_factory=dict)
     #: what the numbers do not say by themselves (e.g. no bifurcation of this mode at ν̄)
     note: str | None = None
+    #: (y, ν) of the predicted banded state at ``amplitude_branch`` (density nodes along
+    #: the gap, ascending), None without a branch; not in the JSON
+    nu_profile: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     #: every nonzero real equilibrium of the truncated equation: A, stable, physical
     #: (its predicted density within (0, ν_lim)); only physical ones are reported above
     equilibria: list[dict[str, Any]] = field(default_factory=list)
@@ -325,7 +330,7 @@ class LandauSolver:
             checks[f"order{k}_mass_multiplier"] = float(abs(sol[nf]) / size)
             checks[f"order{k}_adjoint_multiplier"] = float(abs(sol[nf + 1]) / size)
             checks[f"order{k}_mass"] = float(abs(self._mass_vec @ q[k]) / max(np.max(np.abs(q[k])), 1e-300))
-        return Expansion(g, q, self._nu_dofs, c_H, checks)
+        return Expansion(g, q, self._nu_dofs, self.eig.layout.coords[0], c_H, checks)
 
     def release(self) -> None:
         self._right_eps.release()
@@ -405,9 +410,12 @@ def landau(
     branch = eq[0][0] if eq else None
     equilibrium = stable[0] if stable else None
     threshold = unstable[0] if (unstable and c < 0) else None
-    deviation = None
+    deviation, profile = None, None
     if branch is not None:
-        deviation = float(np.max(np.abs(density(branch) - state.nu)))
+        nu_pred = density(branch)
+        deviation = float(np.max(np.abs(nu_pred - state.nu)))
+        order_y = np.argsort(ex.nu_y)
+        profile = (ex.nu_y[order_y], nu_pred[order_y])
     H_fold = None
     a4 = g.get(4) if order >= 5 else None
     a5 = g.get(5) if order >= 5 else None
@@ -440,6 +448,7 @@ def landau(
         degree=solver.degree,
         checks=ex.checks,
         equilibria=listed,
+        nu_profile=profile,
         note=None
         if math.isfinite(H_n)
         else (

@@ -181,3 +181,40 @@ def test_quintic_fold_approaches_the_computed_fold_as_it_nears_H1() -> None:
         ratios.append((r.H_fold_predicted - Hn) / (br.folds[0] - Hn))
     assert ratios[0] > ratios[1] > ratios[2] > 1.0, ratios
     assert ratios[2] < 1.2, ratios
+
+
+@pytest.mark.parametrize("model,nu,side", [("A", 0.5, +1), ("B", 0.3, -1)])
+def test_predicted_band_matches_the_reduced_bvp_started_from_the_prediction(model: str, nu: float, side: int) -> None:
+    """The second route: solve_bvp of the reduced ODE (numpy laws, no FEM), started from
+    the predicted density profile with the uniform P, S, converges to the banded state
+    (not the uniform one) and its max|ν − ν̄| matches the order-3 prediction with error
+    falling like ε (ratios in [0.05, 0.2]; measured 0.094, 0.098 for A and 0.063, 0.086
+    for B) and the order-5 one to 1e-6 at ε = 1e-3 (measured 2.1e-7, 6.4e-8)."""
+    from fem_band.banded.bvp import solve_banded
+    from fem_band.physics.transport import transport_laws
+
+    Hn = float(neutral_gap(model, nu, E, 1))
+    rel = []
+    for eps in (1e-2, 1e-3, 1e-4):
+        H = Hn * (1 + side * eps)
+        r = landau(model, nu, H, E, order=3)
+        assert r.nu_profile is not None and r.nu_deviation_predicted is not None
+        y, nu_pred = r.nu_profile
+        laws = transport_laws(model, nu, UniformState(model, nu, H, E).T0, H, E)
+        guess = {
+            "y": y,
+            "nu": nu_pred,
+            "nu_y": np.gradient(nu_pred, y),
+            "u": y.copy(),
+            "P": float(laws.p),
+            "S": float(laws.mu),
+        }
+        b = solve_banded(model, nu, H, E, guess)
+        dev = max(b.nu_max - nu, nu - b.nu_min)
+        assert dev > 0.5 * r.nu_deviation_predicted  # the band, not uniform shear
+        rel.append(abs(r.nu_deviation_predicted - dev) / dev)
+        if eps == 1e-3:
+            r5 = landau(model, nu, H, E, order=5)
+            assert r5.nu_deviation_predicted is not None
+            assert abs(r5.nu_deviation_predicted - dev) <= 1e-6 * dev
+    assert all(0.05 <= b / a <= 0.2 for a, b in zip(rel, rel[1:])), rel
