@@ -84,16 +84,17 @@ def test_b_is_zero_for_odd_n_and_mode_2_at_2H_is_mode_1_at_H() -> None:
 
 
 def test_coefficients_converge_under_degree_and_mesh_refinement() -> None:
-    """a3, a5 converge spectrally in the degree (6 cells: 5 → 8 changes a3 by < 1e-7
-    relative, 7 → 8 by < 1e-11) and as h^6 at degree 3 (16, 32, 64 cells: successive
-    error ratios ≥ 32, measured 58 and 62)."""
+    """a3 (and c) converge spectrally in the degree (6 cells: p = 5 and 7 against 8 differ
+    by < 1e-7 and < 1e-11 relative; measured 1.6e-8, 1.2e-14) and as h^6 at degree 3
+    (16, 32, 64 cells: successive error ratios ≥ 32, measured 58 and 62). Order 3 only,
+    to keep the forms compiled few; a5 is checked by the ε² convergence to the branch."""
     Hn = float(neutral_gap("A", 0.5, E, 1))
     H = Hn * 1.001
-    ref = landau("A", 0.5, H, E, order=5, cells=6, degree=8)
+    ref = landau("A", 0.5, H, E, order=3, cells=6, degree=8)
     for deg, tol in ((5, 1e-7), (7, 1e-11)):
-        r = landau("A", 0.5, H, E, order=5, cells=6, degree=deg)
+        r = landau("A", 0.5, H, E, order=3, cells=6, degree=deg)
         assert abs(r.a3 - ref.a3) <= tol * abs(ref.a3)
-        assert ref.a5 is not None and r.a5 is not None and abs(r.a5 - ref.a5) <= 10 * tol * abs(ref.a5)
+        assert abs(r.c - ref.c) <= 100 * tol * abs(ref.c)
     err = [abs(landau("A", 0.5, H, E, order=3, cells=c, degree=3).a3 - ref.a3) for c in (16, 32, 64)]
     assert err[0] / err[1] >= 32 and err[1] / err[2] >= 32, err
 
