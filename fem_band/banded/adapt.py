@@ -48,9 +48,10 @@ DEFAULT_MAX_CELLS = 400  #: adaptive refinement stops (unresolved) beyond this m
 DEFAULT_THETA = 0.25  #: mark cells with η_K ≥ theta · max η
 
 
-@dataclass
+@dataclass(frozen=True)
 class Resolution:
-    """The resolution verdict of one banded state (see the module docstring)."""
+    """The resolution verdict of one banded state (see the module docstring); frozen
+    (:func:`dataclasses.replace` for the refinement count and the reason)."""
 
     resolved: bool
     beta_d_change: float | None  #: |β_d(M/2) − β_d(M)|/β_d(M); None if M/2 failed

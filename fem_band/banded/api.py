@@ -1,4 +1,4 @@
-"""Plain functions over :class:`~.continuation.BandedProblem`: one banded state, one branch.
+"""Plain functions over :class:`~.problem.BandedProblem`: one banded state, one branch.
 
 Problems (compiled forms, meshes, eigen-solvers) are cached per
 (model, e, mesh, degree) within a process.
@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.banded.continuation import BandedProblem
 from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
+from fem_band.banded.problem import BandedProblem
 from fem_band.banded.state import BandedState, Branch
 from fem_band.banded.steady import DEFAULT_DEGREE
 from fem_band.core.errors import ConvergenceError, InputError, check_range
@@ -126,7 +126,7 @@ def banded_state(
         )
     st = br.states[-1]
     if stability and st.leading_eigenvalue is None:
-        pb.add_stability(st)
+        st = pb.with_stability(st)
     return st, br
 
 

@@ -1,7 +1,7 @@
 """One mesh of the gap with everything that is compiled for it.
 
 The steady solver, its evaluators and (made when first needed, released on
-demand) the eigen-solver: the unit that :class:`~.problem.BandedSteadyProblem`
+demand) the eigen-solver: the unit that :class:`~.problem.BandedProblem`
 caches per visited mesh, so forms compile once per mesh.
 """
 

@@ -135,7 +135,7 @@ def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
     """A k_x solver whose base is the banded state ``st`` (on its disc's mesh and
     degree; one solver per mesh object is kept, so a branch compiles once)."""
     pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
-    disc = st.disc or pb.disc
+    disc = st.disc or pb.base
     S = next((s for m, d, s in _KX_SOLVERS if m is disc.mesh and d == disc.degree and s.model == pb.model), None)
     if S is None:
         S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)

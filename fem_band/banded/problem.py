@@ -14,8 +14,13 @@
   state (StabilitySolver.set_base; ν, u, T built from s, P, S by
   :meth:`~.evaluate.Evaluator.on_space`), leading eigenvalue and verdict.
 
-Continuation along branches is :mod:`.continuation` (its
-:class:`~.continuation.BandedProblem` extends the class here).
+* **Branches**: from the bifurcation point of mode n to a gap, or of one state in
+  ν̄, by pseudo-arclength continuation (:class:`~.continuation.Continuation`, a
+  collaborator given the discretisation to start on), with every fold located
+  exactly (:mod:`.fold`).
+
+The problem holds no "current" mesh: every method takes the discretisation it
+works on (default: the base mesh), and every state carries its own.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from __future__ import annotations
 import gc
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -38,10 +44,11 @@ from fem_band.banded.adapt import (
     refine_nodes,
     transfer,
 )
+from fem_band.banded.continuation import Continuation
 from fem_band.banded.discretisation import DISC_CACHE, Discretisation
 from fem_band.banded.evaluate import Evaluator, _basix_element, _cell_dofs
 from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
-from fem_band.banded.state import BandedState, Bifurcation
+from fem_band.banded.state import BandedState, Bifurcation, Branch
 from fem_band.banded.steady import DEFAULT_DEGREE, SteadySolver
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.models import Model, get_model
@@ -50,16 +57,17 @@ from fem_band.spectra.fem.eigen import StabilitySolver
 from fem_band.spectra.result import orientation
 
 
-class BandedSteadyProblem:
-    """Banded steady states of one model, e, base mesh and degree (forms compile once per mesh).
+class BandedProblem:
+    """Banded steady states of one model, e, base mesh and degree (forms compile once per mesh),
+    and the branches through them.
 
     Every state made by :meth:`state` carries a resolution verdict (:mod:`.adapt`: the β_d
     change under one uniform refinement against ``tol``) unless ``verify=False``. With
     ``adapt=True`` a state that fails is refined (cells of large local indicator
     bisected) and re-solved until it passes or the mesh would exceed ``max_cells``; a
-    continuation then goes on on the refined mesh. ``self.disc`` is the current
+    continuation then goes on on the refined mesh. ``self.base`` is the base mesh's
     discretisation (``self.steady``, ``self.evaluator``, ``self.eig`` are its); branches
-    start on the base mesh ``self.base``; a state's own mesh is ``state.disc``."""
+    start on it; a state's own mesh is ``state.disc``."""
 
     def __init__(
         self,
@@ -94,38 +102,39 @@ class BandedSteadyProblem:
         self.adapt, self.tol, self.max_cells, self.theta = bool(adapt), float(tol), int(max_cells), float(theta)
         self.verify = bool(verify)
         self.base = Discretisation(self.model, nodes, self.e, self.degree, msh)
-        self.disc = self.base
         self._discs: dict[bytes, Discretisation] = {nodes.tobytes(): self.base}
         self.want_stability = stability
 
     # ---------------------------------------------------------------- pieces
+    # the base mesh's pieces
     @property
     def steady(self) -> SteadySolver:
-        return self.disc.steady
+        return self.base.steady
 
     @property
     def evaluator(self) -> Evaluator:
-        return self.disc.evaluator
+        return self.base.evaluator
 
     @property
     def mesh(self) -> Any:
-        return self.disc.mesh
+        return self.base.mesh
 
     @property
     def eig(self) -> StabilitySolver:
-        return self.disc.eig
+        return self.base.eig
 
     @property
     def _gauss(self) -> Callable[..., dict[str, np.ndarray]]:
-        return self.disc.gauss
+        return self.base.gauss
 
-    def discretisation(self, nodes: np.ndarray) -> Discretisation:
-        """The (cached) discretisation of the mesh with these nodes."""
+    def discretisation(self, nodes: np.ndarray, keep: Discretisation | None = None) -> Discretisation:
+        """The (cached) discretisation of the mesh with these nodes. Making a new one may
+        release the least recently used (their eigen-solvers), never the base or ``keep``."""
         nodes = np.asarray(nodes, dtype=float)
         key = nodes.tobytes()
         d = self._discs.pop(key, None)
         if d is None:
-            old = [k for k, v in self._discs.items() if v is not self.base and v is not self.disc]
+            old = [k for k, v in self._discs.items() if v is not self.base and v is not keep]
             if len(old) >= DISC_CACHE:  # least recently used first (dict order)
                 for k in old[: len(old) - DISC_CACHE + 1]:
                     gone = self._discs.pop(k)
@@ -142,7 +151,7 @@ class BandedSteadyProblem:
         """The verdict of state z on ``disc`` (β_d change under one uniform refinement), the
         local indicator η_K, and the solution on the refined mesh (None if Newton failed)."""
         S = disc.steady
-        fine = self.discretisation(bisect_all(disc.nodes))
+        fine = self.discretisation(bisect_all(disc.nodes), keep=disc)
         Sf = fine.steady
         Sf.set_parameters(H=H, nu_bar=nu_bar)
         zf0 = transfer(disc.evaluator, z[: S.N + S.NGLOBAL], Sf)
@@ -177,38 +186,37 @@ class BandedSteadyProblem:
         return Resolution(ok, change, self.tol, disc.cells, reason=why), eta, zf, fine
 
     def resolve(
-        self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation | None = None
+        self, z: np.ndarray, H: float, nu_bar: float, disc: Discretisation
     ) -> tuple[np.ndarray, Discretisation, Resolution]:
-        """The verdict of state z (on ``disc``, default the current one) and, with
-        ``adapt``, adaptive refinement until it passes (see :mod:`.adapt`). Returns the
-        (possibly re-solved) state, its discretisation and its verdict."""
-        disc = disc or self.disc
+        """The verdict of state z on ``disc`` and, with ``adapt``, adaptive refinement until
+        it passes (see :mod:`.adapt`). Returns the (possibly re-solved) state, its
+        discretisation and its verdict."""
         res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
         passes = 0
+        why = ""
         while self.adapt and not res.resolved:
             if eta is None:
-                res.reason += "; adaptive refinement cannot mark cells without the refined solution"
+                why = "; adaptive refinement cannot mark cells without the refined solution"
                 break
             new_nodes = refine_nodes(disc.nodes, mark(eta, self.theta))
             if new_nodes.size - 1 > self.max_cells:
-                res.reason += (
+                why = (
                     f"; adaptive refinement stopped: the next mesh would have "
                     f"{new_nodes.size - 1} cells > max_cells = {self.max_cells}"
                 )
                 break
-            new = self.discretisation(new_nodes)
+            new = self.discretisation(new_nodes, keep=disc)
             new.steady.set_parameters(H=H, nu_bar=nu_bar)
             assert zf is not None  # eta is only computed from a refined solution
             try:
                 znew, _ = new.steady.solve(transfer(fine.evaluator, zf, new.steady))
             except ConvergenceError as exc:
-                res.reason += f"; Newton failed on the adapted mesh ({new.cells} cells): {exc}"
+                why = f"; Newton failed on the adapted mesh ({new.cells} cells): {exc}"
                 break
             passes += 1
             z, disc = znew, new
             res, eta, zf, fine = self.resolution(z, disc, H, nu_bar)
-        res.refinements = passes
-        return z, disc, res
+        return z, disc, replace(res, reason=res.reason + why, refinements=passes)
 
     def check(self, nu_bar: float, n: int) -> float:
         """Validate (ν̄, n); return the closed-form H_n, or InputError if mode n never bifurcates."""
@@ -226,7 +234,6 @@ class BandedSteadyProblem:
     def bifurcation(self, nu_bar: float, n: int = 1) -> Bifurcation:
         """Bifurcation point of mode n, refined by the FEM eigen-solver, and its direction."""
         hn = self.check(nu_bar, n)
-        self.disc = self.base
         H, w = hn, self._mode_eigenvalue(nu_bar, hn, n)[0]
         H1 = hn * (1.0 + 1e-4)
         for _ in range(8):  # secant on ω_n(H) = 0
@@ -294,8 +301,8 @@ class BandedSteadyProblem:
     ) -> BandedState:
         """Diagnostics, resolution verdict (``resolution``, or computed here when
         ``self.verify``) and, if asked, stability of a converged solver vector z on
-        ``disc`` (default: the current discretisation)."""
-        disc = disc or self.disc
+        ``disc`` (default: the base mesh's)."""
+        disc = disc or self.base
         S, ev = disc.steady, disc.evaluator
         z = z[: S.N + S.NGLOBAL]
         g = disc.gauss(z, H)
@@ -308,6 +315,8 @@ class BandedSteadyProblem:
         stress = np.concatenate([g["stress"], nodes["stress"]])
         escale = float(np.sum(g["w"] * g["D"]))
         ebal = np.concatenate([g["energy_balance"], nodes["energy_balance"]])
+        if resolution is None and self.verify:
+            resolution = self.resolution(z, disc, H, nu_bar)[0]
         st = BandedState(
             z=z.copy(),
             H=float(H),
@@ -329,14 +338,12 @@ class BandedSteadyProblem:
             energy_balance_error=float(np.max(np.abs(ebal)) / escale),
             newton_iterations=int(its),
             residual_norm=float(res),
+            resolution=resolution,
             disc=disc,
         )
-        if resolution is None and self.verify:
-            resolution = self.resolution(z, disc, H, nu_bar)[0]
-        st.resolution = resolution
         if stability if stability is not None else self.want_stability:
             try:
-                self.add_stability(st)
+                st = self.with_stability(st)
             except ConvergenceError:
                 pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
@@ -344,7 +351,7 @@ class BandedSteadyProblem:
     def base_function(self, z: np.ndarray, H: float | None = None, disc: Discretisation | None = None) -> Any:
         """The steady state as a Function on the eigen-solver's space (ν, u, v = 0, T):
         ν interpolated into its P_{p−1}, u (reconstructed) and T = P/f1(ν) into P_p."""
-        disc = disc or self.disc
+        disc = disc or self.base
         E = disc.eig
         from fem_band.core.compat import dolfinx
 
@@ -355,18 +362,118 @@ class BandedSteadyProblem:
             U.x.array[dofs] = vals
         return U
 
-    def add_stability(self, st: BandedState, nev: int = 4) -> None:
-        """Leading eigenvalue of the banded base state (FEM eigen-solver on the state's own
-        mesh, mass mode bordered out)."""
-        disc = st.disc or self.disc
+    def with_stability(self, st: BandedState, nev: int = 4) -> BandedState:
+        """The state with its leading eigenvalue, verdict and spectrum: the FEM eigen-solver
+        about the banded base state on the state's own mesh, mass mode bordered out."""
+        disc = st.disc or self.base
         disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
         spec = disc.eig.solve(nev, vectors=False)
-        if disc is not self.disc and disc is not self.base:
-            disc.release()
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
-        st.spectrum, st.leading_eigenvalue, st.stable = spec, complex(lead), bool(lead.real < 0)
+        return replace(st, spectrum=spec, leading_eigenvalue=complex(lead), stable=bool(lead.real < 0))
+
+    # ------------------------------------------------------------------ branches
+    def branch_from_bifurcation(
+        self,
+        nu_bar: float,
+        H_target: float,
+        *,
+        n: int = 1,
+        sign: int = 1,
+        ds: float = 0.05,
+        ds_max: float = 1.0,
+        record: bool = True,
+        max_steps: int = 400,
+        bif: Bifurcation | None = None,
+        require_target: bool = True,
+        nu_margin: float = 1e-7,
+        subcritical: bool = False,
+    ) -> Branch:
+        """The banded branch of mode n from its bifurcation point to H = H_target.
+
+        ``subcritical``: allow H_target < H_n (a branch that turns back at a fold,
+        e.g. model B; the run stops where it first reaches H_target). The run
+        stops at H_target, or earlier when the dense band reaches the model's
+        limit density (a state with ν_max > ν_lim(1 − ``nu_margin``) at a node is
+        discarded; e.g. ν_μ of models C, D: the branch ends there) or the branch
+        returns to the uniform state; with ``require_target`` an early stop raises
+        ConvergenceError, otherwise the partial branch is returned (``stopped`` says why)."""
+        bif = bif or self.bifurcation(nu_bar, n)
+        if H_target <= bif.H and not (subcritical and H_target < bif.H):
+            raise InputError(
+                f"H = {H_target} is outside the allowed range (H_{n} = {bif.H:.6g}, inf) "
+                f"of the banded branch of mode {n} (model {self.model.name}, nu = {nu_bar})"
+            )
+        S = self.steady
+        S.set_parameters(H=bif.H, nu_bar=nu_bar)
+        z0 = np.concatenate([S.uniform(nu_bar, bif.H), [bif.H]])
+        t0 = float(np.sign(sign) or 1.0) * bif.direction
+        if t0.size != z0.size:
+            raise InputError("the bifurcation's direction was computed on another mesh")
+        lim = S.nu_lim
+
+        def reject(z: np.ndarray, S: SteadySolver) -> str:
+            if S.nu_of(z[: S.N]).max() > lim * (1.0 - nu_margin):
+                return (
+                    f"nu_max reached the model's limit density: the next state had "
+                    f"nu_max > nu_lim (1 - {nu_margin:g}), nu_lim = {lim:.6g} (discarded: the "
+                    f"branch ends at nu_lim, and closer to it rounding of nu_lim - nu "
+                    f"spoils the constitutive laws)"
+                )
+            return ""
+
+        def stop(st: BandedState) -> str:
+            if st.H < 0.25 * bif.H:
+                return "H fell below H_n/4"
+            if len(branch_amps) > 3 and st.H < bif.H and abs(st.amplitude) < 1e-3:
+                return "returned to the uniform state"
+            branch_amps.append(st.amplitude)
+            return ""
+
+        branch_amps: list[float] = []
+        br = Continuation(self, "H", nu_bar, n=n, lam_scale=0.1 * bif.H).run(
+            self.base,
+            z0,
+            t0,
+            lam_target=H_target,
+            ds=ds,
+            ds_max=ds_max,
+            stop=stop,
+            record=record,
+            max_steps=max_steps,
+            raise_on_stall=require_target,
+            reject=reject,
+        )
+        br = replace(br, bifurcation=bif)
+        if require_target and br.stopped != "target":
+            raise ConvergenceError(
+                f"the banded branch of mode {n} did not reach H = {H_target:g} "
+                f"(stopped: {br.stopped}, last H = {br.states[-1].H if br.states else bif.H:.6g})"
+            )
+        return br
+
+    def continue_in_density(
+        self,
+        st: BandedState,
+        nu_target: float,
+        *,
+        n: int = 1,
+        ds: float = 0.05,
+        ds_max: float = 0.5,
+        max_steps: int = 200,
+    ) -> Branch:
+        """Pseudo-arclength continuation of a banded state in ν̄ at fixed H, to ν̄ = nu_target
+        (on the state's own mesh)."""
+        self.model.check_nu(nu_target)
+        disc = st.disc if st.disc is not None else self.base
+        cont = Continuation(self, "nu", st.H, n=n, lam_scale=0.01)
+        disc.steady.set_parameters(H=st.H, nu_bar=st.nu_bar)
+        z0 = np.concatenate([st.z, [st.nu_bar]])
+        t0 = cont.tangent(disc, z0, np.concatenate([np.zeros(disc.steady.N + disc.steady.NGLOBAL), [1.0]]))
+        if t0[-1] * (nu_target - st.nu_bar) < 0:
+            t0 = -t0
+        return cont.run(disc, z0, t0, lam_target=nu_target, ds=ds, ds_max=ds_max, max_steps=max_steps)
 
 
-__all__ = ["BandedSteadyProblem"]
+__all__ = ["BandedProblem"]

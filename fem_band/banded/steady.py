@@ -62,6 +62,7 @@ and leaves the solver's state as it was.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -121,12 +122,15 @@ class Arclength:
     """The pseudo-arclength condition ⟨t, z − z_pred⟩_W = 0 of a corrector step.
 
     ``free``: "H" or "nu" (the continuation parameter λ, last entry of z);
-    ``tangent`` and ``predictor`` are full vectors (N dofs of s, π, σ, λ).
+    ``tangent`` and ``predictor`` are full vectors (N dofs of s, π, σ, λ);
+    ``weight``: the weight of λ in the W inner product (1/λ_scale², chosen by the
+    continuation so that a step in λ and a step in the profile count alike).
     """
 
     free: str
     tangent: np.ndarray
     predictor: np.ndarray
+    weight: float = 1.0
 
 
 class SteadySolver:
@@ -172,6 +176,7 @@ class SteadySolver:
         self.Hf.x.array[:] = 1.0
         one = fem.Function(R0)
         one.x.array[:] = 1.0
+        self.one = one  #: the constant 1 on the DG0 space of H, π, σ (direction of derivatives in them)
         self.e = fem.Constant(msh, np.asarray(e, dtype=PETSc.ScalarType))
         self.nu_bar = 0.5
         self.quadrature_degree = 3 * p + 2
@@ -202,7 +207,6 @@ class SteadySolver:
         self.M = fem.assemble_matrix(bind("M", 2)).to_scipy().tocsr()
         self._coords = [self.W.tabulate_dof_coordinates()[:, 0]]
         self._sub = [(self.W, np.arange(self.N, dtype=np.int32))]
-        self.lam_weight = 1.0  #: weight of λ in the arclength norm (set by the continuation)
         self.nsnes = 0
         self.newton_its: list[int] = []
 
@@ -303,21 +307,34 @@ class SteadySolver:
         vel = fem.assemble_scalar(self._vel) - 1.0
         out: list[Any] = [F, [mass, vel]]
         if arc is not None:
-            out.append([self._inner(arc.tangent, z - arc.predictor)])
+            out.append([self._inner(arc.tangent, z - arc.predictor, arc.weight)])
         return np.concatenate(out)
 
-    def _weights(self, a: np.ndarray) -> np.ndarray:
-        """W a: the M-weighted s part, π and σ with unit weight, λ with ``lam_weight``."""
+    def _weights(self, a: np.ndarray, weight: float = 1.0) -> np.ndarray:
+        """W a: the M-weighted s part, π and σ with unit weight, λ (if present) with ``weight``."""
         out = a.copy()
         out[: self.N] = self.M @ a[: self.N]
-        out[self.N + self.NGLOBAL :] *= self.lam_weight
+        out[self.N + self.NGLOBAL :] *= weight
         return out
 
-    def _inner(self, a: np.ndarray, b: np.ndarray) -> float:
-        return float(np.dot(self._weights(a), b))
+    def _inner(self, a: np.ndarray, b: np.ndarray, weight: float = 1.0) -> float:
+        return float(np.dot(self._weights(a, weight), b))
 
-    def norm(self, a: np.ndarray) -> float:
-        return float(np.sqrt(max(self._inner(a, a), 0.0)))
+    def norm(self, a: np.ndarray, weight: float = 1.0) -> float:
+        """The W-norm of a (λ, if present, weighted by ``weight``)."""
+        return float(np.sqrt(max(self._inner(a, a, weight), 0.0)))
+
+    def parameter_column(self, z: np.ndarray, free: str) -> np.ndarray:
+        """∂G/∂λ at z (length N + 2, no λ row) for λ = H or ν̄ (``free``), the parameters
+        as they are set: ∂F/∂H and ∂(∫S/μ)/∂H by ufl.derivative, or −1 in the mass row."""
+        out = np.zeros(self.N + self.NGLOBAL)
+        if free == "H":
+            self._set(z, None)
+            out[: self.N] = fem.assemble_vector(self._dFdH).array
+            out[self.N + 1] = fem.assemble_scalar(self._dvel_H)
+        else:
+            out[self.N] = -1.0
+        return out
 
     def columns(self, z: np.ndarray) -> np.ndarray:
         """(N + 2) × 2 block [∂G/∂π, ∂G/∂σ] of the unbordered system at z (no λ)."""
@@ -350,7 +367,7 @@ class SteadySolver:
         border = np.vstack([np.concatenate([rmass, cmass]), np.concatenate([rvel, cvel])])
         rows = [top, sp.csr_matrix(_dense_block(border))]
         if arc is not None:
-            rows.append(sp.csr_matrix(_dense_block(self._weights(arc.tangent)[None, :])))
+            rows.append(sp.csr_matrix(_dense_block(self._weights(arc.tangent, arc.weight)[None, :])))
         J = sp.vstack(rows).tocsr()
         J.sort_indices()
         return J
@@ -368,73 +385,15 @@ class SteadySolver:
 
     def solve(self, z0: np.ndarray, arc: Arclength | None = None) -> tuple[np.ndarray, SolveInfo]:
         """Newton (PETSc SNES, line search) from z0; returns (z, info) or raises ConvergenceError."""
-        n = z0.size
         saved = self._state()
-        Jsp = self.jacobian(z0, arc)
-        Jm = aij_from_scipy(Jsp)
-        Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stub: int
-        b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-        x = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-        x.setArray(z0.copy())  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
-        snes = PETSc.SNES().create(PETSc.COMM_SELF)
-        snes.setOptionsPrefix(self.prefix)
-        snes.setType("newtonls")
-        set_line_search(snes, "bt")
-        last = {"step": np.inf, "fnorm": np.inf}
-
-        def fun(_snes: Any, xv: Any, fv: Any) -> None:
-            r = self.residual_vector(xv.getArray(readonly=True).copy(), arc)
-            fv.setArray(r)
-
-        def jac(_snes: Any, xv: Any, J: Any, P: Any) -> None:
-            M = self.jacobian(xv.getArray(readonly=True).copy(), arc)
-            P.zeroEntries()
-            P.setValuesCSR(
-                M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType)
-            )
-            P.assemble()
-            if J != P:
-                J.assemble()
-
-        prev = {"x": z0.copy()}
-
-        def converged(_snes: Any, its: int, norms: Any) -> Any:  # a SNES.ConvergedReason
-            _xn, _gn, fnorm = norms
-            xcur = _snes.getSolution().getArray(readonly=True)
-            step = float(np.max(np.abs(xcur - prev["x"]))) if its > 0 else np.inf
-            prev["x"] = xcur.copy()
-            last["step"], last["fnorm"] = step, float(fnorm)
-            if not np.isfinite(fnorm):
-                return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN  # type: ignore[attr-defined]  # not in the stubs
-            if fnorm == 0.0 or (its > 0 and step <= self.step_tol):
-                return PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE
-            if its >= self.max_it:
-                return PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT
-            return PETSc.SNES.ConvergedReason.ITERATING
-
-        snes.setFunction(fun, b)
-        snes.setJacobian(jac, Jm)
-        snes.setConvergenceTest(converged)
-        snes.setTolerances(max_it=self.max_it)
-        ksp = snes.getKSP()
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
-        try:
-            pc.setFactorSolverType("mumps")
-        except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
-            pass
-        snes.setFromOptions()
-        try:
-            snes.solve(None, x)
-            reason = int(snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
-            its = int(snes.getIterationNumber())
-            z = x.getArray().copy()
-        finally:
-            snes.destroy()
-            Jm.destroy()
-            b.destroy()
-            x.destroy()
+        z, its, reason, last = snes_newton(
+            lambda z: self.residual_vector(z, arc),
+            lambda z: self.jacobian(z, arc),
+            z0,
+            self.prefix,
+            self.step_tol,
+            self.max_it,
+        )
         self.nsnes += 1
         ok = reason > 0 and np.all(np.isfinite(z))
         if ok:
@@ -456,8 +415,8 @@ class SteadySolver:
         rhs = np.zeros(z.size)
         rhs[-1] = 1.0
         t = solve_sparse(Jsp, rhs, prefix="fem_band_tangent_")
-        t /= self.norm(t)
-        if self._inner(t, arc.tangent) < 0:
+        t /= self.norm(t, arc.weight)
+        if self._inner(t, arc.tangent, arc.weight) < 0:
             t = -t
         return t
 
@@ -467,6 +426,87 @@ def _dense_block(C: np.ndarray) -> sp.coo_matrix:
     """A COO block that keeps explicit zeros (fixed sparsity across Newton steps)."""
     r, c = np.indices(C.shape)
     return sp.coo_matrix((C.ravel(), (r.ravel(), c.ravel())), shape=C.shape)
+
+
+def snes_newton(
+    residual: Callable[[np.ndarray], np.ndarray],
+    jacobian: Callable[[np.ndarray], sp.csr_matrix],
+    z0: np.ndarray,
+    prefix: str,
+    step_tol: float,
+    max_it: int,
+) -> tuple[np.ndarray, int, int, dict[str, float]]:
+    """Newton by PETSc SNES ``newtonls`` (back-tracking line search, LU by MUMPS, options
+    prefix ``prefix``) on a small serial system given by numpy callbacks, from z0.
+
+    Converged when the max-norm of the Newton step is ≤ ``step_tol``; gives up after
+    ``max_it`` iterations or at a non-finite residual. Returns (z, iterations, SNES
+    converged reason, {"step", "fnorm"} of the last iteration); the caller judges
+    the reason (> 0: converged)."""
+    n = z0.size
+    Jm = aij_from_scipy(jacobian(z0))
+    Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stub: int
+    b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
+    x = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
+    x.setArray(z0.copy())  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
+    snes = PETSc.SNES().create(PETSc.COMM_SELF)
+    snes.setOptionsPrefix(prefix)
+    snes.setType("newtonls")
+    set_line_search(snes, "bt")
+    last = {"step": np.inf, "fnorm": np.inf}
+
+    def fun(_snes: Any, xv: Any, fv: Any) -> None:
+        r = residual(xv.getArray(readonly=True).copy())
+        fv.setArray(r)
+
+    def jac(_snes: Any, xv: Any, J: Any, P: Any) -> None:
+        M = jacobian(xv.getArray(readonly=True).copy())
+        P.zeroEntries()
+        P.setValuesCSR(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType))
+        P.assemble()
+        if J != P:
+            J.assemble()
+
+    prev = {"x": z0.copy()}
+
+    def converged(_snes: Any, its: int, norms: Any) -> Any:  # a SNES.ConvergedReason
+        _xn, _gn, fnorm = norms
+        xcur = _snes.getSolution().getArray(readonly=True)
+        step = float(np.max(np.abs(xcur - prev["x"]))) if its > 0 else np.inf
+        prev["x"] = xcur.copy()
+        last["step"], last["fnorm"] = step, float(fnorm)
+        if not np.isfinite(fnorm):
+            return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN  # type: ignore[attr-defined]  # not in the stubs
+        if fnorm == 0.0 or (its > 0 and step <= step_tol):
+            return PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE
+        if its >= max_it:
+            return PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT
+        return PETSc.SNES.ConvergedReason.ITERATING
+
+    snes.setFunction(fun, b)
+    snes.setJacobian(jac, Jm)
+    snes.setConvergenceTest(converged)
+    snes.setTolerances(max_it=max_it)
+    ksp = snes.getKSP()
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    try:
+        pc.setFactorSolverType("mumps")
+    except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
+        pass
+    snes.setFromOptions()
+    try:
+        snes.solve(None, x)
+        reason = int(snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
+        its = int(snes.getIterationNumber())
+        z = x.getArray().copy()
+    finally:
+        snes.destroy()
+        Jm.destroy()
+        b.destroy()
+        x.destroy()
+    return z, its, reason, last
 
 
 def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
@@ -500,4 +540,4 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     return out
 
 
-__all__ = ["Arclength", "SolveInfo", "SteadySolver", "solve_sparse"]
+__all__ = ["Arclength", "SolveInfo", "SteadySolver", "snes_newton", "solve_sparse"]

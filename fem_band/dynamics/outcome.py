@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from fem_band.banded.api import banded_state
-from fem_band.banded.continuation import BandedProblem
+from fem_band.banded.problem import BandedProblem
 from fem_band.banded.state import BandedState
 from fem_band.core.compat import dolfinx
 from fem_band.core.errors import ConvergenceError, InputError

@@ -239,12 +239,12 @@ def test_malformed_mesh_file_is_exit_2(tmp_path: Any, monkeypatch: pytest.Monkey
 
 
 def test_branch_short_of_hmax_is_exit_3_with_its_real_extent() -> None:
-    # model C, nu = 0.5: from H_1 = 24.6054 up to a fold at 24.74, back to 22.33 where nu_max -> nu_mu
+    # model C, nu = 0.5: from H_1 = 24.6054 up to its fold at 24.7433 (located exactly), back to 22.33 where nu_max -> nu_mu
     argv = ("branch", "--model", "C", "--nu", "0.5", "--Hmax", "30", "--json")
     code, out, err = call(*argv)
     obj = check_contract(argv, code, out, err)
     assert code == 3 and obj is not None and obj["stopped"] != "target"
-    assert "24.7399" in err and "22.3311" in err
+    assert "fold(s) at H = 24.7433" in err and "22.3311" in err
 
 
 def test_band_reaches_the_state_past_the_fold_and_says_where_the_branch_went(tmp_path: Any) -> None:
@@ -256,7 +256,7 @@ def test_band_reaches_the_state_past_the_fold_and_says_where_the_branch_went(tmp
     # beta_d of the state below H_1, confirmed by the independent solve_bvp route (issue #13)
     assert json.loads(out)["beta_d"] == pytest.approx(0.2949297, abs=1e-7)
     code, out, err = call(*base, "--H", "30")
-    assert code == 3 and out == "" and "fold(s) at H = 24.7399" in err and "last state at H = 22.3311" in err
+    assert code == 3 and out == "" and "fold(s) at H = 24.7433" in err and "last state at H = 22.3311" in err
 
 
 def test_banded_api_validates_before_continuing() -> None:

@@ -411,7 +411,7 @@ def test_unresolved_state_is_marked_and_its_indicator_is_its_error(b_states):
     err = abs(plain.beta_d - ref.beta_d) / ref.beta_d
     assert plain.H == B_H and plain.cells == 24 and err > 1e-7
     assert plain.resolved is False and "under uniform refinement" in plain.resolution.reason
-    assert plain.summary()["resolved"] is False
+    assert plain.as_dict()["resolved"] is False
     assert err / 1.5 <= plain.resolution.beta_d_change <= 1.5 * err
 
 
@@ -430,7 +430,7 @@ def test_adaptive_refinement_resolves_the_layer(b_states):
 
 def test_cell_cap_leaves_the_state_unresolved_with_the_reason():
     """A cap on cells the layer needs more than: the state is returned unresolved, and says why."""
-    from fem_band.banded.continuation import BandedProblem
+    from fem_band.banded.problem import BandedProblem
 
     pb = BandedProblem("B", e=E, adapt=True, max_cells=26, stability=False)
     st = pb.branch_from_bifurcation(NU, B_H, record=False, subcritical=True).states[-1]

@@ -90,10 +90,6 @@ def _bifurcation(br: Any) -> Any:
     return br.bifurcation
 
 
-def _eig(w: complex | None) -> Any:
-    return None if w is None else {"real": float(w.real), "imag": float(w.imag)}
-
-
 def run_band(args: argparse.Namespace) -> int:
     from fem_band.app.output import writable_prefix, write_profile
     from fem_band.banded.api import banded_state, problem
@@ -115,7 +111,7 @@ def run_band(args: argparse.Namespace) -> int:
         subcritical=args.subcritical,
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
-    prof = st.disc.evaluator.profile(st.z, H=st.H)
+    prof = st.profile()
     files = write_profile(
         prefix,
         prof,
@@ -124,39 +120,15 @@ def run_band(args: argparse.Namespace) -> int:
     bif = _bifurcation(br)
     out = {
         "model": model.name,
-        "nu": st.nu_bar,
-        "H": st.H,
-        "e": st.e,
         "mode": args.mode,
         "sign": args.sign,
-        "beta_d": st.beta_d,
-        "beta_d_uniform": st.beta_d_uniform,
-        "nu_min": st.nu_min,
-        "nu_max": st.nu_max,
-        "T_min": st.T_min,
-        "T_max": st.T_max,
-        "P": st.P,
-        "shear_stress": st.tau,
-        "amplitude": st.amplitude,
-        "H_bifurcation": bif.H,
-        "H_bifurcation_closed_form": bif.H_closed_form,
-        "stable": st.stable,
-        "leading_eigenvalue": _eig(st.leading_eigenvalue),
+        **st.as_dict(),
+        **br.as_dict(states=False),
         "profile": files["xdmf"],
         "profile_csv": files["csv"],
         "mesh": pb.mesh_name,
         "degree": pb.degree,
         "adapt": pb.adapt,
-        **st.resolution_summary(),
-        "continuation_steps": br.steps,
-        "newton_iterations": br.newton_iterations,
-        "checks": {
-            "mass_error": st.mass_error,
-            "p_variation": st.p_variation,
-            "stress_variation": st.stress_variation,
-            "wall_u_error": st.wall_u_error,
-            "energy_balance_error": st.energy_balance_error,
-        },
         "wall_time": time.perf_counter() - tic,
     }
     if getattr(args, "kx_scan", None) is not None:  # streamwise-varying perturbations (docs/kx.md)
@@ -197,8 +169,39 @@ def _verdict_line(st: Any) -> str:
     return f"UNRESOLVED (beta_d not converged): {r.reason}; try --adapt or a finer --mesh"
 
 
+def _uniform_beta_d(br: Any) -> float:
+    return float(br.states[0].beta_d_uniform) if br.states else float("nan")
+
+
+def _fold_line(f: Any) -> str:
+    """A fold in words: where, how exactly, its state and which side is stable."""
+    if not f.located:
+        return f"fold near {f.parameter} = {f.value:.6g} (bracket estimate; NOT located: {f.reason})"
+    st = f.state
+    ch = "not checked" if f.value_change is None else f"{f.value_change:.1e} under uniform refinement"
+    line = (
+        f"fold at {f.parameter} = {f.value:.10g} (Newton on the extended system, {f.newton_iterations} "
+        f"iterations; change {ch}): beta_d = {st.beta_d:.12f}, nu(-1/2) = {f.nu_wall[0]:.6f}, "
+        f"nu(1/2) = {f.nu_wall[1]:.6f}"
+    )
+    lead = st.leading_eigenvalue
+    if lead is not None:
+        line += f"; leading eigenvalue at the fold {lead.real:.2e}"
+    side = f.stable_side
+    if side is not None:
+        line += {
+            "before": "; stable before the fold, unstable after",
+            "after": "; unstable before the fold, stable after",
+            "neither": "; unstable on both sides",
+            "both": "; stable on both sides",
+        }[side]
+    if st.resolved is False:
+        line += f"; UNRESOLVED: {st.resolution.reason}"
+    return line
+
+
 def run_branch(args: argparse.Namespace) -> int:
-    from fem_band.banded.api import banded_branch, branch_table, extent, problem
+    from fem_band.banded.api import banded_branch, extent, problem
 
     tic = time.perf_counter()
     model = model_from_args(args)
@@ -214,25 +217,7 @@ def run_branch(args: argparse.Namespace) -> int:
         adapt=args.adapt,
     )
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
-    tab = branch_table(br)
     bif = _bifurcation(br)
-    states = [
-        {
-            "H": s.H,
-            "beta_d": s.beta_d,
-            "beta_d_uniform": s.beta_d_uniform,
-            "amplitude": s.amplitude,
-            "nu_min": s.nu_min,
-            "nu_max": s.nu_max,
-            "T_min": s.T_min,
-            "stable": s.stable,
-            "leading_eigenvalue": _eig(s.leading_eigenvalue),
-            "newton_iterations": s.newton_iterations,
-            "energy_balance_error": s.energy_balance_error,
-            **s.resolution_summary(),
-        }
-        for s in br.states
-    ]
     out = {
         "model": model.name,
         "nu": args.nu,
@@ -240,16 +225,7 @@ def run_branch(args: argparse.Namespace) -> int:
         "mode": args.mode,
         "sign": args.sign,
         "Hmax": args.Hmax,
-        "H_bifurcation": bif.H,
-        "H_bifurcation_closed_form": bif.H_closed_form,
-        "beta_d_uniform": float(tab["beta_d_uniform"][0]),
-        "folds": br.folds,
-        "all_stable": bool(tab["stable"].all()) if len(tab["stable"]) else None,
-        "stopped": br.stopped,
-        "states": states,
-        "continuation_steps": br.steps,
-        "newton_iterations": br.newton_iterations,
-        "unresolved_states": br.unresolved,
+        **br.as_dict(),
         "adapt": pb.adapt,
         "mesh": pb.mesh_name,
         "degree": pb.degree,
@@ -273,7 +249,7 @@ def run_branch(args: argparse.Namespace) -> int:
         return status
     print(
         f"model {model.name}  nu = {args.nu:g}  e = {args.e:g}  mode {args.mode}: banded branch from "
-        f"H_{args.mode} = {bif.H:.8g} to {args.Hmax:g} (uniform beta_d = {out['beta_d_uniform']:.10f})"
+        f"H_{args.mode} = {bif.H:.8g} to {args.Hmax:g} (uniform beta_d = {_uniform_beta_d(br):.10f})"
     )
     print(
         f"{'H':>10} {'beta_d':>16} {'amplitude':>11} {'nu_max':>9} {'T_min':>11} {'growth rate':>13} "
@@ -297,8 +273,8 @@ def run_branch(args: argparse.Namespace) -> int:
         )
     if br.stopped != "target":
         print(f"branch ended before Hmax: {br.stopped}")
-    if br.folds:
-        print("folds at H = " + ", ".join(f"{h:.6g}" for h in br.folds))
+    for f in br.fold_points:
+        print(_fold_line(f))
     print(
         f"{br.steps} steps, mean Newton iterations per step "
         f"{sum(br.newton_iterations) / max(1, len(br.newton_iterations)):.2f}"
