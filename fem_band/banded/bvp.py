@@ -55,9 +55,9 @@ class ReducedODE:
         x = np.asarray(nu, dtype=float) / self.nu_lim
         return np.log(x / (1.0 - x))
 
-    def _laws(self, nu: np.ndarray, P: float, S: float) -> tuple[ReducedSteady, np.ndarray]:
-        """The laws on the reduced state and dT/dν at ν."""
-        red = reduced_steady(self.model, nu, P, S, self.H, self.e)
+    def _laws(self, nu: np.ndarray, P: float, S: float, H: float | None = None) -> tuple[ReducedSteady, np.ndarray]:
+        """The laws on the reduced state and dT/dν at ν (at the gap H, default self.H)."""
+        red = reduced_steady(self.model, nu, P, S, self.H if H is None else H, self.e)
         return red, reduced_temperature_slope(self.model, nu, P, self.e)
 
     def flux(self, nu: np.ndarray, nu_y: np.ndarray, P: float) -> np.ndarray:
@@ -71,10 +71,12 @@ class ReducedODE:
         return (red.laws.D - red.laws.mu * red.u_y**2) / self.D0
 
     def rhs(self, y: np.ndarray, Y: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self._rhs(Y, np.exp(p[0]), np.exp(p[1]), None)
+
+    def _rhs(self, Y: np.ndarray, P: float, S: float, H: float | None) -> np.ndarray:
         s, qh, _u, _m = Y
-        P, S = np.exp(p[0]), np.exp(p[1])
         nu = self.nu_of(s)
-        red, dT = self._laws(nu, P, S)
+        red, dT = self._laws(nu, P, S, H)
         nu_y = qh * self.D0 / (red.laws.kappa * dT)
         dnu_ds = self.nu_lim / (4.0 * np.cosh(0.5 * s) ** 2)  # ν(1 − ν/ν_lim), no cancellation
         source = (red.laws.D - red.laws.mu * red.u_y**2) / self.D0
@@ -82,6 +84,22 @@ class ReducedODE:
 
     def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
         return np.array([ya[1], yb[1], ya[2] + 0.5, yb[2] - 0.5, ya[3], yb[3] - self.nu_bar])
+
+
+class FreeGapODE(ReducedODE):
+    """The reduced problem with the gap H a third unknown constant and the density at the
+    wall y = −1/2 prescribed instead: ν(−1/2) = ``nu_wall``. Along a branch, H as a function
+    of the wall density has its extrema at the folds in H. ``H`` here only scales q."""
+
+    def __init__(self, model: Model | str, nu_bar: float, nu_wall: float, H: float, e: float):
+        super().__init__(model, nu_bar, H, e)
+        self.s_wall = float(self.s_of(nu_wall))
+
+    def rhs(self, y: np.ndarray, Y: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self._rhs(Y, np.exp(p[0]), np.exp(p[1]), p[2])
+
+    def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.concatenate([super().bc(ya, yb, p), [ya[0] - self.s_wall]])
 
 
 @dataclass
@@ -160,4 +178,72 @@ def solve_banded(
     )
 
 
-__all__ = ["BVPState", "ReducedODE", "solve_banded"]
+@dataclass
+class BVPFold:
+    """The fold in H of a branch by the reduced BVP: the largest (or smallest) H over the
+    wall density ν(−1/2), with the state there."""
+
+    H: float
+    nu_wall: float
+    beta_d: float
+    solves: int  #: solve_bvp runs spent
+
+
+def fold_by_wall_density(
+    model: Model | str,
+    nu_bar: float,
+    e: float,
+    guess: dict[str, Any],
+    H: float,
+    nu_wall: float,
+    width: float,
+    *,
+    turn: str = "max",
+    tol: float = 1e-10,
+    xatol: float = 1e-9,
+    max_nodes: int = 30000,
+) -> BVPFold:
+    """The fold of the branch through ``guess`` (as for :func:`solve_banded`, at gap ≈ H and
+    wall density ≈ ``nu_wall``): the extremum (``turn`` "max" or "min") of H(ν_w), H solved
+    for at each prescribed wall density ν_w ∈ [nu_wall − width, nu_wall + width] by
+    solve_bvp (H a free constant, :class:`FreeGapODE`), ν_w by bounded scalar minimisation
+    to ``xatol``. H is stationary there, so its error is set by solve_bvp's ``tol``, not by
+    the one in ν_w. Raises ConvergenceError when a solve fails."""
+    from scipy.optimize import minimize_scalar
+
+    y = np.asarray(guess["y"], dtype=float)
+    nu = np.asarray(guess["nu"], dtype=float)
+    P, S = float(guess["P"]), float(guess["S"])
+    ode0 = FreeGapODE(model, nu_bar, nu_wall, H, e)
+    m = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(y) * (nu[1:] + nu[:-1]))])
+    m *= nu_bar / m[-1]
+    Y0 = np.vstack(
+        [ode0.s_of(nu), ode0.flux(nu, np.asarray(guess["nu_y"], dtype=float), P), np.asarray(guess["u"], dtype=float), m]
+    )
+    last = {"x": y, "Y": Y0, "p": np.array([np.log(P), np.log(S), H])}
+    count = {"solves": 0}
+    sign = 1.0 if turn == "max" else -1.0
+
+    def gap(w: float) -> tuple[float, Any]:
+        ode = FreeGapODE(model, nu_bar, w, H, e)
+        res = solve_bvp(
+            ode.rhs, ode.bc, last["x"], last["Y"], p=last["p"], tol=tol, bc_tol=tol, max_nodes=max_nodes
+        )
+        count["solves"] += 1
+        if not res.success:
+            raise ConvergenceError(
+                f"solve_bvp with H free did not converge for model {ode.model.name} at nu = {nu_bar:g}, "
+                f"wall density {w:.8g}: {res.message}"
+            )
+        last.update(x=res.x, Y=res.y, p=res.p)
+        return float(res.p[2]), res
+
+    opt = minimize_scalar(
+        lambda w: -sign * gap(w)[0], bounds=(nu_wall - width, nu_wall + width), method="bounded",
+        options={"xatol": xatol},
+    )
+    Hf, res = gap(float(opt.x))
+    return BVPFold(Hf, float(opt.x), float(np.exp(res.p[1] - res.p[0])), count["solves"])
+
+
+__all__ = ["BVPFold", "BVPState", "FreeGapODE", "ReducedODE", "fold_by_wall_density", "solve_banded"]
