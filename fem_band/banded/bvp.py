@@ -93,7 +93,7 @@ class FreeGapODE(ReducedODE):
 
     def __init__(self, model: Model | str, nu_bar: float, nu_wall: float, H: float, e: float):
         super().__init__(model, nu_bar, H, e)
-        self.s_wall = float(self.s_of(nu_wall))
+        self.s_wall = float(self.s_of(np.asarray(nu_wall, dtype=float)))
 
     def rhs(self, y: np.ndarray, Y: np.ndarray, p: np.ndarray) -> np.ndarray:
         return self._rhs(Y, np.exp(p[0]), np.exp(p[1]), p[2])
@@ -217,18 +217,15 @@ def fold_by_wall_density(
     ode0 = FreeGapODE(model, nu_bar, nu_wall, H, e)
     m = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(y) * (nu[1:] + nu[:-1]))])
     m *= nu_bar / m[-1]
-    Y0 = np.vstack(
-        [ode0.s_of(nu), ode0.flux(nu, np.asarray(guess["nu_y"], dtype=float), P), np.asarray(guess["u"], dtype=float), m]
-    )
+    nu_y, u = np.asarray(guess["nu_y"], dtype=float), np.asarray(guess["u"], dtype=float)
+    Y0 = np.vstack([ode0.s_of(nu), ode0.flux(nu, nu_y, P), u, m])
     last = {"x": y, "Y": Y0, "p": np.array([np.log(P), np.log(S), H])}
     count = {"solves": 0}
     sign = 1.0 if turn == "max" else -1.0
 
     def gap(w: float) -> tuple[float, Any]:
         ode = FreeGapODE(model, nu_bar, w, H, e)
-        res = solve_bvp(
-            ode.rhs, ode.bc, last["x"], last["Y"], p=last["p"], tol=tol, bc_tol=tol, max_nodes=max_nodes
-        )
+        res = solve_bvp(ode.rhs, ode.bc, last["x"], last["Y"], p=last["p"], tol=tol, bc_tol=tol, max_nodes=max_nodes)
         count["solves"] += 1
         if not res.success:
             raise ConvergenceError(
@@ -239,7 +236,9 @@ def fold_by_wall_density(
         return float(res.p[2]), res
 
     opt = minimize_scalar(
-        lambda w: -sign * gap(w)[0], bounds=(nu_wall - width, nu_wall + width), method="bounded",
+        lambda w: -sign * gap(w)[0],
+        bounds=(nu_wall - width, nu_wall + width),
+        method="bounded",
         options={"xatol": xatol},
     )
     Hf, res = gap(float(opt.x))

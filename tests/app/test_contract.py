@@ -239,7 +239,8 @@ def test_malformed_mesh_file_is_exit_2(tmp_path: Any, monkeypatch: pytest.Monkey
 
 
 def test_branch_short_of_hmax_is_exit_3_with_its_real_extent() -> None:
-    # model C, nu = 0.5: from H_1 = 24.6054 up to its fold at 24.7433 (located exactly), back to 22.33 where nu_max -> nu_mu
+    # model C, nu = 0.5: from H_1 = 24.6054 up to its fold at 24.7433 (located exactly),
+    # back to 22.33 where nu_max -> nu_mu
     argv = ("branch", "--model", "C", "--nu", "0.5", "--Hmax", "30", "--json")
     code, out, err = call(*argv)
     obj = check_contract(argv, code, out, err)

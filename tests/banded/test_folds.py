@@ -81,8 +81,9 @@ def test_fold_has_the_zero_eigenvalue_and_the_branch_is_stable_up_to_it():
     solve has an eigenvalue zero to 1e-10 (the kernel of the steady Jacobian is a neutral
     perturbation), the next one is < −0.1; every state before the fold is stable, every
     one after it unstable (the last state before it at H = 15.4016, the first after at
-    15.4639), and the fold says so; no state of the branch lies beyond the fold's H. `band` at H = 15.465 (before the fold, above every state the continuation
-    records there) returns a stable state."""
+    15.4639), and the fold says so; no state of the branch lies beyond the fold's H.
+    `band` at H = 15.465 (before the fold, above every state the continuation records
+    before it) returns a stable state."""
     pb = problem("B", E)
     br = pb.branch_from_bifurcation(NU, 16.0, record=True, require_target=False)
     (f,) = br.fold_points
