@@ -143,7 +143,11 @@ def banded_branch(
     adapt: bool = False,
 ) -> Branch:
     """The banded branch of ``mode`` from H_n to Hmax, every state with its stability and
-    resolution verdict (``adapt``: adaptive refinement where a state fails it)."""
+    resolution verdict (``adapt``: adaptive refinement where a state fails it), and every
+    fold it passes located exactly (``branch.fold_points``: :class:`~.state.Fold`, with the
+    state there, its profile by ``fold.state.profile()``, the stability solve at the fold
+    and which side is stable; ``branch.folds``: their H). ``branch.as_dict()`` is the JSON
+    of ``fem-band branch``."""
     pb = problem(model, e, mesh, degree, adapt)
     nu, Hmax = _check_state(pb.model, nu, Hmax, mode, sign, name="Hmax")
     return pb.branch_from_bifurcation(nu, Hmax, n=mode, sign=sign, record=True, require_target=False)

@@ -38,19 +38,21 @@ def fold(request):
 
 def test_fold_jacobian_is_the_derivative_of_the_fold_residual(fold):
     """The extended system's Jacobian (second derivatives by ufl.derivative) against a
-    central difference of its residual, at the fold and in λ = H."""
+    central difference of its residual, at the fold, for λ = H and for λ = ν̄."""
     _, f = fold
     S = f.state.disc.steady
-    system = FoldSystem(S, "H")
     m = S.N + S.NGLOBAL
-    system.ell = S._weights(f.null_vector)
-    Z = np.concatenate([f.state.z, f.null_vector, [f.value]])
-    d = np.random.default_rng(4).standard_normal(Z.size)
-    h = 1e-6
-    fd = (system.residual(Z + h * d) - system.residual(Z - h * d)) / (2 * h)
-    Jd = system.jacobian(Z) @ d
-    assert Jd.size == 2 * m + 1
-    assert np.abs(fd - Jd).max() <= 1e-7 * np.abs(Jd).max()
+    for free, lam in (("H", f.value), ("nu", NU)):
+        system = FoldSystem(S, free)
+        system.ell = S._weights(f.null_vector)
+        S.set_parameters(H=f.value, nu_bar=NU)
+        Z = np.concatenate([f.state.z, f.null_vector, [lam]])
+        d = np.random.default_rng(4).standard_normal(Z.size)
+        h = 1e-6
+        fd = (system.residual(Z + h * d) - system.residual(Z - h * d)) / (2 * h)
+        Jd = system.jacobian(Z) @ d
+        assert Jd.size == 2 * m + 1
+        assert np.abs(fd - Jd).max() <= 1e-7 * np.abs(Jd).max()
 
 
 def test_fold_agrees_with_the_reduced_bvp_with_the_gap_free(fold):
