@@ -28,8 +28,17 @@ same diagonal scaling (u' = U/H, v' = V/H, T' = T0 θ; momentum rows × H,
 energy × 1/T0). At k ≠ 0 mass is not conserved mode by mode (∫ν' changes
 through ∂x(ν u)), so there is no neutral mass mode and no border: B =
 diag(1, ν0, ν0, ν0) is nonsingular and B⁻¹A is solved as a standard dense
-complex eigenproblem (LAPACK), each reported pair then polished by two steps of
-inverse iteration (right and left) and the two-sided Rayleigh quotient.
+complex eigenproblem (LAPACK); the reported pairs are then polished by two steps
+of inverse iteration (right and left) and the two-sided Rayleigh quotient.
+
+Resolution (N unset). The search starts where the length scales say
+(:func:`resolution_scales`: the critical layer (χ/k)^{1/3}, the density layer
+|ω∞|/k, the wall's conduction length, at least the y-only default N = 48),
+grows N by 1.5× to N_CAP = 400 and stops at the first two successive N whose
+leading lists agree: by their QZ values first (no polishing in the search), then
+by the polished values (only the ≤ nev + 1 members of those two lists). Where
+even a lower bound on the N the leading modes need exceeds N_CAP, k is refused
+(InputError, the state's range of k stated) before any matrix is built.
 
 Continuous spectrum. The mass equation has no diffusion: at k ≠ 0 the
 accumulation point ω∞ of k = 0 becomes the segment {ω∞ − i k y : |y| ≤ 1/2}
@@ -53,18 +62,14 @@ import scipy.linalg
 
 from fem_band.core.errors import InputError, check_range
 from fem_band.physics.models import coefficients_and_derivatives
+from fem_band.physics.transport import linear_coefficients
 from fem_band.physics.uniform import UniformState, accumulation_rate
 from fem_band.spectra import chebyshev
 from fem_band.spectra.result import Mode, Spectrum, count_holes, cut_at_accumulation, kind_of, sort_modes
 
-#: default polynomial degree (measured: the test states' six leaders converged to 1e-12 by N = 48)
-DEFAULT_N = 64
 #: an eigenvector whose top Chebyshev coefficients exceed this fraction of its peak is unresolved
 TAIL_THRESHOLD = 1e-6
 FIELDS = ("nu", "u", "v", "T")
-#: relative agreement of the leading eigenvalues between two successive N (auto N);
-#: the last one is left out of the comparison (a conjugate pair may straddle the cut)
-CROSSCHECK_TOL = 1e-10
 
 
 def check_kx(kx: Any) -> float:
@@ -125,12 +130,13 @@ class KxPencil:
         return {"nu": scaled["nu"], "u": scaled["u"] / self.H, "v": scaled["v"] / self.H, "T": scaled["T"] * self.T0}
 
 
-def kx_pencil(state: UniformState | Base, kx: float, N: int = DEFAULT_N) -> KxPencil:
+def kx_pencil(state: UniformState | Base, kx: float, N: int = chebyshev.DEFAULT_N) -> KxPencil:
     """The collocation operator B⁻¹A of the module docstring (scaled unknowns) about a
     uniform state or any x-invariant :class:`Base` (variable coefficients: every
     product is collocated, every ∂y acts on the product)."""
     N = int(check_range("N", N, chebyshev.N_MIN, chebyshev.N_MAX, lo_open=False, hi_open=False))
     k = check_kx(kx)
+    resolution_scales(state, k)  # refuses a k beyond the route's reach (and one whose k² overflows)
     base = uniform_base(state) if isinstance(state, UniformState) else state
     g = chebyshev.grid(N)
     b = base.profile(g.y)
@@ -234,6 +240,254 @@ def _polish(M: np.ndarray, w: complex, x: np.ndarray, steps: int = 2) -> tuple[c
     return new, xr
 
 
+# ------------------------------------------------------------------ where N starts, where it stops
+#: the automatic search's largest N: route 2's explicit-N cap (chebyshev.N_MAX = 400), a dense
+#: complex matrix of 4N − 3 = 1597 rows (41 MB; the eigen-solve with vectors holds about four
+#: such and the search keeps the previous resolution's: ≈ 250 MB, one eigen-solve ≈ 10 s)
+N_CAP = chebyshev.N_MAX
+#: the search's smallest N: the y-only route's own default (chebyshev.DEFAULT_N)
+N_FLOOR = chebyshev.DEFAULT_N
+#: successive N of the search grow by this factor (the last step is cut at N_CAP)
+GROWTH = 1.5
+#: N ≥ LAYER_CONST / sqrt(δ) for a layer of δ gap widths: a lower bound (measured over A, Ad, B,
+#: ν 0.05–0.5, H 5–1000, k 1–1e4: the leading eigenvectors first pass the tail test at
+#: N sqrt(δ) = 13.8 … 26, and none with N sqrt(δ) < 13.8 did); the search starts there (starting
+#: at 14/sqrt(δ) ended higher: Ad, ν = 0.1, H = 100, k = 2 at N = 82, 123, 185 against 59, 89, 134)
+LAYER_CONST = 10.0
+#: the same for the wall (conduction) layer ℓ of the y-only problem (measured: A, H = 1000,
+#: k = 1 first resolved at N sqrt(ℓ) = 9.3; Ad, H = 100: 11.8)
+WALL_CONST = 8.0
+#: the search compares QZ values (not polished): relative agreement, plus their rounding
+#: eps (‖M_N‖₁ + ‖M_N'‖₁) — QZ errors grow like ‖M‖ ~ N⁴/H² (measured at most 0.1 eps‖M‖₁)
+SEARCH_RTOL = 1e-6
+#: ... and complete needs the polished values of the two N to agree to this, relative
+#: (measured between N = 48 and 72: ≤ 6e-10; at N ≥ 240, H ≤ 5, rounding alone reaches 1e-9) …
+CROSSCHECK_TOL = 1e-8
+#: … or absolutely to this fraction of |ω∞| (the spectrum's own scale; eigenvalues near 0)
+ABS_FLOOR = 1e-12
+
+
+@dataclass(frozen=True)
+class Scales:
+    """The length scales, in gap widths, that set the resolution at wavenumber k.
+
+    ``layer``: the thinner of the critical layer (χ/|k|)^{1/3} where advection −iky balances the
+    largest diffusivity χ = max(μ0, ζ0 + μ0, κ0)/ν0, and the density layer |ω∞|/|k| (the mass
+    equation has no diffusion: a mode within |ω∞| of the continuous spectrum ω∞ − iky varies on
+    the distance over which −iky moves by |ω∞|, i.e. |ω∞|/2π wavelengths 2π/|k|); ``wall``: the
+    conduction length sqrt(κ0/|μ_T − D_T|) of the y-only problem (∝ 1/H). For a non-uniform
+    base the thinnest over the gap (local uniform coefficients at the base's densities).
+    ``N_lower`` = LAYER_CONST/sqrt(layer) is a lower bound on the N the leading modes need."""
+
+    layer: float
+    wall: float
+    N_lower: float
+    N_start: int
+    kx_max: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {"layer": self.layer, "wall": self.wall, "N_lower": self.N_lower, "N_start": float(self.N_start)}
+
+
+def resolution_scales(state: UniformState | Base, kx: float) -> Scales:
+    """:class:`Scales` of ``state`` at ``kx``; InputError (exit 2) when even N_lower exceeds
+    N_CAP: then no N this route can afford resolves the leading modes (the answer is known
+    to be out of reach, so it is refused before any matrix is built — also where k² would
+    overflow), with the state's range of k stated."""
+    k = abs(check_kx(kx))
+    base = uniform_base(state) if isinstance(state, UniformState) else state
+    nu = np.atleast_1d(np.asarray(base.profile(chebyshev.grid(N_FLOOR).y)["nu"], dtype=float))
+    c = linear_coefficients(base.model, nu, base.e)
+    H = float(base.H)
+    chi = np.max(np.vstack([c.mu, c.visc, c.kappa]) / (c.nu0 * H * H), axis=0)
+    w_inf = np.abs(np.asarray(accumulation_rate(base.model, nu, base.e), dtype=float))
+    wall = float(np.min(np.sqrt(c.kappa / np.abs(c.src_theta)) / H))
+    chi_min, w_min = float(np.min(chi)), float(np.min(w_inf))
+    # the largest k whose layer is still ≥ δ* = (LAYER_CONST/N_CAP)², i.e. N_lower ≤ N_CAP
+    d_star = (LAYER_CONST / N_CAP) ** 2
+    kx_max = min(chi_min / d_star**3, w_min / d_star if w_min > 0 else np.inf)
+    if k == 0.0:
+        layer = np.inf
+    else:
+        layer = (chi_min / k) ** (1.0 / 3.0)
+        if w_min > 0:
+            layer = min(layer, w_min / k)
+    n_lower = LAYER_CONST / np.sqrt(layer)
+    if n_lower > N_CAP:
+        raise InputError(
+            f"kx = {kx:g} is outside the range the chebyshev route resolves at this state: |kx| <= {kx_max:.4g} "
+            f"(its modes vary on {layer:.3g} of the gap, which needs N >= {n_lower:.3g} > N_MAX = {N_CAP})"
+        )
+    start = max(N_FLOOR, int(np.ceil(n_lower)), int(np.ceil(WALL_CONST / np.sqrt(wall))))
+    start = min(start, int(N_CAP / GROWTH))  # room for a second, finer N
+    return Scales(layer=float(layer), wall=wall, N_lower=float(n_lower), N_start=start, kx_max=float(kx_max))
+
+
+def ladder(n_start: int) -> list[int]:
+    """The search's N: n_start, then ×GROWTH (rounded up) up to N_CAP, N_CAP last (a step
+    that would end within 5 % of N_CAP ends at N_CAP instead: 266, 399, 400 is 266, 400)."""
+    out = [int(n_start)]
+    while out[-1] < N_CAP:
+        nxt = min(int(np.ceil(GROWTH * out[-1])), N_CAP)
+        out.append(N_CAP if nxt * 1.05 >= N_CAP else nxt)
+    return out
+
+
+# ------------------------------------------------------------------ one resolution, no polishing
+@dataclass(frozen=True)
+class _Attempt:
+    """One N: the pencil and the QZ eigenpairs of the resolved candidates (QZ vectors' tails ≤
+    TAIL_THRESHOLD), at most nev + 1, largest real part first; the unresolved ones met before
+    the list was full; the list cut at ω∞ (``modes``, ``accumulation``) and its holes."""
+
+    pencil: KxPencil
+    values: np.ndarray
+    vectors: np.ndarray
+    tails: np.ndarray
+    dropped: list[complex]
+    w_inf: float
+    norm: float
+    modes: list[Mode]
+    accumulation: float | None
+    holes: int
+    nev: int
+
+    @property
+    def full(self) -> bool:
+        """nev resolved eigenvalues (or all down to ω∞) and none unresolved above them."""
+        return (len(self.modes) >= self.nev or self.accumulation is not None) and self.holes == 0
+
+
+def _w_inf(state: UniformState | Base, y: np.ndarray) -> float:
+    if isinstance(state, UniformState):
+        return float(accumulation_rate(state.model, state.nu, state.e))
+    # the local accumulation rate's largest value over the gap
+    return float(np.max(accumulation_rate(state.model, state.profile(y)["nu"], state.e)))
+
+
+def _cut(
+    values: list[complex], nev: int, w_inf: float, dropped: list[complex], errors: list[float] | None = None
+) -> tuple[list[Mode], float | None, int, list[int]]:
+    """Sorted, cut at ω∞ (the rule of every route), holes; and the kept ones' indices into
+    ``values``. Each labelled by its value and error (:func:`~fem_band.spectra.result.kind_of`)."""
+    err = errors if errors is not None else [0.0] * len(values)
+    tagged = [Mode(w, None, kind_of(w, err[i])) for i, w in enumerate(values)]
+    kept, acc = cut_at_accumulation(sort_modes(tagged), nev, w_inf, dropped)
+    idx = [next(i for i, t in enumerate(tagged) if t is m) for m in kept]
+    return kept, acc, count_holes(kept, dropped, w_inf), idx
+
+
+def _lead(att: _Attempt, values: np.ndarray) -> np.ndarray:
+    """The leading list (sorted, cut at ω∞) of an attempt's candidate ``values``."""
+    return np.array([m.value for m in _cut(list(values), att.nev, att.w_inf, att.dropped)[0]], dtype=complex)
+
+
+def _attempt(state: UniformState | Base, k: float, N: int, nev: int) -> _Attempt:
+    p = kx_pencil(state, k, N)
+    w, X = scipy.linalg.eig(p.M, check_finite=False)
+    order = np.lexsort((-w.imag, -w.real))
+    tails = _tail(p, X)
+    keep: list[int] = []
+    dropped: list[complex] = []
+    for i in order:
+        if len(keep) >= nev + 1:
+            break
+        if tails[i] <= TAIL_THRESHOLD:
+            keep.append(int(i))
+        else:
+            dropped.append(complex(w[i]))
+    w_inf = _w_inf(state, p.grid.y)
+    vals = [complex(w[i]) for i in keep]
+    modes, acc, holes, _ = _cut(vals, nev, w_inf, dropped)
+    return _Attempt(
+        pencil=p,
+        values=np.array(vals, dtype=complex),
+        vectors=X[:, keep],
+        tails=tails[keep],
+        dropped=dropped,
+        w_inf=w_inf,
+        norm=float(np.linalg.norm(p.M, 1)),
+        modes=modes,
+        accumulation=acc,
+        holes=holes,
+        nev=nev,
+    )
+
+
+def _match(a: np.ndarray, b: np.ndarray, pool: np.ndarray, rtol: float, floor: float) -> tuple[bool, list[float]]:
+    """Whether every value of ``a`` has one of ``pool`` within rtol |a| + floor (and ``a``, ``b``
+    are equally long); the distances."""
+    if a.size != b.size:
+        return False, []
+    if a.size == 0:
+        return True, []
+    d = [float(np.min(np.abs(pool - x))) if pool.size else np.inf for x in a]
+    return all(di <= rtol * abs(x) + floor for di, x in zip(d, a)), d
+
+
+def _agree(
+    a: np.ndarray, a_ext: np.ndarray, b: np.ndarray, b_ext: np.ndarray, rtol: float, floor: float
+) -> tuple[bool, list[float]]:
+    """Two leading lists agree: each member of one within tolerance of a candidate of the other
+    (the candidates reach one beyond the list, so a conjugate-like pair whose members trade
+    places at the cut still agrees). Returns the verdict and ``a``'s distances."""
+    ok_a, d = _match(a, b, b_ext, rtol, floor)
+    ok_b, _ = _match(b, a, a_ext, rtol, floor)
+    return ok_a and ok_b, d
+
+
+def _polished(att: _Attempt) -> tuple[np.ndarray, np.ndarray]:
+    """The attempt's candidates polished (one dense LU each: at most nev + 1)."""
+    vals, vecs = [], []
+    for j, w in enumerate(att.values):
+        wj, xj = _polish(att.pencil.M, complex(w), att.vectors[:, j])
+        vals.append(wj)
+        vecs.append(xj)
+    return np.array(vals, dtype=complex), (np.array(vecs).T if vecs else att.vectors)
+
+
+def _vector(p: KxPencil, x: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Physical eigenfunction on the nodes, max |ν'| = 1."""
+    f = {kk: v[:, 0] for kk, v in p.physical(p.fields(x[:, None])).items()}
+    j = int(np.argmax(np.abs(f["nu"])))
+    sc = 1.0 / f["nu"][j] if abs(f["nu"][j]) > 0 else 1.0
+    return {kk: (p.grid.y.copy(), v * sc) for kk, v in f.items()}
+
+
+def _result(
+    att: _Attempt,
+    values: np.ndarray,
+    vectors: np.ndarray,
+    errors: list[float],
+    vectors_wanted: bool,
+    info: dict[str, Any],
+    warnings_: list[str],
+) -> Spectrum:
+    """The Spectrum of one attempt's (polished) values: labels by each value's error
+    (:func:`fem_band.spectra.result.kind_of`), cut at ω∞ again (polishing may reorder)."""
+    modes, acc, holes, idx = _cut(list(values), att.nev, att.w_inf, att.dropped, errors)
+    if vectors_wanted:
+        modes = [Mode(m.value, None, m.kind, _vector(att.pencil, vectors[:, i])) for m, i in zip(modes, idx)]
+    p = att.pencil
+    info = {
+        "kx": p.kx,
+        "N": p.grid.N,
+        "size": int(p.M.shape[0]),
+        "dropped_unresolved": len(att.dropped),
+        "max_tail": float(max((att.tails[i] for i in idx), default=float("nan"))),
+        **info,
+    }
+    return Spectrum("chebyshev-kx", modes, att.nev, info=info, accumulation=acc, holes=holes, warnings=warnings_)
+
+
+def _shortfall(att: _Attempt) -> str:
+    """Why one N's list is not full."""
+    if att.holes:
+        return f"{att.holes} unresolved eigenvalue(s) above the resolved list at N = {att.pencil.grid.N}"
+    n = att.pencil.grid.N
+    return f"only {len(att.modes)} of {att.nev} eigenvalues resolved above the continuous spectrum at N = {n}"
+
+
 def spectrum(
     state: UniformState | Base, kx: float, nev: int = 6, *, N: int | None = None, vectors: bool = False
 ) -> Spectrum:
@@ -241,68 +495,98 @@ def spectrum(
     (largest real part first; ``vectors``: physical eigenfunctions on the nodes,
     max |ν'| = 1). Method "chebyshev-kx"; ``info`` has kx, N, unresolved counts.
 
-    ``N`` None: from DEFAULT_N up by factors 1.5 (to N_MAX) until two successive
-    N give complete lists (nev resolved eigenvalues, none unresolved above them)
-    that agree to ``CROSSCHECK_TOL``; the finer one is returned (``info["crosscheck"]``).
-    Why both: the leading modes at k ≠ 0 can be wall modes that need N ~ 120
-    (Ad, ν = 0.1, H = 100, k = 2: at N = 80 all but 4 eigenvectors are
-    unresolved), and a complete list can still miss a leader (A, ν = 0.5,
-    H = 150, k = 1: N = 48 is 0.2 off, N = 64 right to 1e-13)."""
+    ``N`` given: that N alone (complete when its list is: nev resolved, none unresolved
+    above them). ``N`` None, the search: from :func:`resolution_scales`' N_start (the k and
+    H length scales, at least the y-only default) up by ×GROWTH to N_CAP (:func:`ladder`).
+    At each N one dense eigen-solve and the tails of its QZ vectors, no polishing; it stops
+    at the first N whose list and the previous N's are both full and agree to SEARCH_RTOL
+    (plus the QZ rounding). Only then are the two lists' members polished (≤ nev + 1 each)
+    and the result is complete if the polished values agree to CROSSCHECK_TOL (or
+    ABS_FLOOR |ω∞|); else the search goes on. No such pair up to N_CAP: the last N's list,
+    incomplete, with the reason. Why two N: a full list can still miss a leader (A, ν = 0.5,
+    H = 150, k = 1: N = 48 missed one) and rounding grows like N⁴/H², so the search stops at
+    the smallest N that agrees (A, ν = 0.05, H = 5, k = 0.1: N = 48 and 72; the former search
+    asked 1e-10, which rounding forbids there from N ≈ 100 on, and went to N = 400).
+    ``info``: N_tried, N_start, N_cap, scales, crosscheck (N2, max_rel_diff, tol).
+    Beyond the state's range of k (:func:`resolution_scales`): InputError."""
     if isinstance(nev, bool) or int(nev) != nev or nev < 1:
         raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
+    nev = int(nev)
     k = check_kx(kx)
-    if N is None:
-        n_try, prev = DEFAULT_N, None
-        while True:
-            out = spectrum(state, k, nev, N=n_try, vectors=vectors)
-            if out.complete and prev is not None and prev.complete:
-                worst = max(float(np.min(np.abs(prev.values - w))) / abs(w) for w in out.values[: nev - 1])
-                out.info["crosscheck"] = {"N2": prev.info["N"], "max_rel_diff": worst}
-                if worst <= CROSSCHECK_TOL:
-                    return out
-            if n_try >= chebyshev.N_MAX:
-                out.warnings.append(f"no two successive N up to {n_try} agree to {CROSSCHECK_TOL:g}")
-                return out
-            prev, n_try = out, min(int(1.5 * n_try), chebyshev.N_MAX)
     if k == 0.0:
         if not isinstance(state, UniformState):
             raise InputError("kx = 0 about a non-uniform base: outside this route (no mass-mode border)")
-        sp0 = chebyshev.spectrum(state, nev, N=N, vectors=vectors)
+        # the y-only route with its own N and its N + 8 cross-check when N is not given
+        sp0 = chebyshev.spectrum(state, nev, N=N or chebyshev.DEFAULT_N, vectors=vectors, crosscheck=None if N else 8)
         sp0.info["kx"] = 0.0
         return Spectrum("chebyshev-kx", sp0.modes, sp0.requested, sp0.info, sp0.accumulation, sp0.holes, sp0.warnings)
-    p = kx_pencil(state, k, N)
-    w, X = scipy.linalg.eig(p.M)
-    order = np.lexsort((-w.imag, -w.real))
-    tails = _tail(p, X)
-    modes: list[Mode] = []
-    dropped: list[complex] = []
-    for i in order:
-        if len(modes) >= int(nev) + 2:
-            break
-        wi, xi = complex(w[i]), X[:, i]
-        if tails[i] > TAIL_THRESHOLD:
-            wi1, xi1 = _polish(p.M, wi, xi)
-            if _tail(p, xi1[:, None])[0] > TAIL_THRESHOLD:
-                dropped.append(wi)
-                continue
-        wi, xi = _polish(p.M, wi, xi)
-        vec = None
-        if vectors:
-            f = p.physical(p.fields(xi[:, None]))
-            f = {kk: v[:, 0] for kk, v in f.items()}
-            j = int(np.argmax(np.abs(f["nu"])))
-            sc = 1.0 / f["nu"][j] if abs(f["nu"][j]) > 0 else 1.0
-            vec = {kk: (p.grid.y.copy(), v * sc) for kk, v in f.items()}
-        modes.append(Mode(wi, None, kind_of(wi), vec))
-    if isinstance(state, UniformState):
-        w_inf = float(accumulation_rate(state.model, state.nu, state.e))
-    else:  # the local accumulation rate's largest value over the gap
-        w_inf = float(np.max(accumulation_rate(state.model, state.profile(p.grid.y)["nu"], state.e)))
-    modes, acc = cut_at_accumulation(sort_modes(modes), int(nev), w_inf, dropped)
-    info = {"kx": k, "N": p.grid.N, "size": int(p.M.shape[0]), "dropped_unresolved": len(dropped)}
-    return Spectrum(
-        "chebyshev-kx", modes, int(nev), info=info, accumulation=acc, holes=count_holes(modes, dropped, w_inf)
-    )
+    sc = resolution_scales(state, k)
+    if N is not None:
+        att = _attempt(state, k, int(N), nev)
+        vals, vecs = _polished(att)
+        floor = ABS_FLOOR * abs(att.w_inf)
+        errs = [max(abs(v - w), floor) for v, w in zip(vals, att.values)]
+        return _result(att, vals, vecs, errs, vectors, {"scales": sc.as_dict()}, [])
+    info: dict[str, Any] = {"N_tried": [], "N_start": sc.N_start, "N_cap": N_CAP, "scales": sc.as_dict()}
+    prev: _Attempt | None = None
+    why = ""
+    for n in ladder(sc.N_start):
+        att = _attempt(state, k, n, nev)
+        info["N_tried"].append(n)
+        if not att.full:
+            why = _shortfall(att)
+        elif prev is not None:
+            done, why, out = _crosscheck(att, prev)
+            if out is not None:
+                info["crosscheck"] = out[3]
+            if done and out is not None:
+                return _result(att, out[0], out[1], out[2], vectors, info, [])
+        prev = att
+    assert prev is not None
+    vals, vecs = _polished(prev)
+    floor = ABS_FLOOR * abs(prev.w_inf)
+    errs = [max(abs(v - w), floor) for v, w in zip(vals, prev.values)]
+    tried = ", ".join(map(str, info["N_tried"]))
+    warn = f"incomplete: {why or _shortfall(prev)} (N tried: {tried}; N_MAX = {N_CAP})"
+    return _result(prev, vals, vecs, errs, vectors, info, [warn])
 
 
-__all__ = ["DEFAULT_N", "Base", "KxPencil", "check_kx", "kx_pencil", "spectrum", "uniform_base"]
+def _crosscheck(
+    att: _Attempt, prev: _Attempt
+) -> tuple[bool, str, tuple[np.ndarray, np.ndarray, list[float], dict[str, Any]] | None]:
+    """Whether two full successive lists agree: their QZ values to SEARCH_RTOL plus the QZ
+    rounding eps (‖M‖₁ + ‖M'‖₁) first (no polishing), then, only if they do, their polished
+    values to CROSSCHECK_TOL or ABS_FLOOR |ω∞|. Returns the verdict, the reason if not, and
+    once polished: the finer list's values, vectors, per-value errors (distance to the
+    coarser's, at least the floor) and the ``crosscheck`` record."""
+    eps = float(np.finfo(float).eps)
+    n1, n2 = att.pencil.grid.N, prev.pencil.grid.N
+    a, b = _lead(att, att.values), _lead(prev, prev.values)
+    ok, _ = _agree(a, att.values, b, prev.values, SEARCH_RTOL, eps * (att.norm + prev.norm))
+    if not ok:
+        return False, f"N = {n2} and N = {n1} disagree on the leading eigenvalues (QZ values, {SEARCH_RTOL:g})", None
+    va, xa = _polished(att)
+    vb, _ = _polished(prev)
+    la, lb = _lead(att, va), _lead(prev, vb)
+    floor = ABS_FLOOR * abs(att.w_inf)
+    ok, d = _agree(la, va, lb, vb, CROSSCHECK_TOL, floor)
+    worst = max((di / max(abs(x), 1e-300) for di, x in zip(d, la)), default=0.0)
+    record = {"N2": n2, "max_rel_diff": worst, "tol": CROSSCHECK_TOL, "abs_floor": floor}
+    errs = [max(float(np.min(np.abs(vb - v))) if vb.size else 0.0, floor) for v in va]
+    why = "" if ok else f"the polished eigenvalues of N = {n2} and N = {n1} differ by {worst:.1e} (relative)"
+    return ok, why, (va, xa, errs, record)
+
+
+__all__ = [
+    "CROSSCHECK_TOL",
+    "N_CAP",
+    "Base",
+    "KxPencil",
+    "Scales",
+    "check_kx",
+    "kx_pencil",
+    "ladder",
+    "resolution_scales",
+    "spectrum",
+    "uniform_base",
+]

@@ -13,10 +13,21 @@ from typing import Any
 
 import numpy as np
 
+#: relative rounding of an eigenvalue's own digits: the least error :func:`kind_of` assumes
+KIND_RTOL = 1e-10
 
-def kind_of(omega: complex, rtol: float = 1e-10) -> str:
-    """ "travelling" if |Im ω| > rtol·max(|ω|, 1e-300), else "stationary"."""
-    return "travelling" if abs(omega.imag) > rtol * max(abs(omega), 1e-300) else "stationary"
+
+def kind_of(omega: complex, error: float = 0.0, rtol: float = KIND_RTOL) -> str:
+    """ "stationary" if Im ω is zero within the value's error, else "travelling": the one
+    labelling rule of every route.
+
+    ``error`` is the route's absolute error of ω (its solve or rounding error: e.g. the
+    difference between two resolutions, or between the polished and the raw value); at least
+    ``rtol`` |ω| is assumed. Why absolute: a small eigenvalue's rounding is set by the whole
+    spectrum's scale, not by itself (A, ν = 0.05, H = 5, k_x = 0.1: ω = 8.2e-4 with
+    |Im ω| = 5e-13 from rounding, a relative 6e-10, was labelled travelling)."""
+    tol = max(float(error), rtol * abs(omega))
+    return "travelling" if abs(omega.imag) > tol else "stationary"
 
 
 @dataclass(frozen=True)
@@ -259,6 +270,7 @@ __all__ = [
     "cut_at_accumulation",
     "dominant_mode_number",
     "dominant_mode_number_fft",
+    "KIND_RTOL",
     "kind_of",
     "mode_basis",
     "sort_modes",
