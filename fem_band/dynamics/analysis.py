@@ -6,11 +6,19 @@ imaginary parts of an eigenvector X̂ of uniform shear; in the linear phase
 X − X_uniform = Re(c X̂ e^{ωt}), so the coefficients (α, β) of (Re X̂, Im X̂) give
 z = α − iβ = c e^{ωt}: ln|z| grows at ω_r and arg z turns at ω_i.
 
-Linear phase: the samples before max|ν − ν̄| first exceeds ``LINEAR_FACTOR`` times
-its initial value (the nonlinear terms are then ≤ that factor times the initial
-amplitude, relative); from noise, the first half of that window is left out
-(the decay of the other modes). Growth rate and frequency are the least-squares
-slopes of ln|z| and of the unwrapped arg z over it.
+Linear phase (:class:`LinearWindow`, fed at every accepted step, bounded memory):
+the samples before max|ν − ν̄| first exceeds ``LINEAR_FACTOR`` times its initial
+value (the nonlinear terms are then ≤ that factor times the initial amplitude,
+relative). Growth rate and frequency are the least-squares slopes of ln|z| and of
+the unwrapped arg z over it, at the accepted step times. Only a start on one
+eigenvector has a linear phase to measure (from noise or a file the other modes'
+decay and the nonlinear terms are in z from the start: no rate is claimed).
+
+Error estimate of the fitted rate: |g₁ − g₂| (the slopes over the first and the
+second half of the window: what the nonlinear terms and any decaying modes change
+along it) plus N·τ/(t₁ − t₀) (N steps in the window, each with a local relative
+error ≤ τ = TS tolerance / perturbation size: the time stepper's share, which
+accumulates coherently along a single exponential).
 """
 
 from __future__ import annotations
@@ -20,9 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.series import Thinned
 from fem_band.spectra.result import Mode
 
 LINEAR_FACTOR = 10.0
+#: safety factor on the time stepper's share N·τ/(t₁ − t₀) of the error estimate (measured:
+#: the actual error is 1.6–1.8 times N·τ/(t₁ − t₀) for model A, docs/dynamics.md)
+STEP_FACTOR = 4.0
+#: samples of the linear window kept (evenly thinned beyond)
+WINDOW_SAMPLES = 4096
 
 
 @dataclass(frozen=True)
@@ -32,6 +46,8 @@ class GrowthFit:
     t_start: float
     t_stop: float
     samples: int
+    error: float | None = None  #: estimate of |growth_rate − the time stepper's linear rate|
+    why_none: str | None = None  #: why there is no rate
 
 
 def mode_vectors(pb: FlowProblem, mode: Mode) -> tuple[np.ndarray, np.ndarray]:
@@ -46,43 +62,94 @@ def mode_vectors(pb: FlowProblem, mode: Mode) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def modal_amplitude(pb: FlowProblem, X: np.ndarray, mode: Mode) -> np.ndarray:
-    """z(t) of every row of X (see the module docstring). All four fields take part, each
+class ModalProjector:
+    """z of a state on one eigenvector (the module docstring). All four fields take part, each
     weighted by the inverse of its size in the eigenvector: the ν part of a travelling
     mode can be real to 1e-9 (a standing oscillation of the density), its phase is in u, v, T."""
-    Xr, Xi = mode_vectors(pb, mode)
-    w = np.ones(pb.size)
-    for _, dofs in pb.sub:
-        big = max(np.abs(Xr[dofs]).max(), np.abs(Xi[dofs]).max())
-        w[dofs] = 1.0 / big if big > 0 else 0.0
-    basis = np.column_stack([w * Xr, w * Xi])
-    if np.linalg.norm(basis[:, 1]) <= 1e-12 * np.linalg.norm(basis[:, 0]):
-        basis = basis[:, :1]
-    D = ((X - pb.uniform_vector()[None, :]) * w[None, :]).T
-    coef = np.linalg.lstsq(basis, D, rcond=None)[0]
-    return coef[0] - 1j * coef[1] if coef.shape[0] == 2 else coef[0].astype(complex)
+
+    def __init__(self, pb: FlowProblem, mode: Mode):
+        Xr, Xi = mode_vectors(pb, mode)
+        w = np.ones(pb.size)
+        for _, dofs in pb.sub:
+            big = max(np.abs(Xr[dofs]).max(), np.abs(Xi[dofs]).max())
+            w[dofs] = 1.0 / big if big > 0 else 0.0
+        basis = np.column_stack([w * Xr, w * Xi])
+        if np.linalg.norm(basis[:, 1]) <= 1e-12 * np.linalg.norm(basis[:, 0]):
+            basis = basis[:, :1]
+        self.w = w
+        self.pinv = np.linalg.pinv(basis)
+        self.xu = pb.uniform_vector()
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """z of each row of X (or of the one state X)."""
+        D = (np.atleast_2d(X) - self.xu[None, :]) * self.w[None, :]
+        coef = self.pinv @ D.T
+        z = coef[0] - 1j * coef[1] if coef.shape[0] == 2 else coef[0].astype(complex)
+        return z if np.ndim(X) == 2 else z[:1]
+
+
+def modal_amplitude(pb: FlowProblem, X: np.ndarray, mode: Mode) -> np.ndarray:
+    """z(t) of every row of X (see :class:`ModalProjector`)."""
+    return ModalProjector(pb, mode)(X)
 
 
 def perturbation_size(pb: FlowProblem, X: np.ndarray) -> np.ndarray:
     """max |ν − ν̄| over the nodes, per sample."""
-    return np.asarray(np.max(np.abs(X[:, pb.nu_dofs()] - pb.nu_bar), axis=1))
+    return np.asarray(np.max(np.abs(np.atleast_2d(X)[:, pb.nu_dofs()] - pb.nu_bar), axis=1))
 
 
-def fit_growth(t: np.ndarray, z: np.ndarray, size: np.ndarray, from_noise: bool = False) -> GrowthFit:
-    """Least-squares growth rate (and frequency) over the linear phase."""
-    if size.size < 3 or size[0] <= 0:
-        return GrowthFit(None, None, 0.0, 0.0, 0)
-    over = np.nonzero(size > LINEAR_FACTOR * size[0])[0]
-    stop = int(over[0]) if over.size else size.size
-    start = stop // 2 if from_noise else 0
-    sel = slice(start, stop)
-    tt, zz = t[sel], z[sel]
-    if tt.size < 3 or np.any(zz == 0) or tt[-1] <= tt[0]:
-        return GrowthFit(None, None, float(t[0]), float(t[stop - 1]), int(tt.size))
-    g = float(np.polyfit(tt, np.log(np.abs(zz)), 1)[0])
-    ph = np.unwrap(np.angle(zz))
-    w = float(np.polyfit(tt, ph, 1)[0])
-    return GrowthFit(g, w, float(tt[0]), float(tt[-1]), int(tt.size))
+class LinearWindow:
+    """The linear phase, fed one accepted step at a time (bounded memory): see the module docstring."""
+
+    def __init__(self, capacity: int = WINDOW_SAMPLES):
+        self.samples = Thinned(capacity)
+        self.size0: float | None = None
+        self.closed = False
+        self.steps = 0  #: accepted steps inside the window
+        self.tau = 0.0  #: the largest local relative tolerance over the window
+
+    def offer(self, t: float, z: complex, size: float, tau: float = 0.0) -> None:
+        if self.closed:
+            return
+        if self.size0 is None:
+            self.size0 = size
+        if size > LINEAR_FACTOR * self.size0:
+            self.closed = True
+            return
+        self.steps += 1
+        self.tau = max(self.tau, tau)
+        self.samples.offer((t, z))
+
+    def fit(self) -> GrowthFit:
+        rows = self.samples.items()
+        if len(rows) < 6 or not self.size0:
+            t0 = rows[0][0] if rows else 0.0
+            t1 = rows[-1][0] if rows else 0.0
+            return GrowthFit(None, None, t0, t1, len(rows), None, "fewer than 6 samples in the linear phase")
+        t = np.array([r[0] for r in rows])
+        z = np.array([r[1] for r in rows])
+        if np.any(z == 0) or t[-1] <= t[0]:
+            return GrowthFit(None, None, float(t[0]), float(t[-1]), t.size, None, "no growth to fit")
+        g, w = _slopes(t, z)
+        h = t.size // 2
+        g1, _ = _slopes(t[: h + 1], z[: h + 1])
+        g2, _ = _slopes(t[h:], z[h:])
+        err = abs(g1 - g2) + STEP_FACTOR * self.steps * self.tau / (t[-1] - t[0])
+        return GrowthFit(g, w, float(t[0]), float(t[-1]), int(t.size), float(err))
+
+
+def _slopes(t: np.ndarray, z: np.ndarray) -> tuple[float, float]:
+    g = float(np.polyfit(t, np.log(np.abs(z)), 1)[0])
+    w = float(np.polyfit(t, np.unwrap(np.angle(z)), 1)[0])
+    return g, w
+
+
+def fit_growth(t: np.ndarray, z: np.ndarray, size: np.ndarray) -> GrowthFit:
+    """Least-squares growth rate (and frequency) over the linear phase of a recorded series."""
+    lw = LinearWindow(max(int(t.size), 2))
+    for ti, zi, si in zip(t, z, size):
+        lw.offer(float(ti), complex(zi), float(si))
+    return lw.fit()
 
 
 def dominant_mode(pb: FlowProblem, x: np.ndarray, nmax: int = 40) -> int:
@@ -98,4 +165,13 @@ def dominant_mode(pb: FlowProblem, x: np.ndarray, nmax: int = 40) -> int:
     return int(np.argmax(c)) + 1
 
 
-__all__ = ["GrowthFit", "LINEAR_FACTOR", "dominant_mode", "fit_growth", "modal_amplitude", "perturbation_size"]
+__all__ = [
+    "GrowthFit",
+    "LINEAR_FACTOR",
+    "LinearWindow",
+    "ModalProjector",
+    "dominant_mode",
+    "fit_growth",
+    "modal_amplitude",
+    "perturbation_size",
+]

@@ -8,6 +8,7 @@ keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``; or the CSV profile of ``fem-band band
 from __future__ import annotations
 
 import re
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,14 @@ from fem_band.core.errors import InputError
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import StabilitySolver
 from fem_band.spectra.result import Mode, Spectrum, orientation
+
+
+#: the largest N of ``mode:N`` (the spectrum is solved for N + 3 eigenvalues)
+MAX_INIT_MODE = 40
+#: the largest noise seed (numpy's generators take any non-negative integer; this keeps it readable)
+MAX_SEED = 2**63 - 1
+#: a profile file must cover the gap to this distance of each wall
+COVER_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -32,11 +41,15 @@ class InitSpec:
 def parse_init(text: str) -> InitSpec:
     """Parse an ``--init`` value (InputError naming the allowed forms otherwise)."""
     m = re.fullmatch(r"mode:(\d+)(?::([+-]?1))?", text)
-    if m and int(m.group(1)) >= 1:
+    if m and 1 <= int(m.group(1)) <= MAX_INIT_MODE:
         return InitSpec("mode", mode=int(m.group(1)), sign=int(m.group(2) or 1))
-    m = re.fullmatch(r"noise:(\d+)", text)
     if m:
+        raise InputError(f"init = {text!r}: mode N is outside the allowed range [1, {MAX_INIT_MODE}]")
+    m = re.fullmatch(r"noise:(\d+)", text)
+    if m and int(m.group(1)) <= MAX_SEED:
         return InitSpec("noise", seed=int(m.group(1)))
+    if m:
+        raise InputError(f"init = {text!r}: SEED is outside the allowed range [0, {MAX_SEED}]")
     if text.startswith("file:") and len(text) > 5:
         return InitSpec("file", path=text[5:])
     raise InputError(f"init = {text!r} is not one of: mode:N[:+1|-1] (N >= 1), noise:SEED (SEED >= 0), file:PATH")
@@ -93,19 +106,7 @@ def load_state(pb: FlowProblem, path: str) -> np.ndarray:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"init = file:{path}: no such file")
-    prof: dict[str, Any]
-    try:
-        if p.suffix == ".csv":
-            cols = np.loadtxt(p, delimiter=",", comments="#")
-            y = cols[:, 0]
-            prof = {"nu": (y, cols[:, 1]), "T": (y, cols[:, 2]), "u": (y, cols[:, 3]), "v": (y, 0.0 * y)}
-        else:
-            with np.load(p) as d:
-                prof = {k: (d[f"y_{k}"], d[k]) for k in ("nu", "u", "v", "T")}
-    except (KeyError, ValueError, OSError, IndexError) as exc:
-        raise InputError(
-            f"init = file:{path}: not an npz with keys y_nu, nu, y_u, u, y_v, v, y_T, T nor a band CSV ({exc})"
-        ) from None
+    prof = read_profiles(p, f"init = file:{path}")
     x = pb.set_fields(pb.uniform_vector(), prof)
     x[pb.wall_dofs] = pb.wall_values
     m = pb.mass(x)
@@ -114,6 +115,61 @@ def load_state(pb: FlowProblem, path: str) -> np.ndarray:
     x[pb.nu_dofs()] += pb.nu_bar - m
     pb.check_state(x, f"init = file:{path}")
     return x
+
+
+_NPZ_KEYS = "an npz with 1-D float arrays y_nu, nu, y_u, u, y_v, v, y_T, T (as fem-band evolve writes) or a band CSV"
+
+
+def read_profiles(p: Path, what: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The (y, values) per field of a state file, each checked: 1-D finite floats, as many
+    values as y, at least 2, y strictly increasing and covering the gap [−1/2, 1/2] (to
+    :data:`COVER_TOL`), ν inside (0, ν_lim) is checked later on the mesh, T > 0; anything
+    else is an InputError naming the file (a truncated npz, a .npy, 2-D, 0-d, empty or
+    string arrays, a profile of part of the gap)."""
+    try:
+        if p.suffix == ".csv":
+            cols = np.loadtxt(p, delimiter=",", comments="#", ndmin=2)
+            if cols.shape[1] < 4:
+                raise ValueError(f"{cols.shape[1]} columns, expected y, nu, T, u[, u_y]")
+            y = cols[:, 0]
+            raw: dict[str, tuple[Any, Any]] = {
+                "nu": (y, cols[:, 1]),
+                "T": (y, cols[:, 2]),
+                "u": (y, cols[:, 3]),
+                "v": (y, 0.0 * y),
+            }
+        else:
+            loaded = np.load(p, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):  # a .npy holds one bare array
+                raise ValueError("a bare array, not an npz archive")
+            with loaded as d:
+                raw = {k: (d[f"y_{k}"], d[k]) for k in ("nu", "u", "v", "T")}
+    except (KeyError, ValueError, OSError, IndexError, EOFError, TypeError, zipfile.BadZipFile) as exc:
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(f"{what}: not {_NPZ_KEYS} ({text[:200]})") from None
+    prof: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for k, (yk, fk) in raw.items():
+        try:
+            ya, fa = np.asarray(yk, dtype=float), np.asarray(fk, dtype=float)
+        except (ValueError, TypeError):
+            raise InputError(f"{what}: {k} is not an array of numbers") from None
+        if ya.ndim != 1 or fa.ndim != 1 or ya.size != fa.size or ya.size < 2:
+            raise InputError(
+                f"{what}: {k} needs 1-D arrays y_{k} and {k} of equal length >= 2 (got shapes {ya.shape}, {fa.shape})"
+            )
+        if not (np.all(np.isfinite(ya)) and np.all(np.isfinite(fa))):
+            raise InputError(f"{what}: {k} has values that are not finite")
+        if np.any(np.diff(ya) <= 0):
+            raise InputError(f"{what}: y_{k} is not strictly increasing")
+        if ya[0] > -0.5 + COVER_TOL or ya[-1] < 0.5 - COVER_TOL:
+            raise InputError(
+                f"{what}: {k} covers y in [{ya[0]:g}, {ya[-1]:g}], not the whole gap [-0.5, 0.5] "
+                f"(a profile is not extended beyond its ends)"
+            )
+        if k == "T" and np.any(fa <= 0):
+            raise InputError(f"{what}: T must be > 0 everywhere")
+        prof[k] = (ya, fa)
+    return prof
 
 
 def save_state(pb: FlowProblem, x: np.ndarray, path: str | Path) -> None:

@@ -5,30 +5,52 @@ the scheme and its controls are chosen on the command line or in PETSC_OPTIONS:
 ``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3``, ``-fem_band_dyn_ts_type arkimex``,
 ``-fem_band_dyn_ts_type rosw``, ``-fem_band_dyn_ts_adapt_type none`` (fixed steps), …
 Defaults set here (a user value wins): BDF of order 2, step limits
-[1e-12, ``dt_max``], unlimited SNES failures (an inadmissible trial state fails
-the Newton solve, TS retries the step smaller), Newton with the plain full step
-(a non-finite residual is not a line-search direction) and one forced iteration,
-LU by MUMPS.
+[:data:`DT_MIN`, ``dt_max``], at most :data:`MAX_REJECTIONS` rejections of one step
+(an inadmissible trial state fails the Newton solve, TS retries the step smaller;
+without a bound it retries with a step shrinking to zero for ever), Newton with
+the plain full step (a non-finite residual is not a line-search direction) and
+one forced iteration, LU by MUMPS. Option values PETSc refuses (an unknown
+``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
+are an :class:`~fem_band.core.errors.InputError`.
+
+Error control relative to the perturbation: TS's tolerances are ``tol·s`` with
+s = min(1, D/:data:`PERTURBATION_SCALE`), D = max |X − X_uniform| of the last
+accepted state (never below :data:`ROUNDING_FLOOR`/tol). The perturbation of
+uniform shear, not the state, is what the linear phase measures: at tolerances
+fixed relative to the O(1) state a 1e-6 perturbation is integrated to only ~1e-2
+relative accuracy (the measured growth rate was 1.9 % off); scaled, each step's
+local error is ≤ tol relative to the perturbation, and the steps in the linear
+phase are those of an O(1e-2) perturbation.
 
 Stops (``Trajectory.reason``):
 
 * ``"t_end"``   — t reached ``t_end``;
 * ``"steady"``  — the rate ‖U̇‖∞ ≤ ``steady_tol`` (U̇ = (Uₙ − Uₙ₋₁)/Δt, components
   ν, u, v and θ = ln T, i.e. ν_t, u_t, v_t and T_t/T, in units of the wall shear
-  rate);
+  rate), measured above rounding (Δt ≥ 100 ε ‖U‖∞ / steady_tol), and, when uniform
+  shear is unstable (``linear_rate`` > 0), ‖U̇‖∞ ≤ :data:`STEADY_FRACTION` ·
+  linear_rate · D: in the linear neighbourhood of unstable uniform shear the rate
+  is ≈ linear_rate · D however small the perturbation, so a perturbation that has
+  not yet grown is never taken for a steady state;
 * ``"limit"``   — ν_max ≥ ν_lim (1 − 1e-8): the dense band reaches the end of the
   constitutive model's range; or, with ν_max ≥ ν_lim (1 − 1e-3), TS cannot make a
   step or the step has collapsed (the last 500 steps advanced t by less than
   1e-4 t); the reason text says which;
-* ``"max_steps"``.
+* ``"vacuum"``  — the same at the other end: ν_min ≤ 1e-8 ν_lim (the dilute band
+  empties: ν → 0, where the constitutive laws end too), or a failed or collapsed
+  step with ν_min ≤ 1e-3 ν_lim;
+* ``"max_steps"`` — ``max_steps`` accepted steps before ``t_end``.
 
 Any other TS failure raises :class:`~fem_band.core.errors.ConvergenceError`.
+
+Memory is bounded (:mod:`.series`): at most :data:`ROWS` rows of scalars and
+:data:`FRAMES` states are kept, evenly thinned over the run, plus the last state.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,6 +59,7 @@ import numpy as np
 from fem_band.core.compat import PETSc, aij_from_scipy
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.series import Thinned
 
 #: relative distance from ν_lim at which a run stops cleanly
 LIMIT_MARGIN = 1e-8
@@ -45,6 +68,19 @@ COLLAPSE_MARGIN = 1e-3
 #: stalled: the last STALL_STEPS accepted steps advanced t by less than STALL_FRACTION·t
 STALL_STEPS = 500
 STALL_FRACTION = 1e-4
+#: smallest time step (TS's dt_min, and the least t_end)
+DT_MIN = 1e-12
+#: rejections of one step (error estimate or failed Newton) before TS gives up
+MAX_REJECTIONS = 60
+#: perturbation size above which TS's tolerances are ``tol`` itself (below: tol·D/scale)
+PERTURBATION_SCALE = 1.0
+#: smallest TS tolerance (rounding of O(1) states is ~1e-16)
+ROUNDING_FLOOR = 1e-14
+#: near unstable uniform shear, steady needs ‖U̇‖∞ ≤ STEADY_FRACTION · linear_rate · D
+STEADY_FRACTION = 1e-2
+#: rows of scalars and states kept in memory (evenly thinned)
+ROWS = 8192
+FRAMES = 512
 
 
 @dataclass(frozen=True)
@@ -52,35 +88,41 @@ class Settings:
     """Controls of one run (each validated; the TS scheme itself comes from the options)."""
 
     t_end: float = 1e6
-    tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ)
+    tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ), relative to the perturbation below 1e-2
     steady_tol: float = 1e-9  #: ‖U̇‖∞ below which the state is steady
     dt0: float | None = None  #: first step (None: 1e-2/H)
     dt_max: float = 1e5
     max_steps: int = 200_000
-    keep_every: int = 1  #: store every k-th accepted state (and always the last)
+    rows: int = ROWS  #: scalar rows kept in memory
+    frames: int = FRAMES  #: states kept in memory
 
     def __post_init__(self) -> None:
         for name in ("t_end", "tol", "steady_tol", "dt_max"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"{name.replace('_', '-')} = {v} is outside the allowed range (0, inf)")
-        if self.dt0 is not None and not (math.isfinite(self.dt0) and self.dt0 > 0):
-            raise InputError(f"dt0 = {self.dt0} is outside the allowed range (0, inf)")
+        if not self.t_end >= DT_MIN:
+            raise InputError(f"t-end = {self.t_end} is outside the allowed range [{DT_MIN:g}, inf) (the least step)")
+        if not self.tol < 1:
+            raise InputError(f"tol = {self.tol} is outside the allowed range (0, 1)")
+        if self.dt0 is not None and not (math.isfinite(self.dt0) and self.dt0 >= DT_MIN):
+            raise InputError(f"dt0 = {self.dt0} is outside the allowed range [{DT_MIN:g}, inf)")
         if int(self.max_steps) < 1:
             raise InputError(f"max_steps = {self.max_steps} is outside the allowed range max_steps >= 1")
-        if int(self.keep_every) < 1:
-            raise InputError(f"keep_every = {self.keep_every} is outside the allowed range keep_every >= 1")
+        for name in ("rows", "frames"):
+            if int(getattr(self, name)) < 2:
+                raise InputError(f"{name} = {getattr(self, name)} is outside the allowed range {name} >= 2")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Trajectory:
-    """Accepted states of one run (the first is the initial state)."""
+    """What one run kept: evenly thinned rows (t, dt, rate, mass, extras) and states, and the last state."""
 
-    t: np.ndarray
-    X: np.ndarray  #: (samples, dofs)
-    dt: np.ndarray  #: the step that led to each sample (0 for the first)
-    rate: np.ndarray  #: ‖U̇‖∞ at each sample
-    mass: np.ndarray
+    rows: np.ndarray  #: (kept rows, 4 + extras): t, dt, ‖U̇‖∞, ∫ν, then the observer's values
+    frames_t: np.ndarray  #: times of the kept states
+    X: np.ndarray  #: (kept states, dofs), the first is the initial state, the last the final one
+    x_end: np.ndarray  #: the final state
+    t_end: float  #: the final time
     reason: str
     message: str
     steps: int
@@ -89,14 +131,46 @@ class Trajectory:
     scheme: str
     info: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def t(self) -> np.ndarray:
+        return self.rows[:, 0]
+
+    @property
+    def dt(self) -> np.ndarray:
+        return self.rows[:, 1]
+
+    @property
+    def rate(self) -> np.ndarray:
+        return self.rows[:, 2]
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self.rows[:, 3]
+
+    @property
+    def extra(self) -> np.ndarray:
+        return self.rows[:, 4:]
+
+
+#: called at every accepted state (t, state) → scalars stored in that row
+Observer = Callable[[float, np.ndarray], Sequence[float]]
+
 
 class Integrator:
-    """TS time stepping of one :class:`FlowProblem`."""
+    """TS time stepping of one :class:`FlowProblem`. ``linear_rate``: the leading growth rate
+    of uniform shear (the steady test's guard, see the module docstring); None: no guard."""
 
-    def __init__(self, problem: FlowProblem, settings: Settings | None = None, prefix: str = "fem_band_dyn_"):
+    def __init__(
+        self,
+        problem: FlowProblem,
+        settings: Settings | None = None,
+        prefix: str = "fem_band_dyn_",
+        linear_rate: float | None = None,
+    ):
         self.problem = problem
         self.settings = settings or Settings()
         self.prefix = prefix
+        self.linear_rate = linear_rate
 
     def _defaults(self) -> list[str]:
         """Option defaults under the prefix (a value the user set wins); returns the keys set
@@ -106,7 +180,7 @@ class Integrator:
         mine = []
         for key, val in (
             ("ts_bdf_order", 2),
-            ("ts_adapt_dt_min", 1e-12),
+            ("ts_adapt_dt_min", DT_MIN),
             ("ts_adapt_dt_max", s.dt_max),
             ("snes_linesearch_type", "basic"),
             ("snes_force_iteration", "true"),
@@ -120,14 +194,26 @@ class Integrator:
                 mine.append(key)
         return mine
 
-    def run(self, x0: np.ndarray, monitor: Callable[[float, float], None] | None = None) -> Trajectory:
+    def scale(self, D: float) -> float:
+        """The factor s of TS's tolerances tol·s at perturbation size D (module docstring)."""
+        tol = self.settings.tol
+        return float(min(1.0, max(D / PERTURBATION_SCALE, ROUNDING_FLOOR / tol)))
+
+    def run(
+        self,
+        x0: np.ndarray,
+        monitor: Callable[[float, float], None] | None = None,
+        observe: Observer | None = None,
+    ) -> Trajectory:
         """Evolve from x0 to a stop (see the module docstring)."""
         pb, s = self.problem, self.settings
         pb.check_state(x0)
-        mine = self._defaults()
         n = pb.size
         x0 = x0.copy()
         x0[pb.wall_dofs] = pb.wall_values
+        xu = pb.uniform_vector()
+        nu_dofs = pb.nu_dofs()
+        mine = self._defaults()
         Jsp = pb.jacobian(x0, np.zeros(n), 1.0)
         J = aij_from_scipy(Jsp)
         J.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)  # type: ignore[arg-type]
@@ -139,99 +225,64 @@ class Integrator:
             f.setArray(pb.residual(u.getArray(readonly=True).copy(), udot.getArray(readonly=True).copy()))
 
         def ijacobian(_ts: Any, _t: float, u: Any, udot: Any, a: float, _J: Any, P: Any) -> None:
-            xu = u.getArray(readonly=True).copy()
-            if not pb.admissible(xu):  # the residual there is NaN already: keep the old matrix
+            xu_ = u.getArray(readonly=True).copy()
+            if not pb.admissible(xu_):  # the residual there is NaN already: keep the old matrix
                 return
-            A = pb.jacobian(xu, udot.getArray(readonly=True).copy(), a)
+            A = pb.jacobian(xu_, udot.getArray(readonly=True).copy(), a)
             P.setValuesCSR(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data)
             P.assemble()
             if _J != P:
                 _J.assemble()
 
+        rows = Thinned(s.rows)
+        frames = Thinned(s.frames)
+
+        def record(t: float, x: np.ndarray, dt: float, rate: float) -> None:
+            extra = tuple(observe(t, x)) if observe is not None else ()
+            rows.offer((t, dt, rate, pb.mass(x), *extra))
+            frames.offer((t, x))
+
         ts = PETSc.TS().create(PETSc.COMM_SELF)
-        ts.setOptionsPrefix(self.prefix)
-        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
-        ts.setType("bdf")
-        ts.setIFunction(ifunction, Fv)
-        ts.setIJacobian(ijacobian, J, J)
-        ts.setTime(0.0)
-        ts.setTimeStep(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value)
-        ts.setMaxTime(float(s.t_end))
-        ts.setMaxSteps(int(s.max_steps))
-        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
-        ts.setTolerances(rtol=float(s.tol), atol=float(s.tol))
-        ts.setMaxSNESFailures(-1)
-        ts.setMaxStepRejections(-1)
-        ts.setErrorIfStepFails(False)
-        snes = ts.getSNES()
-        snes.setType("newtonls")
-        ksp = snes.getKSP()
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
         try:
-            pc.setFactorSolverType("mumps")
-        except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
-            pass
-        ts.setFromOptions()
-
-        nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
-        rec: dict[str, list[Any]] = {"t": [0.0], "X": [x0.copy()], "dt": [0.0], "rate": [np.inf]}
-        rec["mass"] = [pb.mass(x0)]
-        times: list[float] = []
-        state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
-
-        def poststep(_ts: Any) -> None:
-            t = float(_ts.getTime())
-            x = _ts.getSolution().getArray(readonly=True).copy()
-            dt = t - state["tprev"]
-            rate = float(np.max(np.abs(x - state["prev"]))) / dt if dt > 0 else np.inf
-            state["prev"], state["tprev"] = x, t
-            state["count"] += 1
-            numax = float(x[pb.nu_dofs()].max())
-            stop = ""
-            if numax >= nu_stop:
-                stop = "limit"
-                state["message"] = (
-                    f"nu_max reached nu_lim (1 - {LIMIT_MARGIN:g}) = {nu_stop:.10g} at t = {t:.6g}: the dense "
-                    f"band crystallises; the constitutive model's range ends here"
-                )
-            elif rate <= s.steady_tol:
-                stop = "steady"
-            times.append(t)
-            if len(times) > STALL_STEPS:
-                t_old = times.pop(0)
-                if numax >= pb.nu_lim * (1.0 - COLLAPSE_MARGIN) and t - t_old <= STALL_FRACTION * t:
-                    stop = "limit"
-                    state["message"] = (
-                        f"the time step collapsed at t = {t:.6g} (the last {STALL_STEPS} steps advanced t by "
-                        f"{t - t_old:.3g}) with nu_max = {numax:.10g} within {COLLAPSE_MARGIN:g} of nu_lim = "
-                        f"{pb.nu_lim:.6g}: the dense band crystallises; the constitutive model's range ends here"
-                    )
-            keep = stop or state["count"] % s.keep_every == 0
-            if keep:
-                rec["t"].append(t)
-                rec["X"].append(x)
-                rec["dt"].append(dt)
-                rec["rate"].append(rate)
-                rec["mass"].append(pb.mass(x))
-            state["last"] = (t, x, dt, rate)
-            if stop:
-                state["reason"] = stop
-                _ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
-            if monitor is not None:
-                monitor(t, rate)
-
-        ts.setPostStep(poststep)
-        try:
-            ts.solve(X)
-            reason = int(ts.getConvergedReason())  # type: ignore[call-overload]
-            steps = int(ts.getStepNumber())
-            rejected = int(ts.getStepRejections())
-            fails = int(ts.getSNESFailures())
-            scheme = str(ts.getType())
-            if scheme == "bdf":
-                scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
+            ts.setOptionsPrefix(self.prefix)
+            ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
+            ts.setType("bdf")
+            ts.setIFunction(ifunction, Fv)
+            ts.setIJacobian(ijacobian, J, J)
+            ts.setTime(0.0)
+            ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
+            ts.setMaxTime(float(s.t_end))
+            ts.setMaxSteps(int(s.max_steps))
+            ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
+            D0 = float(np.max(np.abs(x0 - xu)))
+            tol0 = float(s.tol) * self.scale(D0)
+            ts.setTolerances(rtol=tol0, atol=tol0)
+            ts.setMaxSNESFailures(-1)
+            ts.setMaxStepRejections(MAX_REJECTIONS)
+            ts.setErrorIfStepFails(False)
+            snes = ts.getSNES()
+            snes.setType("newtonls")
+            ksp = snes.getKSP()
+            ksp.setType("preonly")
+            pc = ksp.getPC()
+            pc.setType("lu")
+            try:
+                pc.setFactorSolverType("mumps")
+            except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
+                pass
+            try:
+                ts.setFromOptions()
+                ts.setSolution(X)
+                ts.setUp()
+            except PETSc.Error as exc:
+                raise InputError(
+                    f"petsc = the TS options under -{self.prefix} are not usable here "
+                    f"(PETSc error {getattr(exc, 'ierr', '?')}; the scheme must be implicit: bdf, rosw, arkimex, "
+                    f"beuler, cn, theta, alpha, ...; ts_bdf_order in 1..6)"
+                ) from None
+            user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
+            record(0.0, x0, 0.0, math.inf)
+            result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
         finally:
             opts = PETSc.Options(self.prefix)
             for key in mine:
@@ -240,50 +291,170 @@ class Integrator:
             J.destroy()
             Fv.destroy()
             X.destroy()
-        last = state.get("last")
-        if last is not None and rec["t"][-1] != last[0]:
-            t, x, dt, rate = last
-            rec["t"].append(t)
-            rec["X"].append(x)
-            rec["dt"].append(dt)
-            rec["rate"].append(rate)
-            rec["mass"].append(pb.mass(x))
-        why, msg = state["reason"], state["message"]
-        if not why:
-            R = PETSc.TS.ConvergedReason
-            xlast = rec["X"][-1]
-            numax = float(xlast[pb.nu_dofs()].max())
-            if reason == R.CONVERGED_ITS:
-                why, msg = "max_steps", f"stopped after max_steps = {s.max_steps} steps at t = {rec['t'][-1]:.6g}"
-            elif reason > 0:
-                why, msg = "t_end", f"t reached t_end = {s.t_end:g}"
-            elif numax >= pb.nu_lim * (1.0 - COLLAPSE_MARGIN):
-                why = "limit"
-                msg = (
-                    f"the time step collapsed at t = {rec['t'][-1]:.6g} with nu_max = {numax:.10g} within "
-                    f"{COLLAPSE_MARGIN:g} of nu_lim = {pb.nu_lim:.6g}: the dense band crystallises; the "
-                    f"constitutive model's range ends here"
-                )
-            else:
-                raise ConvergenceError(
-                    f"time stepping ({scheme}) failed at t = {rec['t'][-1]:.6g} after {steps} steps: "
-                    f"TS reason {reason}, nu_max = {numax:.6g}"
-                )
-        elif why == "steady":
-            msg = f"steady at t = {rec['t'][-1]:.6g}: |dX/dt|_inf = {rec['rate'][-1]:.3g} <= {s.steady_tol:g}"
+        last, why, msg, steps, rejected, fails, scheme = result
+        t_last, x_last, dt_last, rate_last = last
+        kept_rows = rows.items()
+        if kept_rows[-1][0] != t_last:  # the last state is always in the record
+            extra = tuple(observe(t_last, x_last)) if observe is not None else ()
+            kept_rows.append((t_last, dt_last, rate_last, pb.mass(x_last), *extra))
+        kept_frames = frames.items()
+        if kept_frames[-1][0] != t_last:
+            kept_frames.append((t_last, x_last))
         return Trajectory(
-            t=np.array(rec["t"]),
-            X=np.array(rec["X"]),
-            dt=np.array(rec["dt"]),
-            rate=np.array(rec["rate"]),
-            mass=np.array(rec["mass"]),
+            rows=np.array(kept_rows, dtype=float),
+            frames_t=np.array([f[0] for f in kept_frames]),
+            X=np.array([f[1] for f in kept_frames]),
+            x_end=x_last,
+            t_end=t_last,
             reason=why,
             message=msg,
             steps=steps,
             rejected=rejected,
             snes_failures=fails,
             scheme=scheme,
+            info={"rows_offered": rows.offered, "rows_stride": rows.stride, "frames_stride": frames.stride},
         )
 
+    def _solve(
+        self,
+        ts: Any,
+        X: Any,
+        x0: np.ndarray,
+        xu: np.ndarray,
+        nu_dofs: np.ndarray,
+        record: Callable[[float, np.ndarray, float, float], None],
+        monitor: Callable[[float, float], None] | None,
+        user_tol: bool,
+    ) -> tuple[tuple[float, np.ndarray, float, float], str, str, int, int, int, str]:
+        pb, s = self.problem, self.settings
+        nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
+        nu_vac = pb.nu_lim * LIMIT_MARGIN
+        eps = float(np.finfo(float).eps)
+        times: list[float] = []
+        state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
+        state["last"] = (0.0, x0.copy(), 0.0, math.inf)
 
-__all__ = ["COLLAPSE_MARGIN", "Integrator", "LIMIT_MARGIN", "Settings", "Trajectory"]
+        def poststep(_ts: Any) -> None:
+            t = float(_ts.getTime())
+            x = _ts.getSolution().getArray(readonly=True).copy()
+            dt = t - state["tprev"]
+            change = float(np.max(np.abs(x - state["prev"])))
+            rate = change / dt if dt > 0 else math.inf
+            state["prev"], state["tprev"] = x, t
+            state["count"] += 1
+            nu = x[nu_dofs]
+            numax, numin = float(nu.max()), float(nu.min())
+            D = float(np.max(np.abs(x - xu)))
+            stop = ""
+            resolvable = dt > 0 and 100.0 * eps * float(np.max(np.abs(x))) <= s.steady_tol * dt
+            grown = self.linear_rate is None or self.linear_rate <= 0 or rate <= STEADY_FRACTION * self.linear_rate * D
+            if numax >= nu_stop:
+                stop = "limit"
+                state["message"] = (
+                    f"nu_max reached nu_lim (1 - {LIMIT_MARGIN:g}) = {nu_stop:.10g} at t = {t:.6g}: the dense "
+                    f"band crystallises; the constitutive model's range ends here"
+                )
+            elif numin <= nu_vac:
+                stop = "vacuum"
+                state["message"] = (
+                    f"nu_min fell to {numin:.3g} <= {LIMIT_MARGIN:g} nu_lim at t = {t:.6g}: the dilute band "
+                    f"empties (vacuum, nu -> 0); the constitutive model's range ends here"
+                )
+            elif rate <= s.steady_tol and resolvable and grown:
+                stop = "steady"
+            elif s.t_end - t <= max(DT_MIN, 1e-12 * s.t_end):
+                stop = "t_end"
+                state["message"] = f"t reached t_end = {s.t_end:g}"
+            times.append(t)
+            if len(times) > STALL_STEPS:
+                t_old = times.pop(0)
+                if t - t_old <= STALL_FRACTION * t and not stop:
+                    edge = _edge(pb, numax, numin)
+                    if edge:
+                        stop = edge
+                        state["message"] = (
+                            f"the time step collapsed at t = {t:.6g} (the last {STALL_STEPS} steps advanced t by "
+                            f"{t - t_old:.3g}) {_edge_text(pb, edge, numax, numin)}"
+                        )
+            record(t, x, dt, rate)
+            state["last"] = (t, x, dt, rate)
+            if stop:
+                state["reason"] = stop
+                _ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
+            elif not user_tol:
+                tol = float(s.tol) * self.scale(D)
+                _ts.setTolerances(rtol=tol, atol=tol)
+            if monitor is not None:
+                monitor(t, rate)
+
+        ts.setPostStep(poststep)
+        ts.solve(X)
+        reason = int(ts.getConvergedReason())  # type: ignore[call-overload]
+        steps = int(ts.getStepNumber())
+        rejected = int(ts.getStepRejections())
+        fails = int(ts.getSNESFailures())
+        scheme = str(ts.getType())
+        if scheme == "bdf":
+            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
+        last = state["last"]
+        t_last, x_last = last[0], last[1]
+        why, msg = state["reason"], state["message"]
+        if not why:
+            R = PETSc.TS.ConvergedReason
+            nu = x_last[nu_dofs]
+            numax, numin = float(nu.max()), float(nu.min())
+            edge = _edge(pb, numax, numin)
+            if reason == R.CONVERGED_ITS:
+                why = "max_steps"
+                msg = f"stopped at max-steps = {s.max_steps} at t = {t_last:.6g}, before t-end = {s.t_end:g}"
+            elif reason > 0:
+                why, msg = "t_end", f"t reached t_end = {s.t_end:g}"
+            elif edge:
+                why = edge
+                msg = f"TS cannot make a step at t = {t_last:.6g} {_edge_text(pb, edge, numax, numin)}"
+            else:
+                what = {
+                    int(R.DIVERGED_STEP_REJECTED): f"a step was rejected {MAX_REJECTIONS} times (or the ts_max_reject set)",
+                    int(R.DIVERGED_NONLINEAR_SOLVE): "too many failed Newton solves",
+                }.get(reason, f"TS reason {reason}")
+                raise ConvergenceError(
+                    f"time stepping ({scheme}) cannot go on at t = {t_last:.6g} after {steps} steps: {what} "
+                    f"(step {float(ts.getTimeStep()):.3g}), nu in [{numin:.6g}, {numax:.6g}]"
+                )
+        elif why == "steady":
+            msg = f"steady at t = {t_last:.6g}: |dX/dt|_inf = {last[3]:.3g} <= {s.steady_tol:g}"
+        return last, why, msg, steps, rejected, fails, scheme
+
+
+def _edge(pb: FlowProblem, numax: float, numin: float) -> str:
+    """"limit" or "vacuum" if the state is within COLLAPSE_MARGIN of an end of ν's range, else ""."""
+    if numax >= pb.nu_lim * (1.0 - COLLAPSE_MARGIN):
+        return "limit"
+    if numin <= pb.nu_lim * COLLAPSE_MARGIN:
+        return "vacuum"
+    return ""
+
+
+def _edge_text(pb: FlowProblem, edge: str, numax: float, numin: float) -> str:
+    if edge == "limit":
+        return (
+            f"with nu_max = {numax:.10g} within {COLLAPSE_MARGIN:g} of nu_lim = {pb.nu_lim:.6g}: the dense band "
+            f"crystallises; the constitutive model's range ends here"
+        )
+    return (
+        f"with nu_min = {numin:.3g} within {COLLAPSE_MARGIN:g} nu_lim of 0: the dilute band empties (vacuum, "
+        f"nu -> 0); the constitutive model's range ends here"
+    )
+
+
+__all__ = [
+    "COLLAPSE_MARGIN",
+    "DT_MIN",
+    "FRAMES",
+    "Integrator",
+    "LIMIT_MARGIN",
+    "MAX_REJECTIONS",
+    "ROWS",
+    "Settings",
+    "Trajectory",
+]

@@ -78,7 +78,7 @@ class FlowProblem:
         self.nu_lim = float(self.model.nu_limit)
         self.degree = check_degree(degree)
         self.mesh_name = mesh
-        self.mesh, self.nodes = gap_mesh(mesh)
+        self.mesh, self.nodes = gap_mesh(mesh, self.degree)
         msh = self.mesh
         self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
         self.U = fem.Function(self.V, name="U")

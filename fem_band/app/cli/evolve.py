@@ -75,15 +75,53 @@ class _Bar:
             sys.stderr.write("\n")
 
 
+def _status_of(exc: BaseException) -> int:
+    """The exit status the command line gives ``exc`` (fem_band.app.cli.main.main)."""
+    from fem_band.core.errors import ConvergenceError, InputError
+
+    if isinstance(exc, InputError):
+        return 2
+    if isinstance(exc, ConvergenceError):
+        return 3
+    if isinstance(exc, KeyboardInterrupt):
+        return 130
+    return 1
+
+
 def run_evolve(args: argparse.Namespace) -> int:
+    """Under mpirun, rank 0 runs and writes; the other ranks wait for its exit status and
+    return it. The problem is one-dimensional (~600 unknowns, serial PETSc objects on
+    COMM_SELF): distributing it would cost more in communication than it saves, and one
+    rank writing is what keeps the files whole (two ranks writing the same HDF5 file
+    lose its lock)."""
+    from fem_band.core.compat import MPI
+
+    comm = MPI.COMM_WORLD
+    if comm.size > 1 and comm.rank != 0:
+        return int(comm.bcast(None, root=0))
+    try:
+        code = _run_evolve(args)
+    except BaseException as exc:
+        if comm.size > 1:
+            comm.bcast(_status_of(exc), root=0)
+        raise
+    if comm.size > 1:
+        comm.bcast(code, root=0)
+    return code
+
+
+def _run_evolve(args: argparse.Namespace) -> int:
+    from fem_band.app.output import writable_dir
     from fem_band.core.compat import PETSc
-    from fem_band.dynamics.api import evolve, write_outputs
+    from fem_band.dynamics.api import check_out, evolve, write_outputs
     from fem_band.dynamics.integrator import Settings
     from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH
 
     tic = time.perf_counter()
     model = model_from_args(args)
     settings = Settings(t_end=args.t_end, tol=args.tol, steady_tol=args.steady_tol, max_steps=args.max_steps)
+    out = args.out or f"evolve-{model.name}-nu{args.nu:g}-H{args.H:g}"
+    check_out(writable_dir(out, "out"))  # before computing, as band does
     opts = PETSc.Options()
     if args.petsc:
         opts.insertString(args.petsc)
@@ -107,22 +145,30 @@ def run_evolve(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    out = args.out or f"evolve-{model.name}-nu{args.nu:g}-H{args.H:g}"
     files = write_outputs(run, out)
-    s = dict(run.summary)
+    s = run.summary.as_dict()
     s.update({"series_npz": files["npz"], "series_xdmf": files["xdmf"], "final_state_npz": files["final_state"]})
     s["wall_time"] = time.perf_counter() - tic
+    code = 0 if s["complete"] else 3
     if args.json:
         emit_json(s)
-        return 0
+    else:
+        _print_text(s, files)
+    if code:
+        sys.stderr.write(f"fem-band: not converged: evolve incomplete: {s['stop_message']}\n")
+    return code
+
+
+def _print_text(s: dict[str, Any], files: dict[str, str]) -> None:
     print(
         f"model {s['model']}  nu = {s['nu']:g}  H = {s['H']:g}  e = {s['e']:g}  init {s['init']} ({s['amplitude']:g})"
     )
     print(f"{s['scheme']}, tol {s['tol']:g}: {s['steps']} steps, {s['rejected_steps']} rejected; {s['stop_message']}")
-    gm = s["growth_rate_measured"]
+    gm, ge = s["growth_rate_measured"], s["growth_rate_error"]
+    measured = f"n/a ({s['growth_rate_why_none']})" if gm is None else f"{gm:.8g} +- {ge:.2g}"
     print(
-        f"linear phase: growth {'n/a' if gm is None else f'{gm:.8g}'} measured, "
-        f"{s['growth_rate_linear']:.8g} eigen-solver (mode {s['mode_linear']})"
+        f"linear phase: growth {measured} measured, {s['growth_rate_linear']:.8g} eigen-solver "
+        f"({s['growth_rate_linear_mesh']:.8g} on the time stepper's mesh; mode {s['mode_linear']})"
     )
     print(
         f"final: {s['final_state']}, mode {s['mode_final']}, beta_d = {s['beta_d_final']:.10g} "
@@ -136,5 +182,4 @@ def run_evolve(args: argparse.Namespace) -> int:
             f"{'n/a' if ev is None else f'{ev["real"]:.6g}{ev["imag"]:+.3g}i'}, distance to branch "
             f"{s['distance_to_branch']}"
         )
-    print(f"mass error {s['mass_error']:.2e}; files {files['xdmf']}, {files['npz']}")
-    return 0
+    print(f"mass error {s['mass_error']:.2e}; files {files['xdmf']}, {files['npz']}, {files['final_state']}")

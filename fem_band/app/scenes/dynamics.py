@@ -33,14 +33,15 @@ def run_data(model: str, nu: float, H: float, e: float = 0.9, init: str = "mode:
     run = evolve(model, nu, H, e, init=init, amplitude=amplitude, branches=False)
     pb, tr = run.problem, run.trajectory
     y = pb.field(tr.X[0], 0)[0]
-    nu_yt = np.array([pb.field(x, 0)[1] for x in tr.X])
+    nu_yt = np.array([pb.field(x, 0)[1] for x in tr.X])  # the kept states (evenly thinned)
     keep = np.unique(np.linspace(0, tr.t.size - 1, min(400, tr.t.size)).astype(int))
-    s = dict(run.summary)
+    frames = np.unique(np.linspace(0, tr.frames_t.size - 1, min(400, tr.frames_t.size)).astype(int))
     return {
-        "summary": s,
+        "summary": run.summary.as_dict(),
         "t": tr.t[keep],
+        "t_frames": tr.frames_t[frames],
         "y": y,
-        "nu": nu_yt[keep],
+        "nu": nu_yt[frames],
         "beta_d": run.beta_d[keep],
         "amplitude": np.abs(run.amplitude[keep]),
     }
@@ -137,8 +138,10 @@ def plot_run(fig: Any, runs: dict[str, dict[str, Any]]) -> None:
         s = r["summary"]
         t = np.asarray(r["t"])
         tt = np.maximum(t, t[1] / 10 if t.size > 1 else 1.0)
+        tf = np.asarray(r.get("t_frames", t))
+        ttf = np.maximum(tf, tf[1] / 10 if tf.size > 1 else 1.0)
         ax = axes[0, j]
-        pc = ax.pcolormesh(np.asarray(r["y"]), tt, np.asarray(r["nu"]), shading="auto", cmap="viridis")
+        pc = ax.pcolormesh(np.asarray(r["y"]), ttf, np.asarray(r["nu"]), shading="auto", cmap="viridis")
         ax.set_yscale("log")
         ax.set_xlabel("y")
         ax.set_ylabel("t")
