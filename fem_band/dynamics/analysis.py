@@ -14,11 +14,20 @@ the unwrapped arg z over it, at the accepted step times. Only a start on one
 eigenvector has a linear phase to measure (from noise or a file the other modes'
 decay and the nonlinear terms are in z from the start: no rate is claimed).
 
-Error estimate of the fitted rate: |g₁ − g₂| (the slopes over the first and the
-second half of the window: what the nonlinear terms and any decaying modes change
-along it) plus N·τ/(t₁ − t₀) (N steps in the window, each with a local relative
-error ≤ τ = TS tolerance / perturbation size: the time stepper's share, which
-accumulates coherently along a single exponential).
+Error estimate of the fitted rate (``GrowthFit.error``), the sum of
+* |g₁ − g₂|: the slopes over the first and the second half of the window differ by
+  what the nonlinear terms and any decaying modes change along it;
+* (|g| + 1/(t₁ − t₀)) · max|ν − ν̄| / min(ν̄, ν_lim − ν̄): the nonlinear terms' share,
+  first order in the largest perturbation of the window relative to the room ν has:
+  the fields slaved quadratically to the mode add a relative c·|z| to z (a rate error
+  ~ c|z|·|g|), and their fast start-up a constant offset (~ c|z|/(t₁ − t₀));
+
+A rate is claimed only when ln|z| changes by at least ``MIN_LOG_CHANGE`` over the
+window (a few short steps say nothing about the rate: from 1e-2 at ν̄ 0.2, H 30 the
+first five steps gave a rate 12 % off).
+* ``STEP_FACTOR`` · N·τ/(t₁ − t₀): the time stepper's share (N steps in the window,
+  each with a local relative error ≤ τ = TS tolerance / perturbation size, which
+  accumulates coherently along a single exponential).
 """
 
 from __future__ import annotations
@@ -35,6 +44,8 @@ LINEAR_FACTOR = 10.0
 #: safety factor on the time stepper's share N·τ/(t₁ − t₀) of the error estimate (measured:
 #: the actual error is 1.6–1.8 times N·τ/(t₁ − t₀) for model A, docs/dynamics.md)
 STEP_FACTOR = 4.0
+#: least change of ln|z| over the window for a rate to be claimed
+MIN_LOG_CHANGE = 0.1
 #: samples of the linear window kept (evenly thinned beyond)
 WINDOW_SAMPLES = 4096
 
@@ -101,7 +112,9 @@ def perturbation_size(pb: FlowProblem, X: np.ndarray) -> np.ndarray:
 class LinearWindow:
     """The linear phase, fed one accepted step at a time (bounded memory): see the module docstring."""
 
-    def __init__(self, capacity: int = WINDOW_SAMPLES):
+    def __init__(self, room: float = 1.0, capacity: int = WINDOW_SAMPLES):
+        self.room = float(room)  #: min(ν̄, ν_lim − ν̄): the scale of a nonlinear perturbation
+        self.size_max = 0.0
         self.samples = Thinned(capacity)
         self.size0: float | None = None
         self.closed = False
@@ -117,6 +130,7 @@ class LinearWindow:
             self.closed = True
             return
         self.steps += 1
+        self.size_max = max(self.size_max, size)
         self.tau = max(self.tau, tau)
         self.samples.offer((t, z))
 
@@ -131,10 +145,18 @@ class LinearWindow:
         if np.any(z == 0) or t[-1] <= t[0]:
             return GrowthFit(None, None, float(t[0]), float(t[-1]), t.size, None, "no growth to fit")
         g, w = _slopes(t, z)
+        if abs(g) * (t[-1] - t[0]) < MIN_LOG_CHANGE:
+            return GrowthFit(
+                None, None, float(t[0]), float(t[-1]), int(t.size), None,
+                f"ln|z| changed by {abs(g) * (t[-1] - t[0]):.2g} < {MIN_LOG_CHANGE:g} over the linear window: "
+                f"too short to measure a rate",
+            )  # fmt: skip
         h = t.size // 2
         g1, _ = _slopes(t[: h + 1], z[: h + 1])
         g2, _ = _slopes(t[h:], z[h:])
-        err = abs(g1 - g2) + STEP_FACTOR * self.steps * self.tau / (t[-1] - t[0])
+        span = t[-1] - t[0]
+        nonlinear = (abs(g) + 1.0 / span) * self.size_max / self.room
+        err = abs(g1 - g2) + nonlinear + STEP_FACTOR * self.steps * self.tau / span
         return GrowthFit(g, w, float(t[0]), float(t[-1]), int(t.size), float(err))
 
 
@@ -146,7 +168,7 @@ def _slopes(t: np.ndarray, z: np.ndarray) -> tuple[float, float]:
 
 def fit_growth(t: np.ndarray, z: np.ndarray, size: np.ndarray) -> GrowthFit:
     """Least-squares growth rate (and frequency) over the linear phase of a recorded series."""
-    lw = LinearWindow(max(int(t.size), 2))
+    lw = LinearWindow(capacity=max(int(t.size), 2))
     for ti, zi, si in zip(t, z, size):
         lw.offer(float(ti), complex(zi), float(si))
     return lw.fit()

@@ -171,7 +171,7 @@ def evolve(
     integ = Integrator(pb, settings, linear_rate=linear_rate)
     project = ModalProjector(pb, lead)
     xu = pb.uniform_vector()
-    window = LinearWindow()
+    window = LinearWindow(room=min(pb.nu_bar, pb.nu_lim - pb.nu_bar))
 
     def observe(t: float, x: np.ndarray) -> tuple[float, float, float, float]:
         z = complex(project(x)[0])
@@ -341,8 +341,7 @@ def _write_all(run: Run, d: Path, max_frames: int, pb: FlowProblem, tr: Trajecto
             frequency_linear=s.frequency_linear,
             **{k: np.array(v) for k, v in prof.items()},  # type: ignore[arg-type]
         )
-    with open(d / "final_state.npz", "wb") as fh:
-        save_state(pb, tr.x_end, fh)
+    save_state(pb, tr.x_end, d / "final_state.npz")
     from dolfinx.io import XDMFFile
 
     msh = mesh_from_nodes(y)

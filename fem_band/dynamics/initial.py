@@ -20,7 +20,6 @@ from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import StabilitySolver
 from fem_band.spectra.result import Mode, Spectrum, orientation
 
-
 #: the largest N of ``mode:N`` (the spectrum is solved for N + 3 eigenvalues)
 MAX_INIT_MODE = 40
 #: the largest noise seed (numpy's generators take any non-negative integer; this keeps it readable)

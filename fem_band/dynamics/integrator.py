@@ -414,7 +414,7 @@ class Integrator:
                 msg = f"TS cannot make a step at t = {t_last:.6g} {_edge_text(pb, edge, numax, numin)}"
             else:
                 what = {
-                    int(R.DIVERGED_STEP_REJECTED): f"a step was rejected {MAX_REJECTIONS} times (or the ts_max_reject set)",
+                    int(R.DIVERGED_STEP_REJECTED): f"one step rejected {MAX_REJECTIONS} times",
                     int(R.DIVERGED_NONLINEAR_SOLVE): "too many failed Newton solves",
                 }.get(reason, f"TS reason {reason}")
                 raise ConvergenceError(
@@ -427,7 +427,7 @@ class Integrator:
 
 
 def _edge(pb: FlowProblem, numax: float, numin: float) -> str:
-    """"limit" or "vacuum" if the state is within COLLAPSE_MARGIN of an end of ν's range, else ""."""
+    """ "limit" or "vacuum" if the state is within COLLAPSE_MARGIN of an end of ν's range, else ""."""
     if numax >= pb.nu_lim * (1.0 - COLLAPSE_MARGIN):
         return "limit"
     if numin <= pb.nu_lim * COLLAPSE_MARGIN:

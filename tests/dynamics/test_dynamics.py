@@ -15,7 +15,7 @@ import pytest
 
 from fem_band.core.compat import PETSc
 from fem_band.core.errors import InputError
-from fem_band.dynamics.analysis import fit_growth, modal_amplitude, perturbation_size
+from fem_band.dynamics.analysis import LinearWindow, ModalProjector
 from fem_band.dynamics.api import evolve
 from fem_band.dynamics.initial import parse_init, perturbation, uniform_spectrum
 from fem_band.dynamics.integrator import Integrator, Settings
@@ -37,9 +37,14 @@ def linear_phase(model: str, nu: float, H: float, n: int, t_end: float, tol: flo
     mode = next(m for m in spec.modes if m.n == n)
     x0 = perturbation(pb, mode, 1e-6)
     prefix = options(f"t_lin_{model}_", ts_bdf_order=4)
-    tr = Integrator(pb, Settings(t_end=t_end, tol=tol), prefix=prefix).run(x0)
-    z = modal_amplitude(pb, tr.X, mode)
-    return mode.value, fit_growth(tr.t, z, perturbation_size(pb, tr.X)), tr
+    project, window = ModalProjector(pb, mode), LinearWindow()
+
+    def observe(t: float, x: np.ndarray) -> tuple[float]:
+        window.offer(t, complex(project(x)[0]), float(np.max(np.abs(x[pb.nu_dofs()] - pb.nu_bar))))
+        return ()
+
+    tr = Integrator(pb, Settings(t_end=t_end, tol=tol), prefix=prefix).run(x0, observe=observe)
+    return mode.value, window.fit(), tr
 
 
 def test_linear_phase_stationary_mode_A() -> None:
@@ -74,7 +79,7 @@ def test_end_state_A_is_the_steady_banded_state() -> None:
     before, to within the steady tolerance over the slowest decay rate (a bound on the
     distance left to the steady state). Mass to ≤ 1e-12 over the whole run."""
     run = end_state_A()
-    s = run.summary
+    s = run.summary.as_dict()
     assert s["final_state"] == "steady" and s["polished"] and s["mode_final"] == 1
     ref = next(b for b in s["branches"] if b["distance"] is not None and b["distance"] <= 1e-8)
     assert ref["sign"] == 1  # the mode-1 eigenvector's sign picks the member of the pair
@@ -97,7 +102,7 @@ def test_uniform_state_is_steady_for_1e6() -> None:
     x0 = pb.uniform_vector()
     tr = Integrator(pb, Settings(t_end=1e6, steady_tol=1e-300)).run(x0)
     assert tr.reason == "t_end" and tr.t[-1] == pytest.approx(1e6, rel=1e-12)
-    assert np.max(np.abs(tr.X[-1] - x0)) <= 1e-12
+    assert np.max(np.abs(tr.x_end - x0)) <= 1e-12
     assert np.max(np.abs(tr.mass - tr.mass[0])) <= 1e-13 * tr.mass[0]
     assert tr.steps < 200
 
@@ -114,7 +119,7 @@ def test_bdf2_order_under_step_refinement() -> None:
         prefix = options(f"t_ord2_{dt:g}_".replace(".", "p"), ts_bdf_order=2, ts_adapt_type="none")
         tr = Integrator(pb, Settings(t_end=200.0, dt0=dt), prefix=prefix).run(x0)
         assert tr.t[-1] == pytest.approx(200.0, rel=1e-12) and tr.steps == round(200.0 / dt)
-        return tr.X[-1]
+        return tr.x_end
 
     X = [final(dt) for dt in (10.0, 5.0, 2.5)]
     d1, d2 = np.max(np.abs(X[0] - X[1])), np.max(np.abs(X[1] - X[2]))
@@ -129,7 +134,7 @@ def test_adaptive_error_falls_with_tolerance() -> None:
 
     def final(tol: float) -> np.ndarray:
         prefix = options("t_tol2_", ts_bdf_order=2)
-        return Integrator(pb, Settings(t_end=200.0, tol=tol), prefix=prefix).run(x0).X[-1]
+        return Integrator(pb, Settings(t_end=200.0, tol=tol), prefix=prefix).run(x0).x_end
 
     ref = final(1e-11)
     e = [np.max(np.abs(final(tol) - ref)) for tol in (1e-5, 1e-7)]
@@ -140,7 +145,7 @@ def test_clean_stop_where_the_dense_band_reaches_the_limit() -> None:
     """Model D, ν̄ 0.5, H 50 (no steady banded state there) from mode 2: the run stops
     cleanly with a reason once ν_max ≥ ν_μ (1 − 1e-8), every value finite, mass kept
     (coarse mesh: what is checked is the stop, not the time it happens)."""
-    s = evolve("D", 0.5, 50.0, 0.9, init="mode:2", mesh="wall12", degree=4, branches=False).summary
+    s = evolve("D", 0.5, 50.0, 0.9, init="mode:2", mesh="wall12", degree=4, branches=False).summary.as_dict()
     nu_lim = 0.71
     assert s["final_state"] == "limit" and "crystallises" in s["stop_message"]
     assert nu_lim * (1 - 1e-8) <= s["nu_max"] < nu_lim
@@ -206,7 +211,7 @@ def test_cli_json(tmp_path: Any) -> None:
     assert out["growth_rate_linear"] < 0 and out["mass_error"] <= 1e-12
     assert os.path.isfile(out["series_npz"]) and os.path.isfile(out["series_xdmf"])
     d = np.load(out["series_npz"])
-    assert d["nu"].shape == (d["t"].size, d["y"].size)
+    assert d["nu"].shape == (d["t_profiles"].size, d["y"].size) and d["beta_d"].shape == d["t"].shape
     # continue from the saved end state: same mass, starts where the first run ended
     r2 = cli(
         "--model", "A", "--nu", "0.2", "--H", "20", "--t-end", "10", "--mesh", "wall8", "--degree", "4",
@@ -246,7 +251,7 @@ def test_continue_from_a_band_profile(tmp_path: Any) -> None:
     st, _ = banded_state("A", 0.5, 50.0, 0.9, mode=1, stability=False)
     path = write_csv(tmp_path / "band.csv", st.disc.evaluator.profile(st.z, H=st.H))
     run = evolve("A", 0.5, 50.0, 0.9, init=f"file:{path}", settings=Settings(t_end=1e6), branches=False)
-    s = run.summary
+    s = run.summary.as_dict()
     assert s["final_state"] == "steady" and s["polished"]
     assert abs(s["beta_d_final"] - st.beta_d) <= 1e-8 * st.beta_d
     assert abs(run.trajectory.mass[0] - 0.5) <= 1e-14 and s["mass_error"] <= 1e-12
