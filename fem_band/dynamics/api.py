@@ -198,7 +198,6 @@ def evolve(
             polished = Polisher(pb).polish(x_end, n_end, branches=branches)
         except ConvergenceError as exc:
             perr = str(exc)
-    mass0 = tr.mass[0]
     st = polished.state if polished else None
     lead_ref = ref.value if ref is not None else lead.value
     summary = Summary(
@@ -255,7 +254,7 @@ def evolve(
         mode_linear=lead.n,
         leading_eigenvalue_uniform={"real": uspec.modes[0].value.real, "imag": uspec.modes[0].value.imag},
         leading_mode_uniform=uspec.modes[0].n,
-        mass_error=float(np.max(np.abs(tr.mass - mass0)) / abs(mass0)),
+        mass_error=float(tr.info["mass_error"]),
         steps=tr.steps,
         rejected_steps=tr.rejected,
         snes_failures=tr.snes_failures,

@@ -236,10 +236,14 @@ class Integrator:
 
         rows = Thinned(s.rows)
         frames = Thinned(s.frames)
+        mass0 = pb.mass(x0)
+        drift = [0.0]  # max |∫ν − ∫ν₀| over every accepted step (not only the kept rows)
 
         def record(t: float, x: np.ndarray, dt: float, rate: float) -> None:
             extra = tuple(observe(t, x)) if observe is not None else ()
-            rows.offer((t, dt, rate, pb.mass(x), *extra))
+            m = pb.mass(x)
+            drift[0] = max(drift[0], abs(m - mass0))
+            rows.offer((t, dt, rate, m, *extra))
             frames.offer((t, x))
 
         ts = PETSc.TS().create(PETSc.COMM_SELF)
@@ -312,7 +316,12 @@ class Integrator:
             rejected=rejected,
             snes_failures=fails,
             scheme=scheme,
-            info={"rows_offered": rows.offered, "rows_stride": rows.stride, "frames_stride": frames.stride},
+            info={
+                "rows_offered": rows.offered,
+                "rows_stride": rows.stride,
+                "frames_stride": frames.stride,
+                "mass_error": drift[0] / abs(mass0),
+            },
         )
 
     def _solve(

@@ -98,16 +98,34 @@ def run_evolve(args: argparse.Namespace) -> int:
 
     comm = MPI.COMM_WORLD
     if comm.size > 1 and comm.rank != 0:
-        return int(comm.bcast(None, root=0))
+        return _wait_for_root(comm)
     try:
         code = _run_evolve(args)
     except BaseException as exc:
-        if comm.size > 1:
-            comm.bcast(_status_of(exc), root=0)
+        _tell_ranks(comm, _status_of(exc))
         raise
-    if comm.size > 1:
-        comm.bcast(code, root=0)
+    _tell_ranks(comm, code)
     return code
+
+
+#: tag of rank 0's exit status message to the idle ranks
+_STATUS_TAG = 23
+
+
+def _tell_ranks(comm: Any, code: int) -> None:
+    for r in range(1, comm.size):
+        comm.send(int(code), dest=r, tag=_STATUS_TAG)
+
+
+def _wait_for_root(comm: Any) -> int:
+    """Rank 0's exit status, waited for without spinning (a blocking MPI receive polls a
+    core, which rank 0 needs on a small machine)."""
+    req = comm.irecv(source=0, tag=_STATUS_TAG)
+    while True:
+        done, code = req.test()
+        if done:
+            return int(code)
+        time.sleep(0.05)
 
 
 def _run_evolve(args: argparse.Namespace) -> int:
