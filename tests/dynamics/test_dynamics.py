@@ -49,7 +49,8 @@ def linear_phase(model: str, nu: float, H: float, n: int, t_end: float, tol: flo
 
 def test_linear_phase_stationary_mode_A() -> None:
     """Model A, ν̄ 0.5, H 50: the measured growth rate is the eigen-solver's to ≤ 1e-5
-    relative (measured 4.2e-6), mass to ≤ 1e-12 (measured 4e-13)."""
+    relative (measured 1.7e-9 with the error control relative to the perturbation;
+    4.2e-6 before), mass to ≤ 1e-12 (measured 5e-14)."""
     w, fit, tr = linear_phase("A", 0.5, 50.0, 1, 2000.0, 1e-12)
     assert w.imag == 0.0 and w.real > 0
     assert tr.reason == "t_end"

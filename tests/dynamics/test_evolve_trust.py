@@ -257,7 +257,8 @@ def test_cli_unknown_ts_type_exit_2(tmp_path: Any) -> None:
 
 # ------------------------------------------------------------- #23 D1
 def _run_small(tmp_path: Any) -> api.Run:
-    return evolve("A", 0.2, 20.0, 0.9, mesh="wall8", degree=3, settings=Settings(t_end=50.0), polish=False)
+    s_ = Settings(t_end=50.0, rows=16, frames=8)  # few frames: the XDMF writes cost ~40 ms each
+    return evolve("A", 0.2, 20.0, 0.9, mesh="wall8", degree=3, settings=s_, polish=False)
 
 
 def test_outputs_are_replaced_as_a_set(tmp_path: Any, monkeypatch: Any) -> None:
