@@ -342,6 +342,16 @@ def test_mpirun_two_ranks_one_json_files_once(tmp_path: Any) -> None:
     assert obj["final_state"] == "t_end"
     assert sorted(p.name for p in out.iterdir()) == sorted(api.FILES)
     assert np.load(out / "series.npz")["t"][-1] == pytest.approx(200.0)
+    # bad input: rank 0 writes its one line before the other rank exits with the same status
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", sys.executable, "-m", "fem_band", *argv, "--init", "mode:77"],
+        capture_output=True,
+        text=True,
+        env={**ENV, "PYTHONPATH": ROOT},
+        timeout=600,
+    )
+    ours = [ln for ln in r.stderr.splitlines() if ln.startswith("fem-band")]
+    assert r.returncode == 2 and r.stdout == "" and len(ours) == 1 and "init" in ours[0], r.stderr
 
 
 # ------------------------------------------------------------- #23 property tests

@@ -7,7 +7,7 @@ import sys
 import time
 from typing import Any
 
-from fem_band.app.cli.main import emit_json, number
+from fem_band.app.cli.main import emit_json, number, readable
 from fem_band.app.cli.uniform import add_model_args, model_from_args
 
 
@@ -99,11 +99,25 @@ def run_evolve(args: argparse.Namespace) -> int:
     comm = MPI.COMM_WORLD
     if comm.size > 1 and comm.rank != 0:
         return _wait_for_root(comm)
+    from fem_band.core.errors import ConvergenceError, InputError
+
     try:
         code = _run_evolve(args)
+    except (InputError, ConvergenceError) as exc:
+        if comm.size == 1:
+            raise
+        # under mpirun: the line first, then the other ranks may exit (a launcher ends
+        # the job at the first non-zero exit, possibly before rank 0 has written it)
+        code = _status_of(exc)
+        sys.stderr.write(f"fem-band: {'error' if code == 2 else 'not converged'}: {readable(exc)}\n")
+        sys.stderr.flush()
+        _tell_ranks(comm, code)
+        return code
     except BaseException as exc:
         _tell_ranks(comm, _status_of(exc))
         raise
+    sys.stdout.flush()
+    sys.stderr.flush()
     _tell_ranks(comm, code)
     return code
 
