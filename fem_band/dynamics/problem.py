@@ -18,7 +18,7 @@ flux is the natural condition of the energy row. ν has no boundary condition.
 
 Admissible states: 0 < ν < ν_lim at every node and finite values. A trial state
 outside is reported to SNES as a non-finite residual, which fails that Newton
-solve; TS then retries the step smaller (``-ts_max_snes_failures`` unlimited).
+solve; TS then retries the step smaller (at most ``integrator.MAX_REJECTIONS`` times).
 Nothing is clipped.
 """
 
