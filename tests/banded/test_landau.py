@@ -166,8 +166,9 @@ def test_bad_input_names_the_parameter() -> None:
 def test_quintic_fold_approaches_the_computed_fold_as_it_nears_H1() -> None:
     """C near its tricritical density (a3 = 0 at ν̄_c = 0.52748 at H_1, a5 > 0): the branch
     leaves H_1 upwards and folds back. The order-5 fold's distance from H_1 over the
-    computed one (continuation) tends to 1 as the fold nears H_1: measured 1.51, 1.25, 1.14
-    at ν̄ = 0.50748, 0.51748, 0.52248 (fold 2.9e-3, 7.9e-4, 2.1e-4 of H_1 above it)."""
+    computed one (continuation, folds by Newton on the extended system) tends to 1 as the
+    fold nears H_1: measured 1.41, 1.18, 1.086 at ν̄ = 0.50748, 0.51748, 0.52248 (fold
+    3.1e-3, 8.4e-4, 2.2e-4 of H_1 above it)."""
     pb = problem("C", E)
     ratios = []
     for nu in (0.50748, 0.51748, 0.52248):
@@ -181,7 +182,7 @@ def test_quintic_fold_approaches_the_computed_fold_as_it_nears_H1() -> None:
         assert len(br.folds) == 1
         ratios.append((r.H_fold_predicted - Hn) / (br.folds[0] - Hn))
     assert ratios[0] > ratios[1] > ratios[2] > 1.0, ratios
-    assert ratios[2] < 1.2, ratios
+    assert ratios[2] < 1.12, ratios
 
 
 @pytest.mark.parametrize("model,nu,side", [("A", 0.5, +1), ("B", 0.3, -1)])
