@@ -339,7 +339,8 @@ import sys
 from dataclasses import dataclass
 import numpy as np
 from fem_band.app.scenes.cache import Cache
-from fem_band.app.scenes.engine import Context, Request, compute
+from fem_band.app.scenes.engine import Context, compute
+from fem_band.app.scenes.requests import Request
 from fem_band.app.scenes.parallel import world
 from fem_band.core.errors import ConvergenceError
 

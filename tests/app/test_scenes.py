@@ -23,9 +23,10 @@ from scipy.optimize import minimize_scalar
 pytest.importorskip("dolfinx")
 
 from fem_band.app.scenes.cache import STATS, Cache  # noqa: E402
-from fem_band.app.scenes.engine import Context, Criterion, compute  # noqa: E402
+from fem_band.app.scenes.engine import Context, compute  # noqa: E402
 from fem_band.app.scenes.registry import register_custom, scene_names  # noqa: E402
 from fem_band.app.scenes.render import render  # noqa: E402
+from fem_band.app.scenes.requests import Criterion  # noqa: E402
 from fem_band.physics.uniform import neutral_gap  # noqa: E402
 
 ALL_FIGS = [

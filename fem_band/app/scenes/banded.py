@@ -1,7 +1,7 @@
 """Scenes of banded steady states (docs/physics.md §6, §7): fig 11 and the bifurcation diagrams bands-A..D.
 
 They go through the same engine as the stability scenes: each is a
-:class:`~fem_band.app.scenes.engine.Request` whose points -- the gaps of fig. 11,
+:class:`~fem_band.app.scenes.requests.Request` whose points -- the gaps of fig. 11,
 the branches (mode, member of the pair) of a diagram -- are dealt over the MPI
 ranks (each rank continues its own states on COMM_SELF) and whose result is
 cached under a key that includes the source digest of everything it runs
@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.app.scenes.engine import Context, Request, model_of, route_digest
+from fem_band.app.scenes.engine import Context, model_of, route_digest
 from fem_band.app.scenes.registry import Scene, register
+from fem_band.app.scenes.requests import Request
 from fem_band.core.errors import ConvergenceError, InputError
 
 #: bifurcation diagrams computed with adaptive refinement at the full level (B: the interior

@@ -12,17 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.app.scenes.engine import (
-    Context,
-    Criterion,
-    Eigenfunctions,
-    NeutralCheck,
-    NeutralCurve,
-    StabilityGrid,
-    model_of,
-)
+from fem_band.app.scenes.engine import Context, model_of
 from fem_band.app.scenes.plotting import frequency_diagram, neutral_lines, phase_diagram
 from fem_band.app.scenes.registry import Scene, register
+from fem_band.app.scenes.requests import Criterion, Eigenfunctions, NeutralCheck, NeutralCurve, StabilityGrid
 
 E = 0.9
 H_RANGE = (2.0, 250.0)

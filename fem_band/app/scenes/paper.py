@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from fem_band.app.scenes.catalog import CURVE_SIZES, H_RANGE, NU_LOW, NU_TOP, PHASE_SIZES, phase_key_numbers
-from fem_band.app.scenes.engine import Context, Criterion, NeutralCurve, StabilityGrid, model_of
+from fem_band.app.scenes.engine import Context, model_of
 from fem_band.app.scenes.plotting import phase_diagram
 from fem_band.app.scenes.registry import _SCENES, Scene, register, register_custom
+from fem_band.app.scenes.requests import Criterion, NeutralCurve, StabilityGrid
 from fem_band.core.errors import InputError
 
 E = 0.9

@@ -25,8 +25,9 @@ from fem_band.app.scenes import dynamics as _dynamics  # noqa: F401  (registers 
 from fem_band.app.scenes import kx as _kx  # noqa: F401  (registers kx-uniform-A, kx-uniform-dilute, kx-bands-A)
 from fem_band.app.scenes import paper as _paper  # noqa: F401  (registers two-lobe, loose-hess, phase-*)
 from fem_band.app.scenes.cache import STATS
-from fem_band.app.scenes.engine import Context, ModelSummary, compute, compute_all, deviation
+from fem_band.app.scenes.engine import Context, compute, compute_all, deviation
 from fem_band.app.scenes.registry import get_scene, scene_names
+from fem_band.app.scenes.requests import ModelSummary
 from fem_band.core.errors import InputError
 from fem_band.core.jsonsafe import json_safe
 
