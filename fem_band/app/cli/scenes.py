@@ -115,7 +115,7 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
     says how many, and a banded scene with states not resolved to the banded
     package's tolerance (1e-9 relative in β_d) says how many. Empty line:
     nothing to say."""
-    missed, flagged = [], []
+    missed, flagged, notes = [], [], []
     for lab, acc in (record.get("accuracy") or {}).items():
         nf, pts = acc.get("flagged_points", 0), acc.get("points", 0)
         fail = acc.get("failed_points", 0)
@@ -127,6 +127,10 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
             )
         elif nf:
             flagged.append(f"{lab}: {nf} of {pts} points flagged by the solver" + (f" ({fail} failed)" if fail else ""))
+        rs = acc.get("re_solve") or {}
+        if rs.get("re_solved"):  # said whether or not points stay flagged
+            by = ", ".join(f"{n} by {what}" for what, n in rs["re_solved_by"].items())
+            notes.append(f"{lab}: {rs['re_solved']} of {pts} points re-solved after a flagged first solve ({by})")
     keys = record.get("key_numbers") or {}  # banded scenes: the resolution verdict of their states
     if "resolved" in keys and not all(keys["resolved"]):  # banded profiles (fig11)
         flagged.append(
@@ -140,5 +144,7 @@ def verdict(record: dict[str, Any]) -> tuple[str, bool]:
     if flagged:
         met = any(a.get("meets_target") for a in (record.get("accuracy") or {}).values())
         lead = "meets its accuracy target, but " if met else "note: "
-        return f"fem-band: scene {record['scene']} {lead}" + "; ".join(flagged), False
+        return f"fem-band: scene {record['scene']} {lead}" + "; ".join(flagged + notes), False
+    if notes:
+        return f"fem-band: scene {record['scene']} note: " + "; ".join(notes), False
     return "", False

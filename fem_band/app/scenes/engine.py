@@ -102,7 +102,7 @@ class Context:
 #: ``*.py`` below it). Every digest also covers the analytical reference the
 #: engine compares with, the physics, the core and this engine.
 ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
-    "fem": ("spectra/fem", "spectra/result.py"),
+    "fem": ("spectra/fem", "spectra/chebyshev.py", "spectra/result.py"),  # chebyshev: the re-solve
     "chebyshev": ("spectra/chebyshev.py", "spectra/result.py"),
     "analytic": (),
     "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
@@ -245,31 +245,123 @@ def scene_solver(model: Any, degree: int, cells: int) -> Any:
     return solver_for(model, degree=int(degree), cells=int(cells), settings=EigenSettings.of(target=SCENE_TARGET))
 
 
+#: The route of a point's reported value, by code (the ``resolve_route`` arrays).
+RESOLVE_ROUTES = ("first solve", "fem", "chebyshev")
+#: What :func:`least_stable_point` does with a flagged point (recorded in the cache key).
+RESOLVE_POLICY = (
+    "a point whose first solve is flagged (solver warning or failure) is re-solved: fem by the "
+    "next of the cell buckets, then chebyshev at N = 48 and 96 (each cross-checked at N + 8); "
+    "chebyshev by N doubled twice (at most 400), cross-checked at N + 8; the first solve "
+    "without a warning is reported, else the first solve's value stays flagged; off when the "
+    "user gives the resolution (--degree, --cells or --N): that resolution is what is asked"
+)
+#: Chebyshev degrees of the fem re-solve (the route's default and twice it)
+RESOLVE_CHEBYSHEV_N = (48, 96)
+#: the re-solve's Chebyshev cross-check (as the dispatcher's: route 2 alone cannot tell its rounding)
+RESOLVE_CROSSCHECK = 8
+
+
+def resolve_ladder(ctx: Context, first: int) -> list[tuple[str, int]]:
+    """The re-solves of a flagged point, in order, as (route, resolution): after a fem
+    first solve at ``first`` cells, the next larger of :data:`CELL_BUCKETS` (the one
+    resolution policy) and then the Chebyshev route (:data:`RESOLVE_CHEBYSHEV_N`);
+    after a Chebyshev first solve at N = ``first``, 2N and 4N (at most N_MAX). The
+    analytical route is not on it: it is the reference the scene is checked against.
+    Empty when the user gave the resolution (``degree``, ``cells`` or ``N``): a scene
+    at a chosen resolution reports that resolution's answers, flags included."""
+    if ctx.degree or ctx.cells or ctx.N:
+        return []
+    if ctx.method == "fem":
+        up = [c for c in CELL_BUCKETS if c > first][:1]
+        return [("fem", c) for c in up] + [("chebyshev", n) for n in RESOLVE_CHEBYSHEV_N]
+    if ctx.method == "chebyshev":
+        from fem_band.spectra.chebyshev import N_MAX
+
+        return [("chebyshev", n) for n in sorted({min(2 * first, N_MAX), min(4 * first, N_MAX)}) if n > first]
+    return []
+
+
+def _solve_on(route: str, resolution: int, ctx: Context, model: Any, state: Any, label: bool) -> Any:
+    """The nev = 2 spectrum of ``state`` by ``route`` at ``resolution`` (cells or N);
+    a re-solve by Chebyshev is cross-checked at N + :data:`RESOLVE_CROSSCHECK`."""
+    if route == "fem":
+        degree = ctx.resolution()["degree"]
+        return scene_solver(model, degree, resolution).spectrum(state, 2, vectors=False, label=label)
+    from fem_band.spectra import chebyshev
+
+    cross = RESOLVE_CROSSCHECK if (ctx.method != "chebyshev" or resolution != ctx.resolution()["N"]) else None
+    return chebyshev.spectrum(state, 2, N=resolution, vectors=False, crosscheck=cross)
+
+
 def least_stable_point(
     ctx: Context, model: Any, nu: float, H: float, e: float, label: bool, i: int | None = None
-) -> tuple[float, float, int, int]:
-    """(Re ω, Im ω, n or −1, flagged) of the least-stable mode at one point;
-    flagged = 1 when the solver attached a warning (ill-conditioned, polish
-    rejected); a solver failure gives (NaN, NaN, −2, 1), never a number.
+) -> tuple[float, float, int, int, int, int, int]:
+    """(Re ω, Im ω, n or −1, flagged, first_flagged, route, resolution) of the
+    least-stable mode at one point.
+
+    flagged = 1 when the reported solve carries a warning (SLEPc stopped short,
+    ill-conditioned, polish rejected) or failed ((NaN, NaN, −2): never a
+    number). A first solve that is flagged (first_flagged = 1) is re-solved along
+    :func:`resolve_ladder`; the first re-solve without a warning is reported, with
+    its route (code in :data:`RESOLVE_ROUTES`) and resolution (cells or N). If none
+    is clean, the first solve's value is reported, still flagged (route 0). The
+    value is compared with the analytical route like every other point.
 
     nev = 2: the least-stable mode may be a conjugate pair, and the solver's
     acceptance test is on the whole requested list."""
     from fem_band.physics.uniform import UniformState
 
     state = UniformState(model, nu, H, e)
-    try:
-        if ctx.method == "fem":
-            res = ctx.resolution()
-            cells = ctx.point_cells[i] if (ctx.point_cells is not None and i is not None) else res["cells"]
-            spec = scene_solver(model, res["degree"], int(cells)).spectrum(state, 2, vectors=False, label=label)
-        else:
-            from fem_band.spectra import chebyshev
+    if ctx.method == "fem":
+        res = ctx.resolution()
+        first = int(ctx.point_cells[i] if (ctx.point_cells is not None and i is not None) else res["cells"])
+    else:
+        first = int(ctx.resolution()["N"])
 
-            spec = chebyshev.spectrum(state, 2, N=ctx.resolution()["N"], vectors=False)
-        m = spec.least_stable
-    except (ConvergenceError, LookupError):
-        return (math.nan, math.nan, -2, 1)
-    return (m.value.real, abs(m.value.imag), -1 if m.n is None else int(m.n), int(bool(spec.warnings)))
+    def attempt(route: str, resolution: int) -> tuple[float, float, int, int] | None:
+        try:
+            spec = _solve_on(route, resolution, ctx, model, state, label)
+            m = spec.least_stable
+        except (ConvergenceError, LookupError):
+            return None
+        n = -1 if m.n is None or (not label and route != ctx.method) else int(m.n)  # labels as asked
+        return (m.value.real, abs(m.value.imag), n, int(bool(spec.warnings)))
+
+    got = attempt(ctx.method, first)
+    if got is not None and not got[3]:
+        return (*got, 0, 0, first)
+    for route, resolution in resolve_ladder(ctx, first):
+        again = attempt(route, resolution)
+        if again is not None and not again[3]:
+            return (*again, 1, RESOLVE_ROUTES.index(route), resolution)
+    return (*(got or (math.nan, math.nan, -2, 1)), 1, 0, first)
+
+
+def resolve_summary(d: dict[str, np.ndarray], ctx: Context) -> dict[str, Any] | None:
+    """The re-solves of a computed grid for the scene's JSON: how many points the
+    first solve flagged, how many were re-solved and by what, how many stay
+    flagged (None: the arrays carry no re-solve record)."""
+    if "first_flagged" not in d:
+        return None
+    first = np.asarray(d["first_flagged"], bool)
+    route = np.asarray(d["resolve_route"], int)
+    res = np.asarray(d["resolve_resolution"], int)
+    by: dict[str, int] = {}
+    for r, n in zip(route[route > 0], res[route > 0]):
+        what = (
+            f"fem, {n} cells"
+            if RESOLVE_ROUTES[r] == "fem"
+            else f"chebyshev, N = {n} (cross-checked at N + {RESOLVE_CROSSCHECK})"
+        )
+        by[what] = by.get(what, 0) + 1
+    return {
+        "first_solve_flagged": int(first.sum()),
+        "re_solved": int((route > 0).sum()),
+        "re_solved_by": by,
+        "still_flagged": int(np.count_nonzero(d["flagged"])),
+        "enabled": not (ctx.degree or ctx.cells or ctx.N) and ctx.method != "analytic",
+        "policy": RESOLVE_POLICY,
+    }
 
 
 # ------------------------------------------------------------------- engine
@@ -409,6 +501,8 @@ __all__ = [
     "compute_all",
     "deviation",
     "least_stable_point",
+    "resolve_ladder",
+    "resolve_summary",
     "model_of",
     "route_digest",
     "scene_solver",

@@ -25,7 +25,7 @@ from fem_band.app.scenes import dynamics as _dynamics  # noqa: F401  (registers 
 from fem_band.app.scenes import kx as _kx  # noqa: F401  (registers kx-uniform-A, kx-uniform-dilute, kx-bands-A)
 from fem_band.app.scenes import paper as _paper  # noqa: F401  (registers two-lobe, loose-hess, phase-*)
 from fem_band.app.scenes.cache import STATS
-from fem_band.app.scenes.engine import Context, compute, compute_all, deviation
+from fem_band.app.scenes.engine import Context, compute, compute_all, deviation, resolve_summary
 from fem_band.app.scenes.registry import get_scene, scene_names
 from fem_band.app.scenes.requests import ModelSummary
 from fem_band.core.errors import InputError
@@ -111,6 +111,9 @@ def _write(
             if "flagged" in d:  # solver warnings and failures (NaN) over the grid
                 acc["flagged_points"] = int(np.count_nonzero(d["flagged"]))
                 acc["failed_points"] = int(np.count_nonzero(~np.isfinite(d["growth"])))
+            resolved = resolve_summary(d, ctx)  # flagged first solves and their re-solves
+            if resolved is not None:
+                acc["re_solve"] = resolved
             if ctx.method == "analytic":
                 acc["note"] = "method is the analytical route itself: no independent cross-check"
             accuracy[lab] = acc

@@ -27,6 +27,7 @@ import numpy as np
 from fem_band import __version__
 from fem_band.app.scenes.cache import ENGINE_VERSION
 from fem_band.app.scenes.engine import (
+    RESOLVE_POLICY,
     SCENE_TARGET,
     Context,
     analytic_least_stable,
@@ -52,6 +53,8 @@ class Request:
     quantity = "base"
     uses_method = False  # does the result depend on ctx.method / resolution?
     fixed_method: ClassVar[str | None] = None  # a solver the request always uses, whatever ctx.method
+    #: are flagged points re-solved (engine.least_stable_point)? Its policy is then in the key
+    resolves_flagged: ClassVar[bool] = False
 
     def resolution(self, ctx: Context) -> dict[str, Any]:
         """The resolution this request's result depends on (recorded in the log)."""
@@ -69,6 +72,8 @@ class Request:
             d["resolution"] = ctx.resolution()
             d["route_source"] = route_digest(ctx.method)
             d["target"] = SCENE_TARGET if ctx.method == "fem" else None
+            if self.resolves_flagged:
+                d["resolve"] = RESOLVE_POLICY
         else:
             d["route_source"] = route_digest("analytic")
         return d
@@ -106,6 +111,7 @@ class StabilityGrid(Request):
 
     quantity = "stability"
     uses_method = True
+    resolves_flagged = True
 
     def _pts(self) -> tuple[np.ndarray, np.ndarray]:
         NU, HH = np.meshgrid(np.asarray(self.nu), np.asarray(self.H), indexing="ij")
@@ -151,7 +157,7 @@ class StabilityGrid(Request):
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
         shape = (len(self.nu), len(self.H))
-        r = np.asarray(results, dtype=float).reshape(shape + (4,))
+        r = np.asarray(results, dtype=float).reshape(shape + (7,))
         w, n = self._reference()
         return {
             "nu": np.asarray(self.nu),
@@ -160,6 +166,9 @@ class StabilityGrid(Request):
             "frequency": r[..., 1],
             "mode": r[..., 2].astype(int),
             "flagged": r[..., 3].astype(bool),
+            "first_flagged": r[..., 4].astype(bool),
+            "resolve_route": r[..., 5].astype(int),
+            "resolve_resolution": r[..., 6].astype(int),
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,
@@ -326,6 +335,7 @@ class NeutralCheck(Request):
 
     quantity = "neutralcheck"
     uses_method = True
+    resolves_flagged = True
 
     def _H(self) -> np.ndarray:
         from fem_band.physics.uniform import neutral_gap
@@ -338,7 +348,7 @@ class NeutralCheck(Request):
     def solve_point(self, i: int, ctx: Context) -> Any:
         H = float(self._H()[i])
         if not np.isfinite(H):
-            return (math.nan, math.nan, -2)
+            return (math.nan, math.nan, -2, 1, 1, 0, 0)  # no neutral gap: no point to solve
         return least_stable_point(ctx, model_of(self.model, self.params), float(self.nu[i]), H, self.e, True)
 
     def _ref(self) -> tuple[np.ndarray, np.ndarray]:
@@ -370,6 +380,9 @@ class NeutralCheck(Request):
             "frequency": r[:, 1],
             "mode": r[:, 2].astype(int),
             "flagged": r[:, 3].astype(bool),
+            "first_flagged": r[:, 4].astype(bool),
+            "resolve_route": r[:, 5].astype(int),
+            "resolve_resolution": r[:, 6].astype(int),
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,

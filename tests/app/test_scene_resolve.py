@@ -1,0 +1,147 @@
+"""The scene engine re-solves a flagged point before it gives up (issue 18 #2).
+
+``fem-band scene two-lobe`` (and ``all``) reported "2 of 1536 points flagged by
+the solver" at its defaults: at H = 2, ν = 0.41194 and 0.44065 the FEM's SLEPc
+solve stops short (reason −1, 2 of the 10 requested pairs) on every mesh of the
+cell buckets, although both values agree with the analytical route to rounding.
+The engine now re-solves such a point along a stated ladder (the next cell
+bucket, then the Chebyshev route with its N + 8 cross-check) and records what it
+did; the re-solved value is compared with the analytical route like every other.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from fem_band.app.cli.scenes import verdict
+from fem_band.app.scenes import engine
+from fem_band.app.scenes.cache import Cache
+from fem_band.app.scenes.engine import (
+    ACCURACY_TARGET,
+    Context,
+    analytic_least_stable,
+    least_stable_point,
+    model_of,
+    resolve_ladder,
+    resolve_summary,
+)
+
+#: a point of the two-lobe scene's default grid whose first FEM solve is flagged (measured)
+FLAGGED = ("A_chip", 0.41193548387096773, 2.0)
+
+
+def test_the_ladder_is_the_resolution_policy_then_the_other_route():
+    fem = Context(cache=Cache(enabled=False))
+    assert resolve_ladder(fem, 20) == [("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]
+    assert resolve_ladder(fem, 160) == [("chebyshev", 48), ("chebyshev", 96)]  # no bucket above 160
+    cheb = Context(method="chebyshev", cache=Cache(enabled=False))
+    assert resolve_ladder(cheb, 48) == [("chebyshev", 96), ("chebyshev", 192)]
+    assert resolve_ladder(cheb, 300) == [("chebyshev", 400)]  # N_MAX
+    assert resolve_ladder(cheb, 400) == []
+    assert resolve_ladder(Context(method="analytic", cache=Cache(enabled=False)), 0) == []
+    # a resolution the user gave is what is asked: no re-solve (the fault tests rely on it)
+    assert resolve_ladder(Context(cells=20, cache=Cache(enabled=False)), 20) == []
+    assert resolve_ladder(Context(degree=4, cache=Cache(enabled=False)), 20) == []
+    assert resolve_ladder(Context(method="chebyshev", N=48, cache=Cache(enabled=False)), 48) == []
+
+
+def _fake(clean: set[tuple[str, int]], calls: list[tuple[str, int]]):
+    """A stand-in for engine._solve_on: ω = −(1 + resolution/1000), flagged unless (route,
+    resolution) is in ``clean``; every call recorded."""
+
+    def solve_on(route, resolution, ctx, model, state, label):
+        calls.append((route, resolution))
+        w = -(1.0 + resolution / 1000.0)
+        mode = SimpleNamespace(value=complex(w, 0.0), n=1)
+        return SimpleNamespace(least_stable=mode, warnings=[] if (route, resolution) in clean else ["stopped short"])
+
+    return solve_on
+
+
+@pytest.mark.parametrize(
+    "clean, expect, tried",
+    [
+        ({("fem", 20)}, (-1.02, 0, 0, 0, 20), [("fem", 20)]),  # clean first solve: nothing else runs
+        ({("fem", 40)}, (-1.04, 0, 1, 1, 40), [("fem", 20), ("fem", 40)]),
+        ({("chebyshev", 96)}, (-1.096, 0, 1, 2, 96), [("fem", 20), ("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]),
+        (set(), (-1.02, 1, 1, 0, 20), [("fem", 20), ("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]),
+    ],
+)
+def test_a_flagged_point_walks_the_ladder_and_reports_what_it_used(monkeypatch, clean, expect, tried):
+    calls: list[tuple[str, int]] = []
+    monkeypatch.setattr(engine, "_solve_on", _fake(clean, calls))
+    ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
+    re, im, n, flagged, first, route, res = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, True, 0)
+    assert (re, flagged, first, route, res) == pytest.approx(expect, abs=0, rel=1e-15)
+    assert calls == tried
+
+
+def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch):
+    def fail(*a):
+        raise engine.ConvergenceError("no")
+
+    monkeypatch.setattr(engine, "_solve_on", fail)
+    r = least_stable_point(Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 50.0, 0.9, False)
+    assert math.isnan(r[0]) and r[2:] == (-2, 1, 1, 0, 20)
+
+
+def test_the_flagged_two_lobe_point_is_re_solved_and_checked_against_the_analytic_route(tmp_path):
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.registry import Scene, register
+    from fem_band.app.scenes.render import render
+    from fem_band.app.scenes.requests import StabilityGrid
+
+    model, nu, H = FLAGGED
+    req = StabilityGrid(model, 0.9, nu=(nu,), H=(H,))
+    register(
+        Scene(
+            "test-resolve",
+            "one flagged point",
+            lambda fig, data, ctx: None,
+            lambda data, ctx: {},
+            requests=lambda ctx: {"grid": req},
+            stability=True,
+        )
+    )
+    rec = render("test-resolve", Context(cache=Cache(tmp_path / "c"), progress=False), tmp_path / "o")
+    assert rec is not None
+    acc = rec["accuracy"]["grid"]
+    rs = acc["re_solve"]
+    # the value reported is unflagged and within the scenes' target of route 1
+    assert acc["flagged_points"] == 0 and acc["meets_target"], acc
+    ref, _ = analytic_least_stable(model_of(model), np.array([nu]), np.array([H]), 0.9)
+    d = np.load(tmp_path / "o" / "test-resolve.npz")
+    w = d["grid__growth"][0, 0] + 1j * d["grid__frequency"][0, 0]
+    assert abs(w - ref[0]) / abs(ref[0]) <= ACCURACY_TARGET
+    # what was done is said: a flagged first solve is re-solved, an unflagged one is not
+    first = bool(d["grid__first_flagged"][0, 0])
+    assert rs["first_solve_flagged"] == rs["re_solved"] == int(first)
+    assert (d["grid__resolve_route"][0, 0] > 0) == first
+    assert json.loads((tmp_path / "o" / "test-resolve.json").read_text())["accuracy"]["grid"]["re_solve"] == rs
+    line, bad = verdict(rec)
+    assert not bad and (("1 of 1 points re-solved" in line) == first)
+
+
+def test_resolve_summary_and_verdict_say_what_was_done():
+    d = {
+        "flagged": np.array([[False, False, True]]),
+        "first_flagged": np.array([[True, True, True]]),
+        "resolve_route": np.array([[1, 2, 0]]),
+        "resolve_resolution": np.array([[40, 48, 20]]),
+    }
+    rs = resolve_summary(d, Context(cache=Cache(enabled=False)))
+    assert rs is not None and rs["first_solve_flagged"] == 3 and rs["re_solved"] == 2 and rs["still_flagged"] == 1
+    assert rs["enabled"] and not resolve_summary(d, Context(cells=40, cache=Cache(enabled=False)))["enabled"]
+    assert rs["re_solved_by"] == {"fem, 40 cells": 1, "chebyshev, N = 48 (cross-checked at N + 8)": 1}
+    rec = {
+        "scene": "two-lobe",
+        "accuracy": {"grid": {"points": 3, "meets_target": True, "flagged_points": 0, "re_solve": rs}},
+    }
+    line, bad = verdict(rec)
+    assert not bad and line.startswith("fem-band: scene two-lobe note: grid: 2 of 3 points re-solved")
+    assert "1 by fem, 40 cells" in line and len(line.splitlines()) == 1
