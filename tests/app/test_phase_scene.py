@@ -92,6 +92,22 @@ def test_phase_marks_travelling_regions_and_takes_e_and_params(tmp_path: Path) -
     assert k["travelling_unstable_points"] > 0 and k["travelling_unstable_nu_range"][0] < 0.2
 
 
+def test_phase_names_are_as_exact_as_the_cache_keys(tmp_path: Path) -> None:
+    """Issue 23 D2: e = 0.9000000001 was named phase-A-e0.9 and overwrote the e = 0.9 files."""
+    assert paper.phase_name("A", 0.9) == "phase-A"
+    assert paper.phase_name("A", 0.9000000001) == "phase-A-e0.9000000001"
+    assert paper.phase_name("A", 0.8, (("nu_max", 0.85000000000000009),)) == "phase-A-e0.8-nu_max=0.8500000000000001"
+    rng = np.random.default_rng(23)
+    for e in rng.uniform(0.0, 1.0, 200):  # every float round-trips through its name
+        assert float(paper.phase_name("A", float(e)).removeprefix("phase-A-e")) == e
+    _cli(tmp_path, "phase", "--model", "A", "--method", "analytic")
+    _cli(tmp_path, "phase", "--model", "A", "--e", "0.9000000001", "--method", "analytic")
+    ours = json.loads((tmp_path / "phase-A.json").read_text())
+    near = json.loads((tmp_path / "phase-A-e0.9000000001.json").read_text())
+    assert ours["key_numbers"]["e"] == 0.9 and near["key_numbers"]["e"] == 0.9000000001
+    assert ours["inputs"]["grid"]["e"] == 0.9 and "e = 0.9000000001" in near["caption"]
+
+
 @pytest.mark.parametrize(
     "argv, word",
     [

@@ -122,10 +122,20 @@ def _phase_keys(e: float):
     return keys
 
 
+def exact(v: Any) -> str:
+    """A number as its shortest round-trip repr (``float(exact(x)) == x``), anything else
+    as str: scene and file names are as exact as the cache keys (which write floats by
+    repr), so two inputs that differ get two names (``0.9000000001`` is not ``0.9``)."""
+    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
+        return repr(float(v))
+    return str(v)
+
+
 def phase_name(model: str, e: float = E, params: Params = ()) -> str:
-    """``phase-MODEL``, with ``-eE`` when e ≠ 0.9 and ``-K=V`` per parameter."""
-    name = f"phase-{model}" + ("" if e == E else f"-e{e:g}")
-    return name + "".join(f"-{k}={v}" for k, v in params)
+    """``phase-MODEL``, with ``-eE`` when e ≠ 0.9 and ``-K=V`` per parameter, every
+    number written exactly (:func:`exact`)."""
+    name = f"phase-{model}" + ("" if e == E else f"-e{exact(e)}")
+    return name + "".join(f"-{k}={exact(v)}" for k, v in params)
 
 
 def phase_scene(model: str, e: float = E, params: Params = ()) -> str:
@@ -140,15 +150,15 @@ def phase_scene(model: str, e: float = E, params: Params = ()) -> str:
     name = phase_name(model, e, params)
     if name in _SCENES:
         return name
-    ptxt = "".join(f", {k} = {v}" for k, v in params)
+    ptxt = "".join(f", {k} = {exact(v)}" for k, v in params)
     caption = (
         f"Model {model} ({what}{ptxt}): contours of the least-stable growth rate in the (H, ν) "
-        f"plane at e = {e:g}; shaded: unstable, hatched: the least-stable mode travels (Im ω ≠ 0); "
+        f"plane at e = {exact(e)}; shaded: unstable, hatched: the least-stable mode travels (Im ω ≠ 0); "
         "dashed black: closed-form stationary neutral curve (5.1), red: ν_cr."
     )
 
     def plot(fig: Any, data: dict[str, Any], ctx: Context) -> None:
-        _draw_phase(fig, data, f"model {model}{ptxt}: least-stable growth rate, e = {e:g}")
+        _draw_phase(fig, data, f"model {model}{ptxt}: least-stable growth rate, e = {exact(e)}")
 
     register(
         Scene(
@@ -515,4 +525,4 @@ def check_phase_args(name: str | None, model: str | None, e: Any, params: list[s
         raise InputError("--model/--e/--param apply to scene phase only")
 
 
-__all__ = ["GALLERY", "check_phase_args", "params_of", "phase_axes", "phase_name", "phase_scene", "regions"]
+__all__ = ["GALLERY", "check_phase_args", "exact", "params_of", "phase_axes", "phase_name", "phase_scene", "regions"]
