@@ -169,3 +169,19 @@ def test_travelling_pair_of_c_and_d_grows_on_three_routes(tmp_path: Path) -> Non
         assert abs(k[m]["threshold_nu_large_H"] - onset) < 1e-5
         t = k[m]["threshold_nu_at_H"]
         assert t["100"] > t["200"] > t["1000"] > k[m]["threshold_nu_large_H"]  # falls with H towards it
+
+
+@pytest.mark.parametrize("model, H, lo, hi", [("C", 100.0, 0.69858, 0.70988), ("D", 100.0, 0.70699, 0.70919)])
+def test_travelling_pair_grows_in_a_window_whose_top_tends_to_nu_mu(model: str, H: float, lo: float, hi: float) -> None:
+    """Issue 18 #8: the pair grows for lo < ν < hi, not above a density: Re ω of the
+    analytical pair changes sign at both edges (the pair complex on both sides), and
+    the upper edge approaches ν_μ = nu_limit as H grows."""
+    a = paper.travelling_threshold(model, H)
+    b = paper.travelling_upper_edge(model, H, a)
+    assert abs(a - lo) < 5e-6 and abs(b - hi) < 5e-6
+    for x, sign in ((a - 1e-7, -1), (a + 1e-7, 1), (b - 1e-7, 1), (b + 1e-7, -1)):
+        w = paper.travelling_pair(model, x, H)
+        assert w is not None and np.sign(w.real) == sign
+    lim = get_model(model).nu_limit
+    gaps = [lim - paper.travelling_upper_edge(model, h, paper.travelling_threshold(model, h)) for h in (100, 200, 1000)]
+    assert 0 < gaps[2] < gaps[1] < gaps[0] and gaps[2] < 1e-5

@@ -365,7 +365,9 @@ def large_gap_threshold(model: str, e: float = E) -> float:
 
 
 def travelling_threshold(model: str, H: float, e: float = E) -> float:
-    """Smallest ν in TRAVELLING_NU above which the n = 1 travelling pair grows at gap H (NaN: none)."""
+    """Lower edge of the window of ν in which the n = 1 travelling pair grows at gap H:
+    the smallest ν of TRAVELLING_NU with Re ω > 0 (NaN: none); the upper edge is
+    :func:`travelling_upper_edge`."""
     from scipy.optimize import brentq
 
     nus = np.linspace(*TRAVELLING_NU, 400)
@@ -380,6 +382,32 @@ def travelling_threshold(model: str, H: float, e: float = E) -> float:
         return -1.0 if w is None else w.real
 
     return float(brentq(f, nus[i - 1], nus[i], xtol=1e-12))
+
+
+def travelling_upper_edge(model: str, H: float, lower: float, e: float = E) -> float:
+    """Largest ν below the model's limit density ν_μ at which the n = 1 travelling pair
+    still grows at gap H, above its onset ``lower`` (:func:`travelling_threshold`): the
+    pair grows in a window, not above a density, and the window's upper edge tends to
+    ν_μ as H grows (≈ ν_μ − 1e-6 at H = 1000). Searched on points geometric in ν_μ − ν,
+    then by brentq on Re ω (NaN: no sign change of Re ω with the pair complex on both
+    sides)."""
+    from scipy.optimize import brentq
+
+    lim = float(model_of(model).nu_limit)
+    if not math.isfinite(lower):
+        return math.nan
+    q = lim - (lim - lower) * np.geomspace(0.5, 1e-12, 400)
+
+    def f(x: float) -> float:
+        w = travelling_pair(model, x, H, e)
+        return math.nan if w is None else w.real
+
+    g = np.array([f(x) for x in q])
+    down = np.flatnonzero((g[:-1] > 0) & (g[1:] < 0))  # both finite: the pair is complex on both sides
+    if down.size == 0:
+        return math.nan
+    i = int(down[-1])
+    return float(brentq(f, q[i], q[i + 1], xtol=1e-13))
 
 
 def travelling_on_routes(model: str, nu: float, H: float, fem: bool, e: float = E) -> dict[str, Any]:
@@ -425,7 +453,9 @@ def _trav_compute(ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
             "nu": nu,
             "H": np.asarray(TRAVELLING_H),
             "growth": G,
-            "threshold": np.array([travelling_threshold(m, H) for H in TRAVELLING_H]),
+            "threshold": (lo := np.array([travelling_threshold(m, H) for H in TRAVELLING_H])),
+            "upper_edge": np.array([travelling_upper_edge(m, H, float(t)) for H, t in zip(TRAVELLING_H, lo)]),
+            "nu_limit": np.asarray(model_of(m).nu_limit),
             "threshold_large_H": np.asarray(large_gap_threshold(m)),
         }
     for m, nu0, H0 in TRAVELLING_CHECKS:
@@ -474,6 +504,12 @@ def _trav_keys(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
         d = data[m]
         out[m] = {
             "threshold_nu_at_H": {f"{H:g}": float(t) for H, t in zip(d["H"], d["threshold"])},
+            "window_nu_at_H": {
+                f"{H:g}": [float(a), float(b)] for H, a, b in zip(d["H"], d["threshold"], d["upper_edge"])
+            },
+            "nu_limit_minus_upper_edge_at_H": {
+                f"{H:g}": float(d["nu_limit"]) - float(b) for H, b in zip(d["H"], d["upper_edge"])
+            },
             "threshold_nu_large_H": float(d["threshold_large_H"]),
         }
         c = data[f"check:{m}"]
@@ -492,10 +528,12 @@ def _trav_keys(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
 register_custom(
     "travelling-CD",
     "Where fem_band disagrees with the paper: the travelling pair of mode n = 1 of the full "
-    "models C and D grows (Re ω > 0) above a density that falls with H towards ν = 0.6981 (C) "
-    "and 0.7059 (D) as H → ∞ (the paper: roots 3, 4 always decay for the full models); the "
-    "stationary mode still leads. Curves: analytical route, H² Re ω; squares/circles: the same "
-    "eigenvalue by Chebyshev (N = 160) and FEM (complex shift).",
+    "models C and D grows (Re ω > 0) in a window of densities (at H = 100: C for 0.69858 < ν < "
+    "0.70988, D for 0.70699 < ν < 0.70919) whose lower edge falls with H towards ν = 0.6981 (C) "
+    "and 0.7059 (D) and whose upper edge tends to ν_μ = 0.71 as H → ∞ (the paper: roots 3, 4 "
+    "always decay for the full models); the stationary mode still leads. Curves: analytical "
+    "route, H² Re ω; squares/circles: the same eigenvalue by Chebyshev (N = 160) and FEM "
+    "(complex shift).",
     _trav_compute,
     _trav_plot,
     _trav_keys,
