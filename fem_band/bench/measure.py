@@ -15,7 +15,7 @@ Error of a spectrum against the reference (the 6 leading eigenvalues):
   returned).
 
 The reference is the analytical route evaluated through the scaled quartic of
-:mod:`fem_band.bench.dispersion` (relative accuracy ~1e-15; its difference to
+:mod:`fem_band.spectra.quartic` (relative accuracy ~1e-15; its difference to
 ``analytic.spectrum`` is recorded as ``analytic_vs_scaled``).
 """
 

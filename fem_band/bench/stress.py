@@ -5,7 +5,7 @@ Two levels:
 
 * **mode level** (every cell, cheap): the four roots of mode n = 1 by
   ``analytic.mode_eigenvalues`` (4×4 eigvals) against the scaled quartic of
-  :mod:`fem_band.bench.dispersion`, whose root condition numbers
+  :mod:`fem_band.spectra.quartic`, whose root condition numbers
   κ_j = Σ_i |a_i ω_j^i| / |ω_j p'(ω_j)| give an error estimate ε κ_j of its own;
 * **spectrum level** (optional, FEM and Chebyshev at their default
   resolutions): the leading eigenvalue against the reference leading
