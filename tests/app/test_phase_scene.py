@@ -92,6 +92,22 @@ def test_phase_marks_travelling_regions_and_takes_e_and_params(tmp_path: Path) -
     assert k["travelling_unstable_points"] > 0 and k["travelling_unstable_nu_range"][0] < 0.2
 
 
+def test_phase_names_are_as_exact_as_the_cache_keys(tmp_path: Path) -> None:
+    """Issue 23 D2: e = 0.9000000001 was named phase-A-e0.9 and overwrote the e = 0.9 files."""
+    assert paper.phase_name("A", 0.9) == "phase-A"
+    assert paper.phase_name("A", 0.9000000001) == "phase-A-e0.9000000001"
+    assert paper.phase_name("A", 0.8, (("nu_max", 0.85000000000000009),)) == "phase-A-e0.8-nu_max=0.8500000000000001"
+    rng = np.random.default_rng(23)
+    for e in rng.uniform(0.0, 1.0, 200):  # every float round-trips through its name
+        assert float(paper.phase_name("A", float(e)).removeprefix("phase-A-e")) == e
+    _cli(tmp_path, "phase", "--model", "A", "--method", "analytic")
+    _cli(tmp_path, "phase", "--model", "A", "--e", "0.9000000001", "--method", "analytic")
+    ours = json.loads((tmp_path / "phase-A.json").read_text())
+    near = json.loads((tmp_path / "phase-A-e0.9000000001.json").read_text())
+    assert ours["key_numbers"]["e"] == 0.9 and near["key_numbers"]["e"] == 0.9000000001
+    assert ours["inputs"]["grid"]["e"] == 0.9 and "e = 0.9000000001" in near["caption"]
+
+
 @pytest.mark.parametrize(
     "argv, word",
     [
@@ -153,3 +169,19 @@ def test_travelling_pair_of_c_and_d_grows_on_three_routes(tmp_path: Path) -> Non
         assert abs(k[m]["threshold_nu_large_H"] - onset) < 1e-5
         t = k[m]["threshold_nu_at_H"]
         assert t["100"] > t["200"] > t["1000"] > k[m]["threshold_nu_large_H"]  # falls with H towards it
+
+
+@pytest.mark.parametrize("model, H, lo, hi", [("C", 100.0, 0.69858, 0.70988), ("D", 100.0, 0.70699, 0.70919)])
+def test_travelling_pair_grows_in_a_window_whose_top_tends_to_nu_mu(model: str, H: float, lo: float, hi: float) -> None:
+    """Issue 18 #8: the pair grows for lo < ν < hi, not above a density: Re ω of the
+    analytical pair changes sign at both edges (the pair complex on both sides), and
+    the upper edge approaches ν_μ = nu_limit as H grows."""
+    a = paper.travelling_threshold(model, H)
+    b = paper.travelling_upper_edge(model, H, a)
+    assert abs(a - lo) < 5e-6 and abs(b - hi) < 5e-6
+    for x, sign in ((a - 1e-7, -1), (a + 1e-7, 1), (b - 1e-7, 1), (b + 1e-7, -1)):
+        w = paper.travelling_pair(model, x, H)
+        assert w is not None and np.sign(w.real) == sign
+    lim = get_model(model).nu_limit
+    gaps = [lim - paper.travelling_upper_edge(model, h, paper.travelling_threshold(model, h)) for h in (100, 200, 1000)]
+    assert 0 < gaps[2] < gaps[1] < gaps[0] and gaps[2] < 1e-5

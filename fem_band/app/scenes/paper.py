@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from fem_band.app.scenes.catalog import CURVE_SIZES, H_RANGE, NU_LOW, NU_TOP, PHASE_SIZES, phase_key_numbers
-from fem_band.app.scenes.engine import Context, Criterion, NeutralCurve, StabilityGrid, model_of
+from fem_band.app.scenes.engine import Context, model_of
 from fem_band.app.scenes.plotting import phase_diagram
 from fem_band.app.scenes.registry import _SCENES, Scene, register, register_custom
+from fem_band.app.scenes.requests import Criterion, NeutralCurve, StabilityGrid
 from fem_band.core.errors import InputError
 
 E = 0.9
@@ -121,10 +122,20 @@ def _phase_keys(e: float):
     return keys
 
 
+def exact(v: Any) -> str:
+    """A number as its shortest round-trip repr (``float(exact(x)) == x``), anything else
+    as str: scene and file names are as exact as the cache keys (which write floats by
+    repr), so two inputs that differ get two names (``0.9000000001`` is not ``0.9``)."""
+    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
+        return repr(float(v))
+    return str(v)
+
+
 def phase_name(model: str, e: float = E, params: Params = ()) -> str:
-    """``phase-MODEL``, with ``-eE`` when e ≠ 0.9 and ``-K=V`` per parameter."""
-    name = f"phase-{model}" + ("" if e == E else f"-e{e:g}")
-    return name + "".join(f"-{k}={v}" for k, v in params)
+    """``phase-MODEL``, with ``-eE`` when e ≠ 0.9 and ``-K=V`` per parameter, every
+    number written exactly (:func:`exact`)."""
+    name = f"phase-{model}" + ("" if e == E else f"-e{exact(e)}")
+    return name + "".join(f"-{k}={exact(v)}" for k, v in params)
 
 
 def phase_scene(model: str, e: float = E, params: Params = ()) -> str:
@@ -139,15 +150,15 @@ def phase_scene(model: str, e: float = E, params: Params = ()) -> str:
     name = phase_name(model, e, params)
     if name in _SCENES:
         return name
-    ptxt = "".join(f", {k} = {v}" for k, v in params)
+    ptxt = "".join(f", {k} = {exact(v)}" for k, v in params)
     caption = (
         f"Model {model} ({what}{ptxt}): contours of the least-stable growth rate in the (H, ν) "
-        f"plane at e = {e:g}; shaded: unstable, hatched: the least-stable mode travels (Im ω ≠ 0); "
+        f"plane at e = {exact(e)}; shaded: unstable, hatched: the least-stable mode travels (Im ω ≠ 0); "
         "dashed black: closed-form stationary neutral curve (5.1), red: ν_cr."
     )
 
     def plot(fig: Any, data: dict[str, Any], ctx: Context) -> None:
-        _draw_phase(fig, data, f"model {model}{ptxt}: least-stable growth rate, e = {e:g}")
+        _draw_phase(fig, data, f"model {model}{ptxt}: least-stable growth rate, e = {exact(e)}")
 
     register(
         Scene(
@@ -354,7 +365,9 @@ def large_gap_threshold(model: str, e: float = E) -> float:
 
 
 def travelling_threshold(model: str, H: float, e: float = E) -> float:
-    """Smallest ν in TRAVELLING_NU above which the n = 1 travelling pair grows at gap H (NaN: none)."""
+    """Lower edge of the window of ν in which the n = 1 travelling pair grows at gap H:
+    the smallest ν of TRAVELLING_NU with Re ω > 0 (NaN: none); the upper edge is
+    :func:`travelling_upper_edge`."""
     from scipy.optimize import brentq
 
     nus = np.linspace(*TRAVELLING_NU, 400)
@@ -369,6 +382,32 @@ def travelling_threshold(model: str, H: float, e: float = E) -> float:
         return -1.0 if w is None else w.real
 
     return float(brentq(f, nus[i - 1], nus[i], xtol=1e-12))
+
+
+def travelling_upper_edge(model: str, H: float, lower: float, e: float = E) -> float:
+    """Largest ν below the model's limit density ν_μ at which the n = 1 travelling pair
+    still grows at gap H, above its onset ``lower`` (:func:`travelling_threshold`): the
+    pair grows in a window, not above a density, and the window's upper edge tends to
+    ν_μ as H grows (≈ ν_μ − 1e-6 at H = 1000). Searched on points geometric in ν_μ − ν,
+    then by brentq on Re ω (NaN: no sign change of Re ω with the pair complex on both
+    sides)."""
+    from scipy.optimize import brentq
+
+    lim = float(model_of(model).nu_limit)
+    if not math.isfinite(lower):
+        return math.nan
+    q = lim - (lim - lower) * np.geomspace(0.5, 1e-12, 400)
+
+    def f(x: float) -> float:
+        w = travelling_pair(model, x, H, e)
+        return math.nan if w is None else w.real
+
+    g = np.array([f(x) for x in q])
+    down = np.flatnonzero((g[:-1] > 0) & (g[1:] < 0))  # both finite: the pair is complex on both sides
+    if down.size == 0:
+        return math.nan
+    i = int(down[-1])
+    return float(brentq(f, q[i], q[i + 1], xtol=1e-13))
 
 
 def travelling_on_routes(model: str, nu: float, H: float, fem: bool, e: float = E) -> dict[str, Any]:
@@ -414,7 +453,9 @@ def _trav_compute(ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
             "nu": nu,
             "H": np.asarray(TRAVELLING_H),
             "growth": G,
-            "threshold": np.array([travelling_threshold(m, H) for H in TRAVELLING_H]),
+            "threshold": (lo := np.array([travelling_threshold(m, H) for H in TRAVELLING_H])),
+            "upper_edge": np.array([travelling_upper_edge(m, H, float(t)) for H, t in zip(TRAVELLING_H, lo)]),
+            "nu_limit": np.asarray(model_of(m).nu_limit),
             "threshold_large_H": np.asarray(large_gap_threshold(m)),
         }
     for m, nu0, H0 in TRAVELLING_CHECKS:
@@ -463,6 +504,12 @@ def _trav_keys(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
         d = data[m]
         out[m] = {
             "threshold_nu_at_H": {f"{H:g}": float(t) for H, t in zip(d["H"], d["threshold"])},
+            "window_nu_at_H": {
+                f"{H:g}": [float(a), float(b)] for H, a, b in zip(d["H"], d["threshold"], d["upper_edge"])
+            },
+            "nu_limit_minus_upper_edge_at_H": {
+                f"{H:g}": float(d["nu_limit"]) - float(b) for H, b in zip(d["H"], d["upper_edge"])
+            },
             "threshold_nu_large_H": float(d["threshold_large_H"]),
         }
         c = data[f"check:{m}"]
@@ -481,10 +528,12 @@ def _trav_keys(data: dict[str, Any], ctx: Context) -> dict[str, Any]:
 register_custom(
     "travelling-CD",
     "Where fem_band disagrees with the paper: the travelling pair of mode n = 1 of the full "
-    "models C and D grows (Re ω > 0) above a density that falls with H towards ν = 0.6981 (C) "
-    "and 0.7059 (D) as H → ∞ (the paper: roots 3, 4 always decay for the full models); the "
-    "stationary mode still leads. Curves: analytical route, H² Re ω; squares/circles: the same "
-    "eigenvalue by Chebyshev (N = 160) and FEM (complex shift).",
+    "models C and D grows (Re ω > 0) in a window of densities (at H = 100: C for 0.69858 < ν < "
+    "0.70988, D for 0.70699 < ν < 0.70919) whose lower edge falls with H towards ν = 0.6981 (C) "
+    "and 0.7059 (D) and whose upper edge tends to ν_μ = 0.71 as H → ∞ (the paper: roots 3, 4 "
+    "always decay for the full models); the stationary mode still leads. Curves: analytical "
+    "route, H² Re ω; squares/circles: the same eigenvalue by Chebyshev (N = 160) and FEM "
+    "(complex shift).",
     _trav_compute,
     _trav_plot,
     _trav_keys,
@@ -514,4 +563,4 @@ def check_phase_args(name: str | None, model: str | None, e: Any, params: list[s
         raise InputError("--model/--e/--param apply to scene phase only")
 
 
-__all__ = ["GALLERY", "check_phase_args", "params_of", "phase_axes", "phase_name", "phase_scene", "regions"]
+__all__ = ["GALLERY", "check_phase_args", "exact", "params_of", "phase_axes", "phase_name", "phase_scene", "regions"]

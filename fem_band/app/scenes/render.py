@@ -26,8 +26,9 @@ from fem_band.app.scenes import kx as _kx  # noqa: F401  (registers kx-uniform-A
 from fem_band.app.scenes import landau as _landau  # noqa: F401  (registers landau-map)
 from fem_band.app.scenes import paper as _paper  # noqa: F401  (registers two-lobe, loose-hess, phase-*)
 from fem_band.app.scenes.cache import STATS
-from fem_band.app.scenes.engine import Context, ModelSummary, compute, compute_all, deviation
+from fem_band.app.scenes.engine import Context, compute, compute_all, deviation, resolve_summary
 from fem_band.app.scenes.registry import get_scene, scene_names
+from fem_band.app.scenes.requests import ModelSummary
 from fem_band.core.errors import InputError
 from fem_band.core.jsonsafe import json_safe
 
@@ -111,6 +112,9 @@ def _write(
             if "flagged" in d:  # solver warnings and failures (NaN) over the grid
                 acc["flagged_points"] = int(np.count_nonzero(d["flagged"]))
                 acc["failed_points"] = int(np.count_nonzero(~np.isfinite(d["growth"])))
+            resolved = resolve_summary(d, ctx)  # flagged first solves and their re-solves
+            if resolved is not None:
+                acc["re_solve"] = resolved
             if ctx.method == "analytic":
                 acc["note"] = "method is the analytical route itself: no independent cross-check"
             accuracy[lab] = acc
