@@ -1,8 +1,10 @@
+"""``python -m fem_band``: the front door, :func:`fem_band.launcher.run`."""
+
 import sys
 
-try:  # an interrupt while the command line is still being imported is a clean stop too
-    from fem_band.app.cli.main import main
+try:  # Python's own handler until the launcher's is in place (standard library only)
+    from fem_band.launcher import run
 except KeyboardInterrupt:
     sys.stderr.write("fem-band: interrupted\n")
     sys.exit(130)
-sys.exit(main())
+sys.exit(run())

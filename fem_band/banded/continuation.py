@@ -31,6 +31,7 @@ from fem_band.banded.problem import BandedSteadyProblem
 from fem_band.banded.state import BandedState, Bifurcation, Branch
 from fem_band.banded.steady import Arclength, SteadySolver
 from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.core.progress import mark
 
 
 class BandedProblem(BandedSteadyProblem):
@@ -88,6 +89,7 @@ class BandedProblem(BandedSteadyProblem):
         steps = 0
         stopped = "max_steps"
         while steps < max_steps:
+            mark("continuation")
             zp = z + ds * t
             lam0, lamp = z[-1], zp[-1]
             hit = lam_target is not None and (lamp - lam_target) * (lam0 - lam_target) <= 0 and lam0 != lam_target

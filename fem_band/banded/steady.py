@@ -71,6 +71,7 @@ import ufl
 
 from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
 from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.core.progress import mark
 from fem_band.physics.forms import steady_reduced_residual
 from fem_band.physics.models import UFL, Model, get_model
 from fem_band.physics.transport import reduced_steady, transport_laws, uniform_temperature
@@ -387,6 +388,7 @@ class SteadySolver:
             fv.setArray(r)
 
         def jac(_snes: Any, xv: Any, J: Any, P: Any) -> None:
+            mark("newton")
             M = self.jacobian(xv.getArray(readonly=True).copy(), arc)
             P.zeroEntries()
             P.setValuesCSR(

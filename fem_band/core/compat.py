@@ -4,19 +4,41 @@
   before dolfinx, petsc4py and slepc4py; Debian's stack has no such module.
 * dolfinx 0.9 .. 0.11 differ in a few names used here; each difference is a
   small function below, so no other module tests ``dolfinx.__version__``.
+* PETSc is initialised here with ``-no_signal_handler``: signals stay with
+  Python (Ctrl-C is KeyboardInterrupt, a closed pipe is BrokenPipeError).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import signal
+import sys
 import threading
 from typing import Any
 
 import numpy as np
 
+from fem_band.core.progress import mark
+
+mark("petsc-import")
+# The Python SIGINT handler in force now (the launcher's, or Python's own), put back below.
+_SIGINT = signal.getsignal(signal.SIGINT)
+
 if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
     import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
+
+# PETSc's initialisation installs C-level handlers for SIGINT, SIGPIPE, SIGTERM,
+# SIGSEGV and a dozen more, over Python's: Ctrl-C then killed the process without
+# a word or was lost inside a solve, and a closed stdout pipe ended in PETSc's
+# "signal 13" block with exit 15. PETSc is therefore initialised here, before
+# dolfinx can do it, with -no_signal_handler: every signal stays with Python
+# (SIGINT raises KeyboardInterrupt, SIGPIPE is ignored so a write raises
+# BrokenPipeError), from the first moment PETSc exists. If PETSc was already
+# initialised in this process (a caller imported petsc4py first), that is kept.
+if "petsc4py.PETSc" not in sys.modules:
+    import petsc4py
+
+    petsc4py.init(["-no_signal_handler"])
 
 import dolfinx  # noqa: E402
 import dolfinx.fem.petsc  # noqa: E402,F401
@@ -24,13 +46,11 @@ from mpi4py import MPI  # noqa: E402
 from petsc4py import PETSc  # noqa: E402
 from slepc4py import SLEPc  # noqa: E402
 
-# PETSc's initialisation installs its own C-level SIGINT handler over Python's
-# (Ctrl-C then either killed the process without a word or was lost inside a
-# solve); give SIGINT back to Python, so that it raises KeyboardInterrupt and the
-# command line stops with "fem-band: interrupted", exit 130. Other signals keep
-# PETSc's handlers (its SIGSEGV/SIGFPE reports are useful).
+# Belt and braces for a PETSc initialised elsewhere with its handlers: SIGINT goes
+# back to the Python handler that was in force before the import.
 if threading.current_thread() is threading.main_thread():
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _SIGINT if callable(_SIGINT) else signal.default_int_handler)
+mark("petsc-ready")
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
 

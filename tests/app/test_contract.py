@@ -307,19 +307,168 @@ def test_cli_n_range_is_the_enforced_one() -> None:
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
-@pytest.mark.parametrize("delay", [1.0, 4.0])  # during the imports, during the continuation
-def test_ctrl_c_is_one_line_and_status_130(delay: float) -> None:
+def run_until(phase: str, argv: list[str], env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    """``fem-band argv`` in a real process, returned once it has announced ``phase``
+    (:mod:`fem_band.core.progress`: a line on a pipe when the program gets there),
+    so that a test acts at a moment of the program's own progress, not after a
+    sleep: a loaded machine changes when, never what."""
+    from fem_band.core.progress import PHASE_FD_ENV
+
+    r, w = os.pipe()
     p = subprocess.Popen(
-        [sys.executable, "-m", "fem_band", "branch", "--model", "A", "--nu", "0.5", "--Hmax", "300"],
+        [sys.executable, "-m", "fem_band", *argv],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=ENV,
+        env={**ENV, **(env or {}), PHASE_FD_ENV: str(w)},
+        pass_fds=(w,),
     )
-    time.sleep(delay)
+    os.close(w)
+    seen = []
+    with os.fdopen(r) as phases:
+        for line in phases:
+            seen.append(line.strip())
+            if seen[-1] == phase:
+                return p
+    out, err = p.communicate()
+    raise AssertionError(f"ended (exit {p.returncode}) before phase {phase!r}; phases {seen}; stderr: {err[-600:]}")
+
+
+BRANCH = ["branch", "--model", "A", "--nu", "0.5", "--Hmax", "300"]
+
+
+@pytest.mark.parametrize(
+    "phase",
+    [
+        "start",  # the command line is being imported
+        "petsc-import",  # MPI, PETSc, SLEPc and dolfinx are being imported and initialised
+        "petsc-ready",  # just after: the window in which PETSc's own handler used to own SIGINT
+        "newton",  # inside a SNES callback (the interrupt arrives wrapped in a PETSc error)
+        "continuation",  # between the steps of the continuation
+    ],
+)
+def test_ctrl_c_is_one_line_and_status_130(phase: str) -> None:
+    """Ctrl-C at any moment of a run: one line, status 130 (a fresh clone's CI once got
+    status -2 and no line: the interrupt came while PETSc's handler owned SIGINT).
+    SIGINT is sent when the process says it reached ``phase``; it lands at that
+    moment or any later one, and each must give the same answer."""
+    p = run_until(phase, BRANCH)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=120)
-    assert p.returncode == 130 and err.strip() == "fem-band: interrupted", err
+    out, err = p.communicate(timeout=600)  # a guard against a hang only
+    assert p.returncode == 130 and err.strip() == "fem-band: interrupted", (p.returncode, err)
+
+
+def test_petsc_leaves_every_signal_to_python() -> None:
+    """After the PETSc stack is initialised, no signal is caught by PETSc: the ones
+    this process catches are those Python and MPI catch before PETSc is loaded
+    (PETSc's handlers for SIGINT, SIGPIPE, SIGTERM, ... made Ctrl-C and a closed
+    pipe end in its crash report)."""
+    pytest.importorskip("dolfinx")
+    code = (
+        "import sys\n"
+        "def caught():\n"
+        "    line = [x for x in open('/proc/self/status') if x.startswith('SigCgt')][0]\n"
+        "    return int(line.split()[1], 16)\n"
+        "import mpi4py.MPI\n"
+        "before = caught()\n"
+        "import fem_band.core.compat\n"
+        "print(before, caught())\n"
+    )
+    if not os.path.exists("/proc/self/status"):
+        pytest.skip("no /proc")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=600)
+    before, after = (int(x) for x in r.stdout.split())
+    pipe, term = 1 << (signal.SIGPIPE - 1), 1 << (signal.SIGTERM - 1)
+    assert after == before and not after & (pipe | term), (hex(before), hex(after), r.stderr)
+
+
+@pytest.mark.parametrize("json_", [False, True])
+def test_a_closed_stdout_pipe_ends_quietly(json_: bool) -> None:
+    """``fem-band eig ... | true``: the reader is gone before anything is written (a
+    pipe whose read end is closed, so every write fails, whatever the timing).
+    Status 0 and no word, as for any reader that stops reading (``| head -1``);
+    with PETSc's signal handlers this was its "signal 13" report and status 15."""
+    pytest.importorskip("dolfinx")
+    r, w = os.pipe()
+    os.close(r)
+    argv = ["eig", "--model", "A", "--nu", "0.5", "--H", "50", "--nev", "2", *(["--json"] if json_ else [])]
+    p = subprocess.run(
+        [sys.executable, "-m", "fem_band", *argv], stdout=w, stderr=subprocess.PIPE, text=True, env=ENV, timeout=600
+    )
+    os.close(w)
+    assert p.returncode == 0 and p.stderr == "", (p.returncode, p.stderr[-800:])
+
+
+@pytest.mark.parametrize("where", ["--petsc", "PETSC_OPTIONS"])
+def test_petsc_warnings_never_reach_json_stdout(where: str, tmp_path: Any) -> None:
+    """A deprecated option (PETSc >= 3.25 warns about ``-ts_dt`` on stdout, from C):
+    stdout is still exactly one JSON object, the warning goes to stderr."""
+    pytest.importorskip("dolfinx")
+    opt = "-fem_band_dyn_ts_dt 0.1"
+    argv = ["evolve", "--model", "A", "--nu", "0.5", "--H", "50", "--t-end", "1", "--json", "--out", str(tmp_path)]
+    env = {**ENV, "PETSC_OPTIONS": opt} if where == "PETSC_OPTIONS" else ENV
+    argv += ["--petsc", opt] if where == "--petsc" else []
+    r = subprocess.run([sys.executable, "-m", "fem_band", *argv], capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-800:]
+    obj = json.loads(r.stdout)  # the whole of stdout is one object
+    assert isinstance(obj, dict) and obj["t_final"] == 1.0
+    assert "DEPRECATION" not in r.stdout
+
+
+@pytest.mark.parametrize("value", ["inf", "1e400", "-5", "0", "nan", "lots", "2.5", "1e16"])
+def test_max_dofs_outside_its_range_is_one_line_exit_2(value: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """FEM_BAND_MAX_DOFS=inf or 1e400 raised OverflowError (a traceback)."""
+    from fem_band.spectra.fem import resolution as R
+
+    monkeypatch.setenv(R.MAX_DOFS_ENV, value)
+    with pytest.raises(InputError) as exc:
+        R.max_dofs()
+    assert R.MAX_DOFS_ENV in str(exc.value) and "[1, 1e+15]" in str(exc.value)
+    code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--nev", "1")
+    assert code == 2 and out == "" and err.count("\n") == 1 and R.MAX_DOFS_ENV in err and "[1, 1e+15]" in err, err
+    monkeypatch.setenv(R.MAX_DOFS_ENV, "4e6")
+    assert R.max_dofs() == 4_000_000
+
+
+PARAM_CASES = [
+    (["pressure_global=1"], 0),
+    (["pressure_global=true", "pressure_global=false"], 2),  # a key given twice
+    (["nu_max=0.85"], 0),
+    (["nu_max=0.85", "nu_max=0.8"], 2),
+    (["pressure_global=2"], 2),
+    (["bogus=1"], 2),
+    (["junk"], 2),
+    (["=3"], 2),
+    (["c_mu=nan"], 2),
+]
+
+
+@pytest.mark.parametrize("params, verdict", PARAM_CASES)
+def test_param_has_one_parser_on_every_command(params: list[str], verdict: int) -> None:
+    """``--param`` gives the same verdict on eig, criterion and scene phase (scene
+    phase had taken a duplicate key, last wins, and refused pressure_global=1)."""
+    from fem_band.app.params import parse_params
+
+    ps = [x for p in params for x in ("--param", p)]
+    eig = call("eig", "--model", "A", "--nu", "0.5", "--H", "50", "--method", "analytic", "--nev", "1", *ps)
+    crit = call("criterion", "--model", "A", *ps)
+    # scene phase: the model and its parameters are resolved before anything is computed;
+    # --list then stops the run (a verdict without rendering the scene)
+    phase = call("scene", "phase", "--model", "A", *ps, "--list")
+    for name, (code, _out, err) in (("eig", eig), ("criterion", crit), ("scene phase", phase)):
+        assert code == verdict, (name, params, err)
+        if verdict == 2:
+            assert err.count("\n") == 1 and err.startswith("fem-band: error: ") and " = " in err, (name, err)
+    messages = {r[2] for r in (eig, crit, phase)}
+    assert len(messages) == 1, messages  # the same words (none for an accepted one)
+    if verdict == 0:  # typed by the model's declaration, as the model holds them
+        from fem_band.physics.models import get_model
+
+        typed = dict(parse_params("A", params))
+        model = get_model("A", **typed)
+        assert all(getattr(model, k) == v for k, v in typed.items()) and not any(
+            isinstance(v, str) for v in typed.values()
+        )
 
 
 def test_a_cheap_scene_keeps_the_contract(tmp_path: Any) -> None:
@@ -410,7 +559,7 @@ def _check_eig(argv: tuple[str, ...], code: int, out: str, err: str) -> None:
     obj = check_contract(argv, code, out, err)
     if obj is None or code != 0 or not obj["eigenvalues"] or obj["accumulation_point"] is not None:
         return
-    from fem_band.app.cli.uniform import model_from_args
+    from fem_band.app.cli.args import model_from_args
     from fem_band.physics.uniform import UniformState
     from fem_band.spectra import analytic
 
@@ -601,7 +750,7 @@ def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
         capture_output=True,
         text=True,
         env={**ENV, "PYTHONPATH": root},  # inherited by the ranks (MPICH and Open MPI alike)
-        timeout=120,
+        timeout=600,
     )
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)  # one object, not one per rank
@@ -611,13 +760,44 @@ def test_mpiexec_prints_one_json_object_from_rank_0() -> None:
         capture_output=True,
         text=True,
         env={**ENV, "PYTHONPATH": root},
-        timeout=120,
+        timeout=600,
     )
     # one line from fem-band (rank 0); Open MPI's launcher adds its own report of
     # a non-zero exit status after it, MPICH's does not
     ours = [ln for ln in r.stderr.splitlines() if ln.startswith("fem-band")]
     assert r.returncode == 2 and r.stdout == "" and len(ours) == 1, r.stderr
     assert r.stderr.startswith(ours[0]), r.stderr
+
+
+_AGREE = """
+import os, sys
+from fem_band.app.cli.ranks import agree, launcher_rank
+d, rank = sys.argv[1], launcher_rank()
+if rank == 0:  # rank 0 writes its answer first, however late it comes
+    with open(os.path.join(d, "answer"), "w") as fh:
+        fh.write("rank 0's answer")
+status = agree(5 if rank == 0 else 7)
+with open(os.path.join(d, f"rank{rank}"), "w") as fh:  # what each rank saw when it was let go
+    fh.write(f"{status} {os.path.exists(os.path.join(d, 'answer'))}")
+"""
+
+
+@pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
+def test_every_rank_ends_with_rank_0s_status_after_rank_0_has_written(tmp_path: Any) -> None:
+    """Under a launcher, no rank gets past the end of the command before rank 0 has
+    written, and all end with rank 0's status (Open MPI ended the job at rank 1's
+    exit 2 before rank 0 printed its line: empty stdout, no fem-band line)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", sys.executable, "-c", _AGREE, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env={**ENV, "PYTHONPATH": root},
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    seen = {f"rank{k}": (tmp_path / f"rank{k}").read_text() for k in range(2)}
+    assert seen == {"rank0": "5 True", "rank1": "5 True"}, seen
 
 
 def test_interrupt_inside_a_petsc_callback_is_status_130(monkeypatch: Any, tmp_path: Any) -> None:

@@ -264,14 +264,15 @@ def test_memory_probe_runs_in_a_subprocess() -> None:
 
 def test_cli_registers_bench() -> None:
     from fem_band.app.cli.main import build_parser
+    from fem_band.bench import cli
 
-    args = build_parser().parse_args(["bench", "--quick", "--json", "--out", "x"])
+    args = build_parser(extra=(cli,)).parse_args(["bench", "--quick", "--json", "--out", "x"])
     assert args.quick and args.json and args.out == "x" and callable(args.func)
 
 
 def test_sections_and_bad_section_name(tmp_path, capsys, monkeypatch) -> None:
-    from fem_band.app.cli.main import main
     from fem_band.bench.cli import section_of
+    from fem_band.launcher import main
 
     assert [section_of(m) for m in ("fem", "fem-fresh-jit", "dedalus-sparse-oracle", "analytic-scaled", "grid")] == [
         "fem",

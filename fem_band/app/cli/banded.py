@@ -7,8 +7,7 @@ import sys
 import time
 from typing import Any
 
-from fem_band.app.cli.main import emit_json, number
-from fem_band.app.cli.uniform import add_model_args, model_from_args
+from fem_band.app.cli.args import add_model_args, emit_json, model_from_args, number
 from fem_band.core.errors import ConvergenceError
 
 

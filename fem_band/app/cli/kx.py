@@ -9,13 +9,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fem_band.app.cli.main import emit_json
+from fem_band.app.cli.args import emit_json, model_from_args
 from fem_band.core.errors import InputError
 
 
 def run_eig_kx(args: argparse.Namespace) -> int:
     """``eig --kx K``: the eig output at k_x = K, ``kx`` in the JSON."""
-    from fem_band.app.cli.uniform import model_from_args
     from fem_band.physics.uniform import UniformState
 
     model = model_from_args(args)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fem_band.app.cli.main import emit_json
+from fem_band.app.cli.args import emit_json
 from fem_band.core.errors import InputError
 
 

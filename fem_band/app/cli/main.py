@@ -10,24 +10,21 @@ message and exit status 3 — never a traceback, never a number.
 from __future__ import annotations
 
 import argparse
-import importlib
-import json
-import math
 import os
 import re
 import sys
+from collections.abc import Sequence
+from types import ModuleType
 from typing import Any
 
+from fem_band.app.cli import banded, criterion, evolve, models, ranks, scenes, uniform
+from fem_band.app.cli.args import JSON_OUT
 from fem_band.core.errors import ConvergenceError, InputError
 
-#: Modules that add sub-commands (each defines ``add_parser(subparsers)``).
-COMMAND_MODULES = [
-    "fem_band.app.cli.uniform",
-    "fem_band.app.cli.banded",
-    "fem_band.app.cli.scenes",
-    "fem_band.app.cli.evolve",
-    "fem_band.bench.cli",
-]
+#: The library's sub-command modules (each defines ``add_parser(subparsers)``).
+#: Commands above the library (the benchmark) are passed in by the launcher
+#: (:mod:`fem_band.launcher`) as ``extra``: nothing here imports them.
+COMMAND_MODULES: tuple[ModuleType, ...] = (uniform, criterion, models, banded, scenes, evolve)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,54 +40,12 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def number(
-    name: str,
-    *,
-    lo: float = -math.inf,
-    hi: float = math.inf,
-    lo_open: bool = True,
-    hi_open: bool = True,
-    integer: bool = False,
-) -> Any:
-    """argparse type: a finite number in a range, else a message naming ``name``."""
-
-    def parse(text: str) -> float | int:
-        try:
-            x: float | int = int(text) if integer else float(text)
-        except ValueError:
-            kind = "an integer" if integer else "a number"
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not {kind}") from None
-        if isinstance(x, float) and not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number")
-        bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
-        if bad:
-            lb, rb = ("(" if lo_open else "["), (")" if hi_open else "]")
-            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {lb}{lo:g}, {hi:g}{rb}")
-        return x
-
-    parse.__name__ = name
-    return parse
-
-
-def emit_json(obj: Any) -> None:
-    """One JSON object on stdout (NaN/inf written as null)."""
-    from fem_band.core.jsonsafe import json_safe
-
-    json.dump(json_safe(obj), sys.stdout, indent=2)
-    sys.stdout.write("\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(extra: Sequence[ModuleType] = ()) -> argparse.ArgumentParser:
+    """The ``fem-band`` parser: the library's sub-commands and those of ``extra``."""
     parser = _Parser(prog="fem-band", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name in COMMAND_MODULES:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name and name.startswith(exc.name):
-                continue  # that part of the product is not installed yet
-            raise
+    for mod in (*COMMAND_MODULES, *extra):
         mod.add_parser(sub)
     return parser
 
@@ -104,32 +59,6 @@ def readable(exc: BaseException) -> str:
     exception set") said in words."""
     text = _CYFUNCTION.sub(r"PETSc error in \1 (no result)", str(exc))
     return " ".join(text.split())
-
-
-#: Environment variables in which MPI launchers (MPICH/Hydra, Open MPI, PMIx) give the rank.
-_RANK_VARS = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK")
-
-
-def launcher_rank() -> int:
-    """This process's rank under an MPI launcher (0 when not launched by one),
-    read from the launcher's environment, so that no MPI is imported for it."""
-    for var in _RANK_VARS:
-        value = os.environ.get(var, "")
-        if value.isdigit():
-            return int(value)
-    return 0
-
-
-def _silence_nonroot() -> None:
-    """On ranks other than 0, send stdout and stderr (the file descriptors too,
-    so PETSc's C-level messages as well) to the null device: under ``mpiexec``
-    every command prints once, from rank 0 (one JSON object for ``--json``)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    null = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, 1)
-    os.dup2(null, 2)
-    os.close(null)
 
 
 def _interrupted(exc: BaseException) -> bool:
@@ -156,30 +85,38 @@ def _report_unused_petsc_options() -> None:
         sys.stderr.write(f"fem-band: warning: PETSc options set but not used: {', '.join(left)}\n")
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, extra: Sequence[ModuleType] = ()) -> int:
     """Run one command; returns the exit status (0 ok, 2 bad input, 3 not
-    converged or incomplete, 130 interrupted), never raises."""
+    converged or incomplete, 130 interrupted), never raises. Under an MPI
+    launcher every rank returns rank 0's status, after rank 0 has written."""
+    return ranks.agree(_run(argv, extra))
+
+
+def _run(argv: list[str] | None, extra: Sequence[ModuleType]) -> int:
     # One BLAS/OpenMP thread per process (set before numpy loads BLAS): every
     # matrix here is small, and threads contending for shared cores, or MPI
     # ranks each spawning threads, cost 30-100x. A value set by the caller wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    if launcher_rank() != 0:
-        _silence_nonroot()
+    if ranks.launcher_rank() != 0:
+        ranks.silence_nonroot()
     try:
-        parser = build_parser()
+        parser = build_parser(extra)
         args = parser.parse_args(argv)
+        if getattr(args, "json", False):
+            JSON_OUT.claim()  # only the JSON object reaches stdout
         try:
             return int(args.func(args) or 0)
         finally:
             _report_unused_petsc_options()
+            JSON_OUT.release()
     except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     except KeyboardInterrupt:
         sys.stderr.write("fem-band: interrupted\n")
         return 130
     except BrokenPipeError:
-        return 0
+        return _closed_pipe()
     except Exception as exc:
         if _interrupted(exc):  # Ctrl-C inside a PETSc callback arrives wrapped in a PETSc error
             sys.stderr.write("fem-band: interrupted\n")
@@ -191,6 +128,20 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write(f"fem-band: not converged: {readable(exc)}\n")
             return 3
         raise
+
+
+def _closed_pipe() -> int:
+    """The reader of stdout went away (``fem-band ... | head -1``): a normal end,
+    status 0, no message. What is still buffered for stdout goes to the null
+    device, so that the interpreter's last flush at exit raises nothing either."""
+    try:
+        if sys.stdout.fileno() == 1:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 1)
+            os.close(null)
+    except (AttributeError, OSError, ValueError):
+        pass
+    return 0
 
 
 if __name__ == "__main__":

@@ -6,8 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from fem_band.app.cli.main import number
-from fem_band.app.cli.uniform import add_resolution_args
+from fem_band.app.cli.args import add_param_arg, add_resolution_args, number
 from fem_band.core.errors import InputError
 
 
@@ -43,7 +42,7 @@ def add_parser(sub: Any) -> None:
     g = p.add_argument_group("scene phase: the phase diagram of any model")
     g.add_argument("--model", help="model name (fem-band models lists them; user models once registered)")
     g.add_argument("--e", type=number("e", lo=0.0, hi=1.0), help="restitution coefficient, 0 < e < 1 (default 0.9)")
-    g.add_argument("--param", action="append", metavar="KEY=VALUE", help="model parameter override")
+    add_param_arg(g)
     p.set_defaults(func=run)
 
 
@@ -54,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
 
     paper.check_phase_args(args.name, args.model, args.e, args.param)
     if args.name == "phase":
-        args.name = paper.phase_scene(args.model, 0.9 if args.e is None else args.e, paper.params_of(args.param))
+        args.name = paper.phase_scene(
+            args.model, 0.9 if args.e is None else args.e, paper.params_of(args.param, args.model)
+        )
     if args.list:
         for n in scene_names():
             print(f"{n:<8} {get_scene(n).caption}")

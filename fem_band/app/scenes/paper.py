@@ -492,18 +492,12 @@ register_custom(
 )
 
 
-def params_of(items: list[str] | None) -> Params:
-    """``--param KEY=VALUE`` items as a tuple (numbers as floats), in the order given."""
-    out: list[tuple[str, Any]] = []
-    for item in items or []:
-        if "=" not in item:
-            raise InputError(f"param = {item!r} is not of the form KEY=VALUE")
-        k, v = item.split("=", 1)
-        try:
-            out.append((k, float(v)))
-        except ValueError:
-            out.append((k, v))
-    return tuple(out)
+def params_of(items: list[str] | None, model: str) -> Params:
+    """``--param KEY=VALUE`` items for ``model``, by the command line's one parser
+    (:func:`fem_band.app.params.parse_params`: typed, duplicates refused)."""
+    from fem_band.app.params import parse_params
+
+    return parse_params(model, items)
 
 
 def check_phase_args(name: str | None, model: str | None, e: Any, params: list[str] | None) -> None:

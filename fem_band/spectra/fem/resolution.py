@@ -99,18 +99,28 @@ def pencil_dofs(cells: int, degree: int) -> int:
     return int(cells) * (4 * int(degree) - 1) + 4 + 1
 
 
+#: The largest limit ``FEM_BAND_MAX_DOFS`` may set (far beyond any memory: 8 kB per unknown).
+MAX_DOFS_LIMIT = 10**15
+
+
 def max_dofs() -> int:
-    """The size guard's limit: ``$FEM_BAND_MAX_DOFS`` or :data:`DEFAULT_MAX_DOFS`."""
+    """The size guard's limit: ``$FEM_BAND_MAX_DOFS`` or :data:`DEFAULT_MAX_DOFS`.
+
+    The value must be an integer in [1, :data:`MAX_DOFS_LIMIT`] (``4e6`` is one);
+    anything else (``inf``, ``1e400``, ``nan``, negative, fractional, text) is
+    refused naming the variable and that range (InputError, exit 2)."""
     raw = os.environ.get(MAX_DOFS_ENV)
     if raw is None or raw.strip() == "":
         return DEFAULT_MAX_DOFS
     try:
-        value = int(float(raw))
+        x = float(raw)
     except ValueError:
-        value = 0
-    if value < 1:
-        raise InputError(f"{MAX_DOFS_ENV} = {raw!r} is outside the allowed range: a positive integer")
-    return value
+        x = math.nan
+    if not (math.isfinite(x) and x == math.floor(x) and 1 <= x <= MAX_DOFS_LIMIT):
+        raise InputError(
+            f"{MAX_DOFS_ENV} = {raw!r} is outside the allowed range: an integer in [1, {MAX_DOFS_LIMIT:.0e}]"
+        )
+    return int(x)
 
 
 def check_size(cells: int, degree: int, what: str) -> int:
@@ -137,6 +147,7 @@ __all__ = [
     "DEFAULT_DEGREE",
     "DEFAULT_MAX_DOFS",
     "MAX_DOFS_ENV",
+    "MAX_DOFS_LIMIT",
     "Resolution",
     "SCENE_DEGREE",
     "cells_for_mode",

@@ -1,0 +1,167 @@
+"""The argument helpers every sub-command shares: checked number types, the model
+and resolution options, the one ``--param`` parser, and the one JSON writer.
+
+Sub-command modules import from here (and from nothing else in ``app.cli`` but
+their own helpers); :mod:`.main` imports the sub-command modules, never the other
+way round.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from typing import Any, TextIO
+
+
+def number(
+    name: str,
+    *,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    lo_open: bool = True,
+    hi_open: bool = True,
+    integer: bool = False,
+) -> Any:
+    """argparse type: a finite number in a range, else a message naming ``name``."""
+
+    def parse(text: str) -> float | int:
+        try:
+            x: float | int = int(text) if integer else float(text)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not {kind}") from None
+        if isinstance(x, float) and not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number")
+        bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
+        if bad:
+            lb, rb = ("(" if lo_open else "["), (")" if hi_open else "]")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {lb}{lo:g}, {hi:g}{rb}")
+        return x
+
+    parse.__name__ = name
+    return parse
+
+
+class JsonChannel:
+    """Where :func:`emit_json` writes: stdout, and for a ``--json`` run in a real
+    process only the JSON ever reaches file descriptor 1.
+
+    :meth:`claim` (called by the command line once it knows ``--json`` was
+    given, undone by :meth:`release` when the command returns) keeps a private
+    duplicate of descriptor 1 for the JSON and points descriptor 1 at stderr:
+    then whatever else writes to stdout, Python or C (a PETSc deprecation
+    warning, an option report), lands on stderr, and stdout holds exactly one
+    JSON object. Where stdout is not descriptor 1 (a test capturing
+    ``sys.stdout``) nothing is redirected and the JSON goes to ``sys.stdout``."""
+
+    def __init__(self) -> None:
+        self.fd: int | None = None
+
+    def claim(self) -> None:
+        try:
+            if sys.stdout.fileno() != 1:
+                return
+        except (AttributeError, OSError, ValueError):
+            return
+        sys.stdout.flush()
+        self.fd = os.dup(1)
+        os.dup2(2, 1)
+
+    def release(self) -> None:
+        """Descriptor 1 back to where it pointed before :meth:`claim`."""
+        if self.fd is not None:
+            os.dup2(self.fd, 1)
+            os.close(self.fd)
+            self.fd = None
+
+    def write(self, text: str) -> None:
+        if self.fd is None:
+            out: TextIO = sys.stdout
+            out.write(text)
+            out.flush()
+            return
+        data = text.encode()
+        while data:
+            data = data[os.write(self.fd, data) :]
+
+
+#: The process's one JSON channel.
+JSON_OUT = JsonChannel()
+
+
+def emit_json(obj: Any) -> None:
+    """One JSON object on stdout (NaN/inf written as null)."""
+    from fem_band.core.jsonsafe import json_safe
+
+    JSON_OUT.write(json.dumps(json_safe(obj), indent=2) + "\n")
+
+
+def add_param_arg(p: Any) -> None:
+    """``--param KEY=VALUE`` (repeatable), read by :func:`fem_band.app.params.parse_params`."""
+    p.add_argument(
+        "--param",
+        action="append",
+        metavar="KEY=VALUE",
+        help="model parameter override, e.g. nu_max=0.82 or viscosity_q=2.25 (fem-band models --json lists each "
+        "model's parameters and their allowed values; a key may be given once)",
+    )
+
+
+def model_from_args(args: argparse.Namespace) -> Any:
+    """The model named by ``--model`` with its ``--param KEY=VALUE`` overrides
+    (:func:`fem_band.app.params.parse_params`: the one parser of ``--param``)."""
+    from fem_band.app.params import parse_params
+    from fem_band.physics.models import get_model
+
+    return get_model(args.model, **dict(parse_params(args.model, args.param)))
+
+
+def add_model_args(p: argparse.ArgumentParser, *, nu: bool = True, H: bool = True) -> None:
+    """--model, --e, --param (and --nu, --H) shared by the sub-commands."""
+    p.add_argument("--model", required=True, help="model name (fem-band models lists them)")
+    if nu:
+        p.add_argument(
+            "--nu",
+            required=True,
+            type=number("nu", lo=0.0, hi=1.0),
+            help="mean area fraction, 0 < nu < the model's limit",
+        )
+    if H:
+        p.add_argument("--H", required=True, type=number("H", lo=0.0), help="gap in diameters, H > 0")
+    p.add_argument(
+        "--e", default=0.9, type=number("e", lo=0.0, hi=1.0), help="restitution coefficient, 0 < e < 1 (default 0.9)"
+    )
+    add_param_arg(p)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def add_resolution_args(p: argparse.ArgumentParser) -> None:
+    """``--degree``, ``--cells`` (FEM) and ``--N`` (Chebyshev) with their allowed
+    ranges: one definition for every sub-command that takes them."""
+    p.add_argument(
+        "--degree",
+        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
+        help="fem: polynomial degree of u, v, T (nu has one less)",
+    )
+    p.add_argument(
+        "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="fem: number of cells"
+    )
+    p.add_argument(
+        "--N",
+        type=number("N", lo=8, hi=400, lo_open=False, hi_open=False, integer=True),
+        help="chebyshev: polynomial degree, 8 <= N <= 400",
+    )
+
+
+__all__ = [
+    "JSON_OUT",
+    "add_model_args",
+    "add_param_arg",
+    "add_resolution_args",
+    "emit_json",
+    "model_from_args",
+    "number",
+]

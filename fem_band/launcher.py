@@ -1,0 +1,89 @@
+"""The front door: ``fem-band`` and ``python -m fem_band``.
+
+It composes the command line of the library's sub-commands
+(:mod:`fem_band.app.cli.main`) and the benchmark's (:mod:`fem_band.bench.cli`,
+which is above the library: nothing in ``fem_band.app`` or below imports it),
+and owns Ctrl-C from the first line that runs to the last: an interrupt at any
+moment, the imports of the PETSc stack included, ends in one line
+``fem-band: interrupted`` and exit status 130.
+
+Only the standard library is imported before the handler is in place.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+
+INTERRUPTED = 130
+
+
+class _Interrupts:
+    """Whether SIGINT arrived. The handler also raises KeyboardInterrupt at once;
+    the flag catches the interrupt that Python could only report as "ignored"
+    (raised inside a finaliser), so that the run still ends with status 130."""
+
+    def __init__(self) -> None:
+        self.seen = False
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+
+_INTERRUPTS = _Interrupts()
+
+
+def _interrupted_line() -> int:
+    sys.stderr.write("fem-band: interrupted\n")
+    sys.stderr.flush()
+    return INTERRUPTED
+
+
+def _after_the_end(signum: int, frame: object) -> None:
+    """SIGINT once the status is decided and written: the same line and status, at once."""
+    os.write(2, b"fem-band: interrupted\n")
+    os._exit(INTERRUPTED)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``fem-band`` with ``argv`` (default ``sys.argv[1:]``); the exit status.
+    The SIGINT handler in force before is put back at the end."""
+    own_signals = threading.current_thread() is threading.main_thread()
+    before = signal.signal(signal.SIGINT, _INTERRUPTS) if own_signals else None
+    try:
+        from fem_band.core.progress import mark
+
+        mark("start")
+        from fem_band.app.cli.main import main as run_cli
+        from fem_band.bench import cli as bench
+
+        status = run_cli(argv, extra=(bench,))
+        if _INTERRUPTS.seen and status != INTERRUPTED:  # an interrupt that Python swallowed
+            status = _interrupted_line()
+    except KeyboardInterrupt:
+        status = _interrupted_line()
+    finally:
+        if own_signals:
+            signal.signal(signal.SIGINT, before)
+    return status
+
+
+def run(argv: list[str] | None = None) -> int:
+    """The program (console script ``fem-band``, ``python -m fem_band``): :func:`main`,
+    then, once the status is decided and the output flushed, Ctrl-C during the
+    interpreter's shutdown still says its line and ends with status 130."""
+    status = main(argv)
+    if threading.current_thread() is threading.main_thread():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        signal.signal(signal.SIGINT, _after_the_end)
+    return status
+
+
+__all__ = ["main", "run"]
