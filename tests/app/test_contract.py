@@ -24,7 +24,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from typing import Any
 
 import numpy as np
@@ -259,10 +258,17 @@ def test_band_reaches_the_state_past_the_fold_and_says_where_the_branch_went(tmp
     assert code == 3 and out == "" and "fold(s) at H = 24.7399" in err and "last state at H = 22.3311" in err
 
 
-def test_banded_api_validates_before_continuing() -> None:
+def test_banded_api_validates_before_continuing(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("dolfinx")
     from fem_band.banded.api import banded_branch, banded_state
+    from fem_band.banded.continuation import BandedProblem
 
-    t = time.perf_counter()
+    def no_continuation(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("bad input reached the continuation")
+
+    # refused up front: any continuation would fail the test (it had been a wall-clock bound of 5 s)
+    monkeypatch.setattr(BandedProblem, "branch_from_bifurcation", no_continuation)
+    monkeypatch.setattr(BandedProblem, "continuation", no_continuation)
     for kw in ({"H": float("nan")}, {"H": -1.0}, {"H": 60.0, "mode": 1.5}, {"H": 60.0, "sign": 0}):
         with pytest.raises(InputError):
             banded_state("A", 0.5, e=0.9, **kw)  # type: ignore[arg-type]
@@ -270,7 +276,6 @@ def test_banded_api_validates_before_continuing() -> None:
         banded_branch("A", 0.5, float("inf"))
     with pytest.raises(InputError, match="degree"):
         banded_state("A", 0.5, 60.0, degree=11)
-    assert time.perf_counter() - t < 5.0  # refused up front, no continuation
 
 
 def test_spectrum_api_validates_nev() -> None:

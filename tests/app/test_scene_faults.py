@@ -133,36 +133,47 @@ def test_scene_fig1_recovers_from_a_damaged_entry(tmp_path, damage, capsys):
 
 
 _WRITER = """
-import sys, numpy as np
+import os, sys, numpy as np
 from fem_band.app.scenes.cache import Cache
 c = Cache(sys.argv[1])
 x = np.full(200000, float(sys.argv[2]))
-for i in range(int(sys.argv[3])):
+for i in range(int(sys.argv[3])):  # until the reader has seen enough (a bound, not a clock)
     assert c.save("q", "A", "cd" * 32, {"x": x, "i": np.asarray(i)})
+    if os.path.exists(sys.argv[4]):
+        break
 """
 
 
 def test_concurrent_writers_never_leave_a_damaged_entry(tmp_path):
     """Two processes rewrite one entry while this one reads it: every read is a miss
-    (not yet written) or a whole entry of one writer, never a damaged one."""
+    (not yet written) or a whole entry of one writer, never a damaged one. The
+    writers go on until this reader has seen both of them (a stop file), so the
+    reads overlap the writes however the machine schedules them."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    cache, stop = tmp_path / "cache", tmp_path / "stop"
     procs = [
-        subprocess.Popen([sys.executable, "-c", _WRITER, str(tmp_path), str(v), "40"], env=env) for v in (1.0, 2.0)
+        subprocess.Popen([sys.executable, "-c", _WRITER, str(cache), str(v), "100000", str(stop)], env=env)
+        for v in (1.0, 2.0)
     ]
     said: list[str] = []
-    c = Cache(tmp_path, warn=said.append)
+    c = Cache(cache, warn=said.append)
     seen = set()
+    reads_after = 0
     while any(p.poll() is None for p in procs):
         d = c.load("q", "A", "cd" * 32)
         if d is not None:
             u = np.unique(d["x"])
             assert u.size == 1 and u[0] in (1.0, 2.0)
             seen.add(float(u[0]))
+        if seen == {1.0, 2.0}:
+            reads_after += 1
+            if reads_after >= 20:  # twenty more reads while both still write, then stop them
+                stop.touch()
     assert [p.returncode for p in procs] == [0, 0]
     assert said == [], said
     assert c.load("q", "A", "cd" * 32) is not None
-    assert not [f for f in tmp_path.iterdir() if f.suffix != ".npz"]  # no temporaries left behind
-    assert seen  # the reader did see entries while they were being replaced
+    assert not [f for f in cache.iterdir() if f.suffix != ".npz"]  # no temporaries left behind
+    assert seen == {1.0, 2.0}  # the reader did see both writers' entries while they were being replaced
 
 
 def test_two_processes_render_the_same_scene(tmp_path):

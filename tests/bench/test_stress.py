@@ -101,7 +101,7 @@ def _nu(model: str, x: float) -> float:
     return 1e-3 + x * (get_model(model).nu_limit - 2e-3)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.sampled_from(MODELS),
     st.floats(0.0, 1.0),
@@ -125,7 +125,7 @@ def test_eigenvalues_depend_on_n_over_H_only(model, x, e, logH, n, s) -> None:
     assert np.all(np.abs(c - d) / np.abs(c) <= 1e-13 + 1e-14 * cond)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(MODELS), st.floats(0.0, 1.0), st.floats(0.3, 0.999), st.floats(0.0, 4.0))
 def test_complex_eigenvalues_come_in_conjugate_pairs(model, x, e, logH) -> None:
     nu, H = _nu(model, x), 10.0**logH
@@ -164,7 +164,7 @@ def test_mass_mode_is_never_reported(model, x, e, logH) -> None:
                 assert m.value.real == pytest.approx(w_T, rel=1e-8), (sp.method, m)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.sampled_from(("A", "A0", "B", "C", "D")), st.floats(0.0, 1.0), st.floats(0.3, 0.999), st.integers(1, 3))
 def test_stationary_root_is_neutral_at_the_closed_form_gap(model, x, e, n) -> None:
     """At H_n = nπ sqrt(Ψ1/Ψ2) (uniform.neutral_gap) the stationary root of mode n

@@ -67,7 +67,7 @@ def test_size_guard_matches_the_assembled_pencil() -> None:
 def test_too_large_problems_are_refused_before_assembly(args: tuple[str, ...]) -> None:
     """Exit 2 at once, one line on stderr naming the parameter and how to raise the limit."""
     pytest.importorskip("dolfinx")
-    r = _cli(*args, timeout=60)
+    r = _cli(*args)  # the default timeout guards against a hang only: the verdict is the status and the line
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and R.MAX_DOFS_ENV in lines[0]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fem_band.physics.uniform import accumulation_rate, thermal_mode_rate
@@ -127,7 +127,7 @@ def test_pruned_grid_equals_unpruned_maximum() -> None:
         assert np.max(np.abs(bmax - fast.real)) <= 1e-12 * np.max(np.abs(bmax))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])  # no clock in the verdict
 @given(
     st.lists(st.complex_numbers(max_magnitude=10.0, allow_nan=False, allow_infinity=False), min_size=2, max_size=2),
     st.floats(-3.0, 3.0),
