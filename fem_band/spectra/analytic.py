@@ -90,6 +90,11 @@ N_DENSE = 2**13
 N_MODES_MAX = 2**18
 #: Samples per level of the K-windowed search (log-spaced, then zoomed).
 WINDOW_SAMPLES = 2048
+#: Most zoom levels of the windowed search. A level keeps the samples at or above
+#: the nev-th value, so the windows shrink by about WINDOW_SAMPLES/nev per level:
+#: ~300x for nev = 6, only ~2x for nev ~ 1000, which at H = 1e12 needs ~15 levels
+#: (8 had left such inputs "incomplete").
+ZOOM_LEVELS = 64
 #: Largest K = nπ/H searched: every root but the density one has fallen like −K² long before.
 K_MAX = 1e8
 
@@ -161,7 +166,7 @@ def _windowed(
             )
         n_far *= 4
     samples, tops = nc, top
-    for _level in range(8):
+    for _level in range(ZOOM_LEVELS):
         iv = _hot_intervals(samples, tops, thr)
         count = sum(b - a + 1 for a, b in iv)
         if count <= N_MODES_MAX:

@@ -107,6 +107,20 @@ def test_analytic_route_is_complete_up_to_the_largest_gap() -> None:
     assert lead["mode"] * math.pi / 1e12 == pytest.approx(18776 * math.pi / 1e6, rel=1e-4)
 
 
+def test_analytic_route_is_complete_for_many_eigenvalues_at_the_largest_gap() -> None:
+    """nev = 999 at H = 1e12 (in range) was exit 3, "the windows ... hold more than 262144
+    modes": each zoom level keeps the samples above the nev-th value, which for large nev
+    shrinks the windows only ~2x per level, and 8 levels were not enough. The first six
+    of the 999 are the nev = 6 answer, bit for bit."""
+    base = ("eig", "--model", "A", "--nu", "0.5", "--H", "1e12", "--method", "analytic", "--json")
+    code, out, err = call(*base, "--nev", "999")
+    assert code == 0, err
+    many = json.loads(out)
+    assert many["complete"] and len(many["eigenvalues"]) == 999
+    six = json.loads(call(*base, "--nev", "6")[1])["eigenvalues"]
+    assert many["eigenvalues"][:6] == six
+
+
 def test_analytic_route_flags_what_it_cannot_search_and_huge_gaps_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     from fem_band.spectra import analytic
 
@@ -612,6 +626,40 @@ def test_fuzz_eig_analytic_and_chebyshev(args: list[str], method: str, extra: li
 def test_fuzz_eig_fem(nu: str, H: str, model: str, res: list[str], json_: bool) -> None:
     argv = ("eig", "--model", model, "--nu", nu, "--H", H, "--nev", "2", *res, *(["--json"] if json_ else []))
     _check_eig(argv, *call(*argv))
+
+
+def _in_range() -> st.SearchStrategy[tuple[str, str, str, str, str]]:
+    """(model, nu, H, e, nev) inside the ranges the program declares: every
+    registered model, NU_MIN <= nu < the model's nu_limit, H_MIN <= H <= H_MAX
+    (log-uniform, edges included), 0 < e < 1, 1 <= nev < the CLI's 1000."""
+    from fem_band.physics.models import NU_MIN, get_model, model_descriptions
+    from fem_band.physics.uniform import H_MAX, H_MIN
+
+    def nu_of(model: str, x: float) -> str:
+        lim = get_model(model).nu_limit
+        return repr(min(NU_MIN * (lim / NU_MIN) ** x, math.nextafter(lim, 0.0)))
+
+    models = sorted(model_descriptions())
+    nu = st.tuples(st.sampled_from(models), st.one_of(st.floats(0.0, 1.0), st.sampled_from([0.0, 1.0])))
+    H = st.one_of(
+        st.floats(math.log10(H_MIN), math.log10(H_MAX)).map(lambda x: 10.0**x), st.sampled_from([H_MIN, H_MAX])
+    )
+    e = st.floats(0.0, 1.0, exclude_min=True, exclude_max=True)
+    nev = st.one_of(st.integers(1, 12), st.sampled_from([999]))
+    return st.tuples(nu, H, e, nev).map(lambda t: (t[0][0], nu_of(*t[0]), repr(t[1]), repr(t[2]), str(t[3])))
+
+
+@FUZZ
+@given(point=_in_range())
+def test_fuzz_in_range_inputs_on_the_analytic_route_are_answered(point: tuple[str, str, str, str, str]) -> None:
+    """The oracle the contract fuzz lacked (it accepted 0, 2 or 3 for anything): an
+    input inside every declared range, on the analytic route, exits 0 with a
+    complete spectrum, and its leader passes the k/H invariance check."""
+    model, nu, H, e, nev = point
+    argv = ("eig", "--model", model, "--nu", nu, "--H", H, "--e", e, "--nev", nev, "--method", "analytic", "--json")
+    code, out, err = call(*argv)
+    _check_eig(argv, code, out, err)
+    assert code == 0 and json.loads(out)["complete"], (argv, code, err)
 
 
 @FUZZ
