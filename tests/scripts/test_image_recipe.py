@@ -11,8 +11,6 @@ with the launcher of the running stack (mpich in the venv, Open MPI on Debian).
 
 from __future__ import annotations
 
-import importlib.machinery
-import importlib.util
 import os
 import re
 import shutil
@@ -23,25 +21,19 @@ from pathlib import Path
 
 import pytest
 
+# scripts/ is on the path (pytest's pythonpath, pyproject.toml): the checker is the package check_image
+from check_image.dockerfile import parse_dockerfile, parse_env_args, parse_exec_or_shell, split_flags, substitute
+from check_image.dockerignore import DockerIgnore
+from check_image.errors import CheckError
+from check_image.host import host_debian_uris
+from check_image.recipe import BuildState, Recipe
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _load_checker():
-    loader = importlib.machinery.SourceFileLoader("check_image", str(ROOT / "scripts/check-image"))
-    spec = importlib.util.spec_from_loader("check_image", loader)
-    assert spec is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["check_image"] = mod  # dataclasses look the module up
-    loader.exec_module(mod)
-    return mod
-
-
-ci = _load_checker()
-
-
 def _final_state():
-    recipe = ci.Recipe(ROOT, ROOT / "Dockerfile")
-    state = ci.BuildState()
+    recipe = Recipe(ROOT, ROOT / "Dockerfile")
+    state = BuildState()
     recipe.replay(recipe.instructions, state, None, [])
     return recipe, state
 
@@ -104,7 +96,7 @@ def test_package_list_covers_the_project_dependencies() -> None:
 
 
 def test_context_sends_the_project_and_not_the_venv() -> None:
-    recipe = ci.Recipe(ROOT, ROOT / "Dockerfile")
+    recipe = Recipe(ROOT, ROOT / "Dockerfile")
     rel = {str(p.relative_to(ROOT)) for p in recipe.context_files(".")}
     for needed in (
         "pyproject.toml",
@@ -126,25 +118,25 @@ def test_context_sends_the_project_and_not_the_venv() -> None:
 # --- the checker's parsing -------------------------------------------------
 def test_parse_dockerfile_joins_continuations_and_drops_comments() -> None:
     text = "# top\nFROM debian:trixie\n\nRUN a \\\n# inside\n  && b \\\n\n  && c\nenv X=1\n"
-    ins = ci.parse_dockerfile(text)
+    ins = parse_dockerfile(text)
     assert [(i.lineno, i.keyword) for i in ins] == [(2, "FROM"), (4, "RUN"), (9, "ENV")]
     assert ins[1].args == "a && b && c"
-    with pytest.raises(ci.CheckError):
-        ci.parse_dockerfile("RUN a \\\n")
+    with pytest.raises(CheckError):
+        parse_dockerfile("RUN a \\\n")
 
 
 def test_env_forms_and_substitution() -> None:
     env = {"A": "1"}
-    assert ci.parse_env_args('X=$A Y="two words" Z=${A}b', env) == [("X", "1"), ("Y", "two words"), ("Z", "1b")]
-    assert ci.parse_env_args("LEGACY some value", env) == [("LEGACY", "some value")]
-    assert ci.substitute("${NOPE:-dflt}/$A", env) == "dflt/1"
-    assert ci.parse_exec_or_shell('["scripts/run-main", "--x"]') == ["scripts/run-main", "--x"]
-    assert ci.parse_exec_or_shell("echo hi") == ["/bin/sh", "-c", "echo hi"]
-    assert ci.split_flags("--chown=u:g a b /d/") == ({"chown": "u:g"}, ["a", "b", "/d/"])
+    assert parse_env_args('X=$A Y="two words" Z=${A}b', env) == [("X", "1"), ("Y", "two words"), ("Z", "1b")]
+    assert parse_env_args("LEGACY some value", env) == [("LEGACY", "some value")]
+    assert substitute("${NOPE:-dflt}/$A", env) == "dflt/1"
+    assert parse_exec_or_shell('["scripts/run-main", "--x"]') == ["scripts/run-main", "--x"]
+    assert parse_exec_or_shell("echo hi") == ["/bin/sh", "-c", "echo hi"]
+    assert split_flags("--chown=u:g a b /d/") == ({"chown": "u:g"}, ["a", "b", "/d/"])
 
 
 def test_dockerignore_matches_like_docker() -> None:
-    ign = ci.DockerIgnore("# c\n.git\n**/__pycache__\n*.md\n!README.md\ntemp?\n/build\n")
+    ign = DockerIgnore("# c\n.git\n**/__pycache__\n*.md\n!README.md\ntemp?\n/build\n")
     assert ign.ignored(".git") and ign.ignored(".git/HEAD")
     assert ign.ignored("__pycache__/x.pyc") and ign.ignored("a/b/__pycache__")
     assert ign.ignored("NOTES.md") and not ign.ignored("README.md")
@@ -165,16 +157,16 @@ def _context_copy(tmp: Path) -> Path:
 
 def test_base_key_follows_the_package_list_not_the_project(tmp_path: Path) -> None:
     ctx = _context_copy(tmp_path)
-    key = ci.Recipe(ctx, ctx / "Dockerfile").base_key()
+    key = Recipe(ctx, ctx / "Dockerfile").base_key()
     (ctx / "pyproject.toml").write_text("changed\n")  # project file: copied after the base
-    assert ci.Recipe(ctx, ctx / "Dockerfile").base_key() == key
+    assert Recipe(ctx, ctx / "Dockerfile").base_key() == key
     with open(ctx / "docker/debian-packages.txt", "a") as fh:
         fh.write("python3-extra\n")
-    key2 = ci.Recipe(ctx, ctx / "Dockerfile").base_key()
+    key2 = Recipe(ctx, ctx / "Dockerfile").base_key()
     assert key2 != key
     df = ctx / "Dockerfile"
     df.write_text(df.read_text().replace("LANG=C.UTF-8", "LANG=C"))
-    assert ci.Recipe(ctx, df).base_key() not in (key, key2)
+    assert Recipe(ctx, df).base_key() not in (key, key2)
 
 
 def test_host_mirror_is_read_from_apt_sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -188,14 +180,14 @@ def test_host_mirror_is_read_from_apt_sources(tmp_path: Path, monkeypatch: pytes
         "Components: main\n\nTypes: deb\nURIs: http://mirror.invalid/debian-security\n"
         "Suites: bookworm-security\nComponents: main\n"
     )
-    assert ci.host_debian_uris([str(third), str(deb822)]) == (
+    assert host_debian_uris([str(third), str(deb822)]) == (
         "http://mirror.invalid/debian",
         "http://mirror.invalid/debian-security",
     )
-    with pytest.raises(ci.CheckError):
-        ci.host_debian_uris([str(third)])
+    with pytest.raises(CheckError):
+        host_debian_uris([str(third)])
     monkeypatch.setenv("FEM_BAND_DEBIAN_MIRROR", "http://override.invalid/debian")
-    assert ci.host_debian_uris([str(third)])[0] == "http://override.invalid/debian"
+    assert host_debian_uris([str(third)])[0] == "http://override.invalid/debian"
 
 
 # --- MPI with the running stack's launcher -----------------------------------
@@ -221,3 +213,16 @@ def test_mpirun_two_ranks_with_this_stack() -> None:
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["2", "3"]  # two ranks, ranks 0 and 1 both counted
+
+
+def test_the_launcher_runs_the_package_on_this_repository() -> None:
+    """scripts/check-image (what .ci/run calls) is a launcher of the package; the
+    package's build context is this repository (the one-file checker had it as
+    the parent of scripts/)."""
+    import check_image.main
+
+    assert check_image.main.REPOSITORY == ROOT and (check_image.main.REPOSITORY / "Dockerfile").is_file()
+    r = subprocess.run(  # --help ends before the root check: nothing is built or mounted
+        [sys.executable, str(ROOT / "scripts/check-image"), "--help"], capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0 and r.stdout.startswith("usage: check-image") and "--rebuild" in r.stdout, r.stderr
