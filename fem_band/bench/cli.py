@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fem_band.app.cli.args import emit_json, number
+from fem_band.app.cli.args import JSON_OUT, emit_json, number
 from fem_band.core.errors import InputError
 
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -131,7 +131,7 @@ def run_bench(args: argparse.Namespace) -> int:
         env = dict(os.environ, FEM_BAND_BENCH_CHILD="1", **{k: "1" for k in THREAD_VARS})
         rest = sys.argv[sys.argv.index("bench") + 1 :] if "bench" in sys.argv else sys.argv[1:]
         argv = [sys.executable, "-m", "fem_band", "bench", *rest]
-        return subprocess.call(argv, env=env)
+        return subprocess.call(argv, env=env, stdout=JSON_OUT.stdout_fd())  # its JSON is the answer
     from fem_band.bench import measure as M
     from fem_band.bench import report as R
 

@@ -70,6 +70,10 @@ class JsonChannel:
         self.fd = os.dup(1)
         os.dup2(2, 1)
 
+    def stdout_fd(self) -> int:
+        """The descriptor of the real stdout (for a child process that answers in our place)."""
+        return 1 if self.fd is None else self.fd
+
     def release(self) -> None:
         """Descriptor 1 back to where it pointed before :meth:`claim`."""
         if self.fd is not None:
