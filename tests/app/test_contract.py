@@ -490,6 +490,27 @@ def test_param_has_one_parser_on_every_command(params: list[str], verdict: int) 
         )
 
 
+def test_the_library_command_line_loads_no_benchmark() -> None:
+    """fem_band.app's command line, built and run, never loads fem_band.bench: the
+    launcher adds the bench command (the importlib edge app -> bench that no
+    import-linter contract could see is gone; this checks what actually loads)."""
+    code = (
+        "import sys\n"
+        "from fem_band.app.cli.main import build_parser, main\n"
+        "build_parser()\n"
+        "main(['models'])\n"
+        "print('fem_band.bench' in sys.modules, 'fem_band.bench.cli' in sys.modules)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=600)
+    assert r.returncode == 0 and r.stdout.splitlines()[-1] == "False False", (r.stdout[-300:], r.stderr[-300:])
+    from fem_band.app.cli.main import build_parser
+    from fem_band.launcher import main as launch
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["bench", "--quick"])  # not a command of the library alone
+    assert launch(["bench", "--repeats", "0"]) == 2  # the front door has it (refused before any work)
+
+
 def test_a_cheap_scene_keeps_the_contract(tmp_path: Any) -> None:
     argv = ("scene", "fig9", "--resolution", "coarse", "--method", "analytic", "--no-cache", "--quiet")
     code, out, err = call(*argv, "--out", str(tmp_path))
