@@ -32,6 +32,7 @@ from fem_band.banded.fold import locate_fold
 from fem_band.banded.state import BandedState, Branch, Fold
 from fem_band.banded.steady import Arclength, SteadySolver
 from fem_band.core.errors import ConvergenceError
+from fem_band.core.progress import mark
 
 if TYPE_CHECKING:
     from fem_band.banded.discretisation import Discretisation
@@ -106,6 +107,7 @@ class Continuation:
         steps = 0
         stopped = "max_steps"
         while steps < max_steps:
+            mark("continuation")
             zp = z + ds * t
             lam0, lamp = z[-1], zp[-1]
             hit = lam_target is not None and (lamp - lam_target) * (lam0 - lam_target) <= 0 and lam0 != lam_target

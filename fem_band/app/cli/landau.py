@@ -7,11 +7,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fem_band.app.cli.main import emit_json, number
+from fem_band.app.cli.args import add_model_args, emit_json, model_from_args, number
 
 
 def add_parser(sub: Any) -> None:
-    from fem_band.app.cli.uniform import add_model_args
 
     p = sub.add_parser("landau", help="Landau coefficients of the banding bifurcation of mode n (super-/subcritical)")
     add_model_args(p)
@@ -43,7 +42,6 @@ def _fmt(x: float | None, spec: str = ".6e") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fem_band.app.cli.uniform import model_from_args
     from fem_band.core.errors import InputError
 
     if args.order not in (3, 5):
