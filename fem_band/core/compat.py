@@ -44,6 +44,7 @@ __all__ = [
     "collapse",
     "dolfinx",
     "set_line_search",
+    "shared_facet_partitioner",
     "unused_options",
 ]
 
@@ -60,6 +61,15 @@ def collapse(subspace: dolfinx.fem.FunctionSpace) -> tuple[dolfinx.fem.FunctionS
         dtype=np.int64,
     ).ravel()
     return Vi, arr
+
+
+def shared_facet_partitioner() -> Any:
+    """A cell partitioner that ghosts the cells across process-boundary facets (needed by
+    interior-facet integrals under MPI): ``create_cell_partitioner(mode)`` in dolfinx 0.9,
+    ``create_cell_partitioner(mode, max_facet_to_cell_links)`` from 0.10."""
+    make: Any = dolfinx.mesh.create_cell_partitioner
+    mode = dolfinx.mesh.GhostMode.shared_facet
+    return make(mode) if DOLFINX_VERSION < (0, 10) else make(mode, 2)
 
 
 def set_line_search(snes: PETSc.SNES, kind: str) -> None:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import ufl
 
-from fem_band.core.compat import MPI, dolfinx
+from fem_band.core.compat import MPI, dolfinx, shared_facet_partitioner
 from fem_band.core.errors import InputError
 
 fem = dolfinx.fem
@@ -61,8 +61,8 @@ class PeriodicStrip:
             pts[:, 1] = self.R * np.cos(theta[ii.ravel()])
             pts[:, 2] = self.R * np.sin(theta[ii.ravel()])
             idx = lambda i, j: (i % nx) * y.size + j  # noqa: E731
-            ci, cj = np.meshgrid(np.arange(nx), np.arange(self.ny), indexing="ij")
-            ci, cj = ci.ravel(), cj.ravel()
+            gi, gj = np.meshgrid(np.arange(nx), np.arange(self.ny), indexing="ij")
+            ci, cj = gi.ravel(), gj.ravel()
             # dolfinx quadrilateral vertex order: (0,0), (1,0), (0,1), (1,1)
             cells = np.column_stack([idx(ci, cj), idx(ci + 1, cj), idx(ci, cj + 1), idx(ci + 1, cj + 1)])
         else:
@@ -73,7 +73,7 @@ class PeriodicStrip:
         domain = ufl.Mesh(basix.ufl.element("Lagrange", "quadrilateral", 1, shape=(3,)))
         kw: dict[str, Any] = {}
         if self.comm.size > 1:
-            kw["partitioner"] = dolfinx.mesh.create_cell_partitioner(dolfinx.mesh.GhostMode.shared_facet)
+            kw["partitioner"] = shared_facet_partitioner()
         self.mesh = dolfinx.mesh.create_mesh(self.comm, cells=cells.astype(np.int64), x=pts, e=domain, **kw)
         V0 = fem.functionspace(self.mesh, ("DG", 0, (3,)))
         self.e_theta = fem.Function(V0, name="e_theta")

@@ -78,9 +78,7 @@ def test_strong_x_form_with_edge_jumps_is_the_weak_form() -> None:
     nx = S.n_x()
     weak = fem.assemble_matrix(fem.form(S.dx(u) * S.dx(v) * ufl.dx)).to_scipy()
     strong = fem.assemble_matrix(
-        fem.form(
-            -S.dx(S.dx(u)) * v * ufl.dx + ufl.avg(v) * (S.dx(u)("+") * nx("+") + S.dx(u)("-") * nx("-")) * ufl.dS
-        )
+        fem.form(-S.dx(S.dx(u)) * v * ufl.dx + ufl.avg(v) * (S.dx(u)("+") * nx("+") + S.dx(u)("-") * nx("-")) * ufl.dS)
     ).to_scipy()
     assert abs(weak - strong).max() < 1e-13 * abs(weak).max()
     # without the edge terms it is not (the cell-wise u_xx misses the jumps of u_x)

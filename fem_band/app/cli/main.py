@@ -26,6 +26,7 @@ COMMAND_MODULES = [
     "fem_band.app.cli.banded",
     "fem_band.app.cli.scenes",
     "fem_band.app.cli.evolve",
+    "fem_band.app.cli.evolve2d",
     "fem_band.bench.cli",
 ]
 

@@ -1,0 +1,222 @@
+"""One 2D run: :func:`evolve2d` (base state + k_x mode or noise → TS → diagnostics → files).
+
+The time stepping is the 1D :class:`fem_band.dynamics.integrator.Integrator`
+itself (its stops, step control and option defaults), under its own options
+prefix ``fem_band_dyn2d_`` (``-fem_band_dyn2d_ts_type``, ``-fem_band_dyn2d_pc_type`` …).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fem_band.core.errors import InputError
+from fem_band.dynamics.analysis import fit_growth
+from fem_band.dynamics.integrator import Integrator, Settings, Trajectory
+from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d
+from fem_band.dynamics2d.initial import (
+    base_state,
+    check_base,
+    kx_mode,
+    kx_multiple,
+    line_problem,
+    mode_basis,
+    noise2d,
+    parse_init2d,
+)
+from fem_band.dynamics2d.problem import FlowProblem2D, check_size
+
+PREFIX = "fem_band_dyn2d_"
+
+
+@dataclass
+class Run2D:
+    problem: FlowProblem2D
+    trajectory: Trajectory
+    x_base: np.ndarray
+    summary: dict[str, Any]
+
+
+def evolve2d(
+    model: Any,
+    nu: float,
+    H: float,
+    e: float = 0.9,
+    *,
+    Lx: float,
+    nx: int = 8,
+    y_mesh: str = "uniform8",
+    degree: int = 4,
+    base: str = "uniform",
+    init: str = "noise:0",
+    amplitude: float = 1e-3,
+    phase: float = 0.0,
+    settings: Settings | None = None,
+    monitor: Callable[[float, float], None] | None = None,
+) -> Run2D:
+    """Evolve the base state of ``model`` at (ν̄, H, e) plus the perturbation ``init`` on
+    the x-periodic strip of length ``Lx``; ``phase`` shifts a mode2d perturbation by
+    ``phase``/k_x in x. Inputs are checked (InputError) before anything is built."""
+    if not (math.isfinite(Lx) and Lx > 0):
+        raise InputError(f"Lx = {Lx} is outside the allowed range (0, inf)")
+    if not (math.isfinite(amplitude) and amplitude > 0):
+        raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, inf)")
+    spec = parse_init2d(init)
+    check_base(base)
+    if spec.kind == "mode2d":
+        kx_multiple(spec.kx, Lx)
+    from fem_band.banded.meshes import mesh_nodes
+
+    check_size(nx, mesh_nodes(y_mesh).size - 1, degree)
+    settings = settings or Settings()
+    tic = time.perf_counter()
+    pb = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
+    if amplitude >= min(pb.nu_bar, pb.nu_lim - pb.nu_bar):
+        raise InputError(
+            f"amplitude = {amplitude} is outside the allowed range (0, {min(pb.nu_bar, pb.nu_lim - pb.nu_bar):g})"
+        )
+    p1 = line_problem(pb)
+    x_base = base_state(pb, p1, base)
+    mode, basis = None, None
+    if spec.kind == "mode2d":
+        mode = kx_mode(pb, x_base, spec.kx, spec.n)
+        Br, Bi = mode_basis(pb, x_base, mode, spec.kx)
+        basis = (Br, Bi)
+        d = math.cos(phase) * Br + math.sin(phase) * Bi
+        x0 = x_base + amplitude * d / np.abs(d[pb.nu_dofs()]).max()
+    elif spec.kind == "noise":
+        x0 = noise2d(pb, x_base, amplitude, spec.seed)
+    else:
+        x0 = x_base.copy()
+    x0[pb.wall_dofs] = pb.wall_values
+    build = time.perf_counter() - tic
+    tic = time.perf_counter()
+    tr = Integrator(pb, settings, prefix=PREFIX).run(x0, monitor)  # type: ignore[arg-type]
+    wall = time.perf_counter() - tic
+    growth = None
+    if basis is not None:
+        z = modal_amplitude2d(pb, tr.X, x_base, *basis)
+        growth = fit_growth(tr.t, z, perturbation_size2d(pb, tr.X, x_base))
+    verdict = classify(pb, tr.t, tr.X, tr.reason, tr.message)
+    snap = pb.snapshot(tr.X[-1])
+    bd = [pb.snapshot(x).beta_d for x in tr.X]
+    mass0 = tr.mass[0]
+    summary: dict[str, Any] = {
+        "model": pb.model.name,
+        "nu": pb.nu_bar,
+        "H": pb.H_value,
+        "e": pb.e_value,
+        "Lx": pb.Lx,
+        "base": base,
+        "init": init,
+        "amplitude": amplitude,
+        "final_state": verdict.final_state,
+        "complete": verdict.complete,
+        "reason": verdict.reason,
+        "speed": verdict.speed,
+        "period": verdict.period,
+        "t_final": float(tr.t[-1]),
+        "dominant_kx": Harmonics(pb).dominant_kx(tr.X[-1] - x_base),
+        "growth_rate_measured": None if growth is None else growth.growth_rate,
+        "frequency_measured": None if growth is None else growth.frequency,
+        "growth_fit_window": None if growth is None else [growth.t_start, growth.t_stop],
+        "growth_rate_linear": None if mode is None else float(mode.value.real),
+        "frequency_linear": None if mode is None else float(mode.value.imag),
+        "kx_linear": None if mode is None else spec.kx,
+        "mass_error": float(np.max(np.abs(tr.mass - mass0)) / abs(mass0)),
+        "nu_min": snap.nu_min,
+        "nu_max": snap.nu_max,
+        "T_min": snap.T_min,
+        "T_max": snap.T_max,
+        "beta_d_walls": snap.beta_d,
+        "beta_d_walls_mean_in_time": float(np.trapezoid(bd, tr.t) / tr.t[-1]) if tr.t[-1] > 0 else snap.beta_d,
+        "steps": tr.steps,
+        "rejected_steps": tr.rejected,
+        "snes_failures": tr.snes_failures,
+        "scheme": tr.scheme,
+        "tol": settings.tol,
+        "cells": [pb.strip.nx, pb.strip.ny],
+        "y_mesh": pb.y_mesh,
+        "degree": pb.degree,
+        "unknowns": pb.size,
+        "build_time": build,
+        "time_per_step": wall / max(tr.steps, 1),
+        "unknowns_per_second": pb.size * max(tr.steps, 1) / wall if wall > 0 else None,
+    }
+    return Run2D(pb, tr, x_base, summary)
+
+
+def _atomic_savefig(fig: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
+def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshots: int = 4) -> dict[str, str]:
+    """XDMF time series (ν, u, v, T as Q1 fields on the prism mesh, ParaView), PNG
+    snapshots of ν(x, y) and an npz of the final state, each written to a temporary
+    name and renamed (atomic)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fem_band.core.compat import MPI, dolfinx
+
+    pb, tr = run.problem, run.trajectory
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    files: dict[str, str] = {}
+    V1 = dolfinx.fem.functionspace(pb.mesh, ("Lagrange", 1))
+    funcs = {k: dolfinx.fem.Function(V1, name=k) for k in ("nu", "u", "v", "T")}
+    keep = np.unique(np.linspace(0, tr.t.size - 1, min(max_frames, tr.t.size)).astype(int))
+    xdmf = d / "series.xdmf"
+    tmp = d / f".series.tmp{os.getpid()}.xdmf"
+    with dolfinx.io.XDMFFile(MPI.COMM_SELF, str(tmp), "w") as f:
+        f.write_mesh(pb.mesh)
+        for j in keep:
+            pb.U.x.array[:] = tr.X[j]
+            for i, (k, fn) in enumerate(funcs.items()):
+                c = pb.U.sub(i).collapse()
+                if k == "T":
+                    c.x.array[:] = np.exp(c.x.array)
+                fn.interpolate(c)
+                f.write_function(fn, float(tr.t[j]))
+    os.replace(tmp, xdmf)
+    h5 = tmp.with_suffix(".h5")
+    if h5.exists():
+        os.replace(h5, d / "series.h5")
+        text = xdmf.read_text().replace(h5.name, "series.h5")
+        tmpx = d / f".series.fix{os.getpid()}"
+        tmpx.write_text(text)
+        os.replace(tmpx, xdmf)
+    files["xdmf"] = str(xdmf)
+    xs, ys = pb.xy[0]
+    for n, j in enumerate(np.unique(np.linspace(0, tr.t.size - 1, snapshots).astype(int))):
+        fig, ax = plt.subplots(figsize=(7, 2.6))
+        sc = ax.tricontourf(xs, ys, tr.X[j][pb.nu_dofs()], levels=40, cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="nu")
+        ax.set_xlabel("x (gaps)")
+        ax.set_ylabel("y")
+        ax.set_title(f"t = {tr.t[j]:.4g}")
+        fig.tight_layout()
+        p = d / f"nu_{n:02d}.png"
+        _atomic_savefig(fig, p)
+        plt.close(fig)
+        files[f"png_{n}"] = str(p)
+    npz = d / "final_state.npz"
+    tmpn = d / f".final_state.tmp{os.getpid()}.npz"
+    np.savez(tmpn, t=tr.t[-1], x=tr.X[-1], points_nu=pb.points[0])
+    os.replace(tmpn, npz)
+    files["final_state"] = str(npz)
+    return files
+
+
+__all__ = ["PREFIX", "Run2D", "evolve2d", "write_outputs2d"]

@@ -1,0 +1,157 @@
+"""Initial data of the 2D flow: a base state (uniform or x-invariant from a file)
+plus a k_x eigenmode of it, seeded noise, or nothing.
+
+``--base``: ``uniform`` or ``file:PATH`` (the band CSV of ``fem-band band`` or the
+npz of ``fem-band evolve``, read by :func:`fem_band.dynamics.initial.load_state`
+on the 1D flow of the same y nodes and degree, then extended constantly in x).
+``--init``: ``mode2d:K[:n]`` — the n-th leading eigenmode (n = 1: largest growth
+rate) at k_x = K of the base state, by :class:`fem_band.spectra.fem.kx.KxSolver`
+on the same y nodes and degree; K must be a multiple of 2π/L_x — or
+``noise:SEED`` (Gaussian noise on the ν nodes, zero mass) or ``none``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from fem_band.core.errors import InputError
+from fem_band.dynamics.initial import load_state
+from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.spaces import mesh_from_nodes
+from fem_band.dynamics2d.problem import FlowProblem2D
+from fem_band.spectra.fem.kx import KxSolver
+from fem_band.spectra.result import Mode
+
+
+@dataclass(frozen=True)
+class Init2D:
+    kind: str  #: "mode2d", "noise" or "none"
+    kx: float = 0.0
+    n: int = 1
+    seed: int = 0
+
+
+def parse_init2d(text: str) -> Init2D:
+    m = re.fullmatch(r"mode2d:([-+0-9.eE]+)(?::(\d+))?", text)
+    if m:
+        try:
+            k = float(m.group(1))
+        except ValueError:
+            k = math.nan
+        n = int(m.group(2) or 1)
+        if math.isfinite(k) and k != 0 and n >= 1:
+            return Init2D("mode2d", kx=k, n=n)
+    m = re.fullmatch(r"noise:(\d+)", text)
+    if m:
+        return Init2D("noise", seed=int(m.group(1)))
+    if text == "none":
+        return Init2D("none")
+    raise InputError(f"init = {text!r} is not one of: mode2d:K[:n] (K != 0 finite, n >= 1), noise:SEED, none")
+
+
+def check_base(text: str) -> str:
+    if text == "uniform" or (text.startswith("file:") and len(text) > 5):
+        return text
+    raise InputError(f"base = {text!r} is not one of: uniform, file:PATH")
+
+
+def kx_multiple(kx: float, Lx: float) -> int:
+    """m with kx = 2π m / L_x (InputError if kx does not fit the periodic strip)."""
+    m = kx * Lx / (2 * math.pi)
+    if abs(m - round(m)) > 1e-9 * max(1.0, abs(m)) or round(m) == 0:
+        raise InputError(
+            f"init: kx = {kx:g} is outside the allowed values: a nonzero multiple of "
+            f"2 pi / Lx = {2 * math.pi / Lx:.12g}"
+        )
+    return int(round(m))
+
+
+def line_problem(pb: FlowProblem2D) -> FlowProblem:
+    """The 1D flow on the strip's y nodes and degree (for files and the k_x base)."""
+    return FlowProblem(pb.model, pb.nu_bar, pb.H_value, pb.e_value, mesh=pb.y_mesh, degree=pb.degree)
+
+
+def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str) -> np.ndarray:
+    """The x-invariant base as a 2D vector (and the 1D vector it came from)."""
+    check_base(base)
+    if base == "uniform":
+        return pb.uniform_vector()
+    x1 = load_state(p1, base[5:])
+    prof = {name: p1.field(x1, i) for name, i in (("nu", 0), ("u", 1), ("v", 2), ("theta", 3))}
+    x = pb.from_profiles(prof)
+    x[pb.wall_dofs] = pb.wall_values
+    x[pb.nu_dofs()] += pb.nu_bar - pb.mass(x)
+    pb.check_state(x, f"base = {base}")
+    return x
+
+
+def kx_mode(pb: FlowProblem2D, x_base: np.ndarray, kx: float, n: int) -> Mode:
+    """The n-th leading eigenmode at kx of the base state, on the strip's y nodes and degree."""
+    E = KxSolver(pb.model, degree=pb.degree, mesh=mesh_from_nodes(pb.strip.y_nodes))
+    if np.allclose(x_base, pb.uniform_vector(), rtol=0, atol=0):
+        E.set_uniform(pb.uniform)
+    else:
+        import fem_band.core.compat as compat
+
+        U = compat.dolfinx.fem.Function(E.V)
+        for i, (Vi, dofs) in enumerate(E._sub):
+            yi = Vi.tabulate_dof_coordinates()[:, 0]
+            ys, fs = profile(pb, x_base, i)
+            U.x.array[dofs] = np.interp(yi, ys, np.exp(fs) if i == 3 else fs)
+        E.set_base(U, pb.H_value, pb.e_value)
+    spec = E.solve(kx, max(4, n + 2), vectors=True)
+    if len(spec.modes) < n:
+        raise InputError(f"init = mode2d:{kx:g}:{n}: only {len(spec.modes)} eigenvalues found at kx = {kx:g}")
+    return spec.modes[n - 1]
+
+
+def profile(pb: FlowProblem2D, x: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """(y, values) of field i of an x-invariant state x (its nodes at x = 0)."""
+    xs, ys = pb.xy[i]
+    at = np.isclose(xs, 0.0, atol=1e-12 * pb.Lx)
+    o = np.argsort(ys[at])
+    return ys[at][o], x[pb.sub[i][1]][at][o]
+
+
+def mode_basis(pb: FlowProblem2D, x_base: np.ndarray, mode: Mode, kx: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Re, Im) of X̂(y) e^{i kx x} in the 2D unknowns (θ' = T'/T_base)."""
+    assert mode.vector is not None
+    out = []
+    T_base = np.exp(x_base[pb.sub[3][1]])
+    for part in (np.real, np.imag):
+        X = np.zeros(pb.size)
+        for name, i in (("nu", 0), ("u", 1), ("v", 2), ("T", 3)):
+            y, f = mode.vector[name]
+            f = np.asarray(f, dtype=complex)
+            xs, ys = pb.xy[i]
+            g = (np.interp(ys, y, f.real) + 1j * np.interp(ys, y, f.imag)) * np.exp(1j * kx * xs)
+            X[pb.sub[i][1]] = part(g) / (T_base if i == 3 else 1.0)
+        out.append(X)
+    return out[0], out[1]
+
+
+def noise2d(pb: FlowProblem2D, x_base: np.ndarray, amplitude: float, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(int(seed))
+    d = np.zeros(pb.size)
+    d[pb.nu_dofs()] = rng.standard_normal(pb.nu_dofs().size)
+    d[pb.nu_dofs()] -= pb.mass(d)
+    d *= float(amplitude) / np.abs(d).max()
+    return x_base + d
+
+
+__all__ = [
+    "Init2D",
+    "base_state",
+    "check_base",
+    "kx_mode",
+    "kx_multiple",
+    "line_problem",
+    "mode_basis",
+    "noise2d",
+    "parse_init2d",
+    "profile",
+]

@@ -1,0 +1,240 @@
+"""The semi-discrete 2D flow F(t, U, U̇) = 0 on the x-periodic channel, for PETSc TS.
+
+The same unknowns and conventions as the 1D flow (:mod:`fem_band.dynamics.problem`):
+U = (ν, u, v, θ) with T = e^θ, in Q_{p−1} × Q_p × Q_p × Q_p (GLL nodes) on the
+prism surface of :mod:`.geometry`; walls u = ±½, v = 0 as algebraic rows;
+adiabatic walls natural; an inadmissible trial state (ν ∉ (0, ν_lim), non-finite)
+makes the residual NaN, so TS retries the step smaller.
+
+The residual is :func:`fem_band.physics.forms.residual` with its x-derivative
+slots filled by real derivatives: first = ∂x of (ν, u, v, T) and second = ∂x∂x of
+(u, v, T), cell by cell (∂x = e_θ·∇, exact on each flat cell). That form is
+strong in x: a continuous Q_p field's ∂x jumps across the edges x = const, so
+its cell-wise ∂x∂x misses a line measure there. The jumps are added as
+interior-edge terms, − ∫_E {c_k} [[∂x f_k n_x]] with c_k = ∂(integrand)/∂(f_k,xx)
+taken from the residual itself by ``ufl.diff`` (it is linear in the second
+slots; c_k = −(ζ+μ)w, −μz, −κs). With them the discrete operator is exactly the
+one obtained by integrating the x-fluxes by parts (tests/dynamics2d/test_geometry.py
+checks the identity to rounding for the Laplacian). The mixed ∂y∂x terms need no
+such completion on this mesh: its edges run along x or along y, and ∂x of a
+continuous field is continuous across the edges along x.
+
+Mass: the mass row is ∫ ν_t q − ν v q_y + ∂x(ν u) q; with q = 1 it is d/dt ∫ν
+(∂x(νu) is the exact cell-wise derivative of a continuous periodic product,
+integrated exactly by the 3p+2 Gauss rule), so ∫ν is conserved to rounding as in 1D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import ufl
+
+from fem_band.banded.meshes import mesh_nodes
+from fem_band.core.compat import collapse, dolfinx
+from fem_band.core.errors import InputError
+from fem_band.dynamics.problem import Snapshot, scalar
+from fem_band.dynamics.spaces import check_degree, mixed_space_element
+from fem_band.dynamics2d.geometry import PeriodicStrip
+from fem_band.physics.forms import XDerivatives, residual, transport
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.uniform import UniformState
+from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, max_dofs
+
+fem = dolfinx.fem
+
+
+def unknowns(nx: int, ny: int, degree: int) -> int:
+    """Unknowns of the mixed space on nx × ny cells (x periodic): Q_{p−1} + 3 Q_p."""
+    p = int(degree)
+    return nx * (p - 1) * (ny * (p - 1) + 1) + 3 * nx * p * (ny * p + 1)
+
+
+def check_size(nx: int, ny: int, degree: int) -> int:
+    """The size guard, before anything is built: InputError (exit 2) beyond
+    :func:`fem_band.spectra.fem.resolution.max_dofs` unknowns."""
+    if int(nx) < 3 or int(ny) < 1:
+        raise InputError(f"cells = {nx} {ny} is outside the allowed range: NX >= 3, NY >= 1")
+    n = unknowns(int(nx), int(ny), check_degree(degree))
+    limit = max_dofs()
+    if n > limit:
+        raise InputError(
+            f"cells = {nx} {ny} at degree {degree}: {n} unknowns exceed the allowed range of at most {limit} "
+            f"unknowns (raise it with the environment variable {MAX_DOFS_ENV})"
+        )
+    return n
+
+
+@dataclass(frozen=True)
+class Snapshot2D(Snapshot):
+    """Diagnostics of one 2D state; ``beta_d`` is the wall-averaged shear stress over the
+    wall-averaged pressure, ∮_walls μ u_y / ∮_walls p."""
+
+
+class FlowProblem2D:
+    """The 2D flow of ``model`` at (ν̄, H, e) on an x-periodic strip of length L_x with
+    ``nx`` cells along x and the y nodes of the 1D mesh called ``y_mesh`` (uniform<N>,
+    wall<N>[-a], a file: :func:`fem_band.banded.meshes.mesh_nodes`)."""
+
+    def __init__(
+        self,
+        model: Model | str,
+        nu_bar: float,
+        H: float,
+        e: float = 0.9,
+        *,
+        Lx: float,
+        nx: int,
+        y_mesh: str,
+        degree: int = 4,
+        comm: Any = None,
+    ):
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
+        self.y_mesh = y_mesh
+        y_nodes = mesh_nodes(y_mesh)
+        self.n_unknowns = check_size(nx, y_nodes.size - 1, self.degree)
+        self.strip = PeriodicStrip(Lx, nx, y_nodes, comm)
+        self.Lx = self.strip.Lx
+        msh = self.mesh = self.strip.mesh
+        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
+        self.U = fem.Function(self.V, name="U")
+        self.Udot = fem.Function(self.V, name="Udot")
+        self.H = fem.Constant(msh, float(self.H_value))
+        self.e = fem.Constant(msh, float(self.e_value))
+        self.shift = fem.Constant(msh, 0.0)
+        self.quadrature_degree = qd = 3 * self.degree + 2
+        md = {"quadrature_degree": qd}
+        dx = ufl.dx(metadata=md)
+
+        S = self.strip
+        U, Ud = self.U, self.Udot
+        nu, u, v, th = (U[i] for i in range(4))
+        T = ufl.exp(th)
+        rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
+        W = ufl.TestFunction(self.V)
+        dU = ufl.TrialFunction(self.V)
+        first = (S.dx(nu), S.dx(u), S.dx(v), S.dx(T))
+        second = tuple(ufl.variable(S.dx(f)) for f in (first[1], first[2], first[3]))
+        slots = XDerivatives(first, (0, *second))
+        Fc = residual(self.model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, qd, x=slots)
+        integrand = sum(itg.integrand() for itg in Fc.integrals())
+        nx_ = S.n_x()
+        F = Fc
+        for var, g in zip(second, first[1:]):
+            c = ufl.diff(integrand, var)
+            F = F - ufl.avg(c) * (g("+") * nx_("+") + g("-") * nx_("-")) * ufl.dS(metadata=md)
+        J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
+        co = transport(self.model, nu, T, self.H, self.e)
+        ds = ufl.ds(metadata=md)
+        self._F = fem.form(F)
+        self._J = fem.form(J)
+        self._mass = fem.form(nu * dx)
+        self._wall_stress = fem.form(co["mu"] * u.dx(0) * ds)
+        self._wall_pressure = fem.form(co["p"] * ds)
+
+        self.sub = [collapse(self.V.sub(i)) for i in range(4)]
+        self.points = [Vi.tabulate_dof_coordinates() for Vi, _ in self.sub]
+        self.xy = [S.flat(P) for P in self.points]  #: per field (x, y) of its dofs
+        walls, values = [], []
+        for i in (1, 2):
+            y = self.xy[i][1]
+            at = np.isclose(np.abs(y), 0.5)
+            walls.append(self.sub[i][1][at])
+            values.append(y[at] if i == 1 else 0.0 * y[at])
+        self.wall_dofs = np.concatenate(walls).astype(np.int32)
+        self.wall_values = np.concatenate(values)
+        imap = self.V.dofmap.index_map
+        self.size = (imap.size_local + imap.num_ghosts) * self.V.dofmap.index_map_bs
+        self._Jcsr = fem.create_matrix(self._J)
+        self._bc_rows: np.ndarray | None = None
+        self._bc_diag: np.ndarray | None = None
+
+    # ----------------------------------------------------------------- states
+    def nu_dofs(self) -> np.ndarray:
+        return self.sub[0][1]
+
+    def uniform_vector(self) -> np.ndarray:
+        """Uniform shear ν̄, u = y, v = 0, θ = ln T0: an exact discrete steady state."""
+        x = np.zeros(self.size)
+        x[self.sub[0][1]] = self.nu_bar
+        x[self.sub[1][1]] = self.xy[1][1]
+        x[self.sub[3][1]] = np.log(self.uniform.T0)
+        return x
+
+    def from_profiles(
+        self, fields: dict[str, tuple[np.ndarray, np.ndarray]], x: np.ndarray | None = None
+    ) -> np.ndarray:
+        """A state with each named field ("nu", "u", "v", "T" or "theta") a function of y
+        only, interpolated (linearly, exactly where the nodes coincide) from (y, values)."""
+        out = self.uniform_vector() if x is None else x.copy()
+        for name, (y, f) in fields.items():
+            i = {"nu": 0, "u": 1, "v": 2, "T": 3, "theta": 3}[name]
+            vals = np.interp(self.xy[i][1], np.asarray(y, float), np.asarray(f, float))
+            out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
+        return out
+
+    def admissible(self, x: np.ndarray) -> bool:
+        nu = x[self.sub[0][1]]
+        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
+
+    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
+        if x.shape != (self.size,):
+            raise InputError(f"{what}: {x.size} values, expected {self.size}")
+        if not self.admissible(x):
+            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
+
+    def mass(self, x: np.ndarray) -> float:
+        """∫ν over the strip divided by L_x (the gap-averaged density, ν̄ for uniform shear)."""
+        self.U.x.array[:] = x
+        return scalar(self._mass) / self.Lx
+
+    def snapshot(self, x: np.ndarray) -> Snapshot2D:
+        self.U.x.array[:] = x
+        nu = x[self.sub[0][1]]
+        T = np.exp(x[self.sub[3][1]])
+        return Snapshot2D(
+            mass=scalar(self._mass) / self.Lx,
+            nu_min=float(nu.min()),
+            nu_max=float(nu.max()),
+            T_min=float(T.min()),
+            T_max=float(T.max()),
+            beta_d=scalar(self._wall_stress) / scalar(self._wall_pressure),
+        )
+
+    # --------------------------------------------------------------- assembly
+    def residual(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """F(U, U̇) with the wall rows U_i − g_i; all-NaN for an inadmissible state."""
+        if not self.admissible(x) or not np.all(np.isfinite(xdot)):
+            return np.full(self.size, np.nan)
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        F = fem.assemble_vector(self._F).array.copy()
+        F[self.wall_dofs] = x[self.wall_dofs] - self.wall_values
+        return F
+
+    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
+        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows."""
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        A = M.to_scipy()
+        if self._bc_rows is None:
+            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+            wall = np.isin(rows, self.wall_dofs)
+            self._bc_rows = np.nonzero(wall)[0]
+            self._bc_diag = np.nonzero(wall & (rows == A.indices))[0]
+        A.data[self._bc_rows] = 0.0
+        A.data[self._bc_diag] = 1.0
+        return A
+
+
+__all__ = ["FlowProblem2D", "Snapshot2D", "check_size", "unknowns"]

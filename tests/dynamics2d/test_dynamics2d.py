@@ -1,0 +1,244 @@
+"""The 2D flow periodic in x (fem_band.dynamics2d): x-invariant data against the 1D
+flow, the linear phase of a k_x mode against the k_x eigen-solver, mass, x-shift
+equivariance, the size guard and the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dolfinx")
+
+from fem_band.core.compat import PETSc  # noqa: E402
+from fem_band.core.errors import InputError  # noqa: E402
+from fem_band.dynamics.initial import perturbation, uniform_spectrum  # noqa: E402
+from fem_band.dynamics.integrator import Integrator, Settings  # noqa: E402
+from fem_band.dynamics.problem import FlowProblem  # noqa: E402
+from fem_band.dynamics2d import api  # noqa: E402
+from fem_band.dynamics2d.api import evolve2d  # noqa: E402
+from fem_band.dynamics2d.problem import FlowProblem2D  # noqa: E402
+
+
+def options(**values: Any) -> None:
+    opts = PETSc.Options(api.PREFIX)
+    for k, v in values.items():
+        opts.setValue(k, v)
+
+
+def clear(*keys: str) -> None:
+    opts = PETSc.Options(api.PREFIX)
+    for k in keys:
+        opts.delValue(k)
+
+
+def test_x_invariant_data_reproduces_the_1d_flow() -> None:
+    """The 1D mode-1 perturbation of uniform A (ν 0.5, H 50), extended constantly in x:
+    the 2D run is the 1D run on the same y nodes and degree (the tensor-product space
+    contains the 1D one and the x-terms vanish on it), to the solver tolerance; measured
+    20 fixed steps."""
+    p1 = FlowProblem("A", 0.5, 50, 0.9, mesh="uniform4", degree=3)
+    mode = uniform_spectrum(p1, 4).modes[0]
+    x1 = perturbation(p1, mode, 1e-3)
+    s = Settings(t_end=10.0, tol=1e-8, dt0=0.5)
+    for prefix in ("t_2d_ref_", "t_2d_inv_"):  # the same fixed steps for both
+        PETSc.Options(prefix).setValue("ts_adapt_type", "none")
+    tr1 = Integrator(p1, s, prefix="t_2d_ref_").run(x1)
+    pb = FlowProblem2D("A", 0.5, 50, 0.9, Lx=2.0, nx=3, y_mesh="uniform4", degree=3)
+    x2 = pb.from_profiles({n: p1.field(x1, i) for n, i in (("nu", 0), ("u", 1), ("v", 2), ("theta", 3))})
+    tr2 = Integrator(pb, s, prefix="t_2d_inv_").run(x2)  # type: ignore[arg-type]
+    assert tr2.steps == tr1.steps == 20
+    moved = max(np.abs(tr1.X[-1] - tr1.X[0]).max(), 1e-300)
+    for i in range(4):
+        y, f1 = p1.field(tr1.X[-1], i)
+        f2 = tr2.X[-1][pb.sub[i][1]]
+        assert np.abs(f2 - np.interp(pb.xy[i][1], y, f1)).max() <= 1e-8 * moved
+
+
+def test_mass_is_conserved_to_rounding_from_x_dependent_noise() -> None:
+    """BDF2 (the default): ∫ν kept to rounding (measured 1.6e-15) while ν varies in x."""
+    r = evolve2d(
+        "A",
+        0.5,
+        50,
+        Lx=3.0,
+        nx=3,
+        y_mesh="uniform3",
+        degree=2,
+        init="noise:3",
+        amplitude=1e-2,
+        settings=Settings(t_end=2.0, tol=1e-8),
+    )
+    s = r.summary
+    nu = r.trajectory.X[-1][r.problem.nu_dofs()]
+    assert nu.max() - nu.min() > 1e-3  # a real 2D state
+    assert s["mass_error"] <= 1e-13
+    assert s["final_state"] == "undetermined" and s["complete"] is False
+
+
+def growth(nx: int) -> tuple[float, float, dict[str, Any]]:
+    options(ts_bdf_order=4)
+    try:
+        r = evolve2d(
+            "A",
+            0.5,
+            150,
+            Lx=2 * math.pi,
+            nx=nx,
+            y_mesh="uniform4",
+            degree=3,
+            init="mode2d:1",
+            amplitude=1e-6,
+            settings=Settings(t_end=30.0, tol=1e-10),
+        )
+    finally:
+        clear("ts_bdf_order")
+    s = r.summary
+    return s["growth_rate_measured"], s["growth_rate_linear"], s
+
+
+def test_linear_growth_of_a_kx_mode_matches_the_kx_solver_under_refinement() -> None:
+    """Uniform A, ν 0.5, H 150, k_x = 1 (L_x = 2π): the real leading mode (ω = 0.01247 on
+    these y nodes, the k_x solver on the same y nodes and degree). The measured rate
+    converges to it in N_x (Q3): relative error 8.5e-3 (N_x 3), 6.2e-4 (4) over t ≤ 30;
+    over t ≤ 120 (too long for the suite, docs/dynamics2d.md) 1.7e-3 (N_x 4) and 7.0e-5 (N_x 8)."""
+    g3, lin, _ = growth(3)
+    g4, lin4, s = growth(4)
+    assert lin4 == lin and lin > 0
+    e3, e4 = abs(g3 / lin - 1), abs(g4 / lin - 1)
+    assert e4 < e3 / 4  # converging at (at least) the rate of (h)^2
+    assert e4 <= 2e-3  # the long-run fit at N_x 4 (t 120) measures 1.7e-3
+    assert s["dominant_kx"] == pytest.approx(1.0)
+
+
+def test_a_shift_of_the_initial_data_shifts_the_solution() -> None:
+    """A mode2d start shifted by one cell (L_x/N_x) in x ends shifted by one cell: the
+    mesh is invariant under that shift, so to the solver tolerance."""
+    nx, Lx, k = 3, 2 * math.pi, 1.0
+    runs = []
+    for phase in (0.0, -k * Lx / nx):  # Re(X̂ e^{ik(x − φ/k)}): state 1 at x is state 0 at x + L_x/N_x
+        runs.append(
+            evolve2d(
+                "A",
+                0.5,
+                150,
+                Lx=Lx,
+                nx=nx,
+                y_mesh="uniform3",
+                degree=2,
+                init="mode2d:1",
+                amplitude=1e-2,
+                phase=phase,
+                settings=Settings(t_end=5.0, tol=1e-9),
+            )
+        )
+    pb = runs[0].problem
+    X0, X1 = runs[0].trajectory.X[-1], runs[1].trajectory.X[-1]
+    pert = np.abs(X0 - runs[0].x_base).max()
+    h = Lx / nx
+    for i in range(4):
+        xs, ys = pb.xy[i]
+        dofs = pb.sub[i][1]
+        key = {(wrap(a, Lx), round(float(b), 9)): d for a, b, d in zip(xs, ys, dofs)}
+        shifted = np.array([key[(wrap(a + h, Lx), round(float(b), 9))] for a, b in zip(xs, ys)])
+        # measured 1.4e-12 (θ), 7e-14 (ν)
+        assert np.abs(X0[shifted] - X1[dofs]).max() <= 1e-9 * pert
+
+
+def wrap(x: float, L: float) -> float:
+    v = round(float(np.mod(x, L)), 9)
+    return 0.0 if math.isclose(v, L) else v
+
+
+def test_size_guard_refuses_before_anything_is_built(monkeypatch: pytest.MonkeyPatch) -> None:
+    import fem_band.dynamics2d.problem as problem
+
+    def boom(*a: Any, **k: Any) -> None:
+        raise AssertionError("built")
+
+    monkeypatch.setenv("FEM_BAND_MAX_DOFS", "1000")
+    monkeypatch.setattr(problem, "PeriodicStrip", boom)
+    with pytest.raises(InputError, match="unknowns exceed the allowed range"):
+        evolve2d("A", 0.5, 50, Lx=4.0, nx=16, y_mesh="uniform8", degree=4)
+    with pytest.raises(InputError, match="kx"):
+        evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode2d:1")
+    with pytest.raises(InputError, match="init"):
+        evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode:1")
+
+
+def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    e = dict(os.environ)
+    e.update(env or {})
+    return subprocess.run([sys.executable, "-m", "fem_band", "evolve2d", *args], capture_output=True, text=True, env=e)
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--Lx", "-1"], "Lx"),
+        (["--Lx", "3", "--cells", "2", "4"], "cells"),
+        (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
+        (["--Lx", "3", "--base", "bogus"], "base"),
+        (["--Lx", "3", "--cells", "400", "400"], "unknowns"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(args: list[str], word: str) -> None:
+    r = cli("--model", "A", "--nu", "0.5", "--H", "50", *args)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and "Traceback" not in r.stderr
+
+
+def test_cli_json_and_files(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    r = cli(
+        "--model",
+        "A",
+        "--nu",
+        "0.5",
+        "--H",
+        "150",
+        "--kx",
+        "1",
+        "--cells",
+        "3",
+        "2",
+        "--degree",
+        "2",
+        "--init",
+        "mode2d:1",
+        "--t-end",
+        "1",
+        "--json",
+        "--out",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    for key in (
+        "final_state",
+        "t_final",
+        "dominant_kx",
+        "growth_rate_measured",
+        "growth_rate_linear",
+        "mass_error",
+        "nu_min",
+        "nu_max",
+        "steps",
+        "beta_d_walls",
+        "time_per_step",
+        "unknowns_per_second",
+        "complete",
+    ):
+        assert key in s
+    assert s["t_final"] == pytest.approx(1.0) and s["mass_error"] <= 1e-13
+    assert (out / "series.xdmf").is_file() and (out / "series.h5").is_file() and (out / "nu_00.png").is_file()
+    assert "series.h5" in (out / "series.xdmf").read_text()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
