@@ -60,10 +60,13 @@ def evolve2d(
     phase: float = 0.0,
     settings: Settings | None = None,
     monitor: Callable[[float, float], None] | None = None,
+    comm: Any = None,
 ) -> Run2D:
     """Evolve the base state of ``model`` at (ν̄, H, e) plus the perturbation ``init`` on
     the x-periodic strip of length ``Lx``; ``phase`` shifts a mode2d perturbation by
-    ``phase``/k_x in x. Inputs are checked (InputError) before anything is built."""
+    ``phase``/k_x in x. Inputs are checked (InputError) before anything is built.
+    ``comm`` with more than one rank: the time stepping runs on the distributed mesh
+    (:mod:`.parallel`); initial data and diagnostics on the serial twin."""
     if not (math.isfinite(Lx) and Lx > 0):
         raise InputError(f"Lx = {Lx} is outside the allowed range (0, inf)")
     if not (math.isfinite(amplitude) and amplitude > 0):
@@ -98,7 +101,14 @@ def evolve2d(
     x0[pb.wall_dofs] = pb.wall_values
     build = time.perf_counter() - tic
     tic = time.perf_counter()
-    tr = Integrator(pb, settings, prefix=PREFIX).run(x0, monitor)  # type: ignore[arg-type]
+    if comm is None or comm.size == 1:
+        tr = Integrator(pb, settings, prefix=PREFIX).run(x0, monitor)  # type: ignore[arg-type]
+    else:
+        from fem_band.dynamics2d.parallel import DistributedRun
+
+        pb.check_state(x0)
+        pd = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree, comm=comm)
+        tr = DistributedRun(pd, pb, settings, PREFIX).run(x0)
     wall = time.perf_counter() - tic
     growth = None
     if basis is not None:
@@ -146,6 +156,8 @@ def evolve2d(
         "y_mesh": pb.y_mesh,
         "degree": pb.degree,
         "unknowns": pb.size,
+        "ranks": 1 if comm is None else comm.size,
+        "cells_on_rank0": tr.info.get("local_cells", pb.strip.nx * pb.strip.ny),
         "build_time": build,
         "time_per_step": wall / max(tr.steps, 1),
         "unknowns_per_second": pb.size * max(tr.steps, 1) / wall if wall > 0 else None,

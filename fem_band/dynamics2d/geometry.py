@@ -79,6 +79,23 @@ class PeriodicStrip:
         self.e_theta = fem.Function(V0, name="e_theta")
         # the centre of each flat cell lies on its chord's perpendicular bisector: e_θ there is the chord direction
         self.e_theta.interpolate(lambda X: _tangent(X))
+        self._across: Any = None
+
+    def dS_across_x(self, metadata: dict[str, Any] | None = None) -> Any:
+        """The interior-facet measure restricted to the edges x = const (where n_x = ±1;
+        on the edges along x n_x = 0, and leaving them out thins the Jacobian's pattern)."""
+        if self._across is None:
+            msh = self.mesh
+            tdim = msh.topology.dim
+            msh.topology.create_connectivity(tdim - 1, tdim)
+            imap = msh.topology.index_map(tdim - 1)
+            facets = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+            g = dolfinx.mesh.entities_to_geometry(msh, tdim - 1, facets, False)
+            X = msh.geometry.x[g]
+            axial = np.abs(X[:, 0, 0] - X[:, 1, 0]) > 1e-12  # the edge runs along y: it lies across x
+            sel = facets[axial]
+            self._across = dolfinx.mesh.meshtags(msh, tdim - 1, sel, np.ones(sel.size, dtype=np.int32))
+        return ufl.Measure("dS", domain=self.mesh, subdomain_data=self._across, metadata=metadata or {})(1)
 
     def dx(self, f: Any) -> Any:
         """∂f/∂x (UFL), exact on each flat cell."""

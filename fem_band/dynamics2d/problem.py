@@ -90,6 +90,7 @@ class FlowProblem2D:
         y_mesh: str,
         degree: int = 4,
         comm: Any = None,
+        quadrature_degree: int | None = None,
     ):
         self.model = get_model(model)
         self.uniform = UniformState(self.model, nu_bar, H, e)
@@ -108,7 +109,7 @@ class FlowProblem2D:
         self.H = fem.Constant(msh, float(self.H_value))
         self.e = fem.Constant(msh, float(self.e_value))
         self.shift = fem.Constant(msh, 0.0)
-        self.quadrature_degree = qd = 3 * self.degree + 2
+        self.quadrature_degree = qd = int(quadrature_degree or 3 * self.degree + 2)
         md = {"quadrature_degree": qd}
         dx = ufl.dx(metadata=md)
 
@@ -128,7 +129,7 @@ class FlowProblem2D:
         F = Fc
         for var, g in zip(second, first[1:]):
             c = ufl.diff(integrand, var)
-            F = F - ufl.avg(c) * (g("+") * nx_("+") + g("-") * nx_("-")) * ufl.dS(metadata=md)
+            F = F - ufl.avg(c) * (g("+") * nx_("+") + g("-") * nx_("-")) * S.dS_across_x(md)
         J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
         co = transport(self.model, nu, T, self.H, self.e)
         ds = ufl.ds(metadata=md)

@@ -242,3 +242,51 @@ def test_cli_json_and_files(tmp_path: Path) -> None:
     assert (out / "series.xdmf").is_file() and (out / "series.h5").is_file() and (out / "nu_00.png").is_file()
     assert "series.h5" in (out / "series.xdmf").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+
+
+@pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
+def test_mpiexec_2_matches_the_serial_run() -> None:
+    """The mesh really distributed (rank 0 holds half of the 12 cells) and the numbers the
+    same to solver tolerance (measured: final states 6e-14 apart, the same 156 steps)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    argv = [
+        "evolve2d",
+        "--model",
+        "A",
+        "--nu",
+        "0.5",
+        "--H",
+        "150",
+        "--kx",
+        "1",
+        "--cells",
+        "4",
+        "3",
+        "--degree",
+        "2",
+        "--init",
+        "mode2d:1",
+        "--amplitude",
+        "1e-2",
+        "--t-end",
+        "5",
+        "--tol",
+        "1e-9",
+        "--json",
+    ]
+    env = {**os.environ, "PYTHONPATH": root}
+    out = []
+    for launch in ([], [MPIEXEC, "-n", "2"]):
+        r = subprocess.run([*launch, sys.executable, "-m", "fem_band", *argv], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        out.append(json.loads(r.stdout))
+    serial, par = out
+    assert serial["ranks"] == 1 and par["ranks"] == 2
+    assert 0 < par["cells_on_rank0"] < 12 == serial["cells_on_rank0"]
+    assert par["steps"] == serial["steps"]
+    for key in ("nu_max", "nu_min", "beta_d_walls", "growth_rate_measured"):
+        assert par[key] == pytest.approx(serial[key], rel=1e-10, abs=1e-13), key
+    assert par["mass_error"] <= 1e-13

@@ -81,6 +81,14 @@ def test_strong_x_form_with_edge_jumps_is_the_weak_form() -> None:
         fem.form(-S.dx(S.dx(u)) * v * ufl.dx + ufl.avg(v) * (S.dx(u)("+") * nx("+") + S.dx(u)("-") * nx("-")) * ufl.dS)
     ).to_scipy()
     assert abs(weak - strong).max() < 1e-13 * abs(weak).max()
+    # the same on the edges across x only (the measure the residual uses)
+    only = fem.assemble_matrix(
+        fem.form(
+            -S.dx(S.dx(u)) * v * ufl.dx
+            + ufl.avg(v) * (S.dx(u)("+") * nx("+") + S.dx(u)("-") * nx("-")) * S.dS_across_x()
+        )
+    ).to_scipy()
+    assert abs(weak - only).max() < 1e-13 * abs(weak).max()
     # without the edge terms it is not (the cell-wise u_xx misses the jumps of u_x)
     cellwise = fem.assemble_matrix(fem.form(-S.dx(S.dx(u)) * v * ufl.dx)).to_scipy()
     assert abs(weak - cellwise).max() > 0.1 * abs(weak).max()

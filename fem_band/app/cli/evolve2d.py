@@ -49,7 +49,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run_evolve2d(args: argparse.Namespace) -> int:
-    from fem_band.core.compat import PETSc
+    from fem_band.core.compat import MPI, PETSc
     from fem_band.dynamics.integrator import Settings
     from fem_band.dynamics2d.api import evolve2d, write_outputs2d
 
@@ -76,9 +76,10 @@ def run_evolve2d(args: argparse.Namespace) -> int:
         init=args.init,
         amplitude=args.amplitude,
         settings=settings,
+        comm=MPI.COMM_WORLD,
     )
     s = dict(run.summary)
-    if args.out:
+    if args.out and MPI.COMM_WORLD.rank == 0:  # the serial twin's files, written once
         s["files"] = write_outputs2d(run, args.out)
     s["wall_time"] = time.perf_counter() - tic
     if args.json:
