@@ -171,9 +171,36 @@ def _atomic_savefig(fig: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def _animation(plt: Any, xs: np.ndarray, ys: np.ndarray, t: np.ndarray, nu: np.ndarray, d: Path) -> Path | None:
+    """nu.gif: ν(x, y) over the run (up to 60 frames), by matplotlib's Pillow writer (Pillow
+    is a dependency of matplotlib: no new system package); None where it is unavailable."""
+    from matplotlib import animation
+
+    if not animation.writers.is_available("pillow"):
+        return None
+    frames = np.unique(np.linspace(0, t.size - 1, min(60, t.size)).astype(int))
+    lo, hi = float(nu.min()), float(nu.max())
+    fig, ax = plt.subplots(figsize=(6, 2.4))
+
+    def draw(j: int) -> Any:
+        ax.clear()
+        ax.tricontourf(xs, ys, nu[j], levels=np.linspace(lo, hi + 1e-15, 30), cmap="viridis")
+        ax.set_title(f"nu, t = {t[j]:.4g}")
+        ax.set_xlabel("x (gaps)")
+        return []
+
+    anim = animation.FuncAnimation(fig, draw, frames=list(frames), blit=False)
+    path = d / "nu.gif"
+    tmp = d / f".nu.tmp{os.getpid()}.gif"
+    anim.save(str(tmp), writer=animation.PillowWriter(fps=8))
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
 def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshots: int = 4) -> dict[str, str]:
     """XDMF time series (ν, u, v, T as Q1 fields on the prism mesh, ParaView), PNG
-    snapshots of ν(x, y) and an npz of the final state, each written to a temporary
+    snapshots of ν(x, y), an animation (nu.gif) and an npz of the final state, each written to a temporary
     name and renamed (atomic)."""
     import matplotlib
 
@@ -223,6 +250,9 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
         _atomic_savefig(fig, p)
         plt.close(fig)
         files[f"png_{n}"] = str(p)
+    gif = _animation(plt, xs, ys, tr.t, tr.X[:, pb.nu_dofs()], d)
+    if gif is not None:
+        files["animation"] = str(gif)
     npz = d / "final_state.npz"
     tmpn = d / f".final_state.tmp{os.getpid()}.npz"
     np.savez(tmpn, t=tr.t[-1], x=tr.X[-1], points_nu=pb.points[0])

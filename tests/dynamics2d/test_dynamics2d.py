@@ -240,6 +240,7 @@ def test_cli_json_and_files(tmp_path: Path) -> None:
         assert key in s
     assert s["t_final"] == pytest.approx(1.0) and s["mass_error"] <= 1e-13
     assert (out / "series.xdmf").is_file() and (out / "series.h5").is_file() and (out / "nu_00.png").is_file()
+    assert (out / "nu.gif").is_file() and s["files"]["animation"].endswith("nu.gif")
     assert "series.h5" in (out / "series.xdmf").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
 
