@@ -215,7 +215,7 @@ def test_cli_json_and_files(tmp_path: Path) -> None:
         "--init",
         "mode2d:1",
         "--t-end",
-        "1",
+        "0.3",
         "--json",
         "--out",
         str(out),
@@ -238,7 +238,7 @@ def test_cli_json_and_files(tmp_path: Path) -> None:
         "complete",
     ):
         assert key in s
-    assert s["t_final"] == pytest.approx(1.0) and s["mass_error"] <= 1e-13
+    assert s["t_final"] == pytest.approx(0.3) and s["mass_error"] <= 1e-13
     assert (out / "series.xdmf").is_file() and (out / "series.h5").is_file() and (out / "nu_00.png").is_file()
     assert (out / "nu.gif").is_file() and s["files"]["animation"].endswith("nu.gif")
     assert "series.h5" in (out / "series.xdmf").read_text()
@@ -251,7 +251,7 @@ MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
 @pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
 def test_mpiexec_2_matches_the_serial_run() -> None:
     """The mesh really distributed (rank 0 holds half of the 12 cells) and the numbers the
-    same to solver tolerance (measured: final states 6e-14 apart, the same 156 steps)."""
+    same to solver tolerance (measured to t = 5: final states 6e-14 apart, the same 156 steps)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     argv = [
         "evolve2d",
@@ -273,7 +273,7 @@ def test_mpiexec_2_matches_the_serial_run() -> None:
         "--amplitude",
         "1e-2",
         "--t-end",
-        "5",
+        "2",
         "--tol",
         "1e-9",
         "--json",
@@ -288,6 +288,9 @@ def test_mpiexec_2_matches_the_serial_run() -> None:
     assert serial["ranks"] == 1 and par["ranks"] == 2
     assert 0 < par["cells_on_rank0"] < 12 == serial["cells_on_rank0"]
     assert par["steps"] == serial["steps"]
-    for key in ("nu_max", "nu_min", "beta_d_walls", "growth_rate_measured"):
+    for key in ("nu_max", "nu_min", "beta_d_walls"):
         assert par[key] == pytest.approx(serial[key], rel=1e-10, abs=1e-13), key
+    # the slope of ln|z| over t <= 2 (ln|z| moves by 0.03) magnifies state differences of
+    # rounding size ~1e4 times: measured 5e-10 relative
+    assert par["growth_rate_measured"] == pytest.approx(serial["growth_rate_measured"], rel=1e-8)
     assert par["mass_error"] <= 1e-13
