@@ -294,3 +294,19 @@ def test_mpiexec_2_matches_the_serial_run() -> None:
     # rounding size ~1e4 times: measured 5e-10 relative
     assert par["growth_rate_measured"] == pytest.approx(serial["growth_rate_measured"], rel=1e-8)
     assert par["mass_error"] <= 1e-13
+
+
+def test_base_from_a_band_csv_is_extended_constantly_in_x(tmp_path: Path) -> None:
+    """A band CSV (columns y, nu, T, u, u_y) as the base: here uniform shear written as a
+    profile, which must come back as the exact uniform vector at every x."""
+    from fem_band.dynamics2d.initial import base_state, line_problem
+
+    pb = FlowProblem2D("A", 0.5, 50, 0.9, Lx=2.0, nx=3, y_mesh="uniform3", degree=2)
+    y = np.linspace(-0.5, 0.5, 41)
+    T0 = pb.uniform.T0
+    csv = tmp_path / "band.csv"
+    np.savetxt(csv, np.column_stack([y, 0.5 + 0 * y, T0 + 0 * y, y, 1 + 0 * y]), delimiter=",")
+    x = base_state(pb, line_problem(pb), f"file:{csv}")
+    assert np.abs(x - pb.uniform_vector()).max() <= 1e-12
+    with pytest.raises(InputError, match="no such file"):
+        base_state(pb, line_problem(pb), f"file:{tmp_path / 'missing.csv'}")
