@@ -12,8 +12,10 @@ nodes include the cell ends) Fourier-transformed along x for each y;
 
 Final state at t_end: ``travelling`` when the last state is the state at 2/3 of
 the run shifted in x (every harmonic, relative mismatch ≤ ``SHIFT_TOL``), with the
-speed of that shift; ``steady``/``limit`` come from the integrator; otherwise the
-run has not shown its final state (``undetermined``, complete: false).
+speed of that shift (a shift below 1e-6 L_x is no travelling: a nearly steady state
+whose rate is still above steady-tol is ``undetermined``); ``steady``/``limit`` come
+from the integrator; otherwise the run has not shown its final state
+(``undetermined``, complete: false).
 """
 
 from __future__ import annotations
@@ -81,7 +83,9 @@ class Verdict:
     reason: str
 
 
-def classify(pb: FlowProblem2D, t: np.ndarray, X: np.ndarray, integrator_reason: str, message: str) -> Verdict:
+def classify(
+    pb: FlowProblem2D, t: np.ndarray, X: np.ndarray, integrator_reason: str, message: str, rate: float = np.nan
+) -> Verdict:
     if integrator_reason in ("steady", "limit"):
         return Verdict(integrator_reason, True, None, None, message)
     H = Harmonics(pb)
@@ -98,6 +102,15 @@ def classify(pb: FlowProblem2D, t: np.ndarray, X: np.ndarray, integrator_reason:
     s = -dphi / k[m]
     mism = np.abs(cb[:, 1:] - ca[:, 1:] * np.exp(-1j * k[None, 1:] * s))
     rel = float(mism.max() / max(np.abs(cb[:, 1:]).max(), 1e-300))
+    if rel <= SHIFT_TOL and abs(s) <= 1e-6 * pb.Lx:
+        return Verdict(
+            "undetermined",
+            False,
+            None,
+            None,
+            f"{message}; the state is not moving along x (the last third changed it by {rel:.2g} relative) "
+            f"but its rate {float(rate):.3g} is above steady-tol: nearly steady, run longer",
+        )
     if rel <= SHIFT_TOL and np.abs(cb[:, 1:]).max() > 1e-10:
         speed = float(s / (t[-1] - t[i_a]))
         return Verdict(

@@ -114,7 +114,7 @@ def evolve2d(
     if basis is not None:
         z = modal_amplitude2d(pb, tr.X, x_base, *basis)
         growth = fit_growth(tr.t, z, perturbation_size2d(pb, tr.X, x_base))
-    verdict = classify(pb, tr.t, tr.X, tr.reason, tr.message)
+    verdict = classify(pb, tr.t, tr.X, tr.reason, tr.message, float(tr.rate[-1]))
     snap = pb.snapshot(tr.X[-1])
     bd = [pb.snapshot(x).beta_d for x in tr.X]
     mass0 = tr.mass[0]

@@ -310,3 +310,23 @@ def test_base_from_a_band_csv_is_extended_constantly_in_x(tmp_path: Path) -> Non
     assert np.abs(x - pb.uniform_vector()).max() <= 1e-12
     with pytest.raises(InputError, match="no such file"):
         base_state(pb, line_problem(pb), f"file:{tmp_path / 'missing.csv'}")
+
+
+def test_classification_travelling_and_not_moving() -> None:
+    """A state translated at a known speed is ``travelling`` with that speed; a state that
+    does not move along x but is not steady is ``undetermined`` (it was once reported as
+    travelling at speed 2e-18: fem-band evolve2d ν 0.05 H 20 k_x 0.3 to t 3000)."""
+    from fem_band.dynamics2d.analysis import classify
+
+    pb = FlowProblem2D("A", 0.5, 50, 0.9, Lx=4.0, nx=8, y_mesh="uniform2", degree=2)
+    t = np.linspace(0.0, 30.0, 31)
+    c = 0.01
+    X = np.array([pb.uniform_vector() for _ in t])
+    xs, ys = pb.xy[0]
+    for j, tj in enumerate(t):
+        X[j, pb.nu_dofs()] += 1e-2 * np.cos(2 * np.pi * (xs - c * tj) / pb.Lx) * np.cos(np.pi * (ys + 0.5))
+    v = classify(pb, t, X, "t_end", "t reached t_end", 1e-6)
+    assert v.final_state == "travelling" and v.speed == pytest.approx(c, rel=1e-9)
+    still = np.array([X[0] for _ in t])
+    w = classify(pb, t, still, "t_end", "t reached t_end", 1e-6)
+    assert w.final_state == "undetermined" and not w.complete and "not moving" in w.reason
