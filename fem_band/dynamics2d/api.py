@@ -238,9 +238,14 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
         os.replace(tmpx, xdmf)
     files["xdmf"] = str(xdmf)
     xs, ys = pb.xy[0]
+    seam = np.isclose(xs, 0.0, atol=1e-12 * pb.Lx)  # x = 0 is x = L_x: drawn at both ends
+    order = np.concatenate([np.arange(xs.size), np.nonzero(seam)[0]])
+    xs = np.concatenate([xs, np.full(int(seam.sum()), pb.Lx)])
+    ys = ys[order]
+    nu_all = tr.X[:, pb.nu_dofs()][:, order]
     for n, j in enumerate(np.unique(np.linspace(0, tr.t.size - 1, snapshots).astype(int))):
         fig, ax = plt.subplots(figsize=(7, 2.6))
-        sc = ax.tricontourf(xs, ys, tr.X[j][pb.nu_dofs()], levels=40, cmap="viridis")
+        sc = ax.tricontourf(xs, ys, nu_all[j], levels=40, cmap="viridis")
         fig.colorbar(sc, ax=ax, label="nu")
         ax.set_xlabel("x (gaps)")
         ax.set_ylabel("y")
@@ -250,7 +255,7 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
         _atomic_savefig(fig, p)
         plt.close(fig)
         files[f"png_{n}"] = str(p)
-    gif = _animation(plt, xs, ys, tr.t, tr.X[:, pb.nu_dofs()], d)
+    gif = _animation(plt, xs, ys, tr.t, nu_all, d)
     if gif is not None:
         files["animation"] = str(gif)
     npz = d / "final_state.npz"
