@@ -113,9 +113,9 @@ def evolve2d(
     growth = None
     if basis is not None:
         z = modal_amplitude2d(pb, tr.X, x_base, *basis)
-        growth = fit_growth(tr.t, z, perturbation_size2d(pb, tr.X, x_base))
-    verdict = classify(pb, tr.t, tr.X, tr.reason, tr.message, float(tr.rate[-1]))
-    snap = pb.snapshot(tr.X[-1])
+        growth = fit_growth(tr.frames_t, z, perturbation_size2d(pb, tr.X, x_base))
+    verdict = classify(pb, tr.frames_t, tr.X, tr.reason, tr.message, float(tr.rate[-1]))
+    snap = pb.snapshot(tr.x_end)
     bd = [pb.snapshot(x).beta_d for x in tr.X]
     mass0 = tr.mass[0]
     summary: dict[str, Any] = {
@@ -132,21 +132,25 @@ def evolve2d(
         "reason": verdict.reason,
         "speed": verdict.speed,
         "period": verdict.period,
-        "t_final": float(tr.t[-1]),
-        "dominant_kx": Harmonics(pb).dominant_kx(tr.X[-1] - x_base),
+        "t_final": float(tr.t_end),
+        "dominant_kx": Harmonics(pb).dominant_kx(tr.x_end - x_base),
         "growth_rate_measured": None if growth is None else growth.growth_rate,
         "frequency_measured": None if growth is None else growth.frequency,
         "growth_fit_window": None if growth is None else [growth.t_start, growth.t_stop],
+        "growth_rate_error_estimate": None if growth is None else growth.error,
+        "growth_rate_why_none": None if growth is None else growth.why_none,
         "growth_rate_linear": None if mode is None else float(mode.value.real),
         "frequency_linear": None if mode is None else float(mode.value.imag),
         "kx_linear": None if mode is None else spec.kx,
-        "mass_error": float(np.max(np.abs(tr.mass - mass0)) / abs(mass0)),
+        "mass_error": float(tr.info.get("mass_error", np.max(np.abs(tr.mass - mass0)) / abs(mass0))),
         "nu_min": snap.nu_min,
         "nu_max": snap.nu_max,
         "T_min": snap.T_min,
         "T_max": snap.T_max,
         "beta_d_walls": snap.beta_d,
-        "beta_d_walls_mean_in_time": float(np.trapezoid(bd, tr.t) / tr.t[-1]) if tr.t[-1] > 0 else snap.beta_d,
+        "beta_d_walls_mean_in_time": (
+            float(np.trapezoid(bd, tr.frames_t) / tr.frames_t[-1]) if tr.frames_t[-1] > 0 else snap.beta_d
+        ),
         "steps": tr.steps,
         "rejected_steps": tr.rejected,
         "snes_failures": tr.snes_failures,
@@ -215,7 +219,7 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
     files: dict[str, str] = {}
     V1 = dolfinx.fem.functionspace(pb.mesh, ("Lagrange", 1))
     funcs = {k: dolfinx.fem.Function(V1, name=k) for k in ("nu", "u", "v", "T")}
-    keep = np.unique(np.linspace(0, tr.t.size - 1, min(max_frames, tr.t.size)).astype(int))
+    keep = np.unique(np.linspace(0, tr.frames_t.size - 1, min(max_frames, tr.frames_t.size)).astype(int))
     xdmf = d / "series.xdmf"
     tmp = d / f".series.tmp{os.getpid()}.xdmf"
     with dolfinx.io.XDMFFile(MPI.COMM_SELF, str(tmp), "w") as f:
@@ -227,7 +231,7 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
                 if k == "T":
                     c.x.array[:] = np.exp(c.x.array)
                 fn.interpolate(c)
-                f.write_function(fn, float(tr.t[j]))
+                f.write_function(fn, float(tr.frames_t[j]))
     os.replace(tmp, xdmf)
     h5 = tmp.with_suffix(".h5")
     if h5.exists():
@@ -243,24 +247,24 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
     xs = np.concatenate([xs, np.full(int(seam.sum()), pb.Lx)])
     ys = ys[order]
     nu_all = tr.X[:, pb.nu_dofs()][:, order]
-    for n, j in enumerate(np.unique(np.linspace(0, tr.t.size - 1, snapshots).astype(int))):
+    for n, j in enumerate(np.unique(np.linspace(0, tr.frames_t.size - 1, snapshots).astype(int))):
         fig, ax = plt.subplots(figsize=(7, 2.6))
         sc = ax.tricontourf(xs, ys, nu_all[j], levels=40, cmap="viridis")
         fig.colorbar(sc, ax=ax, label="nu")
         ax.set_xlabel("x (gaps)")
         ax.set_ylabel("y")
-        ax.set_title(f"t = {tr.t[j]:.4g}")
+        ax.set_title(f"t = {tr.frames_t[j]:.4g}")
         fig.tight_layout()
         p = d / f"nu_{n:02d}.png"
         _atomic_savefig(fig, p)
         plt.close(fig)
         files[f"png_{n}"] = str(p)
-    gif = _animation(plt, xs, ys, tr.t, nu_all, d)
+    gif = _animation(plt, xs, ys, tr.frames_t, nu_all, d)
     if gif is not None:
         files["animation"] = str(gif)
     npz = d / "final_state.npz"
     tmpn = d / f".final_state.tmp{os.getpid()}.npz"
-    np.savez(tmpn, t=tr.t[-1], x=tr.X[-1], points_nu=pb.points[0])
+    np.savez(tmpn, t=tr.t_end, x=tr.x_end, points_nu=pb.points[0])
     os.replace(tmpn, npz)
     files["final_state"] = str(npz)
     return files

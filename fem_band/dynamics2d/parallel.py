@@ -4,7 +4,8 @@ The serial path is the 1D :class:`fem_band.dynamics.integrator.Integrator` itsel
 (scipy matrices on COMM_SELF). Under MPI the same forms are assembled into
 distributed PETSc objects (``dolfinx.fem.petsc.create_matrix``/``assemble_matrix``,
 ghosted vectors) and stepped by one TS on the world communicator, with the same
-option defaults (the 1D integrator's, under ``fem_band_dyn2d_``), the same wall
+option defaults (the 1D integrator's, under ``fem_band_dyn2d_``; its tolerances relative
+to the perturbation of uniform shear and its bound on rejections), the same wall
 rows (identity rows by ``MatZeroRows``, the residual U_i − g_i) and the same
 admissibility rule (agreed by all ranks: a trial state inadmissible anywhere is
 a NaN residual everywhere). Stops: t_end, steady (‖U̇‖∞ ≤ steady_tol over all
@@ -25,7 +26,7 @@ import numpy as np
 
 from fem_band.core.compat import MPI, PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError
-from fem_band.dynamics.integrator import LIMIT_MARGIN, Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.problem import FlowProblem2D
 
 fem = dolfinx.fem
@@ -72,7 +73,8 @@ class DistributedRun:
 
     def run(self, x0_twin: np.ndarray) -> Trajectory:
         pb, s, comm = self.pb, self.settings, self.comm
-        mine = Integrator(self.twin, s, prefix=self.prefix)._defaults()  # type: ignore[arg-type]
+        integ = Integrator(self.twin, s, prefix=self.prefix)  # type: ignore[arg-type]
+        mine = integ._defaults()
         X = pb.U.x.petsc_vec.duplicate()
         X.setArray(x0_twin[self.to_twin[: self.owned]])  # type: ignore[arg-type]
         Fv = X.duplicate()
@@ -107,13 +109,17 @@ class DistributedRun:
         ts.setIFunction(ifunction, Fv)
         ts.setIJacobian(ijacobian, J, J)
         ts.setTime(0.0)
-        ts.setTimeStep(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value)
+        ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
         ts.setMaxTime(float(s.t_end))
         ts.setMaxSteps(int(s.max_steps))
         ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
-        ts.setTolerances(rtol=float(s.tol), atol=float(s.tol))
+        # TS tolerances relative to the perturbation of uniform shear, as the serial integrator's
+        xu = pb.uniform_vector()[:owned]
+        D0 = comm.allreduce(float(np.max(np.abs(X.getArray() - xu))) if owned else 0.0, op=MPI.MAX)
+        tol0 = float(s.tol) * integ.scale(D0)
+        ts.setTolerances(rtol=tol0, atol=tol0)
         ts.setMaxSNESFailures(-1)
-        ts.setMaxStepRejections(-1)
+        ts.setMaxStepRejections(MAX_REJECTIONS)
         ts.setErrorIfStepFails(False)
         snes = ts.getSNES()
         snes.setType("newtonls")
@@ -126,6 +132,7 @@ class DistributedRun:
         except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
             pass
         ts.setFromOptions()
+        user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
         nu_own = pb.nu_dofs()[pb.nu_dofs() < owned]
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
         rec: dict[str, list[Any]] = {"t": [0.0], "X": [X.getArray().copy()], "dt": [0.0], "rate": [np.inf]}
@@ -147,7 +154,7 @@ class DistributedRun:
             elif rate <= s.steady_tol:
                 stop = "steady"
                 st["message"] = f"steady at t = {t:.6g}: |dX/dt|_inf = {rate:.3g} <= {s.steady_tol:g}"
-            if stop or st["n"] % s.keep_every == 0:
+            if True:  # every accepted state (thinned to settings.frames at the end)
                 rec["t"].append(t)
                 rec["X"].append(x)
                 rec["dt"].append(dt)
@@ -155,6 +162,10 @@ class DistributedRun:
             if stop:
                 st["reason"] = stop
                 _ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
+            elif not user_tol:
+                D = comm.allreduce(float(np.max(np.abs(x - xu))) if x.size else 0.0, op=MPI.MAX)
+                tol = float(s.tol) * integ.scale(D)
+                _ts.setTolerances(rtol=tol, atol=tol)
 
         ts.setPostStep(poststep)
         try:
@@ -193,19 +204,25 @@ class DistributedRun:
         for idx, vals in parts:
             Xs[:, idx] = vals
         mass = np.array([self.twin.mass(x) for x in Xs])
+        t_arr = np.array(rec["t"])
+        keep = np.unique(np.linspace(0, t_arr.size - 1, min(int(s.frames), t_arr.size)).astype(int))
         return Trajectory(
-            t=np.array(rec["t"]),
-            X=Xs,
-            dt=np.array(rec["dt"]),
-            rate=np.array(rec["rate"]),
-            mass=mass,
+            rows=np.column_stack([t_arr, np.array(rec["dt"]), np.array(rec["rate"]), mass]),
+            frames_t=t_arr[keep],
+            X=Xs[keep],
+            x_end=Xs[-1].copy(),
+            t_end=float(t_arr[-1]),
             reason=why,
             message=msg,
             steps=steps,
             rejected=rejected,
             snes_failures=fails,
             scheme=scheme,
-            info={"ranks": comm.size, "local_cells": pb.mesh.topology.index_map(2).size_local},
+            info={
+                "ranks": comm.size,
+                "local_cells": pb.mesh.topology.index_map(2).size_local,
+                "mass_error": float(np.max(np.abs(mass - mass[0])) / abs(mass[0])),
+            },
         )
 
 

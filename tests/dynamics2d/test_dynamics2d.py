@@ -251,7 +251,7 @@ MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
 @pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
 def test_mpiexec_2_matches_the_serial_run() -> None:
     """The mesh really distributed (rank 0 holds half of the 12 cells) and the numbers the
-    same to solver tolerance (measured to t = 5: final states 6e-14 apart, the same 156 steps)."""
+    same to solver tolerance (measured to t = 5 through the API: final states 6e-14 apart, the same steps)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     argv = [
         "evolve2d",
@@ -290,9 +290,8 @@ def test_mpiexec_2_matches_the_serial_run() -> None:
     assert par["steps"] == serial["steps"]
     for key in ("nu_max", "nu_min", "beta_d_walls"):
         assert par[key] == pytest.approx(serial[key], rel=1e-10, abs=1e-13), key
-    # the slope of ln|z| over t <= 2 (ln|z| moves by 0.03) magnifies state differences of
-    # rounding size ~1e4 times: measured 5e-10 relative
-    assert par["growth_rate_measured"] == pytest.approx(serial["growth_rate_measured"], rel=1e-8)
+    # t <= 2 is too short a linear phase for a rate: both say so, in the same words
+    assert par["growth_rate_measured"] is None and par["growth_rate_why_none"] == serial["growth_rate_why_none"]
     assert par["mass_error"] <= 1e-13
 
 
