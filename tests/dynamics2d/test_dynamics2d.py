@@ -107,7 +107,8 @@ def growth(nx: int) -> tuple[float, float, dict[str, Any]]:
 def test_linear_growth_of_a_kx_mode_matches_the_kx_solver_under_refinement() -> None:
     """Uniform A, ν 0.5, H 150, k_x = 1 (L_x = 2π): the real leading mode (ω = 0.01247 on
     these y nodes, the k_x solver on the same y nodes and degree). The measured rate
-    converges to it in N_x (Q3): relative error 8.5e-3 (N_x 3), 6.2e-4 (4) over t ≤ 30;
+    converges to it in N_x (Q3): relative error 6.4e-3 (N_x 3), 1.2e-3 (4) over t ≤ 30
+    (main's tolerances relative to the perturbation; 8.5e-3, 6.2e-4 with absolute ones);
     over t ≤ 120 (too long for the suite, docs/dynamics2d.md) 1.7e-3 (N_x 4) and 7.0e-5 (N_x 8)."""
     g3, lin, _ = growth(3)
     g4, lin4, s = growth(4)
