@@ -11,7 +11,9 @@ without a bound it retries with a step shrinking to zero for ever), Newton with
 the plain full step (a non-finite residual is not a line-search direction) and
 one forced iteration, LU by MUMPS. Option values PETSc refuses (an unknown
 ``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
-are an :class:`~fem_band.core.errors.InputError`.
+are an :class:`~fem_band.core.errors.InputError`, and so are the TS options that would
+move the stop, the start or the handling of failed steps away from the settings the
+report describes (:data:`OWN_OPTIONS`: ``ts_max_time``, ``ts_max_steps``, …).
 
 Error control relative to the perturbation: TS's tolerances are ``tol·s`` with
 s = min(1, D/:data:`PERTURBATION_SCALE`), D = max |X − X_uniform| of the last
@@ -78,6 +80,21 @@ PERTURBATION_SCALE = 1.0
 ROUNDING_FLOOR = 1e-14
 #: near unstable uniform shear, steady needs ‖U̇‖∞ ≤ STEADY_FRACTION · linear_rate · D
 STEADY_FRACTION = 1e-2
+#: TS options that would change when the run stops, where it starts or how a failed step
+#: ends, behind the back of the stop logic and its report (a -ts_max_time 0.5 run was
+#: reported as "t reached t_end = 10", complete): refused, with what to use instead
+OWN_OPTIONS = {
+    "ts_max_time": "--t-end",
+    "ts_final_time": "--t-end",
+    "ts_max_steps": "--max-steps",
+    "ts_run_steps": "--max-steps",
+    "ts_init_time": "nothing (a run starts at t = 0)",
+    "ts_time_span": "nothing (a run starts at t = 0 and records every step)",
+    "ts_exact_final_time": "nothing (the last step ends at t_end)",
+    "ts_max_reject": f"nothing (at most {MAX_REJECTIONS} rejections of one step, then exit 3)",
+    "ts_max_snes_failures": "nothing (failed Newton solves are retried as rejected steps)",
+    "ts_error_if_step_fails": "nothing (a failed step is reported, not raised)",
+}
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -194,6 +211,16 @@ class Integrator:
                 mine.append(key)
         return mine
 
+    def _refuse_own_options(self) -> None:
+        """InputError for a TS option of :data:`OWN_OPTIONS` under the prefix."""
+        opts = PETSc.Options(self.prefix)
+        for key, instead in OWN_OPTIONS.items():
+            if opts.hasName(key):
+                raise InputError(
+                    f"petsc = -{self.prefix}{key} is not allowed: the stop, the start and the step failures "
+                    f"are the command's own (use {instead})"
+                )
+
     def scale(self, D: float) -> float:
         """The factor s of TS's tolerances tol·s at perturbation size D (module docstring)."""
         tol = self.settings.tol
@@ -208,6 +235,7 @@ class Integrator:
         """Evolve from x0 to a stop (see the module docstring)."""
         pb, s = self.problem, self.settings
         pb.check_state(x0)
+        self._refuse_own_options()
         n = pb.size
         x0 = x0.copy()
         x0[pb.wall_dofs] = pb.wall_values

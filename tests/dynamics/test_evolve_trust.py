@@ -388,3 +388,31 @@ def test_property_any_accepted_run_ends_bounded_with_a_reason(
         assert abs(s.growth_rate_measured - s.growth_rate_linear_mesh) <= s.growth_rate_error
     else:
         assert s.growth_rate_why_none
+
+
+# ------------------------------------------------------------- review-2
+@pytest.mark.parametrize(
+    "key, value", [("ts_max_time", 0.5), ("ts_max_steps", 5), ("ts_max_reject", 3), ("ts_init_time", 1.0)]
+)
+def test_ts_options_that_move_the_stop_are_refused(key: str, value: Any, small_pb: FlowProblem) -> None:
+    """-ts_max_time 0.5 with t_end 10 was reported as "t reached t_end = 10", complete, at
+    t = 0.5; -ts_max_steps 5 as "stopped at max-steps = 200000": the stop and its report
+    must come from the same settings, so such options are an InputError naming petsc."""
+    prefix = options(f"t_own_{key}_", **{key: value})
+    with pytest.raises(InputError, match=f"petsc = -{prefix}{key}"):
+        Integrator(small_pb, Settings(t_end=10.0), prefix=prefix).run(small_pb.uniform_vector())
+
+
+def test_cli_ts_max_time_is_exit_2(tmp_path: Any) -> None:
+    r = cli(*A, *SMALL, "--t-end", "10", "--out", str(tmp_path / "o"), "--petsc=-fem_band_dyn_ts_max_time 0.5")
+    one_line(r, 2, "petsc", "--t-end")
+    assert not (tmp_path / "o" / "series.npz").exists()
+
+
+def test_cli_json_stdout_stays_one_object_with_a_ts_monitor(tmp_path: Any) -> None:
+    """--json with --petsc=-fem_band_dyn_ts_monitor printed PETSc's "0 TS dt ..." lines on
+    stdout before the JSON; they go to stderr, stdout is exactly one JSON object."""
+    r = cli(*A, *SMALL, "--t-end", "0.1", "--json", "--out", str(tmp_path / "o"), "--petsc=-fem_band_dyn_ts_monitor")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["final_state"] == "t_end"
+    assert "TS dt" in r.stderr

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
+import os
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from fem_band.app.cli.main import emit_json, number, readable
@@ -145,9 +149,8 @@ def _wait_for_root(comm: Any) -> int:
 def _run_evolve(args: argparse.Namespace) -> int:
     from fem_band.app.output import writable_dir
     from fem_band.core.compat import PETSc
-    from fem_band.dynamics.api import check_out, evolve, write_outputs
+    from fem_band.dynamics.api import check_out, write_outputs
     from fem_band.dynamics.integrator import Settings
-    from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH
 
     tic = time.perf_counter()
     model = model_from_args(args)
@@ -161,23 +164,12 @@ def _run_evolve(args: argparse.Namespace) -> int:
         # PETSc reports unused options on stdout at exit: --json keeps stdout to one object
         opts.setValue("options_left", "0")
     bar = _Bar(args.t_end)
-    try:
-        run = evolve(
-            model,
-            args.nu,
-            args.H,
-            args.e,
-            init=args.init,
-            amplitude=args.amplitude,
-            settings=settings,
-            mesh=args.mesh or DEFAULT_MESH,
-            degree=args.degree or DEFAULT_DEGREE,
-            branches=not args.no_branches,
-            monitor=bar,
-        )
-    finally:
-        bar.close()
-    files = write_outputs(run, out)
+    with _stdout_to_stderr(args.json):
+        try:
+            run = _evolve(args, model, settings, bar)
+        finally:
+            bar.close()
+        files = write_outputs(run, out)
     s = run.summary.as_dict()
     s.update({"series_npz": files["npz"], "series_xdmf": files["xdmf"], "final_state_npz": files["final_state"]})
     s["wall_time"] = time.perf_counter() - tic
@@ -189,6 +181,47 @@ def _run_evolve(args: argparse.Namespace) -> int:
     if code:
         sys.stderr.write(f"fem-band: not converged: evolve incomplete: {s['stop_message']}\n")
     return code
+
+
+def _evolve(args: argparse.Namespace, model: Any, settings: Any, bar: _Bar) -> Any:
+    from fem_band.dynamics.api import evolve
+    from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH
+
+    return evolve(
+        model,
+        args.nu,
+        args.H,
+        args.e,
+        init=args.init,
+        amplitude=args.amplitude,
+        settings=settings,
+        mesh=args.mesh or DEFAULT_MESH,
+        degree=args.degree or DEFAULT_DEGREE,
+        branches=not args.no_branches,
+        monitor=bar,
+    )
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr(on: bool) -> Iterator[None]:
+    """With --json, what PETSc itself prints on stdout while computing (a -ts_monitor or
+    -ts_view given in --petsc) goes to stderr instead, so stdout holds the one JSON object.
+    File descriptor 1 is pointed at 2 and back; C's stdio buffers are flushed on both sides."""
+    if not on:
+        yield
+        return
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _print_text(s: dict[str, Any], files: dict[str, str]) -> None:
