@@ -100,12 +100,18 @@ def load_state(pb: FlowProblem, path: str) -> np.ndarray:
     ``fem-band evolve``: keys y_nu, nu, y_u, u, y_v, v, y_T, T) or the CSV of
     ``fem-band band`` (columns y, nu, T, u, u_y; v = 0). Profiles on other nodes are
     interpolated linearly and ν then shifted by a constant to the mass ν̄ of this run
-    (constants lie in the ν space); a file whose mean density differs from ν̄ by more
-    than 1e-3 relative is refused."""
+    (constants lie in the ν space); a file with a ν outside (0, ν_lim), or whose mean
+    density differs from ν̄ by more than 1e-3 relative, is refused."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"init = file:{path}: no such file")
     prof = read_profiles(p, f"init = file:{path}")
+    nu = prof["nu"][1]
+    if not (np.all(nu > 0) and np.all(nu < pb.nu_lim)):  # before the mean: it is what is wrong
+        raise InputError(
+            f"init = file:{path}: nu in [{nu.min():.6g}, {nu.max():.6g}] is outside the allowed range "
+            f"(0, {pb.nu_lim:g}) of model {pb.model.name}"
+        )
     x = pb.set_fields(pb.uniform_vector(), prof)
     x[pb.wall_dofs] = pb.wall_values
     m = pb.mass(x)
@@ -148,6 +154,8 @@ def read_profiles(p: Path, what: str) -> dict[str, tuple[np.ndarray, np.ndarray]
         raise InputError(f"{what}: not {_NPZ_KEYS} ({text[:200]})") from None
     prof: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for k, (yk, fk) in raw.items():
+        if np.iscomplexobj(yk) or np.iscomplexobj(fk):  # a cast to float would drop the imaginary part
+            raise InputError(f"{what}: {k} has complex values (a state is real)")
         try:
             ya, fa = np.asarray(yk, dtype=float), np.asarray(fk, dtype=float)
         except (ValueError, TypeError):

@@ -416,3 +416,22 @@ def test_cli_json_stdout_stays_one_object_with_a_ts_monitor(tmp_path: Any) -> No
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["final_state"] == "t_end"
     assert "TS dt" in r.stderr
+
+
+def test_file_density_out_of_range_or_complex_is_named(tmp_path: Any, small_pb: FlowProblem) -> None:
+    """A file with ν < 0 or ν ≥ ν_lim at one node was refused for its mean density ("its mean
+    density 0.29 differs from nu"), which hides what is wrong; complex values were cast to
+    float with a warning, dropping the imaginary part, and run. Each is an InputError naming
+    the actual fault."""
+    y = np.linspace(-0.5, 0.5, 41)
+    good = {"y_nu": y, "nu": 0.5 + 0 * y, "y_u": y, "u": y, "y_v": y, "y_T": y, "v": 0 * y, "T": 1e-3 + 0 * y}
+    for name, nu, words in (
+        ("neg", np.where(np.arange(41) == 5, -0.1, 0.5), "outside the allowed range (0, 0.9069)"),
+        ("above", np.where(np.arange(41) == 5, 0.95, 0.5), "outside the allowed range (0, 0.9069)"),
+        ("cplx", (0.5 + 0 * y) + 1j, "complex"),
+    ):
+        path = tmp_path / f"{name}.npz"
+        _npz(path, **{**good, "nu": nu})
+        with pytest.raises(InputError, match="init = file:") as exc:
+            load_state(small_pb, str(path))
+        assert words in str(exc.value)
