@@ -192,8 +192,11 @@ def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: S
     if spec.kind == "mode":
         modes = [m for m in (spectrum.modes if spectrum else []) if m.n == spec.mode]
         if not modes:
+            found = sorted({m.n for m in (spectrum.modes if spectrum else []) if m.n is not None and m.n >= 1})
             raise InputError(
-                f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear"
+                f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear "
+                f"(modes found: {', '.join(map(str, found)) or 'none with n >= 1'}; the others lie below the "
+                f"accumulation point or further down: use one of those, noise:SEED or file:PATH)"
             )
         return perturbation(pb, modes[0], amplitude, spec.sign)
     if spec.kind == "noise":

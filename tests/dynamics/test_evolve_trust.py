@@ -21,7 +21,7 @@ from fem_band.core.compat import PETSc
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics import api
 from fem_band.dynamics.api import evolve
-from fem_band.dynamics.initial import load_state, parse_init, perturbation, uniform_spectrum
+from fem_band.dynamics.initial import initial_state, load_state, parse_init, perturbation, uniform_spectrum
 from fem_band.dynamics.integrator import ROWS, Integrator, Settings
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
@@ -435,3 +435,13 @@ def test_file_density_out_of_range_or_complex_is_named(tmp_path: Any, small_pb: 
         with pytest.raises(InputError, match="init = file:") as exc:
             load_state(small_pb, str(path))
         assert words in str(exc.value)
+
+
+def test_mode_not_in_the_spectrum_names_what_is() -> None:
+    """At ν̄ 0.02, H 20 uniform shear has one eigenvalue (n = 0) above the accumulation point
+    (fem-band eig): the default mode:1 was refused without saying what exists or what to use."""
+    pb = FlowProblem("A", 0.02, 20.0, 0.9, mesh="wall8", degree=4)
+    spec = uniform_spectrum(pb, 6)
+    assert not [m for m in spec.modes if m.n == 1]
+    with pytest.raises(InputError, match=r"init = mode:1: .*modes found: .*noise:SEED"):
+        initial_state(pb, parse_init("mode:1"), 1e-3, spec)
