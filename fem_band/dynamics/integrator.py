@@ -120,8 +120,8 @@ class Settings:
                 raise InputError(f"{name.replace('_', '-')} = {v} is outside the allowed range (0, inf)")
         if not self.t_end >= DT_MIN:
             raise InputError(f"t-end = {self.t_end} is outside the allowed range [{DT_MIN:g}, inf) (the least step)")
-        if not self.tol < 1:
-            raise InputError(f"tol = {self.tol} is outside the allowed range (0, 1)")
+        if not ROUNDING_FLOOR <= self.tol < 1:  # below: TS's weighted error norm overflows (1e-300)
+            raise InputError(f"tol = {self.tol} is outside the allowed range [{ROUNDING_FLOOR:g}, 1)")
         if self.dt0 is not None and not (math.isfinite(self.dt0) and self.dt0 >= DT_MIN):
             raise InputError(f"dt0 = {self.dt0} is outside the allowed range [{DT_MIN:g}, inf)")
         if int(self.max_steps) < 1:

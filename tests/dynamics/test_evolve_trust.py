@@ -445,3 +445,18 @@ def test_mode_not_in_the_spectrum_names_what_is() -> None:
     assert not [m for m in spec.modes if m.n == 1]
     with pytest.raises(InputError, match=r"init = mode:1: .*modes found: .*noise:SEED"):
         initial_state(pb, parse_init("mode:1"), 1e-3, spec)
+
+
+def test_tol_below_the_rounding_floor_is_refused(small_pb: FlowProblem) -> None:
+    """--tol 1e-300 was inside the stated range (0, 1) and ended in a PETSc traceback (TS's
+    weighted error norm overflows): the range is [ROUNDING_FLOOR, 1), the same in the library
+    and on the command line, and its lower end itself runs."""
+    from fem_band.dynamics.integrator import ROUNDING_FLOOR
+
+    with pytest.raises(InputError, match=r"tol = 1e-300 is outside the allowed range \[1e-14, 1\)"):
+        Settings(tol=1e-300)
+    one_line(cli(*A, *SMALL, "--tol", "1e-300", "--out", "/tmp/unused-evolve"), 2, "tol", "[1e-14, 1)")
+    x0 = small_pb.uniform_vector()
+    x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
+    tr = Integrator(small_pb, Settings(t_end=0.05, tol=ROUNDING_FLOOR)).run(x0)
+    assert tr.reason == "t_end"

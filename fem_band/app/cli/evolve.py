@@ -31,7 +31,12 @@ def add_parser(sub: Any) -> None:
         help="max |nu'| of the perturbation (default 1e-3)",
     )
     p.add_argument("--t-end", default=1e6, type=number("t-end", lo=0.0), help="final time (default 1e6)")
-    p.add_argument("--tol", default=1e-8, type=number("tol", lo=0.0, hi=1.0), help="TS atol = rtol (default 1e-8)")
+    p.add_argument(
+        "--tol",
+        default=1e-8,
+        type=number("tol", lo=1e-14, hi=1.0, lo_open=False),  # lo: integrator.ROUNDING_FLOOR
+        help="TS atol = rtol, 1e-14 <= tol < 1 (default 1e-8)",
+    )
     p.add_argument(
         "--steady-tol",
         default=1e-9,
