@@ -26,7 +26,7 @@ import numpy as np
 from fem_band.core.compat import MPI, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import GrowthFit, LinearWindow, ModalProjector, dominant_mode
-from fem_band.dynamics.initial import initial_state, parse_init, save_state, uniform_spectrum
+from fem_band.dynamics.initial import at_most, initial_state, parse_init, save_state, uniform_spectrum
 from fem_band.dynamics.integrator import Integrator, Settings, Trajectory
 from fem_band.dynamics.outcome import Polished, Polisher
 from fem_band.dynamics.problem import FlowProblem
@@ -123,6 +123,17 @@ class Run:
         return self.trajectory.extra[:, 3]
 
 
+def check_amplitude(pb: FlowProblem, amplitude: float) -> None:
+    """InputError unless 0 < amplitude < min(ν̄, ν_lim − ν̄) (ν stays inside (0, ν_lim));
+    the bounds stated are rounded down, so that every value below them is accepted."""
+    room = min(pb.nu_bar, pb.nu_lim - pb.nu_bar)
+    if not (math.isfinite(amplitude) and 0 < amplitude < room):
+        raise InputError(
+            f"amplitude = {amplitude} is outside the allowed range (0, {at_most(room)}) "
+            f"(nu must stay in (0, {at_most(pb.nu_lim)}))"
+        )
+
+
 def _linear_mode(uspec: Spectrum, spec_kind: str, mode_n: int) -> Mode:
     if spec_kind == "mode":  # the fit follows the mode that was excited
         return next(m for m in uspec.modes if m.n == mode_n)
@@ -150,11 +161,8 @@ def evolve(
     spec = parse_init(init)
     settings = settings or Settings()
     pb = FlowProblem(model, nu, H, e, mesh=mesh, degree=degree)
-    if spec.kind != "file" and amplitude >= min(pb.nu_bar, pb.nu_lim - pb.nu_bar):
-        raise InputError(
-            f"amplitude = {amplitude} is outside the allowed range (0, {min(pb.nu_bar, pb.nu_lim - pb.nu_bar):g}) "
-            f"(nu must stay in (0, {pb.nu_lim:g}))"
-        )
+    if spec.kind != "file":
+        check_amplitude(pb, amplitude)
     res = linear_resolution(pb.H_value, pb.e_value)  # size-guarded before any eigen-solve
     x0 = initial_state(pb, spec, amplitude, None) if spec.kind == "file" else None  # a bad file fails first
     uspec = uniform_spectrum(pb, max(6, spec.mode + 3))
@@ -357,4 +365,4 @@ def _write_all(run: Run, d: Path, max_frames: int, pb: FlowProblem, tr: Trajecto
                 f.write_function(fn, float(tr.frames_t[j]))
 
 
-__all__ = ["COMPLETE_STATES", "FILES", "Run", "Summary", "check_out", "evolve", "write_outputs"]
+__all__ = ["COMPLETE_STATES", "FILES", "Run", "Summary", "check_amplitude", "check_out", "evolve", "write_outputs"]

@@ -7,6 +7,7 @@ keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``; or the CSV profile of ``fem-band band
 
 from __future__ import annotations
 
+import math
 import re
 import zipfile
 from dataclasses import dataclass
@@ -26,6 +27,16 @@ MAX_INIT_MODE = 40
 MAX_SEED = 2**63 - 1
 #: a profile file must cover the gap to this distance of each wall
 COVER_TOL = 1e-9
+
+
+def at_most(x: float, digits: int = 6) -> str:
+    """x with ``digits`` significant digits, rounded down: a stated upper bound that every
+    value just below it really passes (0.0568996821 printed by %g is 0.0569, above it)."""
+    text = f"{x:.{digits}g}"
+    if float(text) <= x:
+        return text
+    q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return f"{math.floor(x / q) * q:.{digits}g}"
 
 
 @dataclass(frozen=True)
@@ -110,7 +121,7 @@ def load_state(pb: FlowProblem, path: str) -> np.ndarray:
     if not (np.all(nu > 0) and np.all(nu < pb.nu_lim)):  # before the mean: it is what is wrong
         raise InputError(
             f"init = file:{path}: nu in [{nu.min():.6g}, {nu.max():.6g}] is outside the allowed range "
-            f"(0, {pb.nu_lim:g}) of model {pb.model.name}"
+            f"(0, {at_most(pb.nu_lim)}) of model {pb.model.name}"
         )
     x = pb.set_fields(pb.uniform_vector(), prof)
     x[pb.wall_dofs] = pb.wall_values
@@ -206,6 +217,7 @@ def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: S
 
 __all__ = [
     "InitSpec",
+    "at_most",
     "initial_state",
     "load_state",
     "noise",

@@ -426,8 +426,8 @@ def test_file_density_out_of_range_or_complex_is_named(tmp_path: Any, small_pb: 
     y = np.linspace(-0.5, 0.5, 41)
     good = {"y_nu": y, "nu": 0.5 + 0 * y, "y_u": y, "u": y, "y_v": y, "y_T": y, "v": 0 * y, "T": 1e-3 + 0 * y}
     for name, nu, words in (
-        ("neg", np.where(np.arange(41) == 5, -0.1, 0.5), "outside the allowed range (0, 0.9069)"),
-        ("above", np.where(np.arange(41) == 5, 0.95, 0.5), "outside the allowed range (0, 0.9069)"),
+        ("neg", np.where(np.arange(41) == 5, -0.1, 0.5), "outside the allowed range (0, 0.906899)"),
+        ("above", np.where(np.arange(41) == 5, 0.95, 0.5), "outside the allowed range (0, 0.906899)"),
         ("cplx", (0.5 + 0 * y) + 1j, "complex"),
     ):
         path = tmp_path / f"{name}.npz"
@@ -460,3 +460,23 @@ def test_tol_below_the_rounding_floor_is_refused(small_pb: FlowProblem) -> None:
     x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
     tr = Integrator(small_pb, Settings(t_end=0.05, tol=ROUNDING_FLOOR)).run(x0)
     assert tr.reason == "t_end"
+
+
+def test_amplitude_bound_stated_is_one_that_passes() -> None:
+    """At A, ν̄ 0.85 the room is ν_lim − ν̄ = 0.0568996821…, stated by %g as (0, 0.0569): an
+    amplitude of 0.05689999, inside the stated range, was refused. The bound stated is
+    rounded down; just below it is accepted, just above the true room refused."""
+    import re
+
+    pb = FlowProblem("A", 0.85, 20.0, 0.9, mesh="wall8", degree=4)
+    room = pb.nu_lim - pb.nu_bar
+    with pytest.raises(InputError) as exc:
+        api.check_amplitude(pb, 0.05689999)
+    m = re.search(r"allowed range \(0, ([0-9.e+-]+)\)", str(exc.value))
+    assert m is not None, str(exc.value)
+    bound = float(m.group(1))
+    assert room * (1 - 1e-5) < bound <= room
+    api.check_amplitude(pb, bound * (1 - 1e-12))  # just inside the stated range: accepted
+    pb3 = FlowProblem("A", 0.3, 20.0, 0.9, mesh="wall8", degree=4)
+    with pytest.raises(InputError, match=r"allowed range \(0, 0\.3\) \(nu must stay in \(0, 0\.906899\)\)"):
+        api.check_amplitude(pb3, 0.3)
