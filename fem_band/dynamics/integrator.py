@@ -313,6 +313,12 @@ class Integrator:
                     f"beuler, cn, theta, alpha, ...; ts_bdf_order in 1..6)"
                 ) from None
             user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
+            if user_tol and not any(float(v) > 0 for v in ts.getTolerances() if np.isscalar(v)):
+                # PETSc skips the components whose tolerance is 0: no error control at all
+                raise InputError(
+                    f"petsc = -{self.prefix}ts_rtol and -{self.prefix}ts_atol are both 0: the step would have no "
+                    f"error control (one of them must be > 0; or use --tol)"
+                )
             record(0.0, x0, 0.0, math.inf)
             result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
         finally:

@@ -480,3 +480,13 @@ def test_amplitude_bound_stated_is_one_that_passes() -> None:
     pb3 = FlowProblem("A", 0.3, 20.0, 0.9, mesh="wall8", degree=4)
     with pytest.raises(InputError, match=r"allowed range \(0, 0\.3\) \(nu must stay in \(0, 0\.906899\)\)"):
         api.check_amplitude(pb3, 0.3)
+
+
+def test_zero_user_ts_tolerances_are_refused(small_pb: FlowProblem) -> None:
+    """-ts_rtol 0 -ts_atol 0 ran with no error control at all (PETSc skips components whose
+    tolerance is 0: 11 steps to t = 1 where tol 1e-8 takes 26) and was reported as tol 1e-8."""
+    prefix = options("t_zero_tols_", ts_rtol=0.0, ts_atol=0.0)
+    x0 = small_pb.uniform_vector()
+    x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
+    with pytest.raises(InputError, match="ts_rtol and .*ts_atol are both 0"):
+        Integrator(small_pb, Settings(t_end=1.0), prefix=prefix).run(x0)
