@@ -54,7 +54,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--no-branches", action="store_true", help="skip the distance to the steady branches")
     p.add_argument(
-        "--petsc", default="", help="PETSc options, e.g. '-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3'"
+        "--petsc",
+        default="",
+        help="PETSc options, e.g. '-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3' "
+        "(one option without a value: --petsc=-fem_band_dyn_ts_monitor)",
     )
     p.add_argument("--out", default=None, help="output directory (default evolve-MODEL-nuNU-HH)")
     p.set_defaults(func=run_evolve)
