@@ -49,7 +49,7 @@ class Summary:
     H: float
     e: float
     init: str
-    amplitude: float
+    amplitude: float  #: max |nu - nu_bar| asked for (mode, noise) or of the file's start
     final_state: str  #: steady, t_end, limit, vacuum or max_steps
     complete: bool  #: False: stopped at max_steps before t_end
     stop_message: str
@@ -214,7 +214,8 @@ def evolve(
         H=pb.H_value,
         e=pb.e_value,
         init=init,
-        amplitude=amplitude,
+        # from a file, --amplitude plays no part: the start's own max |nu - nu_bar| is reported
+        amplitude=float(np.max(np.abs(x0[pb.nu_dofs()] - pb.nu_bar))) if spec.kind == "file" else amplitude,
         final_state=tr.reason,
         complete=tr.reason in COMPLETE_STATES,
         stop_message=tr.message,

@@ -490,3 +490,15 @@ def test_zero_user_ts_tolerances_are_refused(small_pb: FlowProblem) -> None:
     x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
     with pytest.raises(InputError, match="ts_rtol and .*ts_atol are both 0"):
         Integrator(small_pb, Settings(t_end=1.0), prefix=prefix).run(x0)
+
+
+def test_file_start_reports_its_own_amplitude(tmp_path: Any) -> None:
+    """From file:, --amplitude plays no part, yet the run reported it (init file:X (0.001) for a
+    file with a 2e-2 perturbation). The summary carries the start's own max |ν − ν̄|."""
+    y = np.linspace(-0.5, 0.5, 201)
+    path = _npz(
+        tmp_path / "s.npz",
+        y_nu=y, nu=0.5 + 0.02 * np.cos(np.pi * (y + 0.5)), y_u=y, u=y, y_v=y, v=0 * y, y_T=y, T=1e-3 + 0 * y,
+    )  # fmt: skip
+    run = evolve("A", 0.5, 50.0, init=f"file:{path}", settings=Settings(t_end=1e-3), mesh="wall8", degree=4)
+    assert abs(run.summary.amplitude - 0.02) < 1e-4
