@@ -7,6 +7,7 @@ keys ``y_nu, nu, y_u, u, y_v, v, y_T, T``; or the CSV profile of ``fem-band band
 
 from __future__ import annotations
 
+import math
 import re
 import zipfile
 from dataclasses import dataclass
@@ -26,6 +27,16 @@ MAX_INIT_MODE = 40
 MAX_SEED = 2**63 - 1
 #: a profile file must cover the gap to this distance of each wall
 COVER_TOL = 1e-9
+
+
+def at_most(x: float, digits: int = 6) -> str:
+    """x with ``digits`` significant digits, rounded down: a stated upper bound that every
+    value just below it really passes (0.0568996821 printed by %g is 0.0569, above it)."""
+    text = f"{x:.{digits}g}"
+    if float(text) <= x:
+        return text
+    q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return f"{math.floor(x / q) * q:.{digits}g}"
 
 
 @dataclass(frozen=True)
@@ -100,12 +111,18 @@ def load_state(pb: FlowProblem, path: str) -> np.ndarray:
     ``fem-band evolve``: keys y_nu, nu, y_u, u, y_v, v, y_T, T) or the CSV of
     ``fem-band band`` (columns y, nu, T, u, u_y; v = 0). Profiles on other nodes are
     interpolated linearly and ν then shifted by a constant to the mass ν̄ of this run
-    (constants lie in the ν space); a file whose mean density differs from ν̄ by more
-    than 1e-3 relative is refused."""
+    (constants lie in the ν space); a file with a ν outside (0, ν_lim), or whose mean
+    density differs from ν̄ by more than 1e-3 relative, is refused."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"init = file:{path}: no such file")
     prof = read_profiles(p, f"init = file:{path}")
+    nu = prof["nu"][1]
+    if not (np.all(nu > 0) and np.all(nu < pb.nu_lim)):  # before the mean: it is what is wrong
+        raise InputError(
+            f"init = file:{path}: nu in [{nu.min():.6g}, {nu.max():.6g}] is outside the allowed range "
+            f"(0, {at_most(pb.nu_lim)}) of model {pb.model.name}"
+        )
     x = pb.set_fields(pb.uniform_vector(), prof)
     x[pb.wall_dofs] = pb.wall_values
     m = pb.mass(x)
@@ -148,6 +165,8 @@ def read_profiles(p: Path, what: str) -> dict[str, tuple[np.ndarray, np.ndarray]
         raise InputError(f"{what}: not {_NPZ_KEYS} ({text[:200]})") from None
     prof: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for k, (yk, fk) in raw.items():
+        if np.iscomplexobj(yk) or np.iscomplexobj(fk):  # a cast to float would drop the imaginary part
+            raise InputError(f"{what}: {k} has complex values (a state is real)")
         try:
             ya, fa = np.asarray(yk, dtype=float), np.asarray(fk, dtype=float)
         except (ValueError, TypeError):
@@ -184,8 +203,12 @@ def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: S
     if spec.kind == "mode":
         modes = [m for m in (spectrum.modes if spectrum else []) if m.n == spec.mode]
         if not modes:
+            found = sorted({m.n for m in (spectrum.modes if spectrum else []) if m.n is not None and m.n >= 1})
             raise InputError(
-                f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear"
+                f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear "
+                f"on mesh {pb.mesh_name}, degree {pb.degree} (modes found: {', '.join(map(str, found)) or 'none'}; "
+                f"the others lie further down or are not resolved: use one of those, a finer --mesh or --degree, "
+                f"noise:SEED or file:PATH)"
             )
         return perturbation(pb, modes[0], amplitude, spec.sign)
     if spec.kind == "noise":
@@ -195,6 +218,7 @@ def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: S
 
 __all__ = [
     "InitSpec",
+    "at_most",
     "initial_state",
     "load_state",
     "noise",

@@ -11,7 +11,9 @@ without a bound it retries with a step shrinking to zero for ever), Newton with
 the plain full step (a non-finite residual is not a line-search direction) and
 one forced iteration, LU by MUMPS. Option values PETSc refuses (an unknown
 ``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
-are an :class:`~fem_band.core.errors.InputError`.
+are an :class:`~fem_band.core.errors.InputError`, and so are the TS options that would
+move the stop, the start or the handling of failed steps away from the settings the
+report describes (:data:`OWN_OPTIONS`: ``ts_max_time``, ``ts_max_steps``, …).
 
 Error control relative to the perturbation: TS's tolerances are ``tol·s`` with
 s = min(1, D/:data:`PERTURBATION_SCALE`), D = max |X − X_uniform| of the last
@@ -78,6 +80,21 @@ PERTURBATION_SCALE = 1.0
 ROUNDING_FLOOR = 1e-14
 #: near unstable uniform shear, steady needs ‖U̇‖∞ ≤ STEADY_FRACTION · linear_rate · D
 STEADY_FRACTION = 1e-2
+#: TS options that would change when the run stops, where it starts or how a failed step
+#: ends, behind the back of the stop logic and its report (a -ts_max_time 0.5 run was
+#: reported as "t reached t_end = 10", complete): refused, with what to use instead
+OWN_OPTIONS = {
+    "ts_max_time": "--t-end",
+    "ts_final_time": "--t-end",
+    "ts_max_steps": "--max-steps",
+    "ts_run_steps": "--max-steps",
+    "ts_init_time": "nothing (a run starts at t = 0)",
+    "ts_time_span": "nothing (a run starts at t = 0 and records every step)",
+    "ts_exact_final_time": "nothing (the last step ends at t_end)",
+    "ts_max_reject": f"nothing (at most {MAX_REJECTIONS} rejections of one step, then exit 3)",
+    "ts_max_snes_failures": "nothing (failed Newton solves are retried as rejected steps)",
+    "ts_error_if_step_fails": "nothing (a failed step is reported, not raised)",
+}
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -103,8 +120,8 @@ class Settings:
                 raise InputError(f"{name.replace('_', '-')} = {v} is outside the allowed range (0, inf)")
         if not self.t_end >= DT_MIN:
             raise InputError(f"t-end = {self.t_end} is outside the allowed range [{DT_MIN:g}, inf) (the least step)")
-        if not self.tol < 1:
-            raise InputError(f"tol = {self.tol} is outside the allowed range (0, 1)")
+        if not ROUNDING_FLOOR <= self.tol < 1:  # below: TS's weighted error norm overflows (1e-300)
+            raise InputError(f"tol = {self.tol} is outside the allowed range [{ROUNDING_FLOOR:g}, 1)")
         if self.dt0 is not None and not (math.isfinite(self.dt0) and self.dt0 >= DT_MIN):
             raise InputError(f"dt0 = {self.dt0} is outside the allowed range [{DT_MIN:g}, inf)")
         if int(self.max_steps) < 1:
@@ -194,6 +211,16 @@ class Integrator:
                 mine.append(key)
         return mine
 
+    def _refuse_own_options(self) -> None:
+        """InputError for a TS option of :data:`OWN_OPTIONS` under the prefix."""
+        opts = PETSc.Options(self.prefix)
+        for key, instead in OWN_OPTIONS.items():
+            if opts.hasName(key):
+                raise InputError(
+                    f"petsc = -{self.prefix}{key} is not allowed: the stop, the start and the step failures "
+                    f"are the command's own (use {instead})"
+                )
+
     def scale(self, D: float) -> float:
         """The factor s of TS's tolerances tol·s at perturbation size D (module docstring)."""
         tol = self.settings.tol
@@ -208,6 +235,7 @@ class Integrator:
         """Evolve from x0 to a stop (see the module docstring)."""
         pb, s = self.problem, self.settings
         pb.check_state(x0)
+        self._refuse_own_options()
         n = pb.size
         x0 = x0.copy()
         x0[pb.wall_dofs] = pb.wall_values
@@ -285,6 +313,12 @@ class Integrator:
                     f"beuler, cn, theta, alpha, ...; ts_bdf_order in 1..6)"
                 ) from None
             user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
+            if user_tol and not any(float(v) > 0 for v in ts.getTolerances() if np.isscalar(v)):
+                # PETSc skips the components whose tolerance is 0: no error control at all
+                raise InputError(
+                    f"petsc = -{self.prefix}ts_rtol and -{self.prefix}ts_atol are both 0: the step would have no "
+                    f"error control (one of them must be > 0; or use --tol)"
+                )
             record(0.0, x0, 0.0, math.inf)
             result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
         finally:

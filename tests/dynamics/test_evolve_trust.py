@@ -21,7 +21,7 @@ from fem_band.core.compat import PETSc
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics import api
 from fem_band.dynamics.api import evolve
-from fem_band.dynamics.initial import load_state, parse_init, perturbation, uniform_spectrum
+from fem_band.dynamics.initial import initial_state, load_state, parse_init, perturbation, uniform_spectrum
 from fem_band.dynamics.integrator import ROWS, Integrator, Settings
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
@@ -388,3 +388,117 @@ def test_property_any_accepted_run_ends_bounded_with_a_reason(
         assert abs(s.growth_rate_measured - s.growth_rate_linear_mesh) <= s.growth_rate_error
     else:
         assert s.growth_rate_why_none
+
+
+# ------------------------------------------------------------- review-2
+@pytest.mark.parametrize(
+    "key, value", [("ts_max_time", 0.5), ("ts_max_steps", 5), ("ts_max_reject", 3), ("ts_init_time", 1.0)]
+)
+def test_ts_options_that_move_the_stop_are_refused(key: str, value: Any, small_pb: FlowProblem) -> None:
+    """-ts_max_time 0.5 with t_end 10 was reported as "t reached t_end = 10", complete, at
+    t = 0.5; -ts_max_steps 5 as "stopped at max-steps = 200000": the stop and its report
+    must come from the same settings, so such options are an InputError naming petsc."""
+    prefix = options(f"t_own_{key}_", **{key: value})
+    with pytest.raises(InputError, match=f"petsc = -{prefix}{key}"):
+        Integrator(small_pb, Settings(t_end=10.0), prefix=prefix).run(small_pb.uniform_vector())
+
+
+def test_cli_ts_max_time_is_exit_2(tmp_path: Any) -> None:
+    r = cli(*A, *SMALL, "--t-end", "10", "--out", str(tmp_path / "o"), "--petsc=-fem_band_dyn_ts_max_time 0.5")
+    one_line(r, 2, "petsc", "--t-end")
+    assert not (tmp_path / "o" / "series.npz").exists()
+
+
+def test_cli_json_stdout_stays_one_object_with_a_ts_monitor(tmp_path: Any) -> None:
+    """--json with --petsc=-fem_band_dyn_ts_monitor printed PETSc's "0 TS dt ..." lines on
+    stdout before the JSON; they go to stderr, stdout is exactly one JSON object."""
+    r = cli(*A, *SMALL, "--t-end", "0.1", "--json", "--out", str(tmp_path / "o"), "--petsc=-fem_band_dyn_ts_monitor")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["final_state"] == "t_end"
+    assert "TS dt" in r.stderr
+
+
+def test_file_density_out_of_range_or_complex_is_named(tmp_path: Any, small_pb: FlowProblem) -> None:
+    """A file with ν < 0 or ν ≥ ν_lim at one node was refused for its mean density ("its mean
+    density 0.29 differs from nu"), which hides what is wrong; complex values were cast to
+    float with a warning, dropping the imaginary part, and run. Each is an InputError naming
+    the actual fault."""
+    y = np.linspace(-0.5, 0.5, 41)
+    good = {"y_nu": y, "nu": 0.5 + 0 * y, "y_u": y, "u": y, "y_v": y, "y_T": y, "v": 0 * y, "T": 1e-3 + 0 * y}
+    for name, nu, words in (
+        ("neg", np.where(np.arange(41) == 5, -0.1, 0.5), "outside the allowed range (0, 0.906899)"),
+        ("above", np.where(np.arange(41) == 5, 0.95, 0.5), "outside the allowed range (0, 0.906899)"),
+        ("cplx", (0.5 + 0 * y) + 1j, "complex"),
+    ):
+        path = tmp_path / f"{name}.npz"
+        _npz(path, **{**good, "nu": nu})
+        with pytest.raises(InputError, match="init = file:") as exc:
+            load_state(small_pb, str(path))
+        assert words in str(exc.value)
+
+
+def test_mode_not_in_the_spectrum_names_what_is() -> None:
+    """At ν̄ 0.02, H 20 uniform shear has one eigenvalue (n = 0) above the accumulation point
+    (fem-band eig): the default mode:1 was refused without saying what exists or what to use."""
+    pb = FlowProblem("A", 0.02, 20.0, 0.9, mesh="wall8", degree=4)
+    spec = uniform_spectrum(pb, 6)
+    assert not [m for m in spec.modes if m.n == 1]
+    with pytest.raises(InputError, match=r"init = mode:1: .*modes found: .*noise:SEED"):
+        initial_state(pb, parse_init("mode:1"), 1e-3, spec)
+
+
+def test_tol_below_the_rounding_floor_is_refused(small_pb: FlowProblem) -> None:
+    """--tol 1e-300 was inside the stated range (0, 1) and ended in a PETSc traceback (TS's
+    weighted error norm overflows): the range is [ROUNDING_FLOOR, 1), the same in the library
+    and on the command line, and its lower end itself runs."""
+    from fem_band.dynamics.integrator import ROUNDING_FLOOR
+
+    with pytest.raises(InputError, match=r"tol = 1e-300 is outside the allowed range \[1e-14, 1\)"):
+        Settings(tol=1e-300)
+    one_line(cli(*A, *SMALL, "--tol", "1e-300", "--out", "/tmp/unused-evolve"), 2, "tol", "[1e-14, 1)")
+    x0 = small_pb.uniform_vector()
+    x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
+    tr = Integrator(small_pb, Settings(t_end=0.05, tol=ROUNDING_FLOOR)).run(x0)
+    assert tr.reason == "t_end"
+
+
+def test_amplitude_bound_stated_is_one_that_passes() -> None:
+    """At A, ν̄ 0.85 the room is ν_lim − ν̄ = 0.0568996821…, stated by %g as (0, 0.0569): an
+    amplitude of 0.05689999, inside the stated range, was refused. The bound stated is
+    rounded down; just below it is accepted, just above the true room refused."""
+    import re
+
+    pb = FlowProblem("A", 0.85, 20.0, 0.9, mesh="wall8", degree=4)
+    room = pb.nu_lim - pb.nu_bar
+    with pytest.raises(InputError) as exc:
+        api.check_amplitude(pb, 0.05689999)
+    m = re.search(r"allowed range \(0, ([0-9.e+-]+)\)", str(exc.value))
+    assert m is not None, str(exc.value)
+    bound = float(m.group(1))
+    assert room * (1 - 1e-5) < bound <= room
+    api.check_amplitude(pb, bound * (1 - 1e-12))  # just inside the stated range: accepted
+    pb3 = FlowProblem("A", 0.3, 20.0, 0.9, mesh="wall8", degree=4)
+    with pytest.raises(InputError, match=r"allowed range \(0, 0\.3\) \(nu must stay in \(0, 0\.906899\)\)"):
+        api.check_amplitude(pb3, 0.3)
+
+
+def test_zero_user_ts_tolerances_are_refused(small_pb: FlowProblem) -> None:
+    """-ts_rtol 0 -ts_atol 0 ran with no error control at all (PETSc skips components whose
+    tolerance is 0: 11 steps to t = 1 where tol 1e-8 takes 26) and was reported as tol 1e-8."""
+    prefix = options("t_zero_tols_", ts_rtol=0.0, ts_atol=0.0)
+    x0 = small_pb.uniform_vector()
+    x0[small_pb.nu_dofs()] += 1e-3 * np.cos(np.pi * (small_pb.coords[0] + 0.5))
+    with pytest.raises(InputError, match="ts_rtol and .*ts_atol are both 0"):
+        Integrator(small_pb, Settings(t_end=1.0), prefix=prefix).run(x0)
+
+
+def test_file_start_reports_its_own_amplitude(tmp_path: Any) -> None:
+    """From file:, --amplitude plays no part, yet the run reported it (init file:X (0.001) for a
+    file with a 2e-2 perturbation). The summary carries the start's own max |ν − ν̄|."""
+    y = np.linspace(-0.5, 0.5, 201)
+    path = _npz(
+        tmp_path / "s.npz",
+        y_nu=y, nu=0.5 + 0.02 * np.cos(np.pi * (y + 0.5)), y_u=y, u=y, y_v=y, v=0 * y, y_T=y, T=1e-3 + 0 * y,
+    )  # fmt: skip
+    run = evolve("A", 0.5, 50.0, init=f"file:{path}", settings=Settings(t_end=1e-3), mesh="wall8", degree=4)
+    assert abs(run.summary.amplitude - 0.02) < 1e-4
