@@ -46,6 +46,17 @@ def number(
     return parse
 
 
+def _flush_all() -> None:
+    """Flush Python's stdout and every C stdio buffer (PETSc prints through C's stdout)."""
+    import ctypes
+
+    sys.stdout.flush()
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no C library handle on this platform
+        pass
+
+
 class JsonChannel:
     """Where :func:`emit_json` writes: stdout, and for a ``--json`` run in a real
     process only the JSON ever reaches file descriptor 1.
@@ -67,7 +78,7 @@ class JsonChannel:
                 return
         except (AttributeError, OSError, ValueError):
             return
-        sys.stdout.flush()
+        _flush_all()
         self.fd = os.dup(1)
         os.dup2(2, 1)
 
@@ -78,6 +89,7 @@ class JsonChannel:
     def release(self) -> None:
         """Descriptor 1 back to where it pointed before :meth:`claim`."""
         if self.fd is not None:
+            _flush_all()  # what C wrote while claimed (PETSc's monitors) lands on stderr, not after the JSON
             os.dup2(self.fd, 1)
             os.close(self.fd)
             self.fd = None

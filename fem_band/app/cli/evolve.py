@@ -3,12 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import ctypes
-import os
 import sys
 import time
-from collections.abc import Iterator
 from typing import Any
 
 from fem_band.app.cli.args import add_model_args, emit_json, model_from_args, number, readable
@@ -171,12 +167,12 @@ def _run_evolve(args: argparse.Namespace) -> int:
         # PETSc reports unused options on stdout at exit: --json keeps stdout to one object
         opts.setValue("options_left", "0")
     bar = _Bar(args.t_end)
-    with _stdout_to_stderr(args.json):
-        try:
-            run = _evolve(args, model, settings, bar)
-        finally:
-            bar.close()
-        files = write_outputs(run, out)
+    # with --json, what PETSc prints while computing (-ts_monitor) goes to stderr: args.JSON_OUT
+    try:
+        run = _evolve(args, model, settings, bar)
+    finally:
+        bar.close()
+    files = write_outputs(run, out)
     s = run.summary.as_dict()
     s.update({"series_npz": files["npz"], "series_xdmf": files["xdmf"], "final_state_npz": files["final_state"]})
     s["wall_time"] = time.perf_counter() - tic
@@ -207,28 +203,6 @@ def _evolve(args: argparse.Namespace, model: Any, settings: Any, bar: _Bar) -> A
         branches=not args.no_branches,
         monitor=bar,
     )
-
-
-@contextlib.contextmanager
-def _stdout_to_stderr(on: bool) -> Iterator[None]:
-    """With --json, what PETSc itself prints on stdout while computing (a -ts_monitor or
-    -ts_view given in --petsc) goes to stderr instead, so stdout holds the one JSON object.
-    File descriptor 1 is pointed at 2 and back; C's stdio buffers are flushed on both sides."""
-    if not on:
-        yield
-        return
-    libc = ctypes.CDLL(None)
-    sys.stdout.flush()
-    libc.fflush(None)
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _print_text(s: dict[str, Any], files: dict[str, str]) -> None:
