@@ -49,7 +49,8 @@ from fem_band.core.compat import PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import residual
 from fem_band.physics.models import Model, get_model
-from fem_band.physics.uniform import UniformState, neutral_gap
+from fem_band.physics.uniform import UniformState, accumulation_rate, neutral_gap
+from fem_band.spectra.analytic import mode_eigenvalues
 from fem_band.spectra.fem.eigen import StabilitySolver
 from fem_band.spectra.fem.pencil import Pencil
 from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, uniform_resolution
@@ -64,6 +65,10 @@ ORDERS = (3, 5)
 SYMMETRIC_B = 1e-8
 #: the eigenvalue SLEPc returns must match the labelled one to this fraction of the rate scale
 MATCH_TOL = 1e-7
+
+#: mode n's default mesh gives it at least this many nodes per wavelength (the mode-1
+#: eigenvalue is mislabelled below ~18, docs/landau.md)
+NODES_PER_WAVELENGTH = 32
 
 CONVENTION = (
     "A is the amplitude of the eigenfunction q1 whose density part has cos(n pi (y + 1/2)) coefficient nu_bar "
@@ -233,16 +238,16 @@ class LandauSolver:
     def mode(self, state: UniformState, n: int) -> tuple[float, np.ndarray, np.ndarray, Pencil]:
         """(c, q1, q1*, pencil): the stationary mode n's eigenvalue and its right and left
         eigenvectors (field dofs, arbitrary scale) at ``state``."""
-        spec = self.eig.spectrum(state, max(3, n + 2))
-        modes = [m for m in spec.modes if m.n == n]
-        cands = [m for m in modes if m.kind == "stationary"]
+        c_exact, nev = self._analytic_mode(state, n)
+        spec = self.eig.spectrum(state, nev)
+        cands = [m for m in spec.modes if m.n == n and m.kind == "stationary"]
         if not cands:
-            near = f" (the nearest mode {n} is travelling, omega = {modes[0].value:.6g})" if modes else ""
             raise ConvergenceError(
-                f"no stationary mode {n} among the leading eigenvalues at nu = {state.nu:g}, H = {state.H:g}"
-                f"{near}: the amplitude expansion covers stationary modes only (a finer mesh may resolve one)"
+                f"mode {n} (stationary, c = {c_exact:.6g} from the dispersion relation) is not among the "
+                f"{len(spec.modes)} leading eigenvalues of the FEM spectrum at nu = {state.nu:g}, H = {state.H:g} "
+                f"({self.cells} cells, degree {self.degree}): a finer mesh (--cells) may resolve it"
             )
-        m = min(cands, key=lambda m: abs(m.value))
+        m = min(cands, key=lambda m: abs(m.value - c_exact))
         scale = self.eig.rate_scale
         c = float(m.value.real)
         pencil = self.eig.pencil()
@@ -261,6 +266,41 @@ class LandauSolver:
             v = v / v[np.argmax(np.abs(v))]
             vecs.append(np.real(v))
         return c, vecs[0], vecs[1], pencil
+
+    def _analytic_mode(self, state: UniformState, n: int) -> tuple[float, int]:
+        """(c, nev): mode n's stationary eigenvalue from the dispersion relation of uniform
+        shear (:func:`fem_band.spectra.analytic.mode_eigenvalues`), and how many leading
+        eigenvalues the FEM spectrum must hold to contain it (every root of the modes
+        0 … the mesh's resolvable ones at or above it, plus two). Far above H_n mode n
+        is not among the few leading ones (at H = 27 H_1 modes 2 … 26 grow faster than
+        mode 1). Refused (ConvergenceError, exit 3) with the reason where mode n is no
+        stationary mode to expand: it is travelling, or its stationary eigenvalue lies
+        below the accumulation point ω∞, where the FEM spectrum is cut."""
+        w = np.asarray(mode_eigenvalues(self.model, state.nu, state.H, state.e, n))
+        if not np.all(np.isfinite(w)):
+            raise ConvergenceError(f"the dispersion relation of mode {n} has no finite roots at nu = {state.nu:g}")
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(w))))
+        w_inf = float(accumulation_rate(self.model, state.nu, state.e))
+        stationary = [float(x.real) for x in w if abs(x.imag) <= tol and x.real > w_inf]
+        where = f"at nu = {state.nu:g}, H = {state.H:g}, e = {state.e:g}"
+        if not stationary:
+            lead = w[np.argmax(w.real)]
+            if abs(lead.imag) > tol and lead.real > w_inf:
+                raise ConvergenceError(
+                    f"mode {n} is travelling {where} (eigenvalue {lead.real:.6g} {lead.imag:+.6g}i; no real "
+                    f"eigenvalue above the accumulation point w_inf = {w_inf:.6g}): the amplitude expansion "
+                    "covers stationary modes only"
+                )
+            raise ConvergenceError(
+                f"every eigenvalue of mode {n} lies below the accumulation point w_inf = {w_inf:.6g} of the "
+                f"spectrum {where} (its largest {lead.real:.6g}): no slow mode to expand (the FEM spectrum is "
+                "cut at w_inf)"
+            )
+        c = min(stationary, key=abs)
+        nmax = max(int(self.cells * self.degree / np.pi), n)
+        roots = np.asarray(mode_eigenvalues(self.model, state.nu, state.H, state.e, np.arange(0, nmax + 1.0)))
+        above = int(np.count_nonzero(roots.real >= c - 1e-6 * abs(c) - 1e-14))
+        return c, max(3, above + 2)
 
     def cos_coefficient(self, q: np.ndarray, n: int) -> float:
         """2 ∫ ν cos(nπ(y + ½)) dy of the density part of the field dofs q (the FE
@@ -356,6 +396,12 @@ def _equilibria(g: dict[int, float], order: int) -> list[tuple[float, bool]]:
     return sorted(out, key=lambda t: (abs(t[0]), -t[0]))
 
 
+def cells_for_landau_mode(n: int, degree: int) -> int:
+    """The fewest cells that give mode n :data:`NODES_PER_WAVELENGTH` nodes per wavelength
+    at ``degree`` (the wavelength of mode n is 2/n of the gap)."""
+    return int(math.ceil(NODES_PER_WAVELENGTH * n / (2.0 * degree)))
+
+
 def landau(
     model: Model | str,
     nu: float,
@@ -379,6 +425,8 @@ def landau(
     n = int(mode)
     if solver is None:
         res = uniform_resolution(state.H, state.e, degree, cells)
+        if cells is None:  # the uniform-state rule resolves the leading modes; mode n needs its own
+            res = uniform_resolution(state.H, state.e, res.degree, max(res.cells, cells_for_landau_mode(n, res.degree)))
         solver = solver_for(m, res.cells, res.degree)
     ex = solver.expand(state, n, order)
     g = ex.g
@@ -416,6 +464,19 @@ def landau(
         deviation = float(np.max(np.abs(nu_pred - state.nu)))
         order_y = np.argsort(ex.nu_y)
         profile = (ex.nu_y[order_y], nu_pred[order_y])
+    notes = []
+    if not math.isfinite(H_n):
+        notes.append(
+            f"mode {n} is stable at every gap at nu = {state.nu:g} (no H_{n}): no bifurcation here; "
+            "kind gives only the sign of a3 of the damped mode"
+        )
+    dropped = [d["A"] for d in listed if not d["physical"]]
+    if dropped:
+        notes.append(
+            "equilibria of the truncated equation at A = "
+            + ", ".join(f"{A:.6g}" for A in dropped)
+            + f" are not reported: their predicted density leaves (0, {lim:g}) (beyond the expansion's reach)"
+        )
     H_fold = None
     a4 = g.get(4) if order >= 5 else None
     a5 = g.get(5) if order >= 5 else None
@@ -449,12 +510,7 @@ def landau(
         checks=ex.checks,
         equilibria=listed,
         nu_profile=profile,
-        note=None
-        if math.isfinite(H_n)
-        else (
-            f"mode {n} is stable at every gap at nu = {state.nu:g} (no H_{n}): no bifurcation here; "
-            "kind gives only the sign of a3 of the damped mode"
-        ),
+        note="; ".join(notes) or None,
     )
 
 

@@ -58,3 +58,18 @@ def test_bad_input_gives_one_line_and_exit_2(argv: tuple[str, ...], needle: str)
     r = run(*argv)
     assert r.returncode == 2 and needle in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr and r.stdout == ""
+
+
+@pytest.mark.parametrize("order", ["2", "4", "7"])
+def test_order_refusal_states_the_allowed_values_not_a_range(order: str) -> None:
+    """4 lies in [3, 5] but is refused: the message must name the two allowed values."""
+    r = run(*POINT, "--order", order)
+    assert r.returncode == 2 and f"order = {order} is not one of: 3, 5" in r.stderr, r.stderr
+    assert "[3, 5]" not in r.stderr and len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
+
+
+def test_the_command_lines_orders_are_the_expansions() -> None:
+    from fem_band.app.cli import landau as cli
+    from fem_band.banded.landau import ORDERS
+
+    assert cli.ORDERS == ORDERS

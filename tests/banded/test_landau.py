@@ -220,3 +220,51 @@ def test_predicted_band_matches_the_reduced_bvp_started_from_the_prediction(mode
             assert r5.nu_deviation_predicted is not None
             assert abs(r5.nu_deviation_predicted - dev) <= 1e-6 * dev
     assert all(0.05 <= b / a <= 0.2 for a, b in zip(rel, rel[1:])), rel
+
+
+def test_mode_far_above_its_neutral_gap_is_expanded() -> None:
+    """At H = 8 H_1 (A, ν̄ = 0.5) modes 2 … 7 grow faster than mode 1, which is no longer
+    among the few leading eigenvalues: it must still be found (not refused), with the
+    eigenvalue of the dispersion relation of uniform shear (closed form, to 1e-9)."""
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    H = 300.0
+    r = landau("A", 0.5, H, E, mode=1)
+    exact = mode_eigenvalues("A", 0.5, H, E, 1)
+    c = float(exact[np.argmin(np.abs(exact))].real)
+    assert r.c > 0 and abs(r.c - c) <= 1e-9 * abs(c)
+
+
+def test_a_high_mode_gets_a_mesh_that_resolves_it_and_is_mode_1_at_a_tenth_of_the_gap() -> None:
+    """Mode 10 at gap 10 H is mode 1 at gap H repeated (the equations have no length but the
+    gap): c and a3 coincide to 1e-8. The uniform-state mesh of H = 37.3 (8 cells at degree 8)
+    gives mode 10 only 13 nodes per wavelength, too few to label it."""
+    r10 = landau("A", 0.5, 37.3, E, mode=10)
+    r1 = landau("A", 0.5, 3.73, E, mode=1)
+    assert abs(r10.c - r1.c) <= 1e-8 * abs(r1.c)
+    assert abs(r10.a3 - r1.a3) <= 1e-8 * abs(r1.a3)
+
+
+@pytest.mark.parametrize(
+    "nu,H,needle",
+    [
+        (0.02, 30.0, "mode 1 is travelling"),  # its real roots lie below w_inf, a complex pair above
+        (0.01, 10.0, "below the accumulation point"),  # every root of mode 1 lies below w_inf
+    ],
+)
+def test_a_mode_with_nothing_to_expand_is_refused_with_the_reason(nu: float, H: float, needle: str) -> None:
+    from fem_band.core.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError, match=needle):
+        landau("A", nu, H, E, mode=1)
+
+
+def test_an_equilibrium_beyond_the_expansions_reach_is_explained_not_silently_dropped() -> None:
+    """A, ν̄ = 0.5, H = 2 (far below H_1): c < 0 < a3, so the cubic has the threshold
+    √(−c/a3) = 0.543; its predicted density leaves (0, ν_lim), so none is reported, and the
+    note must say so (a user reading kind = subcritical, threshold none, needs the reason)."""
+    r = landau("A", 0.5, 2.0, E)
+    A_th = float(np.sqrt(-r.c / r.a3))
+    assert r.kind == "subcritical" and r.amplitude_threshold is None
+    assert [q["physical"] for q in r.equilibria] == [False] and abs(r.equilibria[0]["A"] - A_th) <= 1e-12 * A_th
+    assert r.note is not None and f"{A_th:.6g}" in r.note and "not reported" in r.note

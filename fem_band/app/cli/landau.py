@@ -9,6 +9,10 @@ from typing import Any
 
 from fem_band.app.cli.main import emit_json, number
 
+#: the orders of the expansion (those of :data:`fem_band.banded.landau.ORDERS`, kept
+#: here so that parsing the command line needs no FEM import)
+ORDERS = (3, 5)
+
 
 def add_parser(sub: Any) -> None:
     from fem_band.app.cli.uniform import add_model_args
@@ -24,7 +28,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--order",
         default=3,
-        type=number("order", lo=3, hi=5, lo_open=False, hi_open=False, integer=True),
+        type=_order,
         help="order of the expansion: 3 (c, b, a3) or 5 (also a4, a5 and the fold)",
     )
     p.add_argument(
@@ -38,6 +42,16 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _order(text: str) -> int:
+    """argparse type of ``--order``: 3 or 5 only (4 is no order of the expansion, so a
+    range [3, 5] would misstate what is allowed)."""
+    parse = number("order", integer=True)
+    k = parse(text)
+    if k not in ORDERS:
+        raise argparse.ArgumentTypeError(f"order = {text} is not one of: 3, 5")
+    return int(k)
+
+
 def _fmt(x: float | None, spec: str = ".6e") -> str:
     return "none" if x is None or x != x else format(x, spec)
 
@@ -46,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from fem_band.app.cli.uniform import model_from_args
     from fem_band.core.errors import InputError
 
-    if args.order not in (3, 5):
+    if args.order not in ORDERS:
         raise InputError(f"order = {args.order} is not one of: 3, 5")
     model = model_from_args(args)
     from fem_band.banded.landau import landau
