@@ -450,7 +450,11 @@ def landau(
     # an equilibrium whose predicted density leaves (0, ν_lim) is no state of the flow:
     # the truncated polynomial extrapolated far beyond its range (listed, not used)
     lim = float(m.nu_limit)
-    physical = {A: bool(density(A).min() > 0.0 and density(A).max() < lim) for A, _ in eq}
+
+    def _physical(nu_pred: np.ndarray) -> bool:
+        return bool(nu_pred.min() > 0.0 and nu_pred.max() < lim)
+
+    physical = {A: _physical(density(A)) for A, _ in eq}
     listed = [{"A": A, "stable": s, "physical": physical[A]} for A, s in eq]
     eq = [(A, s) for A, s in eq if physical[A]]
     stable = [A for A, s in eq if s]
@@ -482,8 +486,15 @@ def landau(
     a5 = g.get(5) if order >= 5 else None
     if order >= 5 and symmetric and a5 is not None and a5 != 0.0 and -a3 / (2 * a5) > 0:
         c_fold = a3**2 / (4.0 * a5)
+        A_fold = math.sqrt(-a3 / (2 * a5))
         H_fold = float(state.H + (c_fold - c) / ex.c_H)
-        if H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
+        if not _physical(density(A_fold)):  # as for the equilibria: no state of the flow there
+            notes.append(
+                f"the quintic's fold at A = {A_fold:.6g} (H = {H_fold:.6g}) is not reported: its predicted "
+                f"density leaves (0, {lim:g}) (beyond the expansion's reach)"
+            )
+            H_fold = None
+        elif H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
             H_fold = None
     return LandauResult(
         model=m.name,

@@ -268,3 +268,16 @@ def test_an_equilibrium_beyond_the_expansions_reach_is_explained_not_silently_dr
     assert r.kind == "subcritical" and r.amplitude_threshold is None
     assert [q["physical"] for q in r.equilibria] == [False] and abs(r.equilibria[0]["A"] - A_th) <= 1e-12 * A_th
     assert r.note is not None and f"{A_th:.6g}" in r.note and "not reported" in r.note
+
+
+def test_a_quintic_fold_beyond_the_expansions_reach_is_not_reported() -> None:
+    """B, ν̄ = 0.3, H = 0.985 H_1, order 5 (a3 > 0 > a5): the quintic folds at
+    A_f = √(−a3/(2 a5)) ≈ 1.3, where ν̄ (1 + A cos) is already negative at a wall: that fold
+    (mapped by the local dc/dH to H ≈ 7, a sixth of the gap) is no prediction. It is
+    dropped like an unphysical equilibrium, and the note says so."""
+    r = landau("B", 0.3, 47.5, E, order=5)
+    assert r.a5 is not None and r.a3 > 0 > r.a5
+    A_f = float(np.sqrt(-r.a3 / (2 * r.a5)))
+    assert A_f > 1.0  # ν̄ A cos(π(y + ½)) alone exceeds ν̄: the density leaves (0, ν_lim)
+    assert r.H_fold_predicted is None
+    assert r.note is not None and f"fold at A = {A_f:.6g}" in r.note
