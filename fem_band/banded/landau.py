@@ -474,6 +474,15 @@ def landau(
             f"mode {n} is stable at every gap at nu = {state.nu:g} (no H_{n}): no bifurcation here; "
             "kind gives only the sign of a3 of the damped mode"
         )
+    w = np.asarray(mode_eigenvalues(m, state.nu, state.H, state.e, n))
+    travelling = [x for x in w if abs(x.imag) > 1e-9 * max(1.0, abs(x))]
+    if travelling and max(x.real for x in travelling) > c:
+        lead = max(travelling, key=lambda x: x.real)
+        notes.append(
+            f"mode {n}'s travelling pair ({lead.real:.6g} +/- {abs(lead.imag):.6g}i) decays more slowly than the "
+            "stationary eigenvalue c expanded here: this amplitude equation is not the slow dynamics of mode "
+            f"{n} at this point"
+        )
     dropped = [d["A"] for d in listed if not d["physical"]]
     if dropped:
         notes.append(
