@@ -274,8 +274,9 @@ class LandauSolver:
         0 … the mesh's resolvable ones at or above it, plus two). Far above H_n mode n
         is not among the few leading ones (at H = 27 H_1 modes 2 … 26 grow faster than
         mode 1). Refused (ConvergenceError, exit 3) with the reason where mode n is no
-        stationary mode to expand: it is travelling, or its stationary eigenvalue lies
-        below the accumulation point ω∞, where the FEM spectrum is cut."""
+        stationary mode to expand: it is travelling (a complex pair above every real
+        root of mode n that lies above ω∞), or every eigenvalue of mode n lies below the
+        accumulation point ω∞, where the FEM spectrum is cut."""
         w = np.asarray(mode_eigenvalues(self.model, state.nu, state.H, state.e, n))
         if not np.all(np.isfinite(w)):
             raise ConvergenceError(f"the dispersion relation of mode {n} has no finite roots at nu = {state.nu:g}")
@@ -297,6 +298,13 @@ class LandauSolver:
                 "cut at w_inf)"
             )
         c = min(stationary, key=abs)
+        travelling = [x for x in w if abs(x.imag) > tol and x.real > c]
+        if travelling:  # the slow dynamics of mode n is the travelling pair's, not this root's
+            lead = max(travelling, key=lambda x: x.real)
+            raise ConvergenceError(
+                f"mode {n} is travelling {where}: its eigenvalue {lead.real:.6g} {abs(lead.imag):+.6g}i decays more "
+                f"slowly than its stationary one {c:.6g}: the amplitude expansion covers stationary modes only"
+            )
         nmax = max(int(self.cells * self.degree / np.pi), n)
         roots = np.asarray(mode_eigenvalues(self.model, state.nu, state.H, state.e, np.arange(0, nmax + 1.0)))
         above = int(np.count_nonzero(roots.real >= c - 1e-6 * abs(c) - 1e-14))
@@ -473,15 +481,6 @@ def landau(
         notes.append(
             f"mode {n} is stable at every gap at nu = {state.nu:g} (no H_{n}): no bifurcation here; "
             "kind gives only the sign of a3 of the damped mode"
-        )
-    w = np.asarray(mode_eigenvalues(m, state.nu, state.H, state.e, n))
-    travelling = [x for x in w if abs(x.imag) > 1e-9 * max(1.0, abs(x))]
-    if travelling and max(x.real for x in travelling) > c:
-        lead = max(travelling, key=lambda x: x.real)
-        notes.append(
-            f"mode {n}'s travelling pair ({lead.real:.6g} +/- {abs(lead.imag):.6g}i) decays more slowly than the "
-            "stationary eigenvalue c expanded here: this amplitude equation is not the slow dynamics of mode "
-            f"{n} at this point"
         )
     dropped = [d["A"] for d in listed if not d["physical"]]
     if dropped:

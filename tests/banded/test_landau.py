@@ -283,17 +283,19 @@ def test_a_quintic_fold_beyond_the_expansions_reach_is_not_reported() -> None:
     assert r.note is not None and f"fold at A = {A_f:.6g}" in r.note
 
 
-def test_a_stationary_mode_behind_its_travelling_pair_says_so() -> None:
+def test_a_mode_led_by_its_travelling_pair_is_refused_as_travelling() -> None:
     """A, ν̄ = 0.08, H = 10: mode 1's roots (dispersion relation) are a travelling pair
-    ≈ −1.99 ± 2.78i and a stationary −2.32 above ω∞ ≈ −3.98: the stationary root is
-    expanded, but the pair decays more slowly, so the amplitude equation is not mode 1's
-    slow dynamics; the note must say so (not only that there is no H_1)."""
+    ≈ −1.99 ± 2.78i and a stationary −2.32 above ω∞ ≈ −3.98. Mode 1's slow dynamics is the
+    pair's: expanding the stationary root would be an amplitude equation of nothing slow.
+    Refused (exit 3) naming both eigenvalues."""
+    from fem_band.core.errors import ConvergenceError
     from fem_band.spectra.analytic import mode_eigenvalues
 
     w = mode_eigenvalues("A", 0.08, 10.0, E, 1)
-    pair = w[np.argmax(np.abs(w.imag))]
+    pair = w[np.argmax(w.imag)]
     stationary = w[(w.imag == 0) & (w.real > -3.0)]
     assert stationary.size == 1 and pair.real > stationary[0].real
-    r = landau("A", 0.08, 10.0, E)
-    assert abs(r.c - stationary[0].real) <= 1e-9 * abs(r.c)
-    assert r.note is not None and f"travelling pair ({pair.real:.6g}" in r.note and "decays more slowly" in r.note
+    with pytest.raises(ConvergenceError, match="mode 1 is travelling") as err:
+        landau("A", 0.08, 10.0, E)
+    want = f"{pair.real:.6g} +{pair.imag:.6g}i decays more slowly than its stationary one {stationary[0].real:.6g}"
+    assert want in str(err.value)
