@@ -66,6 +66,9 @@ SYMMETRIC_B = 1e-8
 #: the eigenvalue SLEPc returns must match the labelled one to this fraction of the rate scale
 MATCH_TOL = 1e-7
 
+#: the fold of the quintic is reported only where the linear c(H) that maps it to H is
+#: right there to this fraction of c_fold − c (checked against c(H) of the dispersion relation)
+FOLD_LINEAR_TOL = 0.1
 #: mode n's default mesh gives it at least this many nodes per wavelength (the mode-1
 #: eigenvalue is mislabelled below ~18, docs/landau.md)
 NODES_PER_WAVELENGTH = 32
@@ -504,6 +507,16 @@ def landau(
             H_fold = None
         elif H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
             H_fold = None
+        else:  # the local dc/dH must still describe c there (c(H) of uniform shear in closed form)
+            w_f = np.asarray(mode_eigenvalues(m, state.nu, H_fold, state.e, n))
+            real = [float(x.real) for x in w_f if abs(x.imag) <= 1e-9 * max(1.0, abs(x))]
+            c_at = min(real, key=lambda x: abs(x - c_fold)) if real else math.inf
+            if abs(c_at - c_fold) > FOLD_LINEAR_TOL * abs(c_fold - c):
+                notes.append(
+                    f"the quintic's fold (c = {c_fold:.6g}, H = {H_fold:.6g} by the local dc/dH) is not reported: "
+                    f"the eigenvalue there is {c_at:.6g}, so c(H) is not linear over [H, H_fold]"
+                )
+                H_fold = None
     return LandauResult(
         model=m.name,
         nu=state.nu,

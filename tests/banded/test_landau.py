@@ -299,3 +299,21 @@ def test_a_mode_led_by_its_travelling_pair_is_refused_as_travelling() -> None:
         landau("A", 0.08, 10.0, E)
     want = f"{pair.real:.6g} +{pair.imag:.6g}i decays more slowly than its stationary one {stationary[0].real:.6g}"
     assert want in str(err.value)
+
+
+def test_a_fold_mapped_to_H_by_a_dc_dH_that_no_longer_holds_is_not_reported() -> None:
+    """A, ν̄ = 0.5, H = 300 ≈ 8 H_1, order 5 (a3 < 0 < a5): the quintic fold c_f = a3²/(4 a5)
+    lies 145 gap units away by the local dc/dH (< 0 here), but the exact eigenvalue of
+    uniform shear there (dispersion relation) is ~10 c_f: the linear map is no map, and
+    H_fold = 445 would be a number without meaning. Near H_1 the folds stay (the C fold
+    test above)."""
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    r = landau("A", 0.5, 300.0, E, order=5)
+    assert r.a5 is not None and r.a3 < 0 < r.a5
+    c_f = r.a3**2 / (4 * r.a5)
+    H_lin = 300.0 + (c_f - r.c) / r.c_H
+    exact = mode_eigenvalues("A", 0.5, H_lin, E, 1)
+    c_at = float(exact[np.argmin(np.abs(exact - c_f))].real)
+    assert abs(c_at - c_f) > 0.3 * abs(c_f - r.c)  # 0.43 measured: far beyond the 10 % allowed
+    assert r.H_fold_predicted is None and r.note is not None and "not linear over" in r.note
