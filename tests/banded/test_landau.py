@@ -220,3 +220,100 @@ def test_predicted_band_matches_the_reduced_bvp_started_from_the_prediction(mode
             assert r5.nu_deviation_predicted is not None
             assert abs(r5.nu_deviation_predicted - dev) <= 1e-6 * dev
     assert all(0.05 <= b / a <= 0.2 for a, b in zip(rel, rel[1:])), rel
+
+
+def test_mode_far_above_its_neutral_gap_is_expanded() -> None:
+    """At H = 8 H_1 (A, ν̄ = 0.5) modes 2 … 7 grow faster than mode 1, which is no longer
+    among the few leading eigenvalues: it must still be found (not refused), with the
+    eigenvalue of the dispersion relation of uniform shear (closed form, to 1e-9)."""
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    H = 300.0
+    r = landau("A", 0.5, H, E, mode=1)
+    exact = mode_eigenvalues("A", 0.5, H, E, 1)
+    c = float(exact[np.argmin(np.abs(exact))].real)
+    assert r.c > 0 and abs(r.c - c) <= 1e-9 * abs(c)
+
+
+def test_a_high_mode_gets_a_mesh_that_resolves_it_and_is_mode_1_at_a_tenth_of_the_gap() -> None:
+    """Mode 10 at gap 10 H is mode 1 at gap H repeated (the equations have no length but the
+    gap): c and a3 coincide to 1e-8. The uniform-state mesh of H = 37.3 (8 cells at degree 8)
+    gives mode 10 only 13 nodes per wavelength, too few to label it."""
+    r10 = landau("A", 0.5, 37.3, E, mode=10)
+    r1 = landau("A", 0.5, 3.73, E, mode=1)
+    assert abs(r10.c - r1.c) <= 1e-8 * abs(r1.c)
+    assert abs(r10.a3 - r1.a3) <= 1e-8 * abs(r1.a3)
+
+
+@pytest.mark.parametrize(
+    "nu,H,needle",
+    [
+        (0.02, 30.0, "mode 1 is travelling"),  # its real roots lie below w_inf, a complex pair above
+        (0.01, 10.0, "below the accumulation point"),  # every root of mode 1 lies below w_inf
+    ],
+)
+def test_a_mode_with_nothing_to_expand_is_refused_with_the_reason(nu: float, H: float, needle: str) -> None:
+    from fem_band.core.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError, match=needle):
+        landau("A", nu, H, E, mode=1)
+
+
+def test_an_equilibrium_beyond_the_expansions_reach_is_explained_not_silently_dropped() -> None:
+    """A, ν̄ = 0.5, H = 2 (far below H_1): c < 0 < a3, so the cubic has the threshold
+    √(−c/a3) = 0.543; its predicted density leaves (0, ν_lim), so none is reported, and the
+    note must say so (a user reading kind = subcritical, threshold none, needs the reason)."""
+    r = landau("A", 0.5, 2.0, E)
+    A_th = float(np.sqrt(-r.c / r.a3))
+    assert r.kind == "subcritical" and r.amplitude_threshold is None
+    assert [q["physical"] for q in r.equilibria] == [False] and abs(r.equilibria[0]["A"] - A_th) <= 1e-12 * A_th
+    assert r.note is not None and f"{A_th:.6g}" in r.note and "not reported" in r.note
+
+
+def test_a_quintic_fold_beyond_the_expansions_reach_is_not_reported() -> None:
+    """B, ν̄ = 0.3, H = 0.985 H_1, order 5 (a3 > 0 > a5): the quintic folds at
+    A_f = √(−a3/(2 a5)) ≈ 1.3, where ν̄ (1 + A cos) is already negative at a wall: that fold
+    (mapped by the local dc/dH to H ≈ 7, a sixth of the gap) is no prediction. It is
+    dropped like an unphysical equilibrium, and the note says so."""
+    r = landau("B", 0.3, 47.5, E, order=5)
+    assert r.a5 is not None and r.a3 > 0 > r.a5
+    A_f = float(np.sqrt(-r.a3 / (2 * r.a5)))
+    assert A_f > 1.0  # ν̄ A cos(π(y + ½)) alone exceeds ν̄: the density leaves (0, ν_lim)
+    assert r.H_fold_predicted is None
+    assert r.note is not None and f"fold at A = {A_f:.6g}" in r.note
+
+
+def test_a_mode_led_by_its_travelling_pair_is_refused_as_travelling() -> None:
+    """A, ν̄ = 0.08, H = 10: mode 1's roots (dispersion relation) are a travelling pair
+    ≈ −1.99 ± 2.78i and a stationary −2.32 above ω∞ ≈ −3.98. Mode 1's slow dynamics is the
+    pair's: expanding the stationary root would be an amplitude equation of nothing slow.
+    Refused (exit 3) naming both eigenvalues."""
+    from fem_band.core.errors import ConvergenceError
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    w = mode_eigenvalues("A", 0.08, 10.0, E, 1)
+    pair = w[np.argmax(w.imag)]
+    stationary = w[(w.imag == 0) & (w.real > -3.0)]
+    assert stationary.size == 1 and pair.real > stationary[0].real
+    with pytest.raises(ConvergenceError, match="mode 1 is travelling") as err:
+        landau("A", 0.08, 10.0, E)
+    want = f"{pair.real:.6g} +{pair.imag:.6g}i decays more slowly than its stationary one {stationary[0].real:.6g}"
+    assert want in str(err.value)
+
+
+def test_a_fold_mapped_to_H_by_a_dc_dH_that_no_longer_holds_is_not_reported() -> None:
+    """A, ν̄ = 0.5, H = 300 ≈ 8 H_1, order 5 (a3 < 0 < a5): the quintic fold c_f = a3²/(4 a5)
+    lies 145 gap units away by the local dc/dH (< 0 here), but the exact eigenvalue of
+    uniform shear there (dispersion relation) is ~10 c_f: the linear map is no map, and
+    H_fold = 445 would be a number without meaning. Near H_1 the folds stay (the C fold
+    test above)."""
+    from fem_band.spectra.analytic import mode_eigenvalues
+
+    r = landau("A", 0.5, 300.0, E, order=5)
+    assert r.a5 is not None and r.a3 < 0 < r.a5
+    c_f = r.a3**2 / (4 * r.a5)
+    H_lin = 300.0 + (c_f - r.c) / r.c_H
+    exact = mode_eigenvalues("A", 0.5, H_lin, E, 1)
+    c_at = float(exact[np.argmin(np.abs(exact - c_f))].real)
+    assert abs(c_at - c_f) > 0.3 * abs(c_f - r.c)  # 0.43 measured: far beyond the 10 % allowed
+    assert r.H_fold_predicted is None and r.note is not None and "not linear over" in r.note
