@@ -13,6 +13,21 @@ from typing import Any
 
 import numpy as np
 
+#: the verdict of a growth rate within its error of zero
+NEUTRAL = "neutral within rounding"
+
+
+def verdict(rate: float, error: float = 0.0) -> str:
+    """ "unstable" when the growth rate exceeds its absolute error, "stable" when it
+    lies below minus it, else :data:`NEUTRAL` (the one place a verdict is made:
+    the sign of a value within its rounding says nothing)."""
+    err = abs(float(error)) if np.isfinite(error) else np.inf
+    if rate > err:
+        return "unstable"
+    if rate < -err:
+        return "stable"
+    return NEUTRAL
+
 
 def kind_of(omega: complex, rtol: float = 1e-10) -> str:
     """ "travelling" if |Im ω| > rtol·max(|ω|, 1e-300), else "stationary"."""
@@ -70,6 +85,10 @@ class Spectrum:
     #: reasons not to trust the numbers (e.g. ill-conditioning); any makes the
     #: result incomplete
     warnings: list[str] = field(default_factory=list)
+    #: absolute error bound of the growth rate Re ω (rounding of the assembled
+    #: operator, the solve's error); 0 where a route states none. A growth rate
+    #: within it of zero is :data:`NEUTRAL`, neither stable nor unstable
+    rate_error: float = 0.0
 
     @property
     def converged(self) -> int:
@@ -97,6 +116,13 @@ class Spectrum:
         return float(max(rates))
 
     @property
+    def verdict(self) -> str:
+        """The stability verdict of the leading eigenvalue (:func:`verdict`)."""
+        if not self.modes:
+            return verdict(self.growth_rate, self.rate_error) if self.accumulation is not None else "unknown"
+        return verdict(self.modes[0].value.real, self.rate_error)
+
+    @property
     def values(self) -> np.ndarray:
         return np.array([m.value for m in self.modes], dtype=complex)
 
@@ -115,6 +141,8 @@ class Spectrum:
             "accumulation_point": self.accumulation,
             "unresolved_above": self.holes,
             "warnings": list(self.warnings),
+            "verdict": self.verdict,
+            "rate_error": float(self.rate_error),
             "eigenvalues": [m.as_dict() for m in self.modes],
         }
 
@@ -253,6 +281,7 @@ def orientation(y: np.ndarray, nu: np.ndarray, n: int) -> float:
 
 __all__ = [
     "orientation",
+    "NEUTRAL",
     "Mode",
     "Spectrum",
     "count_holes",
@@ -262,4 +291,5 @@ __all__ = [
     "kind_of",
     "mode_basis",
     "sort_modes",
+    "verdict",
 ]

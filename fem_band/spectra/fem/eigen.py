@@ -36,9 +36,9 @@ from fem_band.core.compat import PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import stability_forms
 from fem_band.physics.models import Model, get_model
-from fem_band.physics.transport import transport_laws
-from fem_band.physics.uniform import UniformState, accumulation_rate
+from fem_band.physics.uniform import UniformState
 from fem_band.spectra.fem import checks
+from fem_band.spectra.fem.base import BaseSpace
 from fem_band.spectra.fem.checks import ROUNDING_SLACK, CheckSettings
 from fem_band.spectra.fem.labels import ModeShapes
 from fem_band.spectra.fem.pencil import Pencil, PencilAssembler
@@ -46,6 +46,7 @@ from fem_band.spectra.fem.polish import POLISHED_SHARE, PolishSettings, Rayleigh
 from fem_band.spectra.fem.resolution import (
     DEFAULT_CELLS,
     DEFAULT_DEGREE,
+    check_degree,
     check_size,
     default_cells,
     uniform_resolution,
@@ -118,17 +119,14 @@ class Discretisation:
     mode shapes, the cos/sin projections and the real-shift SLEPc solver."""
 
     def __init__(self, model: Model, mesh: Any, degree: int, settings: EigenSettings, prefix: str):
-        self.mesh = mesh
-        self.degree = int(degree)
-        self.cells = int(mesh.topology.index_map(1).size_local)
-        self.V = fem.functionspace(mesh, mixed_space_element(mesh, self.degree))
-        self.U0 = fem.Function(self.V, name="base")
-        self.H = fem.Constant(mesh, np.asarray(1.0, dtype=PETSc.ScalarType))
-        self.e = fem.Constant(mesh, np.asarray(0.9, dtype=PETSc.ScalarType))
-        self.quadrature_degree = 3 * self.degree + 2
+        #: the space, base Function, H/e constants and layout shared with the k_x solver
+        self.base = BaseSpace(model, mesh, degree)
+        self.mesh, self.degree, self.cells = mesh, self.base.degree, self.base.cells
+        self.V, self.U0, self.H, self.e = self.base.V, self.base.U0, self.base.H, self.base.e
+        self.quadrature_degree = self.base.quadrature_degree
         a, b = stability_forms(model, self.U0, self.H, self.e, self.quadrature_degree)
         self.a, self.b = fem.form(a), fem.form(b)
-        self.layout = Layout.of(self.V)
+        self.layout = self.base.layout
         r = fem.form(ufl.TestFunction(self.V)[0] * ufl.dx)
         self.assembler = PencilAssembler(self.a, self.b, r, self.layout, settings.mass_constraint)
         self.rq = RayleighQuotient(a, b, self.V)
@@ -164,9 +162,7 @@ class StabilitySolver:
         prefix: str = "fem_band_",
     ):
         self.model = get_model(model)
-        if not 2 <= int(degree) <= 10:
-            raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
-        self.degree = int(degree)
+        self.degree = check_degree(degree)
         self.settings = settings or EigenSettings()
         self.prefix = prefix
         #: True: the mesh follows each uniform state's resolution need
@@ -238,42 +234,21 @@ class StabilitySolver:
             raise InputError(f"model = {state.model.name} differs from the solver's {self.model.name}")
         if self.adaptive:
             self._resolve(state)
-        lay, U0 = self.layout, self.U0
-        vals = (
-            np.full(lay.coords[0].size, state.nu),
-            lay.coords[1].copy(),
-            np.zeros(lay.coords[2].size),
-            np.full(lay.coords[3].size, state.T0),
-        )
-        for dofs, v in zip(lay.dofs, vals):
-            U0.x.array[dofs] = v
-        self.H.value = state.H
-        self.e.value = state.e
-        mu0 = float(transport_laws(self.model, state.nu, state.T0, state.H, state.e).mu)
-        self.rate_scale = mu0 * np.pi**2 / state.nu
-        self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
-        self.uniform = True
+        self.disc.base.set_uniform(state)
+        self._rates_of(self.disc.base)
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady Function on this solver's space (e.g. a banded state)."""
-        self.U0.x.array[:] = U.x.array
-        self.H.value = float(H)
-        self.e.value = float(e)
-        nu = self.U0.x.array[self.layout.dofs[0]]
-        T = self.U0.x.array[self.layout.dofs[3]]
-        if np.any(T <= 0) or np.any(nu <= 0):
-            raise InputError("base state: T and nu must be positive everywhere")
-        mu = np.asarray(transport_laws(self.model, nu, np.mean(T), float(H), float(e)).mu)
-        self.rate_scale = float(np.mean(mu) * np.pi**2 / np.mean(nu))
-        # ω∞ is local, −ν p_ν/(ζ + μ) at each y (H- and T-independent): its
-        # largest value bounds the accumulating part of the spectrum
-        self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
-        self.uniform = False
+        self.disc.base.set_function(U, H, e)
+        self._rates_of(self.disc.base)
+
+    def _rates_of(self, base: BaseSpace) -> None:
+        self.rate_scale, self.accumulation, self.uniform = base.rate_scale, base.accumulation, base.uniform
 
     # ------------------------------------------------------------------ pencil
     def pencil(self) -> Pencil:
         """The bordered, scaled pencil of the current base state."""
-        T = float(np.mean(self.U0.x.array[self.layout.dofs[3]]))  # the base temperature scale
+        T = self.disc.base.temperature_scale()
         self.nassemble += 1
         return self.disc.assembler.assemble(float(self.H.value), T)
 

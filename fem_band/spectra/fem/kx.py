@@ -3,30 +3,48 @@
 The forms are :func:`fem_band.physics.forms.stability_forms_kx`: the 2D residual
 differentiated by ``ufl.derivative`` in the fields and in its x-derivative
 slots, L(k) = A0 + i k A1 − k² A2 and B, four real matrices assembled once per
-base state (k only recombines them, so a k scan costs one assembly).
+base state (k only recombines them, so a k scan costs one assembly). The space,
+the base Function, H and e and the scales are the y-only solver's
+(:class:`~.base.BaseSpace`).
 
-Complex pencil on the real PETSc stack. With K = A0 − k²A2 and M = k A1,
-(K + iM) x = ω B x is solved in its real form of twice the size,
+Complex pencil on the real PETSc stack. Every solve is shift-and-invert of the
+real form of the shifted pencil (L − σB, B), σ = α + iβ, twice the size:
 
-    R = [[K, −M], [M, K]],   B₂ = diag(B, B),
+    R_σ = [[Re(L − σB), −Im(L − σB)], [Im(L − σB), Re(L − σB)]],   B₂ = diag(B, B),
 
-whose spectrum is σ(L) ∪ conj σ(L): an eigenvector of R for μ splits as
-[x; −ix] + [y; iy] with L x = μ B x and L ȳ = μ̄ B ȳ, so x = (a + ib)/2 and
-y = (a − ib)/2 from its halves (a, b) tell which of μ, μ̄ belongs to σ(L) (both,
-when both are eigenvalues, as for uniform shear, whose spectrum at each k is
-closed under conjugation by the y → −y, x → −x symmetry). Every candidate is
-kept only if its residual ‖(L − ωB)x‖ is at rounding level, so the frequency
-sign is that of an actual eigenvector of L(k), never guessed; ω(−k) = conj ω(k)
-holds for the real problem and is tested, not assumed.
+at 0, whose eigenvalues are {λ, λ̄ : λ + σ ∈ σ(L)}: an eigenvector [a; b] for λ
+gives x = (a + ib)/2 with L x = (σ + λ) B x, or y = conj(a − ib)/2 with
+L y = (σ + λ̄) B y. Each candidate is kept only if its residual
+‖(L − ωB)x‖ is at rounding level, so the frequency sign is that of an actual
+eigenvector of L(k), never guessed; ω(−k) = conj ω(k) holds for the real problem
+and is tested, not assumed. β is never 0: at a real σ every real eigenvalue of L
+is a double eigenvalue of R_σ (λ = λ̄), and Krylov–Schur's Schur reordering can
+fail on it (LAPACK trexc, A ν = 0.05 H = 30 k = 0.1); a small β splits λ from λ̄.
 
-Shift-and-invert at a real shift σ right of the spectrum (largest real parts
-nearest; SLEPc ``target_real``), moved right when an eigenvalue is found right
-of σ − margin·|σ|. Dirichlet rows (u' = v' = 0) as in :mod:`.eigen`: rows and
-columns zeroed, K gets 1 and M, B get 0 on the diagonal (infinite eigenvalues,
-mapped to 0 by the shift-and-invert). The same diagonal similarity by the
-natural scales (u', v' ∝ 1/H, T' ∝ T̄). At k ≠ 0 there is no neutral mass mode
-(∫ν' is not conserved mode by mode), so there is no border; at k = 0 the pencil
-(A0, B) is bordered with ∫ν' dy = 0 exactly as the y-only solver's.
+Where the leading eigenvalues are (the locating pass, :meth:`KxSolver.solve`):
+
+1. the Ritz values of L(k) on the low cos/sin modes of every field (the y-only
+   probe's basis, :mod:`.scan`; at k ≠ 0 they are not eigenvectors, so the Ritz
+   values are only estimates, and only shifts are taken from them);
+2. a shift just right of the rightmost of them (TARGET_REAL: the largest real
+   parts nearest), moved right while SLEPc finds an eigenvalue right of it;
+3. a complex shift at every Ritz value right of the nev-th eigenvalue found that
+   no solve so far has covered (a travelling leader far off the real axis:
+   Losert ν = 0.0164 H = 86.9 k = 1.32, ω = −8.44e-3 ± 0.648i, is not found from
+   the real axis; B ν = 0.8885 H = 1.751 k = 0.85 has its leader 13.4 far right
+   of the next, 4.88).
+
+Every reported eigenvector must be resolved (:meth:`~.labels.ModeShapes.artefacts`,
+the y-only check); an unresolved one above the last reported is a hole. The
+one-shot :func:`spectrum` solves at two resolutions of the k_x policy
+(:func:`~.resolution.kx_resolution`) and is complete only where they agree
+(refined while they do not, within the size guard).
+
+Dirichlet rows (u' = v' = 0) as in :mod:`.eigen`: rows and columns zeroed, K gets
+1 and M, B get 0 on the diagonal (infinite eigenvalues). At k ≠ 0 there is no
+neutral mass mode (∫ν' is not conserved mode by mode), so there is no border; at
+k = 0 the pencil (A0, B) is bordered with ∫ν' dy = 0 exactly as the y-only
+solver's.
 
 The density equation has no diffusion: at k ≠ 0 the accumulation point ω∞ of
 the y-only problem becomes a segment of continuous spectrum (Re ω = ω∞, the
@@ -37,25 +55,29 @@ SLEPc options prefix ``fem_band_kx_`` (``-fem_band_kx_eps_type`` …).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from fem_band.core.compat import SLEPc, aij_from_scipy, collapse, dolfinx
+from fem_band.core.compat import SLEPc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.forms import stability_forms_kx
 from fem_band.physics.models import Model, get_model
-from fem_band.physics.uniform import UniformState, accumulation_rate
+from fem_band.physics.uniform import UniformState
 
-# the y-only engine's parts this solver shares: spaces, resolution policy, the one SLEPc set-up
+# the y-only engine's parts this solver shares: base space, resolution policy, the one SLEPc runner
+from fem_band.spectra.fem.base import BaseSpace
+from fem_band.spectra.fem.checks import ROUNDING_SLACK
+from fem_band.spectra.fem.labels import ModeShapes
 from fem_band.spectra.fem.polish import bilinear_value
-from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, default_cells
-from fem_band.spectra.fem.sinvert import _run as run_eps
-from fem_band.spectra.fem.sinvert import shift_invert_eps
-from fem_band.spectra.fem.spaces import interval_mesh, mixed_space_element
-from fem_band.spectra.result import Mode, Spectrum, cut_at_accumulation, kind_of, sort_modes
+from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, check_size, kx_cells, kx_resolution
+from fem_band.spectra.fem.scan import projection_for, ritz_values
+from fem_band.spectra.fem.sinvert import solve_once
+from fem_band.spectra.fem.spaces import interval_mesh
+from fem_band.spectra.result import Mode, Spectrum, count_holes, cut_at_accumulation, kind_of, sort_modes
 
 fem = dolfinx.fem
 FIELDS = ("nu", "u", "v", "T")
@@ -70,29 +92,39 @@ def check_kx(kx: Any) -> float:
 class KxSettings:
     """Where SLEPc looks and what it keeps.
 
-    ``target``: first real shift (units of the base shear rate); moved right of
-    any eigenvalue found right of ``target − margin·|target|`` (at most
-    ``max_retargets`` times). ``extra``: eigenvalues of L computed beyond nev
-    (the real form computes twice as many). ``tol``/``max_it``: SLEPc's.
-    ``residual_tol``: a candidate (ω, x) of L is kept when
-    ‖(L − ωB)x‖ ≤ residual_tol·(‖L‖ + |ω|‖B‖)‖x‖ (1-norms, scaled matrices).
-    ``polish_steps``/``polish_jump``: see :meth:`KxSolver._polish` (0 steps: none).
-    ``locate_tol``: tolerance of a first SLEPc pass at ``target`` that locates the
-    leader w0; the solve proper then starts at w0 + max(margin·|w0|, ``locate_gap``)
-    (0: no first pass).
-    """
+    ``target``: the first real shift when there is no Ritz probe (units of the
+    base shear rate); a shift is moved right of any eigenvalue found right of
+    ``α − margin·|α|`` (at most ``max_retargets`` times); every shift is placed
+    ``max(margin·|w|, gap)`` right of the value w it aims at. ``extra``:
+    eigenvalues of L computed beyond nev at the real-axis shift (the real form
+    computes twice as many), ``complex_nev`` at each complex shift, at most
+    ``max_complex_shifts`` of them. ``probe_modes``: cos/sin modes per field of
+    the locating Ritz probe (0: none; capped by what the mesh resolves).
+    ``cover``: a Ritz value is covered by a found eigenvalue within
+    cover·|value|. ``tol``/``max_it``: SLEPc's. ``residual_tol``: a candidate
+    (ω, x) of L is kept when ‖(L − ωB)x‖ ≤ residual_tol·(‖L‖ + |ω|‖B‖)‖x‖
+    (1-norms, scaled matrices). ``polish_steps``/``polish_jump``: see
+    :meth:`KxSolver._polish` (0 steps: none). ``artefact_tol``: the per-eigenvector
+    resolution check (:class:`~.labels.ModeShapes`). ``agree_tol``: relative
+    agreement of the leading eigenvalues between two resolutions
+    (:func:`spectrum`), beyond the rounding floor."""
 
     target: float = 0.1
     margin: float = 0.05
+    gap: float = 1e-3
     max_retargets: int = 8
     extra: int = 6
+    complex_nev: int = 4
+    max_complex_shifts: int = 6
+    probe_modes: int = 32
+    cover: float = 0.05
     tol: float = 1e-13
     max_it: int = 1000
     residual_tol: float = 1e-9
     polish_steps: int = 2
     polish_jump: float = 1e-6
-    locate_tol: float = 1e-5
-    locate_gap: float = 1e-3
+    artefact_tol: float = 0.1
+    agree_tol: float = 1e-7
 
 
 class KxSolver:
@@ -109,18 +141,16 @@ class KxSolver:
         prefix: str = "fem_band_kx_",
     ):
         self.model = get_model(model)
-        if not 2 <= int(degree) <= 10:
-            raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
-        self.degree = int(degree)
-        self.mesh = mesh if mesh is not None else interval_mesh(cells)
-        self.cells = self.mesh.topology.index_map(1).size_local
+        if mesh is None:
+            check_size(int(cells), int(degree), f"cells = {cells} at degree {degree}")
+            mesh = interval_mesh(cells)
+        self.base = BaseSpace(self.model, mesh, degree)
+        self.degree, self.mesh, self.cells = self.base.degree, mesh, self.base.cells
         self.settings = settings or KxSettings()
         self.prefix = prefix
-        self.V = fem.functionspace(self.mesh, mixed_space_element(self.mesh, self.degree))
-        self.U0 = fem.Function(self.V, name="base")
-        self.H = fem.Constant(self.mesh, np.float64(1.0))
-        self.e = fem.Constant(self.mesh, np.float64(0.9))
-        forms = stability_forms_kx(self.model, self.U0, self.H, self.e, 3 * self.degree + 2)
+        self.V, self.U0, self.H, self.e = self.base.V, self.base.U0, self.base.H, self.base.e
+        self.layout = self.base.layout
+        forms = stability_forms_kx(self.model, self.U0, self.H, self.e, self.base.quadrature_degree)
         self._forms = [fem.form(f) for f in forms]
         import ufl
 
@@ -129,9 +159,10 @@ class KxSolver:
         self._functionals = [fem.form(ufl.action(ufl.action(f, self._X), self._Y)) for f in forms]
 
         self._r = fem.form(ufl.TestFunction(self.V)[0] * ufl.dx)
-        self._sub = [collapse(self.V.sub(c)) for c in range(4)]
-        self._coords = [Vi.tabulate_dof_coordinates()[:, 0] for Vi, _ in self._sub]
-        self._dirichlet = np.concatenate([self._sub[c][1][np.isclose(np.abs(self._coords[c]), 0.5)] for c in (1, 2)])
+        self._dirichlet = self.layout.dirichlet
+        self.shapes = ModeShapes(self.layout, max(4, self.cells * self.degree // 2), self.settings.artefact_tol)
+        self.projection = projection_for(self.layout, self.layout.size)
+        self._probe_basis: np.ndarray | None = None
         self._mats: tuple[sp.csr_matrix, ...] | None = None
         self.accumulation: float | None = None
         self.last_info: dict[str, Any] = {}
@@ -139,35 +170,14 @@ class KxSolver:
     # ------------------------------------------------------------ base states
     def set_uniform(self, state: UniformState) -> None:
         """Base state = uniform shear (ν̄, u = y, v = 0, T0) of ``state``."""
-        if state.model != self.model:
-            raise InputError(f"model = {state.model.name} differs from the solver's {self.model.name}")
-        vals = (
-            np.full(self._coords[0].size, state.nu),
-            self._coords[1].copy(),
-            np.zeros(self._coords[2].size),
-            np.full(self._coords[3].size, state.T0),
-        )
-        for (_, dofs), v in zip(self._sub, vals):
-            self.U0.x.array[dofs] = v
-        self._set_parameters(state.H, state.e)
+        self.base.set_uniform(state)
+        self.accumulation, self._mats = self.base.accumulation, None
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady x-invariant Function with this solver's element
         on this solver's mesh (e.g. a banded state, ν0(y), u0(y), T0(y))."""
-        if U.x.array.size != self.U0.x.array.size:
-            raise InputError("base state: its space differs from the k_x solver's (mesh or degree)")
-        self.U0.x.array[:] = U.x.array
-        nu, T = self.U0.x.array[self._sub[0][1]], self.U0.x.array[self._sub[3][1]]
-        if np.any(T <= 0) or np.any(nu <= 0):
-            raise InputError("base state: T and nu must be positive everywhere")
-        self._set_parameters(H, e)
-
-    def _set_parameters(self, H: float, e: float) -> None:
-        self.H.value, self.e.value = float(H), float(e)  # type: ignore[assignment]
-        nu = self.U0.x.array[self._sub[0][1]]
-        # the local accumulation rate −ν p_ν/(ζ + μ) bounds the continuous spectrum
-        self.accumulation = float(np.max(accumulation_rate(self.model, nu, float(e))))
-        self._mats = None
+        self.base.set_function(U, H, e)
+        self.accumulation, self._mats = self.base.accumulation, None
 
     # --------------------------------------------------------------- matrices
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
@@ -175,16 +185,9 @@ class KxSolver:
         and columns zeroed (none of them carries the diagonal 1 yet)."""
         if self._mats is not None:
             return self._mats  # type: ignore[return-value]
-        mats = []
-        for form in self._forms:
-            M = fem.assemble_matrix(form)
-            mats.append(M.to_scipy().tocsr())
+        mats = [fem.assemble_matrix(form).to_scipy().tocsr() for form in self._forms]
         n = mats[0].shape[0]
-        H = float(self.H.value)
-        T = float(np.mean(self.U0.x.array[self._sub[3][1]]))
-        R, S = np.ones(n), np.ones(n)
-        for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (1 / T, T))):
-            R[self._sub[c][1]], S[self._sub[c][1]] = rs, cs
+        R, S = self.base.scales()
         keep = np.ones(n)
         keep[self._dirichlet] = 0.0
         R, S = R * keep, S * keep
@@ -203,62 +206,197 @@ class KxSolver:
         L = (A0 - kx**2 * A2 + 1j * kx * A1 + sp.diags(d)).tocsr()
         return L, B
 
+    @staticmethod
+    def rounding(L: sp.csr_matrix, B: sp.csr_matrix) -> float:
+        """SLEPc's absolute rounding estimate eps·r of an eigenvalue, r the fastest
+        rate max_i Σ_j|L_ij| / Σ_j|B_ij| over the rows with a B part (as the y-only
+        :attr:`~.pencil.Pencil.rounding`)."""
+        a = abs(L) @ np.ones(L.shape[1])
+        b = abs(B) @ np.ones(B.shape[1])
+        rows = b > 0
+        return float(np.finfo(float).eps * (np.max(a[rows] / b[rows]) if rows.any() else 1.0))
+
+    def probe(self, L: sp.csr_matrix, B: sp.csr_matrix) -> np.ndarray:
+        """The locating Ritz values: L(k) projected on the cos/sin modes 0 … M of every
+        field (M = ``probe_modes``, at most what the mesh resolves), largest real part
+        first; right of the accumulation point only."""
+        M = min(int(self.settings.probe_modes), int(self.cells * self.degree / np.pi))
+        if M < 1:
+            return np.empty(0, dtype=complex)
+        if self._probe_basis is None or self._probe_basis.shape[1] != 4 * M + 2:
+            cols = []
+            for c in range(4):
+                for k in range(0, M + 1) if c in (0, 3) else range(1, M + 1):
+                    v = self.projection.column(c, k)
+                    cols.append(v / np.linalg.norm(v))
+            self._probe_basis = np.column_stack(cols)
+        w = ritz_values(L, B, self._probe_basis)
+        if self.accumulation is not None:
+            w = w[w.real > self.accumulation]
+        return w[np.lexsort((-w.imag, -w.real))]
+
     # ------------------------------------------------------------------ solve
     def solve(self, kx: float, nev: int = 6, *, vectors: bool = False, hint: complex | None = None) -> Spectrum:
         """The ``nev`` leading eigenvalues at wavenumber ``kx`` (units of 1/gap, any
-        sign), largest real part first. Method "fem-kx"; ``info``: kx, dofs, shifts.
-        ``hint``: an estimate of the leader (e.g. at the previous k of a scan): the
-        first shift is placed just right of it and the locating pass is skipped."""
+        sign), largest real part first. Method "fem-kx"; ``info``: kx, dofs, shifts,
+        the probe's leader, the rounding estimate. ``hint``: an estimate of the
+        leader (e.g. at the previous k of a scan): the real-axis shift is placed
+        right of it too."""
         if isinstance(nev, bool) or int(nev) != nev or int(nev) < 1:
             raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
         k, nev = check_kx(kx), int(nev)
-        s = self.settings
         L, B = self.pencil(k)
         n = L.shape[0]
+        rounding = self.rounding(L, B)
+        probe = self.probe(L, B)
         if k == 0.0:
-            K, B2 = self._bordered(L.real.tocsr(), B)
+            found, shifts = self._solve_bordered(L, B, nev, probe)
         else:
-            K = sp.bmat([[L.real, -L.imag], [L.imag, L.real]], format="csr")
-            B2 = sp.block_diag([B, B], format="csr")
-        target, shifts = s.target, []
-        if hint is not None and np.isfinite(hint):
-            w0 = float(np.real(hint))
-            target = w0 + max(s.margin * abs(w0), s.locate_gap)
-        elif s.locate_tol > 0:
-            # a loose first pass locates the leader; the shift then sits just right of it,
-            # where shift-and-invert separates the leading eigenvalues in few iterations
-            # (A, ν = 0.05, H = 50, 25 cells: 9 s at the shift 0.1 against 0.4 s)
-            shifts.append(target)
-            rough = self._of_L(self._eigs(K, B2, 2 * (nev + 2), target, s.locate_tol), n, L, B, k, check=False)
-            if rough and rough[0][0].real < target - s.margin * abs(target):
-                w0 = rough[0][0].real
-                target = w0 + max(s.margin * abs(w0), s.locate_gap)
-        for _ in range(s.max_retargets + 1):
-            shifts.append(target)
-            pairs = self._eigs(K, B2, (1 if k == 0.0 else 2) * (nev + s.extra), target, s.tol)
-            found = self._of_L(pairs, n, L, B, k)
-            if found and found[0][0].real > target - s.margin * abs(target):
-                target = found[0][0].real + max(1.0, 2 * abs(found[0][0].real)) * s.margin + 0.05
-                continue
-            break
-        else:
-            raise ConvergenceError(f"fem-kx: leading eigenvalue still right of the shift after {len(shifts)} shifts")
-        found = [self._polish(K, B2, L, B, k, w, x) for w, x in found[: nev + 2]]
-        modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in found]
-        modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation)
-        self.last_info = {"kx": k, "dofs": int(n), "cells": int(self.cells), "degree": self.degree, "shifts": shifts}
-        return Spectrum("fem-kx", modes, nev, info=dict(self.last_info), accumulation=acc)
+            found, shifts = self._search(L, B, k, nev, probe, hint)
+        # the per-eigenvector resolution check
+        flags = (
+            self.shapes.artefacts(np.array([x * self._col_scale for _, x in found]).T, self._col_scale)
+            if found
+            else np.zeros(0, dtype=bool)
+        )
+        resolved = [(w, x) for (w, x), bad in zip(found, flags) if not bad]
+        unresolved = [w for (w, _), bad in zip(found, flags) if bad]
+        K, B2 = self._bordered(L.real.tocsr(), B) if k == 0.0 else (None, None)
+        polished = [self._polish(K, B2, L, B, k, w, x) for w, x in resolved[: nev + 2]]
+        modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in polished]
+        modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
+        holes = count_holes(modes, unresolved, self.accumulation)
+        self.last_info = {
+            "kx": k,
+            "dofs": int(n),
+            "cells": int(self.cells),
+            "degree": self.degree,
+            "shifts": shifts,
+            "probe": complex(probe[0]) if probe.size else None,
+            "rounding": rounding,
+            "unresolved": len(unresolved),
+        }
+        unresolved_values = [[w.real, w.imag] for w in unresolved]
+        info = {**self.last_info, "probe": None if not probe.size else [probe[0].real, probe[0].imag]}
+        info["shifts"] = [[z.real, z.imag] for z in shifts]
+        info["unresolved_values"] = unresolved_values
+        return Spectrum(
+            "fem-kx", modes, nev, info=info, accumulation=acc, holes=holes, rate_error=ROUNDING_SLACK * rounding
+        )
 
     def spectrum(self, state: UniformState, kx: float, nev: int = 6, **kw: Any) -> Spectrum:
         """Set ``state`` as the base and :meth:`solve` at ``kx``."""
         self.set_uniform(state)
         return self.solve(kx, nev, **kw)
 
+    def _gap(self, w: float) -> float:
+        return max(self.settings.margin * abs(w), self.settings.gap)
+
+    def _search(
+        self, L: sp.csr_matrix, B: sp.csr_matrix, k: float, nev: int, probe: np.ndarray, hint: complex | None
+    ) -> tuple[list[tuple[complex, np.ndarray]], list[complex]]:
+        """k ≠ 0: the real-axis shift right of the probe (and the hint), then complex
+        shifts at the uncovered Ritz values right of the nev-th eigenvalue found
+        (module docstring). Verified pairs, largest real part first, and the shifts."""
+        s = self.settings
+        tops = [float(probe[0].real)] if probe.size else [s.target]
+        if hint is not None and np.isfinite(hint):
+            tops.append(float(np.real(hint)))
+        top = max(tops)
+        alpha = top + self._gap(top)
+        found: list[tuple[complex, np.ndarray]] = []
+        shifts: list[complex] = []
+        covered: list[tuple[complex, float]] = []  # (shift, radius of what it found)
+        for _ in range(s.max_retargets + 1):
+            sigma = complex(alpha, self._gap(alpha))  # β ≠ 0: no double eigenvalue (module docstring)
+            pairs = self._at(L, B, k, sigma, 2 * (nev + s.extra), SLEPc.EPS.Which.TARGET_REAL)
+            shifts.append(sigma)
+            self._merge(found, pairs, covered, sigma)
+            right = [w.real for w, _ in pairs if w.real > alpha - s.margin * abs(alpha)]
+            if right:
+                alpha = max(right) + max(1.0, 2 * abs(max(right))) * s.margin + 0.05
+                continue
+            break
+        else:
+            raise ConvergenceError(f"fem-kx: leading eigenvalue still right of the shift after {len(shifts)} shifts")
+        extra = 0
+        for c in probe:
+            ranked = sorted((w.real for w, _ in found), reverse=True)
+            if len(ranked) >= nev and c.real <= ranked[nev - 1]:
+                break
+            if extra >= s.max_complex_shifts:
+                break
+            if self._is_covered(c, found, covered):
+                continue
+            sigma = complex(c.real + self._gap(c.real), c.imag)
+            pairs = self._at(L, B, k, sigma, 2 * s.complex_nev, SLEPc.EPS.Which.TARGET_MAGNITUDE)
+            shifts.append(sigma)
+            extra += 1
+            self._merge(found, pairs, covered, sigma)
+        found.sort(key=lambda c: (-c[0].real, -c[0].imag))
+        return found, shifts
+
+    def _is_covered(
+        self, c: complex, found: list[tuple[complex, np.ndarray]], covered: list[tuple[complex, float]]
+    ) -> bool:
+        """Whether a solve so far accounts for the Ritz value c: an eigenvalue found
+        within cover·|c|, or c inside half the radius of what a shift found."""
+        scale = max(abs(c), self.settings.gap)
+        if any(abs(w - c) <= self.settings.cover * scale for w, _ in found):
+            return True
+        return any(abs(c - sig) < 0.5 * rad for sig, rad in covered)
+
+    @staticmethod
+    def _merge(
+        found: list[tuple[complex, np.ndarray]],
+        pairs: list[tuple[complex, np.ndarray]],
+        covered: list[tuple[complex, float]],
+        sigma: complex,
+    ) -> None:
+        """Add the new pairs of one solve at ``sigma`` (deduplicated) and its radius."""
+        for w, x in pairs:
+            scale = max(abs(w), 1e-6 * max((abs(q) for q, _ in found), default=1.0))
+            if not any(abs(w - q) <= 1e-9 * scale for q, _ in found):
+                found.append((w, x))
+        covered.append((sigma, max((abs(w - sigma) for w, _ in pairs), default=0.0)))
+
+    def _solve_bordered(
+        self, L: sp.csr_matrix, B: sp.csr_matrix, nev: int, probe: np.ndarray
+    ) -> tuple[list[tuple[complex, np.ndarray]], list[complex]]:
+        """k = 0: the bordered real pencil at a real shift right of the probe, moved
+        right while an eigenvalue lies right of it (the y-only rule)."""
+        s = self.settings
+        K, B2 = self._bordered(L.real.tocsr(), B)
+        n = L.shape[0]
+        top = float(probe[0].real) if probe.size else s.target
+        target = top + self._gap(top)
+        shifts: list[complex] = []
+        for _ in range(s.max_retargets + 1):
+            shifts.append(complex(target))
+            eigs = solve_once(
+                K,
+                B2,
+                nev + s.extra,
+                target,
+                SLEPc.EPS.Which.TARGET_REAL,
+                prefix=self.prefix,
+                tol=s.tol,
+                max_it=s.max_it,
+                ncv=max(4 * (nev + s.extra), nev + s.extra + 64),
+                where=f"fem-kx shift {target:.6e}",
+            )
+            found = self._verified(L, B, 0.0, [(w, x[:n]) for w, x in eigs.pairs])
+            if found and found[0][0].real > target - s.margin * abs(target):
+                target = found[0][0].real + max(1.0, 2 * abs(found[0][0].real)) * s.margin + 0.05
+                continue
+            return found, shifts
+        raise ConvergenceError(f"fem-kx: leading eigenvalue still right of the shift after {len(shifts)} shifts")
+
     def _bordered(self, A: sp.csr_matrix, B: sp.csr_matrix) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """k = 0: the pencil bordered with the mass constraint ∫ν' dy = 0 (as the y-only solver)."""
         r = fem.assemble_vector(self._r).array
         rv = np.zeros(A.shape[0])
-        nu = self._sub[0][1]
+        nu = self.layout.dofs[0]
         rv[nu] = r[nu]
         rv /= np.linalg.norm(rv)
         col = sp.csr_matrix(rv[:, None])
@@ -266,84 +404,65 @@ class KxSolver:
         Bb = sp.bmat([[B, None], [None, sp.csr_matrix((1, 1))]], format="csr")
         return Ab, Bb
 
-    def _eigs(
-        self, K: sp.csr_matrix, B: sp.csr_matrix, nreq: int, target: float, tol: float
+    def _at(
+        self, L: sp.csr_matrix, B: sp.csr_matrix, k: float, sigma: complex, nreq: int, which: Any
     ) -> list[tuple[complex, np.ndarray]]:
-        """SLEPc shift-and-invert of the real pencil (K, B) at ``target``: finite pairs."""
+        """SLEPc at the complex shift σ: shift-and-invert at 0 of the real form of
+        (L − σB, B) (module docstring), ``nreq`` pairs of the real form; the
+        verified eigenpairs of L(k), largest real part first."""
         s = self.settings
-        Kp, Bp = aij_from_scipy(K), aij_from_scipy(B)
-        eps = shift_invert_eps(self.prefix, SLEPc.EPS.Which.TARGET_REAL, tol, s.max_it)
-        out: list[tuple[complex, np.ndarray]] = []
-        try:
-            eps.setOperators(Kp, Bp)
+        C = (L - sigma * B).tocsr()
+        R = sp.bmat([[C.real, -C.imag], [C.imag, C.real]], format="csr")
+        B2 = sp.block_diag([B, B], format="csr")
+        eigs = solve_once(
+            R,
+            B2,
+            nreq,
+            0.0,
+            which,
+            prefix=self.prefix,
+            tol=s.tol,
+            max_it=s.max_it,
             # a wide subspace: Krylov–Schur restarts far less (A ν = 0.05 H = 50 k = 10:
             # 6.7 s with ncv = 48, 2.2 s with 96)
-            eps.setDimensions(nreq, max(4 * nreq, nreq + 64))
-            eps.setFromOptions()
-            eps.setTarget(target)
-            v0 = Kp.createVecRight()
-            v0.setArray(np.random.default_rng(20081208).standard_normal(K.shape[0]))
-            eps.setInitialSpace([v0])
-            run_eps(eps, f"fem-kx shift {target:.6e}")  # the code's MUMPS options only during the solve
-            nconv = eps.getConverged()
-            if nconv == 0:
-                raise ConvergenceError(f"fem-kx: SLEPc found no eigenpair (reason {eps.getConvergedReason()})")
-            vr, vi = Kp.createVecs()  # type: ignore[misc]
-            for i in range(nconv):
-                w = complex(eps.getEigenpair(i, vr, vi))
-                if np.isfinite(w) and abs(w) < 1e12:
-                    out.append((w, vr.getArray().copy() + 1j * vi.getArray().copy()))
-            vr.destroy()
-            vi.destroy()
-            v0.destroy()
-        finally:
-            eps.destroy()
-            Kp.destroy()
-            Bp.destroy()
-        return out
+            ncv=max(4 * nreq, nreq + 64),
+            where=f"fem-kx shift {sigma:.6e}",
+        )
+        n = L.shape[0]
+        cands = []
+        for lam, w in eigs.pairs:
+            a, b = w[:n], w[n:]
+            cands += [(sigma + lam, (a + 1j * b) / 2), (sigma + np.conj(lam), np.conj(a - 1j * b) / 2)]
+        return self._verified(L, B, k, cands)
 
-    def _of_L(
-        self,
-        pairs: list[tuple[complex, np.ndarray]],
-        n: int,
-        L: sp.csr_matrix,
-        B: sp.csr_matrix,
-        k: float,
-        check: bool = True,
+    def _verified(
+        self, L: sp.csr_matrix, B: sp.csr_matrix, k: float, cands: list[tuple[complex, np.ndarray]]
     ) -> list[tuple[complex, np.ndarray]]:
-        """Eigenpairs of L(k) from those of its real form (module docstring), each
-        verified by its residual, deduplicated, largest real part first."""
+        """The candidates (ω, x) that are eigenpairs of L(k) by their residual,
+        deduplicated, largest real part first."""
         nL = sp.linalg.norm(L, 1)
         nB = sp.linalg.norm(B, 1)
+        top = max((abs(c[0]) for c in cands), default=1.0)
         out: list[tuple[complex, np.ndarray]] = []
-        for mu, w in pairs:
-            if k == 0.0:
-                cands = [(mu, w[:n])]
-            else:
-                a, b = w[:n], w[n:]
-                cands = [(mu, (a + 1j * b) / 2), (np.conj(mu), np.conj((a - 1j * b) / 2))]
-            for om, x in cands:
-                nx = np.linalg.norm(x, 1)
-                if nx <= 1e-8 * np.linalg.norm(w, 1):
-                    continue
-                res = np.linalg.norm(L @ x - om * (B @ x), 1) / ((nL + abs(om) * nB) * nx)
-                if check and res > self.settings.residual_tol:
-                    continue
-                if not check and res > 1e-3:  # the loose first pass: a rough value suffices
-                    continue
-                # the real form doubles every eigenvalue of L it has twice (real ones
-                # always): the copies differ by rounding, relative to the spectrum's scale
-                scale = max(abs(om), 1e-6 * max((abs(p[0]) for p in pairs), default=1.0))
-                if any(abs(om - q) <= 1e-9 * scale for q, _ in out):
-                    continue
-                out.append((complex(om), x))
+        for om, x in cands:
+            nx = np.linalg.norm(x, 1)
+            if nx == 0.0 or not np.isfinite(om):
+                continue
+            res = np.linalg.norm(L @ x - om * (B @ x), 1) / ((nL + abs(om) * nB) * nx)
+            if res > self.settings.residual_tol:
+                continue
+            # real eigenvalues come twice from the real form: the copies differ by rounding
+            scale = max(abs(om), 1e-6 * top)
+            if any(abs(om - q) <= 1e-9 * scale for q, _ in out):
+                continue
+            out.append((complex(om), x))
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return out
 
     def _polish(
         self,
-        K: sp.csr_matrix,
-        B2: sp.csr_matrix,
+        K: sp.csr_matrix | None,
+        B2: sp.csr_matrix | None,
         L: sp.csr_matrix,
         B: sp.csr_matrix,
         k: float,
@@ -352,7 +471,7 @@ class KxSolver:
     ) -> tuple[complex, np.ndarray]:
         """Two-sided Rayleigh quotient ω = a_k(x, y)/b(x, y) after ``polish_steps``
         inverse iterations (right x, left y in the transpose sense) at the fixed
-        shift w, on L(k) (k ≠ 0) or the bordered pencil (k = 0), the functionals
+        shift w, on L(k) (k ≠ 0) or the bordered pencil (K, B2) (k = 0), the functionals
         evaluated from the forms at quadrature points, not through the matrices.
         Why (as the y-only solver's polish): SLEPc's value is backward stable for
         the assembled pencil, whose entries are far larger than small eigenvalues
@@ -363,7 +482,7 @@ class KxSolver:
         s = self.settings
         if s.polish_steps <= 0:
             return w, x
-        if k == 0.0:
+        if K is not None and B2 is not None:
             A, Bm = K.astype(complex), B2.astype(complex)
             xr = np.append(x, 0.0).astype(complex)
         else:
@@ -402,7 +521,7 @@ class KxSolver:
         """Physical eigenfunction per field on its dofs sorted by y, max |ν'| = 1 (ν' real there)."""
         X = x * self._col_scale
         out = {}
-        for name, (_, dofs), y in zip(FIELDS, self._sub, self._coords):
+        for name, dofs, y in zip(FIELDS, self.layout.dofs, self.layout.coords):
             o = np.argsort(y)
             out[name] = (y[o], X[dofs][o])
         j = int(np.argmax(np.abs(out["nu"][1])))
@@ -410,29 +529,47 @@ class KxSolver:
         return {kk: (y, v * s) for kk, (y, v) in out.items()}
 
 
-_SOLVERS: dict[tuple[Any, int, int], KxSolver] = {}
+#: k_x solvers kept by :func:`solver_for` (each holds a mesh and its spaces: the
+#: y-only bound, for the same reason: MPI communicators are finite)
+KEEP_SOLVERS = 16
+_SOLVERS: OrderedDict[tuple[Any, int, int], KxSolver] = OrderedDict()
 
 
 def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int = 8) -> KxSolver:
-    """A cached k_x solver per (model, degree, cells) (forms compile once per process)."""
+    """A cached k_x solver per (model, degree, cells) (forms compile once per
+    process); the last :data:`KEEP_SOLVERS` are kept."""
     m = get_model(model)
     key = (m, int(degree), int(cells))
     try:
-        return _SOLVERS[key]
+        s = _SOLVERS[key]
+        _SOLVERS.move_to_end(key)
+        return s
     except (KeyError, TypeError):
         pass
     s = KxSolver(m, degree=degree, cells=cells)
     try:
         _SOLVERS[key] = s
-    except TypeError:
-        pass
+    except TypeError:  # an unhashable user model: not cached
+        return s
+    while len(_SOLVERS) > KEEP_SOLVERS:
+        _SOLVERS.popitem(last=False)
     return s
 
 
-def kx_cells(H: float, e: float, kx: float, degree: int = DEFAULT_DEGREE) -> int:
-    """Default mesh at k_x: the y-only default, and at least 2 cells per unit of k_x
-    (the modes' y-structure sharpens with k: measured, A ν = 0.5 H = 50 k = 5 needs 16)."""
-    return int(max(default_cells(H, e, degree), 12, np.ceil(2.5 * abs(float(kx)))))
+#: the two-resolution check refines at most this many times beyond its first pair
+MAX_REFINEMENTS = 3
+
+
+def agreed_prefix(fine: Spectrum, coarse: Spectrum, tol: float) -> int:
+    """How many of ``fine``'s leading modes, in order, have a partner among
+    ``coarse``'s within tol·|ω| + the rounding floor of both (0: the leader differs)."""
+    floor = fine.rate_error + coarse.rate_error
+    count = 0
+    for m in fine.modes:
+        if not coarse.modes or min(abs(m.value - v.value) for v in coarse.modes) > tol * abs(m.value) + floor:
+            break
+        count += 1
+    return count
 
 
 def spectrum(
@@ -440,14 +577,70 @@ def spectrum(
     kx: float,
     nev: int = 6,
     *,
-    degree: int = DEFAULT_DEGREE,
+    degree: int | None = None,
     cells: int | None = None,
     vectors: bool = False,
 ) -> Spectrum:
-    """One-shot FEM spectrum of a uniform state at ``kx`` (``cells`` None: :func:`kx_cells`)."""
+    """One-shot FEM spectrum of a uniform state at ``kx``, at the resolution of
+    :func:`~.resolution.kx_resolution` and its finer check, both refused by the
+    size guard before anything is built. Reported: the finer one's leading modes
+    that agree with the coarser one's to ``agree_tol`` (refined up to
+    :data:`MAX_REFINEMENTS` times while the leader does not, within the size
+    guard). Modes below them that do not agree depend on the resolution: near
+    the continuous spectrum at k_x ≠ 0 the discretisation puts approximants that
+    drift towards Re ω∞ as the mesh is refined (Losert ν = 0.0164 H = 86.9
+    k = 1.32: −0.018 at 21 cells, −0.0267 at 75, ω∞ = −0.0289); they are not
+    reported, and the list ends at the accumulation point."""
     k = check_kx(kx)
-    cells = kx_cells(state.H, state.e, k, degree) if cells is None else int(cells)
-    return solver_for(state.model, degree=degree, cells=cells).spectrum(state, k, nev, vectors=vectors)
+    if isinstance(nev, bool) or int(nev) != nev or int(nev) < 1:
+        raise InputError(f"nev = {nev} is outside the allowed range nev >= 1 (integer)")
+    nev = int(nev)
+    coarse, fine = kx_resolution(state.H, state.e, k, degree, cells)  # refused before anything is built
+    p, ratio = coarse.degree, fine.cells / coarse.cells
+    tol = KxSettings().agree_tol
+    a = solver_for(state.model, degree=p, cells=coarse.cells).spectrum(state, k, nev)
+    cells = [coarse.cells, fine.cells]
+    while True:
+        S = solver_for(state.model, degree=p, cells=cells[-1])
+        b = _agreed(S.spectrum(state, k, nev, vectors=vectors), a, tol, S.accumulation)
+        nxt = int(np.ceil(cells[-1] * ratio))
+        if b.complete or len(cells) - 2 >= MAX_REFINEMENTS or not _fits(nxt, p):
+            break
+        a = b.info["raw"]
+        cells.append(nxt)
+    b.info.pop("raw", None)
+    b.info["resolution_check"] = {**b.info.get("resolution_check", {}), "cells": cells}
+    return b
 
 
-__all__ = ["KxSettings", "KxSolver", "check_kx", "kx_cells", "solver_for", "spectrum"]
+def _agreed(b: Spectrum, a: Spectrum, tol: float, w_inf: float | None) -> Spectrum:
+    """The fine spectrum ``b`` cut to its modes that agree with the coarse ``a``
+    (:func:`agreed_prefix`): the rest is resolution-dependent and the list ends at
+    the accumulation point; no agreeing leader is a warning."""
+    agreed = agreed_prefix(b, a, tol)
+    info = {**b.info, "raw": b, "resolution_check": {"agreed": agreed, "tol": tol}}
+    warnings = list(b.warnings)
+    if agreed == 0:
+        warnings.append(
+            f"resolution: the leading eigenvalue at {b.info['cells']} cells (degree {b.info['degree']}) differs "
+            f"from {a.info['cells']} cells' by more than {tol:.0e} relative"
+        )
+    modes, acc = b.modes, b.accumulation
+    if 0 < agreed < len(b.modes) or (agreed and len(b.modes) < b.requested and acc is None):
+        info["resolution_check"]["resolution_dependent"] = [[m.value.real, m.value.imag] for m in b.modes[agreed:]]
+        modes = b.modes[:agreed]
+        acc = w_inf if agreed < b.requested else None
+    unresolved = [complex(*w) for w in b.info.get("unresolved_values", [])]
+    holes = count_holes(modes, unresolved, acc)
+    return Spectrum(b.method, modes, b.requested, info, acc, holes, warnings, b.rate_error)
+
+
+def _fits(cells: int, degree: int) -> bool:
+    try:
+        check_size(cells, degree, "")
+    except InputError:
+        return False
+    return True
+
+
+__all__ = ["KxSettings", "KxSolver", "agreed_prefix", "check_kx", "kx_cells", "solver_for", "spectrum"]

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fem_band.core.compat import dolfinx
+from fem_band.spectra.fem.base import scales
 from fem_band.spectra.fem.spaces import Layout
 
 fem = dolfinx.fem
@@ -189,15 +190,8 @@ class PencilAssembler:
 
     def scales(self, H: float, T: float) -> tuple[np.ndarray, np.ndarray]:
         """Row and column scales of the diagonal similarity for gap H and base
-        temperature scale T (module docstring)."""
-        lay = self.layout
-        R, S = np.ones(lay.size), np.ones(lay.size)
-        for c, (rs, cs) in enumerate(((1.0, 1.0), (H, 1 / H), (H, 1 / H), (1 / T, T))):
-            R[lay.dofs[c]] = rs
-            S[lay.dofs[c]] = cs
-        R[lay.dirichlet] = 1.0
-        S[lay.dirichlet] = 1.0
-        return R, S
+        temperature scale T (:func:`fem_band.spectra.fem.base.scales`)."""
+        return scales(self.layout, H, T)
 
     def assemble(self, H: float, T: float) -> Pencil:
         """The pencil of the forms' current coefficients (base state, H, e); ``T``

@@ -9,7 +9,15 @@ Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
 * the scenes' growth-rate grids: degree :data:`SCENE_DEGREE`, per point the first
   of :data:`CELL_BUCKETS` with ≥ 2 n cells (:func:`cells_for_mode`);
 * the banded steady states and their stability: degree :data:`BANDED_DEGREE` on
-  the mesh :data:`BANDED_MESH`.
+  the mesh :data:`BANDED_MESH`;
+* perturbations varying along the flow (k_x ≠ 0, :mod:`fem_band.spectra.fem.kx`):
+  the uniform-state cells, and at least :data:`KX_NODES_PER_K` nodes per unit of
+  |k_x| (:func:`kx_cells`), checked together with the finer mesh of the
+  two-resolution check (:func:`kx_resolution`); a state on a fixed mesh (a
+  banded state) resolves k_x up to :func:`resolvable_kx`.
+
+Every FEM path checks its degree with :func:`check_degree` and its size with
+:func:`check_size` before anything is built.
 
 This module needs numpy only (no dolfinx), so the command line and the scenes can
 decide a resolution, and refuse one, before the FEM stack is imported.
@@ -43,6 +51,15 @@ MAX_DOFS_ENV = "FEM_BAND_MAX_DOFS"
 #: pencil of the stress grid (≤ 5000 cells at degree 8) fits; the memory measured
 #: per unknown and the accuracy beyond it are in docs/methods-fem.md
 DEFAULT_MAX_DOFS = 160_000
+#: allowed polynomial degrees of every FEM discretisation
+DEGREE_RANGE = (2, 10)
+#: k_x ≠ 0: nodes (cells × degree) per unit of |k_x| (the modes' y-structure sharpens
+#: with k; measured: A ν = 0.5 H = 50 k = 5 needs 16 cells at degree 8, 2.5 cells per unit k)
+KX_NODES_PER_K = 20.0
+#: k_x ≠ 0: the fewest cells at degree 8 (fewer at higher degree, more at lower)
+KX_MIN_CELLS = 12
+#: k_x ≠ 0: the second mesh of the two-resolution check has this many times the cells
+KX_REFINE = 1.5
 
 
 @dataclass(frozen=True)
@@ -55,6 +72,14 @@ class Resolution:
     @property
     def dofs(self) -> int:
         return pencil_dofs(self.cells, self.degree)
+
+
+def check_degree(degree: int) -> int:
+    """The degree as an int in :data:`DEGREE_RANGE`, else InputError (exit 2)."""
+    lo, hi = DEGREE_RANGE
+    if isinstance(degree, bool) or int(degree) != degree or not lo <= int(degree) <= hi:
+        raise InputError(f"degree = {degree} is outside the allowed range [{lo}, {hi}]")
+    return int(degree)
 
 
 def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int:
@@ -84,6 +109,40 @@ def uniform_resolution(H: float, e: float, degree: int | None = None, cells: int
         c = int(cells)
         check_size(c, p, f"cells = {c} at degree {p}")
     return Resolution(p, c)
+
+
+def kx_cells(H: float, e: float, kx: float, degree: int = DEFAULT_DEGREE) -> int:
+    """Cells at k_x: the uniform-state cells for H (the y length scale of the
+    leading modes, ∝ 1/H), and at least :data:`KX_NODES_PER_K` nodes per unit of
+    |k_x| (the length scale 1/k_x), at least :data:`KX_MIN_CELLS` × 8/degree."""
+    p = check_degree(degree)
+    k = abs(float(kx))
+    return int(max(default_cells(H, e, p), math.ceil(KX_MIN_CELLS * 8 / p), math.ceil(KX_NODES_PER_K * k / p)))
+
+
+def kx_resolution(
+    H: float, e: float, kx: float, degree: int | None = None, cells: int | None = None
+) -> tuple[Resolution, Resolution]:
+    """The resolution of a uniform-state spectrum at k_x and the finer one of its
+    two-resolution check (:data:`KX_REFINE` × the cells), both refused
+    (InputError) beyond the size guard before anything is built."""
+    p = DEFAULT_DEGREE if degree is None else check_degree(degree)
+    if cells is None:
+        c = kx_cells(H, e, kx, p)
+        what = f"H = {H:g}, kx = {kx:g} (e = {e:g}) needs {c} cells at degree {p}"
+    else:
+        c = int(cells)
+        what = f"cells = {c} at degree {p}"
+    fine = int(math.ceil(KX_REFINE * c))
+    check_size(c, p, what)
+    check_size(fine, p, f"{what} (and {fine} for its resolution check)")
+    return Resolution(p, c), Resolution(p, fine)
+
+
+def resolvable_kx(cells: int, degree: int) -> float:
+    """The largest |k_x| a fixed mesh of ``cells`` cells at ``degree`` resolves
+    (:data:`KX_NODES_PER_K` nodes per unit of k_x, the rule of :func:`kx_cells`)."""
+    return float(int(cells) * int(degree) / KX_NODES_PER_K)
 
 
 def cells_for_mode(n: int) -> int:
@@ -136,13 +195,21 @@ __all__ = [
     "DEFAULT_CELLS",
     "DEFAULT_DEGREE",
     "DEFAULT_MAX_DOFS",
+    "DEGREE_RANGE",
+    "KX_MIN_CELLS",
+    "KX_NODES_PER_K",
+    "KX_REFINE",
     "MAX_DOFS_ENV",
     "Resolution",
     "SCENE_DEGREE",
     "cells_for_mode",
+    "check_degree",
     "check_size",
     "default_cells",
+    "kx_cells",
+    "kx_resolution",
     "max_dofs",
     "pencil_dofs",
+    "resolvable_kx",
     "uniform_resolution",
 ]

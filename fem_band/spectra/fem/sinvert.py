@@ -103,8 +103,9 @@ def code_options(prefix: str) -> Iterator[None]:
             opts.delValue(key)
 
 
-def _run(eps: Any, where: str) -> None:
-    """eps.solve() with the code's options; PETSc errors as ConvergenceError."""
+def run(eps: Any, where: str) -> None:
+    """eps.solve() with the code's options (:func:`code_options`); PETSc errors as
+    ConvergenceError naming ``where``. Every SLEPc solve of route 3 goes through it."""
     with code_options(eps.getOptionsPrefix()):
         try:
             eps.solve()
@@ -117,6 +118,43 @@ def _reason(exc: BaseException) -> str:
     inner = exc.__cause__ or exc.__context__ if isinstance(exc, SystemError) else None
     text = str(inner or exc).strip().splitlines()  # petsc4py wraps some PETSc errors
     return text[-1] if text else type(exc).__name__
+
+
+def solve_once(
+    K: Any, B: Any, nreq: int, target: float, which: Any, *, prefix: str, tol: float, max_it: int, ncv: int, where: str
+) -> Eigs:
+    """One shift-and-invert solve of the real scipy pencil (K, B) at ``target``
+    (SLEPc's ``which``), ``nreq`` pairs in a subspace of ``ncv``; a deterministic
+    start vector; every object destroyed after. Pairs with a finite eigenvalue
+    below :data:`INFINITE`, as SLEPc orders them, the vector raw (not unscaled)."""
+    Kp, Bp = aij_from_scipy(K), aij_from_scipy(B)
+    eps = shift_invert_eps(prefix, which, tol, max_it)
+    try:
+        eps.setOperators(Kp, Bp)
+        eps.setDimensions(int(nreq), int(ncv))
+        eps.setFromOptions()  # a user's options win over these
+        eps.setTarget(target)
+        v0 = Kp.createVecRight()
+        v0.setArray(np.random.default_rng(SEED).standard_normal(K.shape[0]))
+        eps.setInitialSpace([v0])
+        run(eps, where)
+        v0.destroy()
+        nconv = eps.getConverged()
+        reason = int(eps.getConvergedReason())
+        vr, vi = Kp.createVecs()
+        pairs: list[tuple[complex, np.ndarray]] = []
+        for i in range(nconv):
+            w = complex(eps.getEigenpair(i, vr, vi))
+            if np.isfinite(w) and abs(w) < INFINITE:
+                pairs.append((w, vr.getArray().copy() + 1j * vi.getArray().copy()))
+        vr.destroy()
+        vi.destroy()
+        eps_type = str(eps.getType())
+    finally:
+        eps.destroy()
+        Kp.destroy()
+        Bp.destroy()
+    return Eigs(pairs, nconv, reason, int(nreq), eps_type)
 
 
 class RealShiftSolver:
@@ -169,7 +207,7 @@ class RealShiftSolver:
             self._v0.setArray(np.random.default_rng(SEED).standard_normal(A.getSize()[0]))
         eps.setInitialSpace([self._v0])
         try:
-            _run(eps, f"shift {target:.6e} ({what})")
+            run(eps, f"shift {target:.6e} ({what})")
         except ConvergenceError:
             self.release()
             raise
@@ -218,7 +256,7 @@ def solve_complex_shift(
         v = Kp.createVecRight()
         v.setArray(np.random.default_rng(SEED).standard_normal(2 * n))
         eps.setInitialSpace([v])
-        _run(eps, f"complex shift {sigma:.6e} ({what})")
+        run(eps, f"complex shift {sigma:.6e} ({what})")
         v.destroy()
         nconv = eps.getConverged()
         reason = int(eps.getConvergedReason())
@@ -244,4 +282,13 @@ def solve_complex_shift(
     return Eigs(pairs, nconv, reason, m, "krylovschur(complex shift, real form)")
 
 
-__all__ = ["CODE_OPTIONS", "Eigs", "RealShiftSolver", "SlepcSettings", "shift_invert_eps", "solve_complex_shift"]
+__all__ = [
+    "CODE_OPTIONS",
+    "Eigs",
+    "RealShiftSolver",
+    "SlepcSettings",
+    "run",
+    "shift_invert_eps",
+    "solve_complex_shift",
+    "solve_once",
+]
