@@ -24,9 +24,11 @@ from typing import Any
 import numpy as np
 
 from fem_band.banded.api import banded_state, problem
-from fem_band.core.errors import InputError, check_range
+from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import Model
 from fem_band.spectra.fem.kx import KxSolver
+from fem_band.spectra.fem.resolution import check_size, resolvable_kx
+from fem_band.spectra.result import verdict
 
 #: smallest k of every scan (the k → 0⁺ limit)
 KX_MIN = 1e-4
@@ -53,6 +55,7 @@ class KxScan:
     kx_best: float  #: most dangerous k (the grid's, refined between its neighbours)
     omega_best: complex  #: the leading ω there
     refined: bool = False  #: whether kx_best was refined off the grid
+    rate_error: float = 0.0  #: the error bound of the growth rate at kx_best (its solve's)
 
     @property
     def most_dangerous(self) -> float:
@@ -63,11 +66,16 @@ class KxScan:
         return float(self.omega_best.real)
 
     @property
+    def verdict_2d(self) -> str:
+        """:func:`fem_band.spectra.result.verdict` of the largest growth over the scan."""
+        return verdict(self.growth_max, self.rate_error)
+
+    @property
     def stable_2d(self) -> bool:
-        """Re ω < 0 at k = 0 and at every scanned k > 0 (a grid verdict: a growing band
-        narrower than the grid's spacing would be missed; the long-wave end is
-        resolved by the logarithmic part down to 1e-4)."""
-        return bool(self.growth_max < 0)
+        """Re ω < 0 beyond its error at k = 0 and at every scanned k > 0 (a grid verdict:
+        a growing band narrower than the grid's spacing would be missed; the long-wave
+        end is resolved by the logarithmic part down to 1e-4)."""
+        return self.verdict_2d == "stable"
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -79,6 +87,8 @@ class KxScan:
             "omega_most_dangerous": {"real": float(self.omega_best.real), "imag": float(self.omega_best.imag)},
             "kx_most_dangerous_refined": self.refined,
             "stable_2d": self.stable_2d,
+            "verdict_2d": self.verdict_2d,
+            "rate_error_2d": float(self.rate_error),
             "kx0": {"real": float(self.kx0.real), "imag": float(self.kx0.imag)},
             "kx0_plus": {
                 "kx": float(self.kx[self.kx > 0][0]),
@@ -88,22 +98,49 @@ class KxScan:
         }
 
 
-def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4, *, refine: bool = True) -> KxScan:
+def check_scan_range(solver: KxSolver, kmax: float, name: str = "kx_max") -> float:
+    """The largest k of a scan on the solver's fixed mesh: at most what the mesh
+    resolves (:func:`~fem_band.spectra.fem.resolution.resolvable_kx`), the mesh
+    within the size guard; else InputError naming ``name`` and the range."""
+    check_size(solver.cells, solver.degree, f"the base state's mesh ({solver.cells} cells at degree {solver.degree})")
+    top = resolvable_kx(solver.cells, solver.degree)
+    return check_range(
+        name,
+        kmax,
+        0.0,
+        top,
+        hi_open=False,
+        where=f"(in units of 1/gap; the state's mesh of {solver.cells} cells at degree {solver.degree} "
+        f"resolves k_x up to cells x degree / 20)",
+    )
+
+
+def _leader(solver: KxSolver, k: float, nev: int, hint: complex | None) -> tuple[complex, float]:
+    sp = solver.solve(k, nev, hint=hint)
+    if not sp.modes:
+        raise ConvergenceError(f"fem-kx: no resolved eigenvalue at kx = {k:g} on the state's mesh")
+    return sp.modes[0].value, sp.rate_error
+
+
+def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4, *, refine: bool = True, name: str = "kx_max") -> KxScan:
     """Leading ω at each k of ``kx`` (ascending, starting at 0) for the solver's base
-    state. ``refine``: when the grid's largest growth is at an interior k > 0, the
+    state; the largest k within :func:`check_scan_range` (``name`` names it).
+    ``refine``: when the grid's largest growth is at an interior k > 0, the
     maximum is refined between its two neighbours (bounded Brent in log k, 1 % in k)."""
     from scipy.optimize import minimize_scalar
 
     kx = np.asarray(kx, dtype=float)
     if kx.size < 2 or kx[0] != 0.0 or np.any(np.diff(kx) <= 0):
         raise InputError("kx grid: must start at 0 and increase")
+    check_scan_range(solver, float(kx[-1]), name)
     om = np.full(kx.size, np.nan + 0j)
+    err = np.zeros(kx.size)
     hint = None
     for i, k in enumerate(kx):  # continuation in k: each leader is the next shift's hint
-        om[i] = solver.solve(float(k), nev, hint=hint).modes[0].value
+        om[i], err[i] = _leader(solver, float(k), nev, hint)
         hint = om[i] if k > 0 else None  # k = 0 → 0⁺: the mass mode appears near 0
     i = int(np.argmax(om.real))
-    k_best, w_best, refined = float(kx[i]), complex(om[i]), False
+    k_best, w_best, refined, e_best = float(kx[i]), complex(om[i]), False, float(err[i])
     if refine and 1 < i < kx.size - 1:
 
         def minus_growth(t: float) -> float:
@@ -114,9 +151,9 @@ def scan(solver: KxSolver, kx: np.ndarray, nev: int = 4, *, refine: bool = True)
         )
         if -res.fun > w_best.real:
             k_best = float(np.exp(res.x))
-            w_best = complex(solver.solve(k_best, nev, hint=om[i]).modes[0].value)
+            w_best, e_best = _leader(solver, k_best, nev, om[i])
             refined = True
-    return KxScan(kx, om, complex(om[0]), complex(om[1]), k_best, w_best, refined)
+    return KxScan(kx, om, complex(om[0]), complex(om[1]), k_best, complex(w_best), refined, e_best)
 
 
 def banded_kx_solver(

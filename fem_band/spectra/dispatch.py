@@ -1,8 +1,12 @@
-"""One entry point to the three routes for the spectrum of uniform shear.
+"""One entry point to the three routes for the spectrum of uniform shear, at
+k_x = 0 and k_x ≠ 0.
 
-``spectrum(state, nev, method=...)`` dispatches to route 1 (analytic), route 2
-(Chebyshev collocation) or route 3 (FEM + SLEPc, the default). The routes are
-independent implementations; the tests make them agree.
+``spectrum(state, nev, method=..., kx=0)`` dispatches to route 1 (analytic,
+y-only), route 2 (Chebyshev collocation; :mod:`.chebyshev_kx` at k_x ≠ 0) or
+route 3 (FEM + SLEPc, the default; :mod:`.fem.kx` at k_x ≠ 0). The command line
+(``eig``, ``eig --kx``), the scenes and the API all come through here: one
+method switch, one wording of the checks. The routes are independent
+implementations; the tests make them agree.
 """
 
 from __future__ import annotations
@@ -14,41 +18,72 @@ from fem_band.physics.uniform import UniformState
 from fem_band.spectra.result import Spectrum
 
 METHODS = ("fem", "chebyshev", "analytic")
+#: the resolution parameters each method takes
+RESOLUTION = {"fem": ("degree", "cells"), "chebyshev": ("N",), "analytic": ()}
+
+
+def check_resolution(method: str, **resolution: Any) -> dict[str, Any]:
+    """The method checked and the resolution parameters that are not None, each
+    one the method takes (else InputError, one wording for the CLI, scenes, API)."""
+    if method not in METHODS:
+        raise InputError(f"method = {method!r} is not one of: {', '.join(METHODS)}")
+    res = {k: v for k, v in resolution.items() if v is not None}
+    for name, value in res.items():
+        if name not in RESOLUTION[method]:
+            own = next((m for m, names in RESOLUTION.items() if name in names), None)
+            where = f"method {own} only" if own else "no method"
+            raise InputError(f"{name} = {value} applies to {where}, not {method}")
+    return res
 
 
 def spectrum(
-    state: UniformState, nev: int = 6, method: str = "fem", *, vectors: bool = False, **resolution: Any
+    state: UniformState,
+    nev: int = 6,
+    method: str = "fem",
+    *,
+    kx: float | None = None,
+    vectors: bool = False,
+    **resolution: Any,
 ) -> Spectrum:
-    """The ``nev`` leading eigenvalues of ``state`` by ``method``.
+    """The ``nev`` leading eigenvalues of ``state`` by ``method`` at the streamwise
+    wavenumber ``kx`` (units of 1/gap; None: the y-only problem, as k_x = 0 but
+    by the y-only routes).
 
     ``resolution``: ``degree``/``cells`` for fem, ``N`` for chebyshev (None
     values mean the route's default). ``vectors`` asks for eigenfunctions
     (not available from the analytic route, whose eigenfunctions are
     cos/sin(nπ(y+1/2)) by construction).
     """
-    res = {k: v for k, v in resolution.items() if v is not None}
+    res = check_resolution(method, **resolution)
+    if kx is not None:
+        return _spectrum_kx(state, nev, method, float(kx), vectors, res)
     if method == "analytic":
         from fem_band.spectra import analytic
 
-        if res:
-            raise InputError(f"resolution {sorted(res)} does not apply to method analytic")
         return analytic.spectrum(state, nev)
     if method == "chebyshev":
         from fem_band.spectra import chebyshev
 
-        unknown = set(res) - {"N"}
-        if unknown:
-            raise InputError(f"resolution {sorted(unknown)} does not apply to method chebyshev (use N)")
         # with the N + 8 cross-check: route 2 alone cannot tell its rounding
         return chebyshev.spectrum(state, nev, vectors=vectors, crosscheck=8, **res)
     if method == "fem":
         from fem_band.spectra import fem
 
-        unknown = set(res) - {"degree", "cells"}
-        if unknown:
-            raise InputError(f"resolution {sorted(unknown)} does not apply to method fem (use degree, cells)")
         return fem.spectrum(state, nev, vectors=vectors, **res)
-    raise InputError(f"method = {method!r} is not one of: {', '.join(METHODS)}")
+    raise InputError(f"method = {method!r} is not one of: {', '.join(METHODS)}")  # pragma: no cover
 
 
-__all__ = ["METHODS", "spectrum"]
+def _spectrum_kx(state: UniformState, nev: int, method: str, kx: float, vectors: bool, res: dict[str, Any]) -> Spectrum:
+    """k_x given: route 2 or 3 at k_x (the analytic route is y-only)."""
+    if method == "analytic":
+        raise InputError(f"kx = {kx:g} applies to methods fem and chebyshev only, not analytic (a y-only route)")
+    if method == "chebyshev":
+        from fem_band.spectra import chebyshev_kx
+
+        return chebyshev_kx.spectrum(state, kx, nev, vectors=vectors, **res)
+    from fem_band.spectra.fem import kx as fkx
+
+    return fkx.spectrum(state, kx, nev, vectors=vectors, **res)
+
+
+__all__ = ["METHODS", "RESOLUTION", "check_resolution", "spectrum"]

@@ -10,31 +10,18 @@ import argparse
 from typing import Any
 
 from fem_band.app.cli.main import emit_json
-from fem_band.core.errors import InputError
 
 
 def run_eig_kx(args: argparse.Namespace) -> int:
     """``eig --kx K``: the eig output at k_x = K, ``kx`` in the JSON."""
-    from fem_band.app.cli.uniform import model_from_args
+    from fem_band.app.cli.uniform import _status, model_from_args, verdict_text
     from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.dispatch import spectrum
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)
     kx = float(args.kx)
-    if args.method == "analytic":
-        raise InputError("--kx applies to methods fem and chebyshev (the analytic route is y-only)")
-    if args.method != "fem" and (args.degree or args.cells):
-        raise InputError(f"--degree/--cells apply to method fem, not {args.method}")
-    if args.method != "chebyshev" and args.N:
-        raise InputError(f"--N applies to method chebyshev, not {args.method}")
-    if args.method == "fem":
-        from fem_band.spectra.fem import kx as fkx
-
-        spec = fkx.spectrum(state, kx, args.nev, degree=args.degree or fkx.DEFAULT_DEGREE, cells=args.cells)
-    else:
-        from fem_band.spectra import chebyshev_kx
-
-        spec = chebyshev_kx.spectrum(state, kx, args.nev, N=args.N)
+    spec = spectrum(state, args.nev, args.method, kx=kx, degree=args.degree, cells=args.cells, N=args.N)
     out = {
         "model": model.name,
         "nu": state.nu,
@@ -48,7 +35,7 @@ def run_eig_kx(args: argparse.Namespace) -> int:
     }
     if args.json:
         emit_json(out)
-        return 0 if spec.complete else 3
+        return _status(spec)
     print(
         f"model {model.name}  nu = {state.nu:g}  H = {state.H:g}  e = {state.e:g}  kx = {kx:g} (1/gap)  "
         f"method = {args.method}"
@@ -60,11 +47,14 @@ def run_eig_kx(args: argparse.Namespace) -> int:
         print(f"continuous spectrum at Re w = {spec.accumulation:.10e} (density advected by the base flow)")
     if spec.modes:
         lead = spec.modes[0]
-        print(f"uniform shear at kx = {kx:g} is {'UNSTABLE' if lead.value.real > 0 else 'stable'}: {lead.value:.6e}")
-    if not spec.complete:
-        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues")
-        return 3
-    return 0
+        print(f"uniform shear at kx = {kx:g} is {verdict_text(spec)}: {lead.value:.6e}")
+    for w in spec.warnings:
+        print(f"WARNING: {w}")
+    if spec.holes:
+        print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
+    if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
+        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+    return _status(spec)
 
 
 def band_kx_scan(out: dict[str, Any], st: Any, model: Any, args: argparse.Namespace) -> None:
@@ -73,13 +63,13 @@ def band_kx_scan(out: dict[str, Any], st: Any, model: Any, args: argparse.Namesp
     from fem_band.banded.kx import kx_grid, scan, solver_about
 
     S = solver_about(st, model, args.e, mesh=args.mesh, degree=args.degree, adapt=args.adapt)
-    res = scan(S, kx_grid(args.kx_scan))
+    res = scan(S, kx_grid(args.kx_scan), name="kx-scan")
     out.update(res.as_dict())
     if not args.json:
         print(
             f"kx scan [0, {args.kx_scan:g}] ({res.kx.size} points): max growth {res.growth_max:.6e} at kx = "
             f"{res.most_dangerous:.4g}; kx = 0: {res.kx0.real:.6e}, kx -> 0+: {res.kx0_plus.real:.6e}; "
-            f"{'stable' if res.stable_2d else 'UNSTABLE'} in 2D"
+            f"{_verdict_2d(res)} in 2D"
         )
 
 
@@ -91,7 +81,7 @@ def branch_kx(out: dict[str, Any], br: Any, model: Any, args: argparse.Namespace
     rows = []
     for s, d in zip(br.states, out["states"]):
         S = solver_about(s, model, args.e, mesh=args.mesh, degree=args.degree, adapt=args.adapt)
-        res = scan(S, grid)
+        res = scan(S, grid, name="kx-max")
         d.update(growth_2d=res.growth_max, kx_most_dangerous=res.most_dangerous, stable_2d=res.stable_2d)
         rows.append((s.H, res))
     out["kx_max"] = float(args.kx_max)
@@ -99,9 +89,11 @@ def branch_kx(out: dict[str, Any], br: Any, model: Any, args: argparse.Namespace
     if not args.json:
         print(f"{'H':>10} {'max_kx Re(w)':>14} {'at kx':>8}  2D verdict (kx in [0, {args.kx_max:g}])")
         for H, r in rows:
-            print(
-                f"{H:>10.4f} {r.growth_max:>14.6e} {r.most_dangerous:>8.4g}  {'stable' if r.stable_2d else 'UNSTABLE'}"
-            )
+            print(f"{H:>10.4f} {r.growth_max:>14.6e} {r.most_dangerous:>8.4g}  {_verdict_2d(r)}")
+
+
+def _verdict_2d(res: Any) -> str:
+    return "UNSTABLE" if res.verdict_2d == "unstable" else res.verdict_2d
 
 
 __all__ = ["band_kx_scan", "branch_kx", "run_eig_kx"]

@@ -119,12 +119,7 @@ def run_eig(args: argparse.Namespace) -> int:
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)
-    for name in ("degree", "cells", "N"):
-        own = "chebyshev" if name == "N" else "fem"
-        if getattr(args, name) is not None and args.method != own:
-            raise InputError(f"{name} = {getattr(args, name)} applies to method {own} only, not {args.method}")
-    res = {"fem": {"degree": args.degree, "cells": args.cells}, "chebyshev": {"N": args.N}, "analytic": {}}[args.method]
-    spec = spectrum(state, args.nev, args.method, **res)
+    spec = spectrum(state, args.nev, args.method, degree=args.degree, cells=args.cells, N=args.N)
     h1 = float(neutral_gap(model, state.nu, state.e, 1))
     out = {
         "model": model.name,
@@ -155,7 +150,7 @@ def run_eig(args: argparse.Namespace) -> int:
         )
     lead = spec.modes[0] if spec.modes else None
     if lead is not None:
-        verdict = "UNSTABLE" if lead.value.real > 0 else "stable"
+        verdict = verdict_text(spec)
         print(
             f"uniform shear is {verdict}: least-stable mode n = {lead.n} ({lead.kind}), "
             f"growth rate {lead.value.real:.6e}"
@@ -169,6 +164,13 @@ def run_eig(args: argparse.Namespace) -> int:
     if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
         print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
     return _status(spec)
+
+
+def verdict_text(spec: Any) -> str:
+    """The verdict of a spectrum as the text output writes it: UNSTABLE, stable or
+    neutral within rounding (:attr:`fem_band.spectra.result.Spectrum.verdict`)."""
+    v = spec.verdict
+    return "UNSTABLE" if v == "unstable" else v
 
 
 def _status(spec: Any) -> int:

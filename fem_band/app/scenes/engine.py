@@ -63,14 +63,11 @@ class Context:
     point_cells: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise InputError(f"method = {self.method!r} is not one of: {', '.join(METHODS)}")
+        from fem_band.spectra.dispatch import check_resolution
+
+        check_resolution(self.method, degree=self.degree or None, cells=self.cells or None, N=self.N or None)
         if self.level not in LEVELS:
             raise InputError(f"resolution = {self.level!r} is not one of: {', '.join(LEVELS)}")
-        if self.method != "fem" and (self.degree or self.cells):
-            raise InputError(f"--degree/--cells apply to method fem, not {self.method}")
-        if self.method != "chebyshev" and self.N:
-            raise InputError(f"--N applies to method chebyshev, not {self.method}")
         if self.comm is None:
             from fem_band.app.scenes.parallel import SerialComm
 

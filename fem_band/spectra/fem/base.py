@@ -78,8 +78,8 @@ class BaseSpace:
         )
         for dofs, v in zip(lay.dofs, vals):
             U0.x.array[dofs] = v
-        self.H.value = state.H
-        self.e.value = state.e
+        self.H.value = state.H  # type: ignore[assignment]
+        self.e.value = state.e  # type: ignore[assignment]
         mu0 = float(transport_laws(self.model, state.nu, state.T0, state.H, state.e).mu)
         self.rate_scale = mu0 * np.pi**2 / state.nu
         self.accumulation = float(accumulation_rate(self.model, state.nu, state.e))
@@ -91,8 +91,8 @@ class BaseSpace:
         if U.x.array.size != self.U0.x.array.size:
             raise InputError("base state: its space differs from the solver's (mesh or degree)")
         self.U0.x.array[:] = U.x.array
-        self.H.value = float(H)
-        self.e.value = float(e)
+        self.H.value = float(H)  # type: ignore[assignment]
+        self.e.value = float(e)  # type: ignore[assignment]
         nu = self.U0.x.array[self.layout.dofs[0]]
         T = self.U0.x.array[self.layout.dofs[3]]
         if np.any(T <= 0) or np.any(nu <= 0):

@@ -599,17 +599,17 @@ def spectrum(
     p, ratio = coarse.degree, fine.cells / coarse.cells
     tol = KxSettings().agree_tol
     a = solver_for(state.model, degree=p, cells=coarse.cells).spectrum(state, k, nev)
-    cells = [coarse.cells, fine.cells]
+    meshes = [coarse.cells, fine.cells]
     while True:
-        S = solver_for(state.model, degree=p, cells=cells[-1])
+        S = solver_for(state.model, degree=p, cells=meshes[-1])
         b = _agreed(S.spectrum(state, k, nev, vectors=vectors), a, tol, S.accumulation)
-        nxt = int(np.ceil(cells[-1] * ratio))
-        if b.complete or len(cells) - 2 >= MAX_REFINEMENTS or not _fits(nxt, p):
+        nxt = int(np.ceil(meshes[-1] * ratio))
+        if b.complete or len(meshes) - 2 >= MAX_REFINEMENTS or not _fits(nxt, p):
             break
         a = b.info["raw"]
-        cells.append(nxt)
+        meshes.append(nxt)
     b.info.pop("raw", None)
-    b.info["resolution_check"] = {**b.info.get("resolution_check", {}), "cells": cells}
+    b.info["resolution_check"] = {**b.info.get("resolution_check", {}), "cells": meshes}
     return b
 
 

@@ -141,7 +141,7 @@ def solve_once(
         v0.destroy()
         nconv = eps.getConverged()
         reason = int(eps.getConvergedReason())
-        vr, vi = Kp.createVecs()
+        vr, vi = Kp.createVecs()  # type: ignore[misc]
         pairs: list[tuple[complex, np.ndarray]] = []
         for i in range(nconv):
             w = complex(eps.getEigenpair(i, vr, vi))
