@@ -39,8 +39,10 @@ def kx_grid(kmax: float, linear: int = 16, per_decade: int = 2) -> np.ndarray:
     ``linear`` points up to ``kmax`` (> 0)."""
     kmax = check_range("kx_max", kmax, 0.0, 1e6, hi_open=False, where="(in units of 1/gap)")
     top = min(0.1, kmax / linear)
-    logs = np.logspace(np.log10(KX_MIN), np.log10(top), max(2, int(round(per_decade * np.log10(top / KX_MIN))) + 1))
     lin = np.linspace(0.0, kmax, linear + 1)[1:]
+    if top <= KX_MIN:  # kmax itself below the long-wave end: the linear points only
+        return np.concatenate([[0.0], lin])
+    logs = np.logspace(np.log10(KX_MIN), np.log10(top), max(2, int(round(per_decade * np.log10(top / KX_MIN))) + 1))
     return np.unique(np.concatenate([[0.0], logs[logs < lin[0]], lin]))
 
 

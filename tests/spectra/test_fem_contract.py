@@ -46,6 +46,30 @@ def test_size_guard_counts_the_pencil_and_reads_its_limit(monkeypatch: pytest.Mo
         R.max_dofs()
 
 
+def test_kx_resolution_is_the_one_policy_and_guarded(monkeypatch: pytest.MonkeyPatch) -> None:
+    """k_x ≠ 0 (#19, #23 H5): the y-only cells for H, 20 nodes per unit of k_x, and
+    both meshes of the two-resolution check refused by the one size guard;
+    degrees outside [2, 10] by the one degree check; a fixed mesh resolves k_x up to
+    cells·degree/20."""
+    monkeypatch.delenv(R.MAX_DOFS_ENV, raising=False)
+    assert R.kx_cells(50.0, 0.9, 0.0) == max(R.default_cells(50.0, 0.9), 12)
+    assert R.kx_cells(50.0, 0.9, 10.0) == 25 and R.kx_cells(50.0, 0.9, -10.0) == 25
+    assert R.kx_cells(1000.0, 0.9, 1.0) == R.default_cells(1000.0, 0.9)
+    coarse, fine = R.kx_resolution(50.0, 0.9, 1.0)
+    assert (coarse.cells, fine.cells) == (12, 18)
+    for H, kx in ((50.0, 1e5), (1e6, 0.1)):
+        with pytest.raises(InputError, match="unknowns exceed the allowed range"):
+            R.kx_resolution(H, 0.9, kx)
+    # the coarse mesh fits, its check does not: refused too, before anything is built
+    monkeypatch.setenv(R.MAX_DOFS_ENV, str(R.pencil_dofs(12, 8)))
+    with pytest.raises(InputError, match="resolution check"):
+        R.kx_resolution(50.0, 0.9, 1.0)
+    for bad in (1, 11, 2.5, True):
+        with pytest.raises(InputError, match="degree"):
+            R.check_degree(bad)  # type: ignore[arg-type]
+    assert R.resolvable_kx(24, 6) == pytest.approx(7.2)
+
+
 def test_size_guard_matches_the_assembled_pencil() -> None:
     pytest.importorskip("dolfinx")
     from fem_band.physics.uniform import UniformState

@@ -104,3 +104,14 @@ def test_dominant_mode_number_of_the_cos_sin_family(n: int) -> None:
     assert dominant_mode_number(y, w, mixed, nmax=12) is None
     assert dominant_mode_number_fft(y, mixed, nmax=12) is None
     assert dominant_mode_number(y, w, {"nu": 0 * y}, nmax=12) is None
+
+
+def test_verdict_is_relative_to_the_rate_error() -> None:
+    """#23 S3: a growth rate within its error of zero is neutral, not unstable."""
+    from fem_band.spectra.result import NEUTRAL, verdict
+
+    assert verdict(2.58e-16, 4.7e-9) == NEUTRAL and verdict(-2.58e-16, 4.7e-9) == NEUTRAL
+    assert verdict(1e-6, 4.7e-9) == "unstable" and verdict(-1e-6, 4.7e-9) == "stable"
+    assert verdict(2.58e-16) == "unstable"  # no stated error: the sign alone
+    s = Spectrum("fem-kx", [Mode(complex(2.58e-16, 0.0), None, "stationary")], 1, rate_error=4.7e-9)
+    assert s.verdict == NEUTRAL and s.as_dict()["verdict"] == NEUTRAL and s.as_dict()["rate_error"] == 4.7e-9

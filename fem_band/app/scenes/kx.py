@@ -48,17 +48,21 @@ def _column(model: str, nu: float, H: float, ks: np.ndarray, method: str, ctx: A
     st = UniformState(get_model(model), nu, H, E)
     out = np.full(ks.size, np.nan + 0j)
     if method == "chebyshev":
-        from fem_band.spectra import chebyshev_kx
+        from fem_band.spectra.dispatch import spectrum
 
         for i, k in enumerate(ks):
-            sp = chebyshev_kx.spectrum(st, float(k), 2, N=ctx.N)
+            sp = spectrum(st, 2, "chebyshev", kx=float(k), N=ctx.N)
             out[i] = sp.modes[0].value if sp.modes else np.nan
         return out
     from fem_band.core.errors import ConvergenceError
     from fem_band.spectra.fem import kx as fkx
+    from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, check_size, kx_cells
 
-    degree = ctx.degree or fkx.DEFAULT_DEGREE
-    cells = ctx.cells or fkx.kx_cells(H, E, float(ks.max()), degree)
+    # the FEM column is one solver on one mesh for every k (one assembly; the
+    # dispatcher's two-resolution check per k would cost two meshes per point)
+    degree = ctx.degree or DEFAULT_DEGREE
+    cells = ctx.cells or kx_cells(H, E, float(ks.max()), degree)
+    check_size(cells, degree, f"H = {H:g}, kx up to {float(ks.max()):g} needs {cells} cells at degree {degree}")
     S = fkx.solver_for(model, degree=degree, cells=cells)
     S.set_uniform(st)
     hint = None
