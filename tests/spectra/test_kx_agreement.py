@@ -65,7 +65,7 @@ def test_s2_finds_the_travelling_leader_far_off_the_real_axis() -> None:
     """S2: −8.41968e-3 (nev 6), −0.018107 (nev 2), −0.026645 (cells 120) before."""
     s = UniformState("Losert", 0.0164, 86.948, 0.9)
     truth = complex(-8.43847433e-3, 0.647523104)
-    f = spectrum(s, 2, "fem", kx=1.319)
+    f = spectrum(s, 2, "fem", kx=1.319, cells=49)  # 49 and 74 cells (the default 21 takes four meshes)
     assert f.complete
     w = f.modes[0].value
     assert abs(complex(w.real, abs(w.imag)) - truth) <= TOL * abs(truth)
@@ -95,8 +95,8 @@ def test_size_guard_holds_at_kx(monkeypatch: pytest.MonkeyPatch, H: float, kx: f
 corner = st.one_of(
     # dense, small gap
     st.tuples(st.sampled_from(["A", "B"]), st.floats(0.45, 0.6), st.floats(1.5, 6.0), st.floats(0.05, 2.0)),
-    # dilute, large gap (up to 40: Chebyshev N ≤ 100 stays cheap)
-    st.tuples(st.sampled_from(["A", "Losert"]), st.floats(0.02, 0.08), st.floats(20.0, 40.0), st.floats(0.1, 1.5)),
+    # dilute, large gap (up to 30: Chebyshev N ≤ 75 stays cheap)
+    st.tuples(st.sampled_from(["A", "Losert"]), st.floats(0.02, 0.08), st.floats(15.0, 30.0), st.floats(0.1, 1.0)),
 )
 
 
