@@ -2,7 +2,9 @@
 
 :mod:`fem_band.physics.forms` holds the one nonlinear residual (physics);
 :mod:`.eigen` the eigen-solver built from its derivatives, in parts:
-:mod:`.spaces` (elements, mesh, dof layout), :mod:`.pencil` (the bordered, scaled
+:mod:`.spaces` (elements, mesh, dof layout), :mod:`.base` (the base state's
+space, Function, H/e constants and scales, shared with :mod:`.kx`, the k_x ≠ 0
+solver), :mod:`.pencil` (the bordered, scaled
 pencil), :mod:`.scan` (cos/sin projections: Ritz probe, mode-number scan),
 :mod:`.shift` (the choice of shift), :mod:`.sinvert` (SLEPc), :mod:`.polish`,
 :mod:`.labels`, :mod:`.checks`; :mod:`.resolution` decides degree and cells for
