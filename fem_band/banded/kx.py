@@ -113,7 +113,7 @@ def check_scan_range(solver: KxSolver, kmax: float, name: str = "kx_max") -> flo
         top,
         hi_open=False,
         where=f"(in units of 1/gap; the state's mesh of {solver.cells} cells at degree {solver.degree} "
-        f"resolves k_x up to cells x degree / 20)",
+        f"resolves k_x up to cells x degree)",
     )
 
 

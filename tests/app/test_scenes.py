@@ -87,7 +87,7 @@ def test_every_figure_is_registered_and_listed(capsys):
     "argv, word",
     [
         (["scene", "fig99"], "scene"),
-        (["scene", "fig1", "--method", "analytic", "--cells", "40"], "--cells"),
+        (["scene", "fig1", "--method", "analytic", "--cells", "40"], "cells = 40 applies to method fem only"),
         (["scene"], "name"),
     ],
 )

@@ -49,8 +49,8 @@ def test_size_guard_counts_the_pencil_and_reads_its_limit(monkeypatch: pytest.Mo
 def test_kx_resolution_is_the_one_policy_and_guarded(monkeypatch: pytest.MonkeyPatch) -> None:
     """k_x ≠ 0 (#19, #23 H5): the y-only cells for H, 20 nodes per unit of k_x, and
     both meshes of the two-resolution check refused by the one size guard;
-    degrees outside [2, 10] by the one degree check; a fixed mesh resolves k_x up to
-    cells·degree/20."""
+    degrees outside [2, 10] by the one degree check; a fixed mesh is scanned up to
+    cells·degree (the y-only rule's largest wavenumber)."""
     monkeypatch.delenv(R.MAX_DOFS_ENV, raising=False)
     assert R.kx_cells(50.0, 0.9, 0.0) == max(R.default_cells(50.0, 0.9), 12)
     assert R.kx_cells(50.0, 0.9, 10.0) == 25 and R.kx_cells(50.0, 0.9, -10.0) == 25
@@ -67,7 +67,7 @@ def test_kx_resolution_is_the_one_policy_and_guarded(monkeypatch: pytest.MonkeyP
     for bad in (1, 11, 2.5, True):
         with pytest.raises(InputError, match="degree"):
             R.check_degree(bad)  # type: ignore[arg-type]
-    assert R.resolvable_kx(24, 6) == pytest.approx(7.2)
+    assert R.resolvable_kx(24, 6) == 144.0
 
 
 def test_size_guard_matches_the_assembled_pencil() -> None:

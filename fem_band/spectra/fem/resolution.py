@@ -14,7 +14,7 @@ Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
   the uniform-state cells, and at least :data:`KX_NODES_PER_K` nodes per unit of
   |k_x| (:func:`kx_cells`), checked together with the finer mesh of the
   two-resolution check (:func:`kx_resolution`); a state on a fixed mesh (a
-  banded state) resolves k_x up to :func:`resolvable_kx`.
+  banded state) is scanned up to :func:`resolvable_kx`.
 
 Every FEM path checks its degree with :func:`check_degree` and its size with
 :func:`check_size` before anything is built.
@@ -140,9 +140,11 @@ def kx_resolution(
 
 
 def resolvable_kx(cells: int, degree: int) -> float:
-    """The largest |k_x| a fixed mesh of ``cells`` cells at ``degree`` resolves
-    (:data:`KX_NODES_PER_K` nodes per unit of k_x, the rule of :func:`kx_cells`)."""
-    return float(int(cells) * int(degree) / KX_NODES_PER_K)
+    """The largest |k_x| a fixed mesh of ``cells`` cells at ``degree`` can represent:
+    cells × degree, the largest y-wavenumber of the y-only rule (π nodes per
+    wavelength, ``resolvable_modes``); a scan beyond it is refused. (The default
+    meshes of :func:`kx_cells` are finer: :data:`KX_NODES_PER_K` nodes per unit k.)"""
+    return float(int(cells) * int(degree))
 
 
 def cells_for_mode(n: int) -> int:
