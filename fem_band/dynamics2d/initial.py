@@ -98,8 +98,7 @@ def kx_mode(pb: FlowProblem2D, x_base: np.ndarray, kx: float, n: int) -> Mode:
         import fem_band.core.compat as compat
 
         U = compat.dolfinx.fem.Function(E.V)
-        for i, (Vi, dofs) in enumerate(E._sub):
-            yi = Vi.tabulate_dof_coordinates()[:, 0]
+        for i, (dofs, yi) in enumerate(zip(E.layout.dofs, E.layout.coords)):
             ys, fs = profile(pb, x_base, i)
             U.x.array[dofs] = np.interp(yi, ys, np.exp(fs) if i == 3 else fs)
         E.set_base(U, pb.H_value, pb.e_value)

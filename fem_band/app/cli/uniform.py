@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from fem_band.app.cli.args import add_model_args, add_resolution_args, emit_json, model_from_args, number
-from fem_band.core.errors import InputError
+from fem_band.app.cli.report import spectrum_status, verdict_text
 
 
 def add_parser(sub: Any) -> None:
@@ -35,12 +34,7 @@ def run_eig(args: argparse.Namespace) -> int:
 
     model = model_from_args(args)
     state = UniformState(model, args.nu, args.H, args.e)
-    for name in ("degree", "cells", "N"):
-        own = "chebyshev" if name == "N" else "fem"
-        if getattr(args, name) is not None and args.method != own:
-            raise InputError(f"{name} = {getattr(args, name)} applies to method {own} only, not {args.method}")
-    res = {"fem": {"degree": args.degree, "cells": args.cells}, "chebyshev": {"N": args.N}, "analytic": {}}[args.method]
-    spec = spectrum(state, args.nev, args.method, **res)
+    spec = spectrum(state, args.nev, args.method, degree=args.degree, cells=args.cells, N=args.N)
     h1 = float(neutral_gap(model, state.nu, state.e, 1))
     out = {
         "model": model.name,
@@ -55,7 +49,7 @@ def run_eig(args: argparse.Namespace) -> int:
     }
     if args.json:
         emit_json(out)
-        return _status(spec)
+        return spectrum_status(spec)
     print(
         f"model {model.name}  nu = {state.nu:g}  H = {state.H:g}  e = {state.e:g}  "
         f"T0 = {state.T0:.6e}  method = {args.method} {_res_text(spec.info)}"
@@ -71,7 +65,7 @@ def run_eig(args: argparse.Namespace) -> int:
         )
     lead = spec.modes[0] if spec.modes else None
     if lead is not None:
-        verdict = "UNSTABLE" if lead.value.real > 0 else "stable"
+        verdict = verdict_text(spec)
         print(
             f"uniform shear is {verdict}: least-stable mode n = {lead.n} ({lead.kind}), "
             f"growth rate {lead.value.real:.6e}"
@@ -84,21 +78,7 @@ def run_eig(args: argparse.Namespace) -> int:
         print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
     if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
         print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
-    return _status(spec)
-
-
-def _status(spec: Any) -> int:
-    """0 for a complete spectrum; else 3, with one line on stderr saying why."""
-    if spec.complete:
-        return 0
-    if spec.warnings:
-        why = spec.warnings[0].removeprefix("incomplete: ")
-    elif spec.holes:
-        why = f"{spec.holes} under-resolved eigenvalue(s) above the last one listed"
-    else:
-        why = f"only {spec.converged} of {spec.requested} eigenvalues converged"
-    sys.stderr.write(f"fem-band: not converged: {spec.method} spectrum incomplete: {why}\n")
-    return 3
+    return spectrum_status(spec)
 
 
 def _res_text(info: dict[str, Any]) -> str:

@@ -1,0 +1,28 @@
+"""How a spectrum ends a command: its verdict in words and its exit status, shared by
+``eig`` at k_x = 0 (:mod:`.uniform`) and at k_x != 0 (:mod:`.kx`)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+
+def verdict_text(spec: Any) -> str:
+    """The verdict of a spectrum as the text output writes it: UNSTABLE, stable or
+    neutral within rounding (:attr:`fem_band.spectra.result.Spectrum.verdict`)."""
+    v = spec.verdict
+    return "UNSTABLE" if v == "unstable" else v
+
+
+def spectrum_status(spec: Any) -> int:
+    """0 for a complete spectrum; else 3, with one line on stderr saying why."""
+    if spec.complete:
+        return 0
+    if spec.warnings:
+        why = spec.warnings[0].removeprefix("incomplete: ")
+    elif spec.holes:
+        why = f"{spec.holes} under-resolved eigenvalue(s) above the last one listed"
+    else:
+        why = f"only {spec.converged} of {spec.requested} eigenvalues converged"
+    sys.stderr.write(f"fem-band: not converged: {spec.method} spectrum incomplete: {why}\n")
+    return 3
