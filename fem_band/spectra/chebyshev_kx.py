@@ -37,7 +37,8 @@ Resolution (N unset). The search starts where the length scales say
 grows N by 1.5× to N_CAP = 400 and stops at the first two successive N whose
 leading lists agree: by their QZ values first (no polishing in the search), then
 by the polished values (only the ≤ nev + 1 members of those two lists). Where
-even a lower bound on the N the leading modes need exceeds N_CAP, k is refused
+even a lower bound on the N the leading modes need exceeds N_CAP/GROWTH (266, the
+coarser of the search's last pair: both N must resolve them), k is refused
 (InputError, the state's range of k stated) before any matrix is built.
 
 Continuous spectrum. The mass equation has no diffusion: at k ≠ 0 the
@@ -291,7 +292,9 @@ class Scales:
 
 def resolution_scales(state: UniformState | Base, kx: float) -> Scales:
     """:class:`Scales` of ``state`` at ``kx``; InputError (exit 2) when even N_lower exceeds
-    N_CAP: then no N this route can afford resolves the leading modes (the answer is known
+    N_CAP/GROWTH (the coarser N of the search's last pair, which must resolve the leading
+    modes as well as N_CAP for the search to complete): then no pair of N this route can
+    afford resolves them and the search cannot complete (the answer is known
     to be out of reach, so it is refused before any matrix is built — also where k² would
     overflow), with the state's range of k stated."""
     k = abs(check_kx(kx))
@@ -303,8 +306,13 @@ def resolution_scales(state: UniformState | Base, kx: float) -> Scales:
     w_inf = np.abs(np.asarray(accumulation_rate(base.model, nu, base.e), dtype=float))
     wall = float(np.min(np.sqrt(c.kappa / np.abs(c.src_theta)) / H))
     chi_min, w_min = float(np.min(chi)), float(np.min(w_inf))
-    # the largest k whose layer is still ≥ δ* = (LAYER_CONST/N_CAP)², i.e. N_lower ≤ N_CAP
-    d_star = (LAYER_CONST / N_CAP) ** 2
+    # the search completes only on two successive N that both resolve the leaders, and the
+    # coarser of the last pair is at most N_CAP/GROWTH (266: the start is capped there, the
+    # ladder ends 266, 400), so the reach is N_lower ≤ that, not N_lower ≤ N_CAP (measured:
+    # A 0.05 5 at k = 5900, inside the former |kx| ≤ 5949, tried 266, 400 and resolved nothing).
+    # The largest k whose layer is still ≥ δ* = (LAYER_CONST/n_pair)²:
+    n_pair = int(N_CAP / GROWTH)
+    d_star = (LAYER_CONST / n_pair) ** 2
     kx_max = min(chi_min / d_star**3, w_min / d_star if w_min > 0 else np.inf)
     if k == 0.0:
         layer = np.inf
@@ -313,13 +321,15 @@ def resolution_scales(state: UniformState | Base, kx: float) -> Scales:
         if w_min > 0:
             layer = min(layer, w_min / k)
     n_lower = LAYER_CONST / np.sqrt(layer)
-    if n_lower > N_CAP:
+    if n_lower > n_pair:
         raise InputError(
-            f"kx = {kx:g} is outside the range the chebyshev route resolves at this state: |kx| <= {kx_max:.4g} "
-            f"(its modes vary on {layer:.3g} of the gap, which needs N >= {n_lower:.3g} > N_MAX = {N_CAP})"
+            f"kx = {kx:g} is outside the range the chebyshev route can reach at this state: |kx| <= {kx_max:.4g} "
+            f"(its modes vary on {layer:.3g} of the gap, which needs N >= {n_lower:.3g}, more than N = {n_pair}, "
+            f"the coarser of the two N that must agree below N_MAX = {N_CAP}; inside the range the N search "
+            "says whether it resolved them)"
         )
     start = max(N_FLOOR, int(np.ceil(n_lower)), int(np.ceil(WALL_CONST / np.sqrt(wall))))
-    start = min(start, int(N_CAP / GROWTH))  # room for a second, finer N
+    start = min(start, n_pair)  # room for a second, finer N
     return Scales(layer=float(layer), wall=wall, N_lower=float(n_lower), N_start=start, kx_max=float(kx_max))
 
 

@@ -31,10 +31,10 @@ def test_auto_n_at_the_issue_point_is_complete() -> None:
     assert abs(lead["real"] - 8.1553157e-4) <= 1e-8 * 8.1553157e-4 + 5e-15 and lead["kind"] == "stationary"
 
 
-@pytest.mark.parametrize("kx", ["1e6", "1e300"])
+@pytest.mark.parametrize("kx", ["1e6", "1e300", "5900"])
 def test_kx_beyond_reach_is_one_line_and_exit_2(kx: str) -> None:
     """Issue 23 H6/T1: minutes, or an OverflowError; now the range of k_x at this state."""
     r = run("eig", *DILUTE, "--kx", kx, "--nev", "4", "--method", "chebyshev")
     assert r.returncode == 2, (r.returncode, r.stderr[-500:])
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr and r.stdout == ""
-    assert "kx = 1e+" in r.stderr and "|kx| <= 5949" in r.stderr
+    assert f"kx = {float(kx):g} " in r.stderr and "|kx| <= 2631 " in r.stderr

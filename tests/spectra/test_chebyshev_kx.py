@@ -53,32 +53,40 @@ def test_ladder_and_start() -> None:
     assert ck.resolution_scales(UniformState("A", 0.5, 50.0, 0.9), 1e3).N_start == 126
 
 
-@pytest.mark.parametrize("kx", [1e6, 1e300])
+@pytest.mark.parametrize("kx", [1e6, 1e300, 5900.0, 2700.0])
 def test_kx_beyond_reach_is_refused_before_any_matrix(kx: float, monkeypatch: pytest.MonkeyPatch) -> None:
     """k = 1e6 (and 1e300, whose k² overflowed) at A (0.05, 5): even the lower bound on N
     (10/sqrt(|ω∞|/k) = 5.2e3) exceeds N_MAX, so no N the route can afford resolves the leaders
-    (checked beyond the range: at k = 1e4 and N = 400 all leaders are unresolved). Refused with
-    the state's range |kx| <= 5949, no matrix built (the pencil is never assembled)."""
+    (checked beyond the range: at k = 1e4 and N = 400 all leaders are unresolved). k = 5900 and
+    2700: the lower bound (398, 269) is below N_MAX but above 266, the coarser N of the search's
+    last pair (266, 400), which must resolve them too; the former range |kx| <= 5949 let 5900
+    through to two dense solves that resolved nothing (measured: 400 dropped, incomplete).
+    Refused with the state's range |kx| <= 2631 = |ω∞| (266/10)², no matrix built."""
 
     def boom(*a: object, **k: object) -> None:
         raise AssertionError("a pencil was built")
 
     monkeypatch.setattr(ck, "kx_pencil", boom)
-    with pytest.raises(InputError, match=r"kx = 1e\+(06|300) is outside the range .*\|kx\| <= 5949"):
+    with pytest.raises(InputError, match=r"kx = (1e\+06|1e\+300|5900|2700) is outside the range .*\|kx\| <= 2631 "):
         ck.spectrum(DILUTE, kx, 4)
     with pytest.raises(InputError, match="kx"):
         ck.spectrum(DILUTE, kx, 4, N=48)
 
 
 def test_the_search_is_bounded_and_says_why(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With the cap lowered to 96 (so that the test is cheap), A (0.5, 50) at k = 300 needs more
-    (its layer |ω∞|/k = 0.021 gap widths: N ≈ 96–180 measured): the search tries 64 and 96 and
-    stops there, incomplete, with the reason (unresolved eigenvalues above the list)."""
+    """With the cap lowered to 96 (so that the test is cheap), A (0.5, 50) at k = 250 needs more
+    (its layer |ω∞|/k = 0.025 gap widths: N ≈ 96–180 measured at k = 300): the search tries 63
+    and 96 and stops there, incomplete, with the reason. At k = 300 the lower bound on N (68.6)
+    exceeds 64, the coarser N of the last pair under this cap: refused, range stated."""
     monkeypatch.setattr(ck, "N_CAP", 96)
-    sp = ck.spectrum(UniformState("A", 0.5, 50.0, 0.9), 300.0, 4)
+    state = UniformState("A", 0.5, 50.0, 0.9)
+    sp = ck.spectrum(state, 250.0, 4)
     assert not sp.complete
-    assert sp.info["N_tried"] == [64, 96]
-    assert sp.warnings and sp.warnings[0].startswith("incomplete: ") and "unresolved" in sp.warnings[0]
+    assert sp.info["N_tried"] == [63, 96]
+    assert sp.warnings and sp.warnings[0].startswith("incomplete: ")
+    assert "(N tried: 63, 96; N_MAX = 96)" in sp.warnings[0]
+    with pytest.raises(InputError, match=r"kx = 300 is outside the range .*\|kx\| <= 261\.1 .*N = 64"):
+        ck.spectrum(state, 300.0, 4)
 
 
 @pytest.mark.parametrize("state", [DILUTE, UniformState("A", 0.5, 50.0, 0.9)])
