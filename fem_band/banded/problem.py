@@ -364,14 +364,22 @@ class BandedProblem:
 
     def with_stability(self, st: BandedState, nev: int = 4) -> BandedState:
         """The state with its leading eigenvalue, verdict and spectrum: the FEM eigen-solver
-        about the banded base state on the state's own mesh, mass mode bordered out."""
+        about the banded base state on the state's own mesh, mass mode bordered out.
+
+        The verdict only from a complete spectrum: when the solver says its list is not
+        the leading part (an unresolved eigenvalue dropped above it, a warning), the first
+        listed value is not known to lead, so ``stable`` is None (undetermined; the
+        spectrum, with its holes and warnings, is kept). Measured: model A0, ν̄ = 0.05,
+        at the fold H = 298.66 the list had one hole above −0.0109 and the fold's zero
+        eigenvalue was missing, yet the state was called stable."""
         disc = st.disc or self.base
         disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
         spec = disc.eig.solve(nev, vectors=False)
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
-        return replace(st, spectrum=spec, leading_eigenvalue=complex(lead), stable=bool(lead.real < 0))
+        stable = bool(lead.real < 0) if spec.complete else None
+        return replace(st, spectrum=spec, leading_eigenvalue=complex(lead), stable=stable)
 
     # ------------------------------------------------------------------ branches
     def branch_from_bifurcation(

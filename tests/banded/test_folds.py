@@ -167,3 +167,36 @@ def test_the_n2_pair_shares_the_half_gap_spectrum_and_differs_in_the_rest():
         fine = _spectrum(125.0, 2, sign, mesh="wall48").modes[0].value.real
         assert abs(fine - lead[sign]) <= 1e-7 * abs(fine)
     assert 0 < lead[1] < lead[-1] / 3  # two different (unstable, coarsening) modes
+
+
+@pytest.mark.parametrize("holes, warnings, verdict", [(1, [], None), (0, ["ill-conditioned"], None), (0, [], True)])
+def test_no_stability_verdict_from_an_incomplete_spectrum(holes, warnings, verdict, monkeypatch):
+    """An eigen-solve whose list is not the leading part (a hole above it, or a warning)
+    gives no verdict: stable None, its leading value and spectrum kept. Measured: A0,
+    ν̄ = 0.05, the fold at H = 298.66 had one unresolved eigenvalue above −0.0109 (the
+    fold's zero eigenvalue missing) and was called stable. The solver is replaced by one
+    returning that list (the rule is the problem's, not the solver's)."""
+    from dataclasses import replace
+
+    from fem_band.spectra.result import Mode, Spectrum
+
+    pb = problem("B", E)
+    st, _ = banded_state("B", NU, 15.3, stability=False)
+    lead = complex(-0.010858809713905265, 0.0)
+    spec = Spectrum("fem", [Mode(lead, None, "stationary"), Mode(-0.042, None, "stationary")], 2, holes=holes)
+    spec.warnings.extend(warnings)
+
+    class Eig:
+        def set_base(self, *a: object) -> None:
+            pass
+
+        def solve(self, nev: int, vectors: bool = False) -> Spectrum:
+            return spec
+
+    class Disc:
+        eig = Eig()
+
+    monkeypatch.setattr(pb, "base_function", lambda *a, **k: None)
+    out = pb.with_stability(replace(st, disc=Disc()))
+    assert out.stable is verdict
+    assert out.leading_eigenvalue == lead and out.spectrum is spec
