@@ -130,3 +130,13 @@ def test_auto_search_agrees_with_the_fem_route() -> None:
     assert f.complete and c.complete
     for m in c.modes:
         assert abs(nearest(f.values, m.value) - m.value) <= 1e-8 * abs(m.value)
+
+
+@pytest.mark.parametrize("N", [0, 7, 401])
+def test_an_explicit_N_outside_its_range_is_refused_also_at_kx_0(N: int) -> None:
+    """At k = 0 the route defers to the y-only one; an explicit N = 0 was taken for "not
+    given" (N or the default) and silently solved at N = 48 with the N + 8 cross-check."""
+    with pytest.raises(InputError, match=r"N = .* outside the allowed range"):
+        ck.spectrum(DILUTE, 0.0, 2, N=N)
+    with pytest.raises(InputError, match=r"N = .* outside the allowed range"):
+        ck.spectrum(DILUTE, 0.1, 2, N=N)
