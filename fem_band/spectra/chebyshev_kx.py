@@ -528,9 +528,8 @@ def spectrum(
             raise InputError("kx = 0 about a non-uniform base: outside this route (no mass-mode border)")
         # the y-only route with its own N and its N + 8 cross-check when N is not given
         # (an explicit N is that N, also N = 0, which the y-only route refuses; not the default)
-        explicit = N is not None
-        n0 = N if explicit else chebyshev.DEFAULT_N
-        sp0 = chebyshev.spectrum(state, nev, N=n0, vectors=vectors, crosscheck=None if explicit else 8)
+        n0 = chebyshev.DEFAULT_N if N is None else N
+        sp0 = chebyshev.spectrum(state, nev, N=n0, vectors=vectors, crosscheck=8 if N is None else None)
         sp0.info["kx"] = 0.0
         return Spectrum("chebyshev-kx", sp0.modes, sp0.requested, sp0.info, sp0.accumulation, sp0.holes, sp0.warnings)
     sc = resolution_scales(state, k)
