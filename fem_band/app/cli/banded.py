@@ -150,7 +150,8 @@ def run_band(args: argparse.Namespace) -> int:
     if lead is None:
         print("leading eigenvalue not computed: stability undetermined")
     else:
-        print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {'stable' if st.stable else 'UNSTABLE'}")
+        word = "undetermined (spectrum incomplete)" if st.stable is None else "stable" if st.stable else "UNSTABLE"
+        print(f"leading eigenvalue {lead.real:.6e} {lead.imag:+.6e}i: {word}")
     print(f"{br.steps} continuation steps, Newton iterations {br.newton_iterations}")
     print(f"profile: {files['xdmf']}  {files['csv']}")
     return 0
