@@ -276,14 +276,15 @@ def test_band_reaches_the_state_past_the_fold_and_says_where_the_branch_went(tmp
 def test_banded_api_validates_before_continuing(monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("dolfinx")
     from fem_band.banded.api import banded_branch, banded_state
-    from fem_band.banded.continuation import BandedProblem
+    from fem_band.banded.continuation import Continuation
+    from fem_band.banded.problem import BandedProblem
 
     def no_continuation(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("bad input reached the continuation")
 
     # refused up front: any continuation would fail the test (it had been a wall-clock bound of 5 s)
     monkeypatch.setattr(BandedProblem, "branch_from_bifurcation", no_continuation)
-    monkeypatch.setattr(BandedProblem, "continuation", no_continuation)
+    monkeypatch.setattr(Continuation, "run", no_continuation)
     for kw in ({"H": float("nan")}, {"H": -1.0}, {"H": 60.0, "mode": 1.5}, {"H": 60.0, "sign": 0}):
         with pytest.raises(InputError):
             banded_state("A", 0.5, e=0.9, **kw)  # type: ignore[arg-type]
