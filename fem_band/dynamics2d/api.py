@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,14 +27,35 @@ from fem_band.dynamics2d.initial import (
     check_base,
     kx_mode,
     kx_multiple,
+    kx_solver,
     line_problem,
     mode_basis,
     noise2d,
     parse_init2d,
+    strip_growth_rate,
 )
 from fem_band.dynamics2d.problem import FlowProblem2D, check_size
 
 PREFIX = "fem_band_dyn2d_"
+#: the allowed period along the flow, in gaps (k_x = 2π/L_x from 6e-7 to 6e3): beyond it the
+#: prism's 3D coordinates (circumradius ≈ L_x/2π against the unit gap) lose the digits that the
+#: map back to flat (x, y) and the cell-edge grid need (L_x 1e300 or 1e-300 failed with NaN there)
+LX_RANGE = (1e-3, 1e7)
+
+
+class _AroundBase:
+    """The problem as the integrator sees it: ``uniform_vector`` is the base state, so that its
+    perturbation size (TS tolerance scaling, the steady guard) is measured from the base the
+    run starts from, banded or uniform, not from uniform shear; everything else is ``pb``'s."""
+
+    def __init__(self, pb: FlowProblem2D, x_base: np.ndarray):
+        self._pb, self._base = pb, x_base.copy()
+
+    def uniform_vector(self) -> np.ndarray:
+        return self._base.copy()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._pb, name)
 
 
 @dataclass
@@ -67,8 +89,11 @@ def evolve2d(
     ``phase``/k_x in x. Inputs are checked (InputError) before anything is built.
     ``comm`` with more than one rank: the time stepping runs on the distributed mesh
     (:mod:`.parallel`); initial data and diagnostics on the serial twin."""
-    if not (math.isfinite(Lx) and Lx > 0):
-        raise InputError(f"Lx = {Lx} is outside the allowed range (0, inf)")
+    if not (math.isfinite(Lx) and LX_RANGE[0] <= Lx <= LX_RANGE[1]):
+        raise InputError(
+            f"Lx = {Lx:g} is outside the allowed range [{LX_RANGE[0]:g}, {LX_RANGE[1]:g}] "
+            f"(kx = 2 pi / Lx in [{2 * math.pi / LX_RANGE[1]:.3g}, {2 * math.pi / LX_RANGE[0]:.4g}])"
+        )
     if not (math.isfinite(amplitude) and amplitude > 0):
         raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, inf)")
     spec = parse_init2d(init)
@@ -77,6 +102,9 @@ def evolve2d(
         kx_multiple(spec.kx, Lx)
     from fem_band.banded.meshes import mesh_nodes
 
+    rule = re.fullmatch(r"(?:uniform|wall)(\d+)(?:-[0-9.]+)?", y_mesh)
+    if rule:  # the 2D guard first: the 1D mesh's own guard would name another degree and size
+        check_size(nx, int(rule.group(1)), degree)
     check_size(nx, mesh_nodes(y_mesh).size - 1, degree)
     settings = settings or Settings()
     tic = time.perf_counter()
@@ -88,8 +116,10 @@ def evolve2d(
     p1 = line_problem(pb)
     x_base = base_state(pb, p1, base)
     mode, basis = None, None
+    E = kx_solver(pb, x_base)
+    linear_rate = strip_growth_rate(pb, x_base, E)
     if spec.kind == "mode2d":
-        mode = kx_mode(pb, x_base, spec.kx, spec.n)
+        mode = kx_mode(pb, x_base, spec.kx, spec.n, E)
         Br, Bi = mode_basis(pb, x_base, mode, spec.kx)
         basis = (Br, Bi)
         d = math.cos(phase) * Br + math.sin(phase) * Bi
@@ -102,13 +132,13 @@ def evolve2d(
     build = time.perf_counter() - tic
     tic = time.perf_counter()
     if comm is None or comm.size == 1:
-        tr = Integrator(pb, settings, prefix=PREFIX).run(x0, monitor)  # type: ignore[arg-type]
+        tr = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate).run(x0, monitor)  # type: ignore[arg-type]
     else:
         from fem_band.dynamics2d.parallel import DistributedRun
 
         pb.check_state(x0)
         pd = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree, comm=comm)
-        tr = DistributedRun(pd, pb, settings, PREFIX).run(x0)
+        tr = DistributedRun(pd, pb, settings, PREFIX).run(x0, x_base, linear_rate)
     wall = time.perf_counter() - tic
     growth = None
     if basis is not None:
@@ -142,6 +172,7 @@ def evolve2d(
         "growth_rate_linear": None if mode is None else float(mode.value.real),
         "frequency_linear": None if mode is None else float(mode.value.imag),
         "kx_linear": None if mode is None else spec.kx,
+        "growth_rate_linear_strip": linear_rate,
         "mass_error": float(tr.info.get("mass_error", np.max(np.abs(tr.mass - mass0)) / abs(mass0))),
         "nu_min": snap.nu_min,
         "nu_max": snap.nu_max,

@@ -89,8 +89,8 @@ def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str) -> np.ndarray:
     return x
 
 
-def kx_mode(pb: FlowProblem2D, x_base: np.ndarray, kx: float, n: int) -> Mode:
-    """The n-th leading eigenmode at kx of the base state, on the strip's y nodes and degree."""
+def kx_solver(pb: FlowProblem2D, x_base: np.ndarray) -> KxSolver:
+    """The k_x solver of the base state, on the strip's y nodes and degree."""
     E = KxSolver(pb.model, degree=pb.degree, mesh=mesh_from_nodes(pb.strip.y_nodes))
     if np.allclose(x_base, pb.uniform_vector(), rtol=0, atol=0):
         E.set_uniform(pb.uniform)
@@ -103,10 +103,29 @@ def kx_mode(pb: FlowProblem2D, x_base: np.ndarray, kx: float, n: int) -> Mode:
             ys, fs = profile(pb, x_base, i)
             U.x.array[dofs] = np.interp(yi, ys, np.exp(fs) if i == 3 else fs)
         E.set_base(U, pb.H_value, pb.e_value)
+    return E
+
+
+def kx_mode(pb: FlowProblem2D, x_base: np.ndarray, kx: float, n: int, E: KxSolver | None = None) -> Mode:
+    """The n-th leading eigenmode at kx of the base state, on the strip's y nodes and degree."""
+    E = E or kx_solver(pb, x_base)
     spec = E.solve(kx, max(4, n + 2), vectors=True)
     if len(spec.modes) < n:
         raise InputError(f"init = mode2d:{kx:g}:{n}: only {len(spec.modes)} eigenvalues found at kx = {kx:g}")
     return spec.modes[n - 1]
+
+
+def strip_growth_rate(pb: FlowProblem2D, x_base: np.ndarray, E: KxSolver | None = None) -> float:
+    """The largest linear growth rate of the base over the x-harmonics the strip carries
+    (k_x = 2π m/L_x, m = 0 … N_x/2): the guard of a steady stop (an unstable base with a
+    perturbation too small to have grown yet moves at ≈ this rate times its size, below
+    any fixed steady-tol; it must not be called steady)."""
+    E = E or kx_solver(pb, x_base)
+    rates = []
+    for m in range(pb.strip.nx // 2 + 1):
+        spec = E.solve(2 * math.pi * m / pb.Lx, 2)
+        rates += [float(md.value.real) for md in spec.modes[:1]]
+    return max(rates) if rates else math.nan
 
 
 def profile(pb: FlowProblem2D, x: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
@@ -148,10 +167,12 @@ __all__ = [
     "base_state",
     "check_base",
     "kx_mode",
+    "kx_solver",
     "kx_multiple",
     "line_problem",
     "mode_basis",
     "noise2d",
     "parse_init2d",
     "profile",
+    "strip_growth_rate",
 ]

@@ -26,7 +26,7 @@ import numpy as np
 
 from fem_band.core.compat import MPI, PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError
-from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, STEADY_FRACTION, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.problem import FlowProblem2D
 
 fem = dolfinx.fem
@@ -71,7 +71,21 @@ class DistributedRun:
         ok = pb.admissible(pb.U.x.array) and (udot is None or bool(np.all(np.isfinite(pb.Udot.x.array))))
         return bool(self.comm.allreduce(ok, op=MPI.LAND))
 
-    def run(self, x0_twin: np.ndarray) -> Trajectory:
+    def _steady_ok(self, rate: float, dt: float, x: np.ndarray, xu: np.ndarray, linear_rate: float | None) -> bool:
+        """The serial integrator's guards on a steady stop: the rate measured above rounding, and near an
+        unstable base (``linear_rate`` > 0) the rate small against linear_rate times the perturbation."""
+        comm, s = self.comm, self.settings
+        xmax = comm.allreduce(float(np.max(np.abs(x))) if x.size else 0.0, op=MPI.MAX)
+        D = comm.allreduce(float(np.max(np.abs(x - xu))) if x.size else 0.0, op=MPI.MAX)
+        resolvable = dt > 0 and 100.0 * float(np.finfo(float).eps) * xmax <= s.steady_tol * dt
+        grown = linear_rate is None or linear_rate <= 0 or rate <= STEADY_FRACTION * linear_rate * D
+        return bool(resolvable and grown)
+
+    def run(
+        self, x0_twin: np.ndarray, base_twin: np.ndarray | None = None, linear_rate: float | None = None
+    ) -> Trajectory:
+        """Evolve from x0; ``base_twin``/``linear_rate`` as for the serial run (:func:`.api.evolve2d`):
+        the perturbation is measured from the base, and steady needs it to have grown."""
         pb, s, comm = self.pb, self.settings, self.comm
         integ = Integrator(self.twin, s, prefix=self.prefix)  # type: ignore[arg-type]
         mine = integ._defaults()
@@ -114,7 +128,7 @@ class DistributedRun:
         ts.setMaxSteps(int(s.max_steps))
         ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
         # TS tolerances relative to the perturbation of uniform shear, as the serial integrator's
-        xu = pb.uniform_vector()[:owned]
+        xu = (pb.uniform_vector() if base_twin is None else base_twin[self.to_twin])[:owned]
         D0 = comm.allreduce(float(np.max(np.abs(X.getArray() - xu))) if owned else 0.0, op=MPI.MAX)
         tol0 = float(s.tol) * integ.scale(D0)
         ts.setTolerances(rtol=tol0, atol=tol0)
@@ -151,7 +165,7 @@ class DistributedRun:
             if numax >= nu_stop:
                 stop = "limit"
                 st["message"] = f"nu_max reached nu_lim (1 - {LIMIT_MARGIN:g}) at t = {t:.6g}"
-            elif rate <= s.steady_tol:
+            elif rate <= s.steady_tol and self._steady_ok(rate, dt, x, xu, linear_rate):
                 stop = "steady"
                 st["message"] = f"steady at t = {t:.6g}: |dX/dt|_inf = {rate:.3g} <= {s.steady_tol:g}"
             if True:  # every accepted state (thinned to settings.frames at the end)

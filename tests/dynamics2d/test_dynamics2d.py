@@ -172,6 +172,36 @@ def test_size_guard_refuses_before_anything_is_built(monkeypatch: pytest.MonkeyP
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode2d:1")
     with pytest.raises(InputError, match="init"):
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode:1")
+    # L_x beyond what the prism's coordinates resolve: refused by name (once NaN inside the build)
+    for Lx in (1e300, 1e-300, 2e7, 5e-4):
+        with pytest.raises(InputError, match=r"Lx = .* outside the allowed range \[0.001, 1e\+07\]"):
+            evolve2d("A", 0.5, 50, Lx=Lx, nx=4, y_mesh="uniform2", degree=2)
+    # the 2D count at the requested degree, not the 1D mesh guard's (which named degree 6)
+    for y_mesh in ("uniform300000", "wall300000"):
+        with pytest.raises(InputError, match="cells = 4 300000 at degree 2: 15600028 unknowns"):
+            evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh=y_mesh, degree=2)
+
+
+def test_an_unstable_base_with_a_small_perturbation_is_not_steady() -> None:
+    """Uniform A, H 150, k_x = 1 grows at 0.0125: a 1e-9 mode moves at ~1e-11 < steady-tol,
+    and was called steady after 3 steps (t = 4e-4). The guard: the strip's largest growth rate."""
+    r = evolve2d(
+        "A",
+        0.5,
+        150,
+        Lx=2 * math.pi,
+        nx=3,
+        y_mesh="uniform4",
+        degree=3,
+        init="mode2d:1",
+        amplitude=1e-9,
+        settings=Settings(t_end=1.0),
+    )
+    s = r.summary
+    assert s["final_state"] != "steady" and s["t_final"] == pytest.approx(1.0, rel=1e-12), s["reason"]
+    # the guard's rate is the k_x = 1 mode's (the strip's harmonics m = 0, 1 at N_x 3: k_x 0 is stable)
+    assert s["growth_rate_linear_strip"] == pytest.approx(s["growth_rate_linear"], rel=1e-12)
+    assert s["growth_rate_linear_strip"] == pytest.approx(0.0124694, rel=1e-4)
 
 
 def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -184,6 +214,9 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
     ("args", "word"),
     [
         (["--Lx", "-1"], "Lx"),
+        (["--Lx", "1e300"], "Lx"),
+        (["--kx", "1e300"], "kx"),
+        (["--kx", "1e-300"], "kx"),
         (["--Lx", "3", "--cells", "2", "4"], "cells"),
         (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
         (["--Lx", "3", "--base", "bogus"], "base"),

@@ -9,6 +9,9 @@ from typing import Any
 
 from fem_band.app.cli.args import add_model_args, emit_json, model_from_args, number
 
+#: fem_band.dynamics2d.api.LX_RANGE (repeated here so that building the parser imports no PETSc)
+LX_RANGE = (1e-3, 1e7)
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -19,8 +22,16 @@ def add_parser(sub: Any) -> None:
     )
     add_model_args(p)
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--Lx", type=number("Lx", lo=0.0), help="period along the flow, in gaps")
-    g.add_argument("--kx", type=number("kx", lo=0.0), help="fundamental wavenumber: Lx = 2 pi / kx")
+    lo, hi = LX_RANGE
+    closed = {"lo_open": False, "hi_open": False}
+    g.add_argument(
+        "--Lx", type=number("Lx", lo=lo, hi=hi, **closed), help=f"period along the flow, in gaps ({lo:g} to {hi:g})"
+    )
+    g.add_argument(
+        "--kx",
+        type=number("kx", lo=2 * math.pi / hi, hi=2 * math.pi / lo, **closed),
+        help="fundamental wavenumber: Lx = 2 pi / kx",
+    )
     p.add_argument(
         "--cells",
         nargs=2,
