@@ -200,6 +200,22 @@ def evolve2d(
     return Run2D(pb, tr, x_base, summary)
 
 
+def check_out(out: str | Path) -> Path:
+    """The output directory, made and tried before the run (a run of hours must not end in a
+    traceback at its first file): InputError if it is a file or cannot be written."""
+    d = Path(out)
+    if d.exists() and not d.is_dir():
+        raise InputError(f"out = {str(out)!r} is a file: the allowed values are a directory, new or existing")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / f".write-test{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise InputError(f"out = {str(out)!r} is not a writable directory ({err.strerror})") from None
+    return d
+
+
 def _atomic_savefig(fig: Any, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
     fig.savefig(tmp, dpi=110)
@@ -301,4 +317,4 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
     return files
 
 
-__all__ = ["PREFIX", "Run2D", "evolve2d", "write_outputs2d"]
+__all__ = ["LX_RANGE", "PREFIX", "Run2D", "check_out", "evolve2d", "write_outputs2d"]

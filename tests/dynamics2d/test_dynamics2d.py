@@ -217,6 +217,9 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
         (["--Lx", "1e300"], "Lx"),
         (["--kx", "1e300"], "kx"),
         (["--kx", "1e-300"], "kx"),
+        (["--Lx", "3", "--out", sys.executable], "out = "),  # a file: once a traceback after the run
+        (["--Lx", "3", "--out", os.path.join(sys.executable, "sub")], "out = "),
+        (["--Lx", "3", "--base", f"file:{__file__}"], "base = file:"),  # once named "init"
         (["--Lx", "3", "--cells", "2", "4"], "cells"),
         (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
         (["--Lx", "3", "--base", "bogus"], "base"),

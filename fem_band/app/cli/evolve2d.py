@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from fem_band.app.cli.args import add_model_args, emit_json, model_from_args, number
+from fem_band.core.errors import InputError
 
 #: fem_band.dynamics2d.api.LX_RANGE (repeated here so that building the parser imports no PETSc)
 LX_RANGE = (1e-3, 1e7)
@@ -18,7 +19,8 @@ def add_parser(sub: Any) -> None:
         "evolve2d",
         help="time evolution (PETSc TS) of a base state plus a k_x mode or noise, periodic in x",
         description="PETSc TS options go under the prefix fem_band_dyn2d_ (e.g. "
-        "--petsc '-fem_band_dyn2d_ts_bdf_order 3' or PETSC_OPTIONS). Method: docs/dynamics2d.md.",
+        "--petsc='-fem_band_dyn2d_ts_bdf_order 3' (with '=': the value starts with '-') or PETSC_OPTIONS). "
+        "Method: docs/dynamics2d.md.",
     )
     add_model_args(p)
     g = p.add_mutually_exclusive_group(required=True)
@@ -53,7 +55,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--t-end", default=100.0, type=number("t-end", lo=0.0), help="final time (default 100)")
     p.add_argument("--tol", default=1e-8, type=number("tol", lo=0.0, hi=1.0), help="TS atol = rtol (default 1e-8)")
     p.add_argument("--max-steps", default=200000, type=number("max-steps", lo=1, hi=1e9, lo_open=False, integer=True))
-    p.add_argument("--petsc", default="", help="PETSc options, e.g. '-fem_band_dyn2d_ts_type rosw'")
+    p.add_argument("--petsc", default="", help="PETSc options, e.g. --petsc='-fem_band_dyn2d_ts_type rosw'")
     p.add_argument("--out", default=None, help="output directory (XDMF, PNG, npz); none written without it")
     p.set_defaults(func=run_evolve2d)
 
@@ -61,9 +63,19 @@ def add_parser(sub: Any) -> None:
 def run_evolve2d(args: argparse.Namespace) -> int:
     from fem_band.core.compat import MPI, PETSc
     from fem_band.dynamics.integrator import Settings
-    from fem_band.dynamics2d.api import evolve2d, write_outputs2d
+    from fem_band.dynamics2d.api import check_out, evolve2d, write_outputs2d
 
     tic = time.perf_counter()
+    if args.out:  # made and tried by rank 0 (the writer) before the run; every rank takes its verdict
+        why = None
+        if MPI.COMM_WORLD.rank == 0:
+            try:
+                check_out(args.out)
+            except InputError as err:
+                why = str(err)
+        why = MPI.COMM_WORLD.bcast(why, root=0)
+        if why is not None:
+            raise InputError(why)
     model = model_from_args(args)
     Lx = args.Lx if args.Lx is not None else 2 * math.pi / args.kx
     nx, ny = args.cells
