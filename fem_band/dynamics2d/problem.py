@@ -35,6 +35,7 @@ import ufl
 from fem_band.banded.meshes import mesh_nodes
 from fem_band.core.compat import collapse, dolfinx
 from fem_band.core.errors import InputError
+from fem_band.core.progress import mark
 from fem_band.dynamics.problem import Snapshot, scalar
 from fem_band.dynamics.spaces import check_degree, mixed_space_element
 from fem_band.dynamics2d.geometry import PeriodicStrip
@@ -221,6 +222,7 @@ class FlowProblem2D:
 
     def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows."""
+        mark("time-step")  # inside the TS callback (fem_band.core.progress: a test's Ctrl-C moment)
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
         self.shift.value = float(shift)  # type: ignore[assignment]

@@ -366,3 +366,33 @@ def test_classification_travelling_and_not_moving() -> None:
     still = np.array([X[0] for _ in t])
     w = classify(pb, t, still, "t_end", "t reached t_end", 1e-6)
     assert w.final_state == "undetermined" and not w.complete and "not moving" in w.reason
+
+
+def test_ctrl_c_inside_the_time_stepping_is_one_line_and_status_130() -> None:
+    """SIGINT when the process says it is inside a TS Jacobian callback (the phase
+    ``time-step`` of fem_band.core.progress; no sleep): one line, status 130."""
+    import signal
+
+    from fem_band.core.progress import PHASE_FD_ENV
+
+    r, w = os.pipe()
+    args = ["--model", "A", "--nu", "0.5", "--H", "50", "--Lx", "6", "--cells", "3", "2", "--degree", "2"]
+    p = subprocess.Popen(
+        [sys.executable, "-m", "fem_band", "evolve2d", *args, "--t-end", "1e6", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, PHASE_FD_ENV: str(w)},
+        pass_fds=(w,),
+    )
+    os.close(w)
+    seen: list[str] = []
+    with os.fdopen(r) as phases:
+        for line in phases:
+            seen.append(line.strip())
+            if seen[-1] == "time-step":
+                break
+    assert seen[-1:] == ["time-step"], (seen, p.communicate())
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=600)  # a guard against a hang only
+    assert p.returncode == 130 and err.strip() == "fem-band: interrupted" and out == "", (p.returncode, err, out)
