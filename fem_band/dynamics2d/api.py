@@ -98,8 +98,12 @@ def evolve2d(
         raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, inf)")
     spec = parse_init2d(init)
     check_base(base)
-    if spec.kind == "mode2d":
-        kx_multiple(spec.kx, Lx)
+    if spec.kind == "mode2d" and abs(kx_multiple(spec.kx, Lx)) > int(nx) // 2:
+        # the harmonics that dominant_kx, the travelling test and the steady guard see: m <= N_x/2
+        raise InputError(
+            f"init: kx = {spec.kx:g} is outside the allowed range for {nx} cells along x: |kx| <= "
+            f"{int(nx) // 2} * 2 pi / Lx = {2 * math.pi * (int(nx) // 2) / Lx:.6g} (more cells along x, or a longer Lx)"
+        )
     from fem_band.banded.meshes import mesh_nodes
 
     rule = re.fullmatch(r"(?:uniform|wall)(\d+)(?:-[0-9.]+)?", y_mesh)

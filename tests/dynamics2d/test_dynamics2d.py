@@ -172,6 +172,10 @@ def test_size_guard_refuses_before_anything_is_built(monkeypatch: pytest.MonkeyP
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode2d:1")
     with pytest.raises(InputError, match="init"):
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode:1")
+    # a harmonic the strip's cell-edge grid cannot see (m = 4 > N_x/2 = 1): once accepted, then the
+    # k_x solver failed (exit 3) or the run's dominant_kx could not name it
+    with pytest.raises(InputError, match=r"kx = 4 is outside the allowed range for 3 cells along x: \|kx\| <= 1 \*"):
+        evolve2d("A", 0.5, 50, Lx=2 * math.pi, nx=3, y_mesh="uniform2", degree=2, init="mode2d:4")
     # L_x beyond what the prism's coordinates resolve: refused by name (once NaN inside the build)
     for Lx in (1e300, 1e-300, 2e7, 5e-4):
         with pytest.raises(InputError, match=r"Lx = .* outside the allowed range \[0.001, 1e\+07\]"):
