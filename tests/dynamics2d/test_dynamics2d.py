@@ -172,6 +172,40 @@ def test_size_guard_refuses_before_anything_is_built(monkeypatch: pytest.MonkeyP
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode2d:1")
     with pytest.raises(InputError, match="init"):
         evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh="uniform2", degree=2, init="mode:1")
+    # a harmonic the strip's cell-edge grid cannot see (m = 4 > N_x/2 = 1): once accepted, then the
+    # k_x solver failed (exit 3) or the run's dominant_kx could not name it
+    with pytest.raises(InputError, match=r"kx = 4 is outside the allowed range for 3 cells along x: \|kx\| <= 1 \*"):
+        evolve2d("A", 0.5, 50, Lx=2 * math.pi, nx=3, y_mesh="uniform2", degree=2, init="mode2d:4")
+    # L_x beyond what the prism's coordinates resolve: refused by name (once NaN inside the build)
+    for Lx in (1e300, 1e-300, 2e7, 5e-4):
+        with pytest.raises(InputError, match=r"Lx = .* outside the allowed range \[0.001, 1e\+07\]"):
+            evolve2d("A", 0.5, 50, Lx=Lx, nx=4, y_mesh="uniform2", degree=2)
+    # the 2D count at the requested degree, not the 1D mesh guard's (which named degree 6)
+    for y_mesh in ("uniform300000", "wall300000"):
+        with pytest.raises(InputError, match="cells = 4 300000 at degree 2: 15600028 unknowns"):
+            evolve2d("A", 0.5, 50, Lx=4.0, nx=4, y_mesh=y_mesh, degree=2)
+
+
+def test_an_unstable_base_with_a_small_perturbation_is_not_steady() -> None:
+    """Uniform A, H 150, k_x = 1 grows at 0.0125: a 1e-9 mode moves at ~1e-11 < steady-tol,
+    and was called steady after 3 steps (t = 4e-4). The guard: the strip's largest growth rate."""
+    r = evolve2d(
+        "A",
+        0.5,
+        150,
+        Lx=2 * math.pi,
+        nx=3,
+        y_mesh="uniform4",
+        degree=3,
+        init="mode2d:1",
+        amplitude=1e-9,
+        settings=Settings(t_end=1.0),
+    )
+    s = r.summary
+    assert s["final_state"] != "steady" and s["t_final"] == pytest.approx(1.0, rel=1e-12), s["reason"]
+    # the guard's rate is the k_x = 1 mode's (the strip's harmonics m = 0, 1 at N_x 3: k_x 0 is stable)
+    assert s["growth_rate_linear_strip"] == pytest.approx(s["growth_rate_linear"], rel=1e-12)
+    assert s["growth_rate_linear_strip"] == pytest.approx(0.0124694, rel=1e-4)
 
 
 def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -184,6 +218,12 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
     ("args", "word"),
     [
         (["--Lx", "-1"], "Lx"),
+        (["--Lx", "1e300"], "Lx"),
+        (["--kx", "1e300"], "kx"),
+        (["--kx", "1e-300"], "kx"),
+        (["--Lx", "3", "--out", sys.executable], "out = "),  # a file: once a traceback after the run
+        (["--Lx", "3", "--out", os.path.join(sys.executable, "sub")], "out = "),
+        (["--Lx", "3", "--base", f"file:{__file__}"], "base = file:"),  # once named "init"
         (["--Lx", "3", "--cells", "2", "4"], "cells"),
         (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
         (["--Lx", "3", "--base", "bogus"], "base"),
@@ -330,3 +370,33 @@ def test_classification_travelling_and_not_moving() -> None:
     still = np.array([X[0] for _ in t])
     w = classify(pb, t, still, "t_end", "t reached t_end", 1e-6)
     assert w.final_state == "undetermined" and not w.complete and "not moving" in w.reason
+
+
+def test_ctrl_c_inside_the_time_stepping_is_one_line_and_status_130() -> None:
+    """SIGINT when the process says it is inside a TS Jacobian callback (the phase
+    ``time-step`` of fem_band.core.progress; no sleep): one line, status 130."""
+    import signal
+
+    from fem_band.core.progress import PHASE_FD_ENV
+
+    r, w = os.pipe()
+    args = ["--model", "A", "--nu", "0.5", "--H", "50", "--Lx", "6", "--cells", "3", "2", "--degree", "2"]
+    p = subprocess.Popen(
+        [sys.executable, "-m", "fem_band", "evolve2d", *args, "--t-end", "1e6", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, PHASE_FD_ENV: str(w)},
+        pass_fds=(w,),
+    )
+    os.close(w)
+    seen: list[str] = []
+    with os.fdopen(r) as phases:
+        for line in phases:
+            seen.append(line.strip())
+            if seen[-1] == "time-step":
+                break
+    assert seen[-1:] == ["time-step"], (seen, p.communicate())
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=600)  # a guard against a hang only
+    assert p.returncode == 130 and err.strip() == "fem-band: interrupted" and out == "", (p.returncode, err, out)
