@@ -51,7 +51,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--petsc",
         default="",
-        help="PETSc options, e.g. '-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3' "
+        help="PETSc options, e.g. --petsc='-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3' "
         "(one option without a value: --petsc=-fem_band_dyn_ts_monitor)",
     )
     p.add_argument("--out", default=None, help="output directory (default evolve-MODEL-nuNU-HH)")
