@@ -45,3 +45,56 @@ def test_landau_map_renders_each_point_as_the_api_and_caches(tmp_path, monkeypat
     again = render("landau-map", ctx, tmp_path / "out")
     assert again is not None and again["cache"]["hits"] == 1 and again["cache"]["misses"] == 0
     assert "landau-map" in scene_names()
+
+
+def test_landau_map_of_any_model_through_the_cli_is_the_api_and_cached(tmp_path, monkeypatch) -> None:
+    """``scene landau-map --model M --e E --param K=V``: one curve of that model, named as
+    exactly as its key, each a3 the API's, served from the cache on the second render."""
+    from fem_band.app.cli.main import main
+    from fem_band.physics.models import get_model
+
+    monkeypatch.setattr(landau_scene, "_nus", lambda model, level: np.array([0.5]))
+    argv = ["scene", "landau-map", "--model", "A", "--e", "0.85", "--param", "nu_max=0.66", "--resolution", "coarse"]
+    argv += ["--out", str(tmp_path / "out"), "--cache-dir", str(tmp_path / "cache"), "--quiet"]
+    assert main(argv) == 0
+    name = "landau-map-A-e0.85-nu_max=0.66"
+    rec = json.loads((tmp_path / "out" / f"{name}.json").read_text())
+    assert rec["cache"]["misses"] == 1 and rec["cache"]["hits"] == 0
+    k = rec["key_numbers"]
+    assert k["model"] == "A" and k["e"] == 0.85 and k["params"] == [["nu_max", 0.66]] and set(k) >= {"A"}
+    assert "B" not in k and k["A"]["failed_points"] == 0 and k["A"]["nu"] == [0.5]
+    m = get_model("A", nu_max=0.66)
+    H1 = float(neutral_gap(m, 0.5, 0.85, 1))
+    assert H1 != pytest.approx(float(neutral_gap("A", 0.5, 0.9, 1)), rel=1e-3)  # e and nu_max reach the curve
+    ref = landau(m, 0.5, H1, 0.85, order=3).a3
+    assert abs(k["A"]["a3"][0] - ref) <= 1e-12 * abs(ref)
+    assert k["A"]["kind"] == ["subcritical" if ref > 0 else "supercritical"]
+    for ext in ("png", "pdf", "npz"):
+        assert (tmp_path / "out" / f"{name}.{ext}").stat().st_size > 0
+    assert main(argv) == 0
+    again = json.loads((tmp_path / "out" / f"{name}.json").read_text())
+    assert again["cache"]["hits"] == 1 and again["cache"]["misses"] == 0
+    assert again["key_numbers"]["A"]["a3"] == k["A"]["a3"]
+    # names as exact as the keys (which write floats by repr): a nearby e gets its own files
+    assert landau_scene.landau_name("A", 0.8500000001, (("nu_max", 0.66),)) == "landau-map-A-e0.8500000001-nu_max=0.66"
+    assert landau_scene.landau_name("A") == "landau-map-A"
+
+
+@pytest.mark.parametrize(
+    "argv, word",
+    [
+        (["landau-map", "--model", "nope"], "model"),
+        (["landau-map", "--model", "A", "--param", "bogus=1"], "bogus"),
+        (["landau-map", "--e", "0.8"], "--model"),
+        (["landau-map", "--model", "A", "--e", "1.5"], "e"),
+    ],
+)
+def test_bad_landau_map_input_is_one_line_exit_2(argv, word, tmp_path, capsys) -> None:
+    from fem_band.app.cli.main import main
+
+    try:
+        code = main(["scene", *argv, "--out", str(tmp_path)])
+    except SystemExit as exc:  # argparse's own range check
+        code = exc.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and word in err and "Traceback" not in err

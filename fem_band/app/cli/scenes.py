@@ -39,7 +39,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default $FEM_BAND_CACHE or ~/.cache/fem_band)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or per-scene lines")
-    g = p.add_argument_group("scene phase: the phase diagram of any model")
+    g = p.add_argument_group("scene phase / scene landau-map: the phase diagram or Landau map of any model")
     g.add_argument("--model", help="model name (fem-band models lists them; user models once registered)")
     g.add_argument("--e", type=number("e", lo=0.0, hi=1.0), help="restitution coefficient, 0 < e < 1 (default 0.9)")
     add_param_arg(g)
@@ -56,10 +56,15 @@ def run(args: argparse.Namespace) -> int:
         args.name = paper.phase_scene(
             args.model, 0.9 if args.e is None else args.e, paper.params_of(args.param, args.model)
         )
+    elif args.name == "landau-map" and args.model:
+        from fem_band.app.scenes.landau import landau_scene
+
+        args.name = landau_scene(args.model, 0.9 if args.e is None else args.e, paper.params_of(args.param, args.model))
     if args.list:
         for n in scene_names():
             print(f"{n:<8} {get_scene(n).caption}")
         print(f"{'phase':<8} --model NAME [--e E] [--param KEY=VALUE]: growth-rate contours in (H, nu) of any model")
+        print(f"{'landau-map':<8} --model NAME [--e E] [--param KEY=VALUE]: the Landau map of any model")
         print(f"{'all':<8} every scene above, and DIR/index.html")
         return 0
     if not args.name:

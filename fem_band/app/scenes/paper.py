@@ -549,12 +549,30 @@ def params_of(items: list[str] | None, model: str) -> Params:
     return parse_params(model, items)
 
 
+#: the scenes that take --model/--e/--param (``landau-map``: only with --model; without
+#: it the map is of models A–D at e = 0.9)
+MODEL_SCENES = ("phase", "landau-map")
+
+
 def check_phase_args(name: str | None, model: str | None, e: Any, params: list[str] | None) -> None:
-    """--model/--param/--e belong to ``scene phase``; ``phase`` needs --model."""
+    """--model/--param/--e belong to ``scene phase`` and ``scene landau-map``; ``phase``
+    needs --model, and ``landau-map`` takes --e/--param only with --model."""
     if name == "phase" and not model:
         raise InputError("model is required for scene phase: fem-band scene phase --model NAME")
-    if name != "phase" and (model or params or e is not None):
-        raise InputError("--model/--e/--param apply to scene phase only")
+    if name not in MODEL_SCENES and (model or params or e is not None):
+        raise InputError("--model/--e/--param apply to scenes landau-map and phase only")
+    if name == "landau-map" and not model and (params or e is not None):
+        raise InputError("--e/--param need --model for scene landau-map (without it: models A-D at e = 0.9)")
 
 
-__all__ = ["GALLERY", "check_phase_args", "exact", "params_of", "phase_axes", "phase_name", "phase_scene", "regions"]
+__all__ = [
+    "GALLERY",
+    "MODEL_SCENES",
+    "check_phase_args",
+    "exact",
+    "params_of",
+    "phase_axes",
+    "phase_name",
+    "phase_scene",
+    "regions",
+]
