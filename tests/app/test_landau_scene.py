@@ -45,6 +45,13 @@ def test_landau_map_renders_each_point_as_the_api_and_caches(tmp_path, monkeypat
     again = render("landau-map", ctx, tmp_path / "out")
     assert again is not None and again["cache"]["hits"] == 1 and again["cache"]["misses"] == 0
     assert "landau-map" in scene_names()
+    # the key holds the digest of the expansion's source: changed code is recomputed, not served
+    from fem_band.app.scenes import engine
+
+    engine.route_digest("landau")
+    monkeypatch.setitem(engine._DIGEST, "landau", "another source")
+    changed = render("landau-map", ctx, tmp_path / "out")
+    assert changed is not None and changed["cache"]["misses"] == 1 and changed["cache"]["hits"] == 0
 
 
 def test_landau_map_of_any_model_through_the_cli_is_the_api_and_cached(tmp_path, monkeypatch) -> None:

@@ -103,6 +103,7 @@ ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
     "chebyshev": ("spectra/chebyshev.py", "spectra/result.py"),
     "analytic": (),
     "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
+    "landau": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/landau.py"),
 }
 _COMMON_SOURCES = (
     "spectra/analytic.py",

@@ -73,13 +73,14 @@ def _compute_cases(ctx: Any, cases: list[Case]) -> dict[str, Any] | None:
     model, e and parameters (a case without parameters keys as the A–D map always has)."""
     from fem_band import __version__
     from fem_band.app.scenes.cache import STATS, key_of
-    from fem_band.app.scenes.engine import model_of
+    from fem_band.app.scenes.engine import model_of, route_digest
 
     out: dict[str, Any] = {}
     for label, name, e, params in cases:
         model = model_of(name, params)
         nus = _nus(model, ctx.level)
         inputs = {"quantity": "landau-map", "version": __version__, "model": name, "e": e, "nu": nus}
+        inputs["route_source"] = route_digest("landau")  # recomputed when the expansion's code changes
         if params:
             inputs["params"] = [list(kv) for kv in params]
         key = key_of(inputs)
