@@ -70,7 +70,7 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
-from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, dolfinx, set_line_search
+from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, direct_lu, dolfinx, petsc_defaults, set_line_search
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.core.progress import mark
 from fem_band.physics.forms import steady_reduced_residual
@@ -489,15 +489,8 @@ def snes_newton(
     snes.setJacobian(jac, Jm)
     snes.setConvergenceTest(converged)
     snes.setTolerances(max_it=max_it)
-    ksp = snes.getKSP()
-    ksp.setType("preonly")
-    pc = ksp.getPC()
-    pc.setType("lu")
-    try:
-        pc.setFactorSolverType("mumps")
-    except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
-        pass
-    snes.setFromOptions()
+    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+        snes.setFromOptions()
     try:
         snes.solve(None, x)
         reason = int(snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
@@ -520,14 +513,8 @@ def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
     ksp = PETSc.KSP().create(PETSc.COMM_SELF)
     ksp.setOptionsPrefix(prefix)
     ksp.setOperators(A)
-    ksp.setType("preonly")
-    pc = ksp.getPC()
-    pc.setType("lu")
-    try:
-        pc.setFactorSolverType("mumps")
-    except PETSc.Error:  # pragma: no cover
-        pass
-    ksp.setFromOptions()
+    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+        ksp.setFromOptions()
     try:
         ksp.solve(b, x)
         reason = int(ksp.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time

@@ -6,6 +6,10 @@
   small function below, so no other module tests ``dolfinx.__version__``.
 * PETSc is initialised here with ``-no_signal_handler``: signals stay with
   Python (Ctrl-C is KeyboardInterrupt, a closed pipe is BrokenPipeError).
+* Option defaults the code gives a PETSc object go through
+  :func:`petsc_defaults` (as dolfinx's ``petsc_options``, but a value the user
+  set under the object's prefix wins); :func:`direct_lu` is the one direct-LU
+  recipe, with MUMPS only where this PETSc build has it.
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ import importlib.util
 import signal
 import sys
 import threading
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -62,7 +68,9 @@ __all__ = [
     "aij_from_scipy",
     "bind_form",
     "collapse",
+    "direct_lu",
     "dolfinx",
+    "petsc_defaults",
     "set_line_search",
     "shared_facet_partitioner",
     "unused_options",
@@ -105,6 +113,39 @@ def set_line_search(snes: PETSc.SNES, kind: str) -> None:
     opts = PETSc.Options(snes.getOptionsPrefix() or "")
     if not opts.hasName("snes_linesearch_type"):
         opts.setValue("snes_linesearch_type", kind)
+
+
+@contextmanager
+def petsc_defaults(prefix: str, defaults: Mapping[str, str | int | float | bool]) -> Iterator[None]:
+    """``defaults`` (option name -> value, relative to ``prefix``) in PETSc's options
+    database for the duration of the block, each only where the user has not set
+    that option, so that ``-<prefix><name>`` on the command line or in PETSC_OPTIONS
+    still wins. Call the object's ``setFromOptions()`` inside the block. The options
+    set here are removed on exit, so none is left unused (PETSc would warn) or looks
+    user-set to the next object with the same prefix."""
+    opts = PETSc.Options()
+    mine = [prefix + k for k in defaults if not opts.hasName(prefix + k)]
+    for key in mine:
+        opts.setValue(key, defaults[key[len(prefix) :]])
+    try:
+        yield
+    finally:
+        for key in mine:
+            opts.delValue(key)
+
+
+def direct_lu() -> dict[str, str]:
+    """The options of the code's direct solve (KSP and PC under one prefix, for
+    :func:`petsc_defaults`): KSP ``preonly``, PC ``lu``, factored by MUMPS.
+
+    Where this PETSc build has no MUMPS, the factorisation is PETSc's own LU
+    instead (the same direct method; no ``pc_factor_mat_solver_type`` is set):
+    asking for MUMPS there would only fail at the first solve ("Could not locate
+    solver type mumps"), as PETSc does not check the name when it is set."""
+    lu = {"ksp_type": "preonly", "pc_type": "lu"}
+    if PETSc.Sys.hasExternalPackage("mumps"):
+        lu["pc_factor_mat_solver_type"] = "mumps"
+    return lu
 
 
 def aij_from_scipy(M: Any) -> PETSc.Mat:

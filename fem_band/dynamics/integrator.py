@@ -58,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import PETSc, aij_from_scipy
+from fem_band.core.compat import PETSc, aij_from_scipy, direct_lu, petsc_defaults
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
@@ -294,16 +294,9 @@ class Integrator:
             ts.setErrorIfStepFails(False)
             snes = ts.getSNES()
             snes.setType("newtonls")
-            ksp = snes.getKSP()
-            ksp.setType("preonly")
-            pc = ksp.getPC()
-            pc.setType("lu")
             try:
-                pc.setFactorSolverType("mumps")
-            except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
-                pass
-            try:
-                ts.setFromOptions()
+                with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+                    ts.setFromOptions()
                 ts.setSolution(X)
                 ts.setUp()
             except PETSc.Error as exc:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import MPI, PETSc, dolfinx
+from fem_band.core.compat import MPI, PETSc, direct_lu, dolfinx, petsc_defaults
 from fem_band.core.errors import ConvergenceError
 from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, STEADY_FRACTION, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.problem import FlowProblem2D
@@ -137,15 +137,8 @@ class DistributedRun:
         ts.setErrorIfStepFails(False)
         snes = ts.getSNES()
         snes.setType("newtonls")
-        ksp = snes.getKSP()
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
-        try:
-            pc.setFactorSolverType("mumps")
-        except PETSc.Error:  # pragma: no cover - PETSc without MUMPS
-            pass
-        ts.setFromOptions()
+        with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+            ts.setFromOptions()
         user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
         nu_own = pb.nu_dofs()[pb.nu_dofs() < owned]
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)

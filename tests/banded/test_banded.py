@@ -435,3 +435,42 @@ def test_cell_cap_leaves_the_state_unresolved_with_the_reason():
     pb = BandedProblem("B", e=E, adapt=True, max_cells=26, stability=False)
     st = pb.branch_from_bifurcation(NU, B_H, record=False, subcritical=True).states[-1]
     assert st.resolved is False and st.cells <= 26 and "max_cells = 26" in st.resolution.reason
+
+
+def test_direct_lu_defaults_yield_to_the_user():
+    """compat.petsc_defaults(prefix, direct_lu()): KSP preonly + PC lu (MUMPS where
+    this PETSc has it) under the prefix; a user's -<prefix>pc_type wins and stays;
+    the code's own options are gone after the block. solve_sparse (which uses it)
+    solves to rounding, as an LU does and PETSc's default GMRES/ILU (rtol 1e-5) would not."""
+    import scipy.sparse as sp
+
+    from fem_band.banded.steady import solve_sparse
+    from fem_band.core.compat import PETSc, direct_lu, petsc_defaults
+
+    opts = PETSc.Options()
+
+    def configured(prefix):
+        ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+        ksp.setOptionsPrefix(prefix)
+        with petsc_defaults(prefix, direct_lu()):
+            ksp.setFromOptions()
+        pc = ksp.getPC()
+        kinds = (ksp.getType(), pc.getType(), pc.getFactorSolverType() if pc.getType() == "lu" else None)
+        ksp.destroy()
+        return kinds
+
+    assert configured("t_lu_") == ("preonly", "lu", "mumps" if PETSc.Sys.hasExternalPackage("mumps") else None)
+    assert not any(opts.hasName("t_lu_" + k) for k in direct_lu())
+    opts.setValue("t_user_pc_type", "jacobi")
+    try:
+        assert configured("t_user_") == ("preonly", "jacobi", None)
+        assert opts.getString("t_user_pc_type") == "jacobi"
+    finally:
+        opts.delValue("t_user_pc_type")
+
+    rng = np.random.default_rng(7)
+    M = (sp.random(60, 60, density=0.1, random_state=rng) + 4.0 * sp.eye(60)).tocsr()
+    rhs = rng.standard_normal(60)
+    x = solve_sparse(M, rhs, prefix="t_ss_")
+    assert np.linalg.norm(x - np.linalg.solve(M.toarray(), rhs)) <= 1e-12 * np.linalg.norm(x)
+    assert not any(opts.hasName("t_ss_" + k) for k in direct_lu())
