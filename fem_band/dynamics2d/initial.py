@@ -23,7 +23,7 @@ from fem_band.dynamics.initial import load_state
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import mesh_from_nodes
 from fem_band.dynamics2d.problem import FlowProblem2D
-from fem_band.spectra.fem.kx import KxSolver
+from fem_band.spectra.fem.kx import KxSettings, KxSolver
 from fem_band.spectra.result import Mode
 
 
@@ -95,7 +95,12 @@ def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str) -> np.ndarray:
 
 def kx_solver(pb: FlowProblem2D, x_base: np.ndarray) -> KxSolver:
     """The k_x solver of the base state, on the strip's y nodes and degree."""
-    E = KxSolver(pb.model, degree=pb.degree, mesh=mesh_from_nodes(pb.strip.y_nodes))
+    # The 2D run evolves the discrete operator of the strip's own y nodes and degree, so its
+    # linear phase follows the discrete eigenpairs there, resolved or not: the per-eigenvector
+    # resolution check (which asks whether a pair approximates the continuous one) is off. How
+    # well those pairs approximate the continuum is what the refinement tests measure.
+    settings = KxSettings(artefact_tol=math.inf)
+    E = KxSolver(pb.model, degree=pb.degree, mesh=mesh_from_nodes(pb.strip.y_nodes), settings=settings)
     if np.allclose(x_base, pb.uniform_vector(), rtol=0, atol=0):
         E.set_uniform(pb.uniform)
     else:

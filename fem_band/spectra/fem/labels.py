@@ -95,6 +95,8 @@ class ModeShapes:
         interpolation residual) exceeds ``artefact_tol`` of that field."""
         tol = self.artefact_tol
         X = np.atleast_2d(X.T).T
+        if tol == np.inf:  # the check switched off (a caller that wants the discrete pairs as they are)
+            return np.zeros(X.shape[1], dtype=bool)
         Xs = X / col_scale[:, None]
         sizes = np.array([np.linalg.norm(Xs[d], axis=0) for d in self.layout.dofs])  # (4, m)
         big = sizes.max(axis=0)
