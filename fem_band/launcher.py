@@ -71,6 +71,18 @@ def main(argv: list[str] | None = None) -> int:
     return status
 
 
+def _to_devnull(stream: object) -> None:
+    """Point ``stream``'s descriptor at the null device, so that the interpreter's last
+    flush at exit writes its buffer there instead of raising (status 120) on a closed pipe."""
+    try:
+        fd = stream.fileno()  # type: ignore[attr-defined]
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+    except (AttributeError, OSError, ValueError):
+        pass
+
+
 def run(argv: list[str] | None = None) -> int:
     """The program (console script ``fem-band``, ``python -m fem_band``): :func:`main`,
     then, once the status is decided and the output flushed, Ctrl-C during the
@@ -80,6 +92,8 @@ def run(argv: list[str] | None = None) -> int:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
+            except BrokenPipeError:  # the reader left: what is still buffered goes nowhere, quietly
+                _to_devnull(stream)
             except (OSError, ValueError):
                 pass
         signal.signal(signal.SIGINT, _after_the_end)

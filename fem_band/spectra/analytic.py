@@ -95,6 +95,9 @@ WINDOW_SAMPLES = 2048
 #: ~300x for nev = 6, only ~2x for nev ~ 1000, which at H = 1e12 needs ~15 levels
 #: (8 had left such inputs "incomplete").
 ZOOM_LEVELS = 64
+#: Most samples of one zoom level over all its windows (memory ~2 kB per sample in the
+#: transport laws): with many windows (nev ~ 1000) each gets fewer than WINDOW_SAMPLES.
+ZOOM_SAMPLES_MAX = 2**19
 #: Largest K = nπ/H searched: every root but the density one has fallen like −K² long before.
 K_MAX = 1e8
 
@@ -176,7 +179,8 @@ def _windowed(
             ns = ns[ns > N_DENSE]
             wv, lv = _roots(state, ns)
             return np.concatenate([vals, wv]), np.concatenate([labs, lv]), n_far, []
-        zs = np.unique(np.concatenate([np.rint(np.linspace(a, b, WINDOW_SAMPLES)).astype(np.int64) for a, b in iv]))
+        per = max(2, min(WINDOW_SAMPLES, ZOOM_SAMPLES_MAX // len(iv)))
+        zs = np.unique(np.concatenate([np.rint(np.linspace(a, b, per)).astype(np.int64) for a, b in iv]))
         zs = zs[zs > N_DENSE]
         wz, _ = _roots(state, zs)
         # distinct modes (none counted twice), so the threshold is a true nev-th value; it only rises
