@@ -29,6 +29,13 @@ from fem_band.core.progress import mark
 mark("petsc-import")
 # The Python SIGINT handler in force now (the launcher's, or Python's own), put back below.
 _SIGINT = signal.getsignal(signal.SIGINT)
+# SIGINT is held (blocked, not lost) while the MPI/PETSc stack initialises in C: an
+# interrupt that lands inside MPI_Init or PetscInitialize is delivered when they are
+# done, below, where Python raises KeyboardInterrupt cleanly (under Open MPI an
+# interrupt inside its initialisation could end the process with extra words).
+_MAIN = threading.current_thread() is threading.main_thread()
+if _MAIN:
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
     import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
@@ -54,8 +61,9 @@ from slepc4py import SLEPc  # noqa: E402
 
 # Belt and braces for a PETSc initialised elsewhere with its handlers: SIGINT goes
 # back to the Python handler that was in force before the import.
-if threading.current_thread() is threading.main_thread():
+if _MAIN:
     signal.signal(signal.SIGINT, _SIGINT if callable(_SIGINT) else signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a held interrupt arrives now
 mark("petsc-ready")
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
