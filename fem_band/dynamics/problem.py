@@ -59,6 +59,30 @@ def scalar(form: Any) -> float:
     return float(fem.assemble_scalar(form).real)
 
 
+class WallRows:
+    """The wall rows of a Jacobian with a fixed CSR pattern replaced by identity rows
+    (the Dirichlet walls of the time stepper); the entries' positions are found on the
+    first matrix and reused, the pattern being fixed."""
+
+    def __init__(self, wall_dofs: np.ndarray):
+        self.wall_dofs = wall_dofs
+        self._rows: np.ndarray | None = None
+        self._diag: np.ndarray | None = None
+
+    def apply(self, A: Any) -> Any:
+        """``A`` (scipy CSR) with its wall rows made identity rows, in place."""
+        if self._rows is None or self._diag is None:
+            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+            wall = np.isin(rows, self.wall_dofs)
+            self._rows = np.nonzero(wall)[0]
+            self._diag = np.nonzero(wall & (rows == A.indices))[0]
+            if self._diag.size != self.wall_dofs.size:  # pragma: no cover - structural
+                raise RuntimeError("wall dofs without a diagonal entry in the Jacobian pattern")
+        A.data[self._rows] = 0.0
+        A.data[self._diag] = 1.0
+        return A
+
+
 class FlowProblem:
     """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
 
@@ -118,8 +142,7 @@ class FlowProblem:
         self.wall_values = np.concatenate(values)
         self.size = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
         self._Jcsr = fem.create_matrix(self._J)
-        self._bc_rows: np.ndarray | None = None
-        self._bc_diag: np.ndarray | None = None
+        self._walls = WallRows(self.wall_dofs)
 
     # ----------------------------------------------------------------- states
     def nu_dofs(self) -> np.ndarray:
@@ -191,17 +214,7 @@ class FlowProblem:
         M = self._Jcsr
         M.set_value(0.0)
         fem.assemble_matrix(M, self._J)
-        A = M.to_scipy()
-        if self._bc_rows is None:
-            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
-            wall = np.isin(rows, self.wall_dofs)
-            self._bc_rows = np.nonzero(wall)[0]
-            self._bc_diag = np.nonzero(wall & (rows == A.indices))[0]
-            if self._bc_diag.size != self.wall_dofs.size:  # pragma: no cover - structural
-                raise RuntimeError("wall dofs without a diagonal entry in the Jacobian pattern")
-        A.data[self._bc_rows] = 0.0
-        A.data[self._bc_diag] = 1.0
-        return A
+        return self._walls.apply(M.to_scipy())
 
     def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
         if x.shape != (self.size,):

@@ -36,7 +36,7 @@ from fem_band.banded.meshes import mesh_nodes
 from fem_band.core.compat import collapse, dolfinx
 from fem_band.core.errors import InputError
 from fem_band.core.progress import mark
-from fem_band.dynamics.problem import Snapshot, scalar
+from fem_band.dynamics.problem import Snapshot, WallRows, scalar
 from fem_band.dynamics.spaces import check_degree, mixed_space_element
 from fem_band.dynamics2d.geometry import PeriodicStrip
 from fem_band.physics.forms import XDerivatives, residual, transport
@@ -154,8 +154,7 @@ class FlowProblem2D:
         imap = self.V.dofmap.index_map
         self.size = (imap.size_local + imap.num_ghosts) * self.V.dofmap.index_map_bs
         self._Jcsr = fem.create_matrix(self._J)
-        self._bc_rows: np.ndarray | None = None
-        self._bc_diag: np.ndarray | None = None
+        self._walls = WallRows(self.wall_dofs)
 
     # ----------------------------------------------------------------- states
     def nu_dofs(self) -> np.ndarray:
@@ -229,15 +228,7 @@ class FlowProblem2D:
         M = self._Jcsr
         M.set_value(0.0)
         fem.assemble_matrix(M, self._J)
-        A = M.to_scipy()
-        if self._bc_rows is None:
-            rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
-            wall = np.isin(rows, self.wall_dofs)
-            self._bc_rows = np.nonzero(wall)[0]
-            self._bc_diag = np.nonzero(wall & (rows == A.indices))[0]
-        A.data[self._bc_rows] = 0.0
-        A.data[self._bc_diag] = 1.0
-        return A
+        return self._walls.apply(M.to_scipy())
 
 
 __all__ = ["FlowProblem2D", "Snapshot2D", "check_size", "unknowns"]
