@@ -10,7 +10,7 @@ import argparse
 from typing import Any
 
 from fem_band.app.cli.args import emit_json, model_from_args
-from fem_band.app.cli.report import spectrum_status, verdict_text
+from fem_band.app.cli.report import print_warnings, spectrum_status, verdict_text
 
 
 def run_eig_kx(args: argparse.Namespace) -> int:
@@ -48,12 +48,7 @@ def run_eig_kx(args: argparse.Namespace) -> int:
     if spec.modes:
         lead = spec.modes[0]
         print(f"uniform shear at kx = {kx:g} is {verdict_text(spec)}: {lead.value:.6e}")
-    for w in spec.warnings:
-        print(f"WARNING: {w}")
-    if spec.holes:
-        print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
-    if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
-        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+    print_warnings(spec)
     return spectrum_status(spec)
 
 

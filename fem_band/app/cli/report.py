@@ -26,3 +26,14 @@ def spectrum_status(spec: Any) -> int:
         why = f"only {spec.converged} of {spec.requested} eigenvalues converged"
     sys.stderr.write(f"fem-band: not converged: {spec.method} spectrum incomplete: {why}\n")
     return 3
+
+
+def print_warnings(spec: Any) -> None:
+    """The text output's WARNING lines of a spectrum: its warnings, under-resolved
+    eigenvalues above the list, and too few converged."""
+    for w in spec.warnings:
+        print(f"WARNING: {w}")
+    if spec.holes:
+        print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
+    if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
+        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")

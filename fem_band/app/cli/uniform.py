@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from fem_band.app.cli.args import add_model_args, add_resolution_args, emit_json, model_from_args, number
-from fem_band.app.cli.report import spectrum_status, verdict_text
+from fem_band.app.cli.report import print_warnings, spectrum_status, verdict_text
 
 
 def add_parser(sub: Any) -> None:
@@ -72,12 +72,7 @@ def run_eig(args: argparse.Namespace) -> int:
         )
     if h1 == h1:
         print(f"closed-form neutral gap of the stationary mode n = 1: H_1 = {h1:.6f}")
-    for w in spec.warnings:
-        print(f"WARNING: {w}")
-    if spec.holes:
-        print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
-    if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
-        print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+    print_warnings(spec)
     return spectrum_status(spec)
 
 
