@@ -23,7 +23,7 @@ from fem_band.app.cli.args import JSON_OUT, emit_json, number
 from fem_band.core.errors import InputError
 
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-SECTIONS = ("fem", "chebyshev", "analytic", "grid", "dedalus", "banded", "memory")
+SECTIONS = ("fem", "chebyshev", "analytic", "grid", "dedalus", "banded", "memory", "ratios")
 
 #: errors below this count as equal when the FEM is compared with its peer "at equal or better accuracy"
 ACC_FLOOR = 1e-12
@@ -75,6 +75,12 @@ def add_parser(sub: Any) -> None:
         "contract runs longer with FEM_BAND_FUZZ_EXAMPLES=N pytest tests/app/test_contract.py",
     )
     p.add_argument("--stress-only", action="store_true", help="only the stress grid")
+    p.add_argument(
+        "--workloads",
+        default=None,
+        help="comma-separated workloads of the side-by-side speed ratios (section 'ratios'; default all of "
+        "fem_band.bench.ratios.WORKLOADS)",
+    )
     p.add_argument("--no-dedalus", action="store_true", help="skip the Dedalus peer")
     p.add_argument("--no-memory", action="store_true", help="skip the 120 x 120 FEM phase-diagram memory run")
     p.add_argument(
@@ -109,6 +115,12 @@ def _check_args(args: argparse.Namespace) -> dict[str, Any]:
     unknown = want - set(SECTIONS)
     if unknown or not want:
         raise InputError(f"sections = {args.sections!r} is not a subset of {', '.join(SECTIONS)}")
+    if args.workloads is not None:
+        from fem_band.bench.ratios import WORKLOADS
+
+        names = [x.strip() for x in args.workloads.split(",") if x.strip()]
+        if not names or set(names) - set(WORKLOADS):
+            raise InputError(f"workloads = {args.workloads!r} is not a subset of {', '.join(WORKLOADS)}")
     if not args.reuse:
         return {}
     import json
@@ -149,6 +161,7 @@ def run_bench(args: argparse.Namespace) -> int:
     }
     recs = result["records"]
     t_start = time.perf_counter()
+    ratio_list: list[Any] = []
     want = {x.strip() for x in args.sections.split(",") if x.strip()}
     if args.reuse:
         kept = [
@@ -201,6 +214,14 @@ def run_bench(args: argparse.Namespace) -> int:
             log(f"bench: memory of a {rows} x {cols} FEM phase diagram (subprocess)")
             recs.append(M.memory_record(rows, cols))
         result["targets"], result["recommendation"] = targets(recs, DEFAULT_DEGREE)
+        if "ratios" in want:
+            from fem_band.bench import ratios as RT
+
+            names = (
+                [x.strip() for x in args.workloads.split(",") if x.strip()] if args.workloads else list(RT.WORKLOADS)
+            )
+            ratio_list = RT.measure(names, quick, reps, log)
+            result["ratios"] = [r.as_dict() for r in ratio_list]
     if args.stress or args.stress_only:
         log("bench: stress grid")
         result["stress"] = stress_run(quick, log)
@@ -209,12 +230,17 @@ def run_bench(args: argparse.Namespace) -> int:
     if not args.stress_only:
         R.pareto_plot(result, out)
     md = R.markdown(result)
+    if ratio_list:
+        from fem_band.bench.ratios import markdown as ratios_markdown
+
+        md += "\n" + ratios_markdown(ratio_list)
     (out / "bench.md").write_text(md)
     summary = {
         "out": str(out),
         "targets": result.get("targets"),
         "recommendation": result.get("recommendation"),
         "stress": {k: v for k, v in result.get("stress", {}).items() if k.endswith("summary")},
+        "ratios": result.get("ratios", []),
         "seconds": result["seconds"],
     }
     if args.json:

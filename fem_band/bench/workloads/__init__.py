@@ -1,0 +1,1 @@
+"""One module per workload of the speed comparison (see :mod:`fem_band.bench.ratios`)."""
