@@ -14,6 +14,7 @@ from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
 from fem_band.banded.problem import BandedProblem
 from fem_band.banded.state import BandedState, Branch
 from fem_band.banded.steady import DEFAULT_DEGREE
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import Model, _check_e, get_model
 from fem_band.physics.uniform import H_MAX
@@ -59,7 +60,8 @@ def extent(br: Branch) -> str:
     return " ".join(parts) or "nowhere"
 
 
-_PROBLEMS: dict[tuple[Any, ...], BandedProblem] = {}
+#: the problems of :func:`problem` (bounded, evicted ones released: fem_band.core.cache)
+_PROBLEMS: Memo[tuple[Any, ...], BandedProblem] = Memo("banded-problems")
 
 
 def problem(
@@ -69,16 +71,7 @@ def problem(
     m = get_model(model)
     e = _check_problem(m, e, mesh, degree)
     key = (m, float(e), mesh or DEFAULT_MESH, int(degree or DEFAULT_DEGREE), bool(adapt))
-    try:
-        return _PROBLEMS[key]
-    except (KeyError, TypeError):
-        pass
-    pb = BandedProblem(m, e=e, mesh=key[2], degree=key[3], adapt=key[4])
-    try:
-        _PROBLEMS[key] = pb
-    except TypeError:
-        pass
-    return pb
+    return _PROBLEMS.get_or_make(key, lambda: BandedProblem(m, e=e, mesh=key[2], degree=key[3], adapt=key[4]))
 
 
 def banded_state(

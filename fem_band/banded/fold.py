@@ -38,6 +38,7 @@ import ufl
 from fem_band.banded.adapt import Resolution, bisect_all, transfer
 from fem_band.banded.state import Fold
 from fem_band.banded.steady import SteadySolver, _dense_block, _same_model, snes_newton
+from fem_band.core.cache import Memo
 from fem_band.core.compat import bind_form, dolfinx
 from fem_band.core.errors import ConvergenceError
 from fem_band.physics.models import Model
@@ -62,7 +63,8 @@ class _Template:
     forms: dict[str, Any]
 
 
-_TEMPLATES: dict[tuple[str, int, int], _Template] = {}
+#: compiled forms per (model name, degree, quadrature degree) (bounded: fem_band.core.cache)
+_TEMPLATES: Memo[tuple[str, int, int], _Template] = Memo("fold-templates")
 
 
 class FoldSystem:
@@ -84,9 +86,11 @@ class FoldSystem:
         coeffs = [S.X, S.Hf, S.pif, S.sigf, S.one, self.phi, self.phi_pi, self.phi_sig]
         consts = [S.e]
         key = (S.model.name, S.degree, S.quadrature_degree)
-        tpl = _TEMPLATES.get(key)
-        if tpl is None or not _same_model(tpl.model, S.model):
-            tpl = _TEMPLATES[key] = _Template(S.model, coeffs, consts, SteadySolver._compile(self._ufl_forms()))
+        tpl = _TEMPLATES.get_or_make(
+            key,
+            lambda: _Template(S.model, coeffs, consts, SteadySolver._compile(self._ufl_forms())),
+            valid=lambda t: _same_model(t.model, S.model),
+        )
         cmap, kmap = dict(zip(tpl.coefficients, coeffs)), dict(zip(tpl.constants, consts))
 
         def bind(name: str, rank: int) -> Any:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from fem_band.banded.api import banded_state, problem
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.models import Model
 from fem_band.spectra.fem.kx import KxSolver
@@ -167,7 +168,9 @@ def banded_kx_solver(
     return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
 
 
-_KX_SOLVERS: list[tuple[Any, int, KxSolver]] = []
+#: k_x solvers about banded states, one per (mesh object, degree) (bounded, fem_band.core.cache;
+#: adaptive runs visit many meshes). A kept solver holds its mesh, so the mesh's id stays its own.
+_KX_SOLVERS: Memo[tuple[int, int], KxSolver] = Memo("banded-kx-solvers")
 
 
 def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
@@ -175,11 +178,11 @@ def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
     degree; one solver per mesh object is kept, so a branch compiles once)."""
     pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
     disc = st.disc or pb.base
-    S = next((s for m, d, s in _KX_SOLVERS if m is disc.mesh and d == disc.degree and s.model == pb.model), None)
-    if S is None:
-        S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
-        _KX_SOLVERS.append((disc.mesh, disc.degree, S))
-        del _KX_SOLVERS[:-4]  # adaptive runs visit many meshes: keep the last few
+    S = _KX_SOLVERS.get_or_make(
+        (id(disc.mesh), int(disc.degree)),
+        lambda: KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh),
+        valid=lambda s: s.mesh is disc.mesh and s.model == pb.model,
+    )
     S.set_base(pb.base_function(st.z, st.H, disc), st.H, e)
     return S
 

@@ -45,6 +45,7 @@ import scipy.sparse as sp
 import ufl
 
 from fem_band.banded.steady import solve_sparse
+from fem_band.core.cache import Memo
 from fem_band.core.compat import PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import residual
@@ -546,16 +547,17 @@ def landau(
     )
 
 
-_SOLVERS: dict[tuple[str, int, int], LandauSolver] = {}
+#: the solvers of :func:`solver_for` (bounded, evicted ones released: fem_band.core.cache)
+_SOLVERS: Memo[tuple[str, int, int], LandauSolver] = Memo("landau-solvers")
 
 
 def solver_for(model: Model, cells: int, degree: int) -> LandauSolver:
     """A cached :class:`LandauSolver` of (model, cells, degree) (forms compile once)."""
-    key = (model.name, int(cells), int(degree))
-    s = _SOLVERS.get(key)
-    if s is None or s.model != model:
-        s = _SOLVERS[key] = LandauSolver(model, cells=cells, degree=degree)
-    return s
+    return _SOLVERS.get_or_make(
+        (model.name, int(cells), int(degree)),
+        lambda: LandauSolver(model, cells=cells, degree=degree),
+        valid=lambda s: bool(s.model == model),
+    )
 
 
 __all__ = ["CONVENTION", "ORDERS", "Expansion", "LandauResult", "LandauSolver", "landau", "solver_for"]

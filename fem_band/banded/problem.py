@@ -127,6 +127,12 @@ class BandedProblem:
     def _gauss(self) -> Callable[..., dict[str, np.ndarray]]:
         return self.base.gauss
 
+    def release(self) -> None:
+        """Drop the eigen-solvers of every discretisation (remade when next needed): the
+        release hook of the problem cache (fem_band.core.cache)."""
+        for d in self._discs.values():
+            d.release()
+
     def discretisation(self, nodes: np.ndarray, keep: Discretisation | None = None) -> Discretisation:
         """The (cached) discretisation of the mesh with these nodes. Making a new one may
         release the least recently used (their eigen-solvers), never the base or ``keep``."""

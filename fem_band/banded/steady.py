@@ -70,6 +70,7 @@ import numpy as np
 import scipy.sparse as sp
 import ufl
 
+from fem_band.core.cache import Memo
 from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, direct_lu, dolfinx, petsc_defaults, set_line_search
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.core.progress import mark
@@ -106,7 +107,8 @@ class _Template:
     forms: dict[str, Any]
 
 
-_TEMPLATES: dict[tuple[str, int, int], _Template] = {}
+#: compiled forms per (model name, degree, quadrature degree) (bounded: fem_band.core.cache)
+_TEMPLATES: Memo[tuple[str, int, int], _Template] = Memo("steady-templates")
 
 
 def _same_model(a: Model, b: Model) -> bool:
@@ -189,9 +191,11 @@ class SteadySolver:
         # meshes of adaptive refinement cost ~10 ms each instead of ~200 ms.
         coeffs, consts = [self.X, self.Hf, self.pif, self.sigf, one], [self.e]
         key = (self.model.name, p, self.quadrature_degree)
-        tpl = _TEMPLATES.get(key)
-        if tpl is None or not _same_model(tpl.model, self.model):
-            tpl = _TEMPLATES[key] = _Template(self.model, coeffs, consts, self._compile(self._ufl_forms(one)))
+        tpl = _TEMPLATES.get_or_make(
+            key,
+            lambda: _Template(self.model, coeffs, consts, self._compile(self._ufl_forms(one))),
+            valid=lambda t: _same_model(t.model, self.model),
+        )
         cmap = dict(zip(tpl.coefficients, coeffs))
         kmap = dict(zip(tpl.constants, consts))
 

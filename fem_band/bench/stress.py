@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.models import coefficients_and_derivatives, get_model
 from fem_band.physics.uniform import UniformState
@@ -177,7 +178,8 @@ def resolvable_n(route: str, sp: Any) -> int:
 FEM_MAX_H = 1e5
 FEM_MAX_CELLS = 5000
 
-_FEM: dict[tuple[str, int], Any] = {}
+#: one model's FEM solvers per cells (bounded, evicted ones released: fem_band.core.cache)
+_FEM: Memo[tuple[str, int], Any] = Memo("bench-fem")
 
 
 def _fem_spectrum(state: UniformState) -> Any:
@@ -189,11 +191,10 @@ def _fem_spectrum(state: UniformState) -> Any:
     m = state.model.name
     key = (m, default_cells(state.H, state.e))
     for k in [k for k in _FEM if k[0] != m]:  # cells run model by model: free the last one's
-        _FEM.pop(k).release()
-    if key not in _FEM:
-        _FEM[key] = StabilitySolver(state.model, cells=key[1])
+        del _FEM[k]
+    solver = _FEM.get_or_make(key, lambda: StabilitySolver(state.model, cells=key[1]))
     try:
-        return _FEM[key].spectrum(state, 1)
+        return solver.spectrum(state, 1)
     except Exception:
         _FEM.pop(key, None)
         raise

@@ -33,6 +33,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from fem_band.app.scenes.cache import STATS, Cache, key_of
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError
 
 # the scenes' FEM resolution (degree, per-point cell buckets) comes from the one
@@ -114,7 +115,8 @@ _COMMON_SOURCES = (
     "app/scenes/engine.py",
     "app/scenes/requests.py",
 )
-_DIGEST: dict[str, str] = {}
+#: one source digest per route (bounded: fem_band.core.cache)
+_DIGEST: Memo[str, str] = Memo("scene-digests")
 
 
 def source_files(route: str) -> list[Path]:
@@ -145,7 +147,8 @@ def route_digest(route: str) -> str:
     return _DIGEST[route]
 
 
-_MODELS: dict[tuple[str, tuple[tuple[str, Any], ...]], Any] = {}
+#: one model instance per (name, params) (bounded: fem_band.core.cache)
+_MODELS: Memo[tuple[str, tuple[tuple[str, Any], ...]], Any] = Memo("scene-models")
 
 
 def model_of(name: str, params: tuple[tuple[str, Any], ...] = ()) -> Any:
@@ -154,10 +157,7 @@ def model_of(name: str, params: tuple[tuple[str, Any], ...] = ()) -> Any:
     new solver (and new MPI communicators, until MPI runs out of them) per point."""
     from fem_band.physics.models import get_model
 
-    key = (name, params)
-    if key not in _MODELS:
-        _MODELS[key] = get_model(name, **dict(params))
-    return _MODELS[key]
+    return _MODELS.get_or_make((name, params), lambda: get_model(name, **dict(params)))
 
 
 # ------------------------------------------------------------------ analytic

@@ -36,10 +36,12 @@ from fem_band.app.scenes.engine import (
     route_digest,
     scene_solver,
 )
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError
 from fem_band.spectra.fem.resolution import cells_for_mode
 
-_REF_MEMO: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
+#: analytic reference arrays per request (bounded: fem_band.core.cache)
+_REF_MEMO: Memo[Any, tuple[np.ndarray, np.ndarray]] = Memo("scene-references")
 
 
 @dataclass(frozen=True)
@@ -132,10 +134,11 @@ class StabilityGrid(Request):
         )
 
     def _reference(self) -> tuple[np.ndarray, np.ndarray]:
-        if self not in _REF_MEMO:
+        def make() -> tuple[np.ndarray, np.ndarray]:
             NU, HH = np.meshgrid(np.asarray(self.nu), np.asarray(self.H), indexing="ij")
-            _REF_MEMO[self] = analytic_least_stable(model_of(self.model, self.params), NU, HH, self.e)
-        return _REF_MEMO[self]
+            return analytic_least_stable(model_of(self.model, self.params), NU, HH, self.e)
+
+        return _REF_MEMO.get_or_make(self, make)
 
     def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
         """Per-point cells from the analytical least-stable mode number (:data:`CELLS_RULE`)."""

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import ufl
 
+from fem_band.core.cache import BOUNDS, Memo
 from fem_band.core.compat import PETSc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.forms import stability_forms
@@ -63,7 +64,7 @@ fem = dolfinx.fem
 #: solvers kept by :func:`solver_for`: each holds a mesh and its spaces, whose
 #: MPI communicators are finite (MPICH: 2048 per process)
 KEEP_DISCRETISATIONS = 4
-KEEP_SOLVERS = 16
+KEEP_SOLVERS = BOUNDS["uniform-solvers"][0]
 
 _FLAT = {
     "shift": {f.name: f.name for f in fields(ShiftSettings)},
@@ -444,7 +445,8 @@ def spectrum(
     return solver_for(state.model, degree=res.degree, cells=res.cells).spectrum(state, nev, vectors=vectors)
 
 
-_SOLVERS: OrderedDict[tuple[Any, int, int, EigenSettings | None], StabilitySolver] = OrderedDict()
+#: the solvers of :func:`solver_for` (bounded, evicted ones released: fem_band.core.cache)
+_SOLVERS: Memo[tuple[Any, int, int, EigenSettings | None], StabilitySolver] = Memo("uniform-solvers")
 
 
 def solver_for(
@@ -455,26 +457,12 @@ def solver_for(
     settings: EigenSettings | None = None,
 ) -> StabilitySolver:
     """A cached solver per (model, degree, cells, settings): forms compile once per
-    process (the one cache of the package: the scenes and the CLI use it too).
-    The last :data:`KEEP_SOLVERS` are kept; older ones are released, so a sweep
-    over any number of gaps holds a bounded number of meshes."""
+    process (the scenes and the CLI use it too). The last :data:`KEEP_SOLVERS` are
+    kept; older ones are released, so a sweep over any number of gaps holds a
+    bounded number of meshes."""
     m = get_model(model)
     key = (m, int(degree), int(cells), settings)
-    try:
-        s = _SOLVERS[key]
-        _SOLVERS.move_to_end(key)
-        return s
-    except (KeyError, TypeError):
-        pass
-    s = StabilitySolver(m, degree=degree, cells=cells, settings=settings)
-    try:
-        _SOLVERS[key] = s
-    except TypeError:  # an unhashable user model: not cached
-        return s
-    while len(_SOLVERS) > KEEP_SOLVERS:
-        _, old = _SOLVERS.popitem(last=False)
-        old.release()
-    return s
+    return _SOLVERS.get_or_make(key, lambda: StabilitySolver(m, degree=degree, cells=cells, settings=settings))
 
 
 __all__ = [

@@ -55,13 +55,13 @@ SLEPc options prefix ``fem_band_kx_`` (``-fem_band_kx_eps_type`` …).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
+from fem_band.core.cache import BOUNDS, Memo
 from fem_band.core.compat import SLEPc, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.forms import stability_forms_kx
@@ -530,30 +530,16 @@ class KxSolver:
 
 
 #: k_x solvers kept by :func:`solver_for` (each holds a mesh and its spaces: the
-#: y-only bound, for the same reason: MPI communicators are finite)
-KEEP_SOLVERS = 16
-_SOLVERS: OrderedDict[tuple[Any, int, int], KxSolver] = OrderedDict()
+#: y-only bound, for the same reason: MPI communicators are finite; fem_band.core.cache)
+KEEP_SOLVERS = BOUNDS["kx-solvers"][0]
+_SOLVERS: Memo[tuple[Any, int, int], KxSolver] = Memo("kx-solvers")
 
 
 def solver_for(model: Model | str, *, degree: int = DEFAULT_DEGREE, cells: int = 8) -> KxSolver:
     """A cached k_x solver per (model, degree, cells) (forms compile once per
     process); the last :data:`KEEP_SOLVERS` are kept."""
     m = get_model(model)
-    key = (m, int(degree), int(cells))
-    try:
-        s = _SOLVERS[key]
-        _SOLVERS.move_to_end(key)
-        return s
-    except (KeyError, TypeError):
-        pass
-    s = KxSolver(m, degree=degree, cells=cells)
-    try:
-        _SOLVERS[key] = s
-    except TypeError:  # an unhashable user model: not cached
-        return s
-    while len(_SOLVERS) > KEEP_SOLVERS:
-        _SOLVERS.popitem(last=False)
-    return s
+    return _SOLVERS.get_or_make((m, int(degree), int(cells)), lambda: KxSolver(m, degree=degree, cells=cells))
 
 
 #: the two-resolution check refines at most this many times beyond its first pair
