@@ -173,7 +173,43 @@ def add_resolution_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_banded_args(p: argparse.ArgumentParser) -> None:
+    """The options that choose a banded state, shared by ``band`` and ``branch``."""
+    p.add_argument(
+        "--mode",
+        default=1,
+        type=number("mode", lo=1, hi=100, lo_open=False, integer=True),
+        help="mode number n of the bifurcation point (default 1)",
+    )
+    p.add_argument(
+        "--sign",
+        default=1,
+        type=int,
+        choices=[1, -1],
+        help="member of the symmetric pair: +1 or -1 times the eigenvector (default 1)",
+    )
+    p.add_argument(
+        "--mesh",
+        default=None,
+        help="mesh name: a file meshes/<name>.json, uniform<N> or wall<N>[-<a>] (default: the package's DEFAULT_MESH)",
+    )
+    p.add_argument(
+        "--degree",
+        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
+        help="polynomial degree of s, nu = nu_lim sigmoid(s) (default 6)",
+    )
+    p.add_argument(
+        "--adapt",
+        action="store_true",
+        help="adaptive refinement: a state whose beta_d changes by more than 1e-9 "
+        "(relative) under one uniform refinement is refined where the profile "
+        "changes and re-solved (every state carries this verdict, 'resolved', "
+        "with or without --adapt)",
+    )
+
+
 __all__ = [
+    "add_banded_args",
     "JSON_OUT",
     "add_model_args",
     "add_param_arg",

@@ -16,14 +16,24 @@ from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
 
-from fem_band.app.cli import banded, criterion, evolve, evolve2d, landau, models, ranks, scenes, uniform
+from fem_band.app.cli import band, branch, criterion, evolve, evolve2d, landau, models, ranks, scenes, uniform
 from fem_band.app.cli.args import JSON_OUT, readable
 from fem_band.core.errors import ConvergenceError, InputError
 
 #: The library's sub-command modules (each defines ``add_parser(subparsers)``).
 #: Commands above the library (the benchmark) are passed in by the launcher
 #: (:mod:`fem_band.launcher`) as ``extra``: nothing here imports them.
-COMMAND_MODULES: tuple[ModuleType, ...] = (uniform, criterion, models, banded, scenes, evolve, evolve2d, landau)
+COMMAND_MODULES: tuple[ModuleType, ...] = (
+    uniform,
+    criterion,
+    models,
+    band,
+    branch,
+    scenes,
+    evolve,
+    evolve2d,
+    landau,
+)
 
 
 class _Parser(argparse.ArgumentParser):

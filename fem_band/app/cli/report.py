@@ -1,10 +1,13 @@
-"""How a spectrum ends a command: its verdict in words and its exit status, shared by
-``eig`` at k_x = 0 (:mod:`.uniform`) and at k_x != 0 (:mod:`.kx`)."""
+"""How a result ends a command: a spectrum's verdict in words and its exit status, shared
+by ``eig`` at k_x = 0 (:mod:`.uniform`) and at k_x != 0 (:mod:`.kx`); a banded branch's
+bifurcation point, shared by ``band`` and ``branch``."""
 
 from __future__ import annotations
 
 import sys
 from typing import Any
+
+from fem_band.core.errors import ConvergenceError
 
 
 def verdict_text(spec: Any) -> str:
@@ -37,3 +40,10 @@ def print_warnings(spec: Any) -> None:
         print(f"WARNING: {spec.holes} under-resolved eigenvalue(s) above the last one listed: refine the resolution")
     if not spec.complete and spec.converged < spec.requested and spec.accumulation is None:
         print(f"WARNING: only {spec.converged} of {spec.requested} eigenvalues converged")
+
+
+def bifurcation_of(br: Any) -> Any:
+    """The branch's bifurcation point (every branch from the API has one)."""
+    if br.bifurcation is None:
+        raise ConvergenceError("the banded branch has no bifurcation point")
+    return br.bifurcation
