@@ -88,6 +88,34 @@ def test_bad_input_is_one_line_exit_2(args: list[str], param: str) -> None:
     assert r.stdout == ""
 
 
+EIG = ["eig", "--model", "A", "--nu", "0.5", "--H", "50"]
+
+
+@pytest.mark.parametrize(
+    "argv,expect",
+    [
+        # negative numbers with an exponent, or -inf, reach the range check (argparse took them for options)
+        ([*EIG, "--kx", "-1e9"], "kx = -1e9 is outside the allowed range [0, inf)"),
+        ([*EIG[:-1], "-2.5E1"], "H = -2.5E1 is outside the allowed range (0, inf)"),
+        ([*EIG[:-1], "-inf"], "H = -inf is not a finite number in the allowed range (0, inf)"),
+        (
+            ["evolve", "--model", "A", "--nu", "0.5", "--H", "50", "--amplitude", "-1e-3"],
+            "amplitude = -1e-3 is outside the allowed range (0, inf)",
+        ),
+        # an integer option given a float says the range too
+        ([*EIG, "--nev", "1e10"], "nev = '1e10' is not an integer in the allowed range [1, 1000)"),
+        ([*EIG[:-2], "--nu", "half", "--H", "50"], "nu = 'half' is not a number in the allowed range (0, 1)"),
+    ],
+)
+def test_number_errors_name_the_allowed_range(argv: list[str], expect: str, capsys: pytest.CaptureFixture) -> None:
+    from fem_band.app.cli.main import main
+
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert out == "" and len(lines) == 1 and expect in lines[0], lines
+
+
 def test_unused_petsc_option_is_said_on_stderr_not_stdout() -> None:
     """PETSc lists options nothing used on stdout at exit; with --json stdout
     must stay one JSON object, and the misspelt option is still reported."""

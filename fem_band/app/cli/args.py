@@ -26,20 +26,22 @@ def number(
     hi_open: bool = True,
     integer: bool = False,
 ) -> Any:
-    """argparse type: a finite number in a range, else a message naming ``name``."""
+    """argparse type: a finite number in a range, else a message naming ``name`` and
+    the allowed range."""
+    allowed = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
     def parse(text: str) -> float | int:
         try:
             x: float | int = int(text) if integer else float(text)
         except ValueError:
             kind = "an integer" if integer else "a number"
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not {kind}") from None
+            msg = f"{name} = {text!r} is not {kind} in the allowed range {allowed}"
+            raise argparse.ArgumentTypeError(msg) from None
         if isinstance(x, float) and not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number in the allowed range {allowed}")
         bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
         if bad:
-            lb, rb = ("(" if lo_open else "["), (")" if hi_open else "]")
-            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {lb}{lo:g}, {hi:g}{rb}")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {allowed}")
         return x
 
     parse.__name__ = name

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -36,6 +37,10 @@ COMMAND_MODULES: tuple[ModuleType, ...] = (
 )
 
 
+#: an argument that is a negative number, not an option: -1, -.5, -1e9, -2.5E-3, -inf, -nan
+NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with usage errors as one line naming the parameter, status 2,
     and no abbreviated options (``branch --H 50`` is not ``--Hmax 50``)."""
@@ -43,6 +48,10 @@ class _Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs["allow_abbrev"] = False
         super().__init__(*args, **kwargs)
+        # argparse takes "-1e9", "-1e-3" or "-inf" for an option ("expected one argument"):
+        # its negative-number pattern has no exponent. With this one they reach the
+        # option's type, which names the allowed range (no option here looks like a number).
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"fem-band: error: {message}\n")
