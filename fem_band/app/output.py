@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +58,25 @@ def writable_dir(path: str | Path, param: str) -> Path:
     if why:
         raise InputError(f"{param} = {str(path)!r}: {why}")
     return p
+
+
+@contextmanager
+def output_dir(path: str | Path, param: str) -> Iterator[Path]:
+    """:func:`writable_dir` for the length of a computation: the directories it had to
+    create are removed again (while still empty) if the computation fails, so a
+    failed run leaves no empty output directory behind."""
+    p = Path(path)
+    made = [q for q in (p, *p.parents) if not q.exists()]  # deepest first
+    d = writable_dir(p, param)
+    try:
+        yield d
+    except BaseException:
+        for q in made:
+            try:
+                q.rmdir()
+            except OSError:  # not empty (or not ours any more): keep it and its parents
+                break
+        raise
 
 
 def writable_prefix(prefix: str | Path, param: str, suffixes: tuple[str, ...]) -> Path:

@@ -207,11 +207,15 @@ def test_bad_state_files_are_input_errors(tmp_path: Any, small_pb: FlowProblem) 
             _npz(path, **arrays)
         with pytest.raises(InputError, match="init = file:"):
             load_state(small_pb, str(path))
+        with pytest.raises(InputError, match="^base = file:") as err:  # the option that gave the file
+            load_state(small_pb, str(path), param="base")
+        assert "init" not in str(err.value)
 
 
 def test_cli_truncated_file_is_exit_2(tmp_path: Any) -> None:
     (tmp_path / "t.npz").write_bytes(b"PK\x03\x04 truncated")
-    one_line(cli(*A, "--init", f"file:{tmp_path / 't.npz'}", "--out", str(tmp_path / "o")), 2, "init")
+    one_line(cli(*A, "--init", f"file:{tmp_path / 't.npz'}", "--out", str(tmp_path / "o" / "p")), 2, "init")
+    assert not (tmp_path / "o").exists()  # the failed run removed the directories it had created
 
 
 @pytest.mark.parametrize("text", ["mode:99999999999999999999", "mode:41", "noise:99999999999999999999999"])

@@ -150,7 +150,7 @@ def _wait_for_root(comm: Any) -> int:
 
 
 def _run_evolve(args: argparse.Namespace) -> int:
-    from fem_band.app.output import writable_dir
+    from fem_band.app.output import output_dir
     from fem_band.core.compat import PETSc
     from fem_band.dynamics.api import check_out, write_outputs
     from fem_band.dynamics.integrator import Settings
@@ -159,20 +159,22 @@ def _run_evolve(args: argparse.Namespace) -> int:
     model = model_from_args(args)
     settings = Settings(t_end=args.t_end, tol=args.tol, steady_tol=args.steady_tol, max_steps=args.max_steps)
     out = args.out or f"evolve-{model.name}-nu{args.nu:g}-H{args.H:g}"
-    check_out(writable_dir(out, "out"))  # before computing, as band does
-    opts = PETSc.Options()
-    if args.petsc:
-        opts.insertString(args.petsc)
-    if args.json and not opts.hasName("options_left"):
-        # PETSc reports unused options on stdout at exit: --json keeps stdout to one object
-        opts.setValue("options_left", "0")
-    bar = _Bar(args.t_end)
-    # with --json, what PETSc prints while computing (-ts_monitor) goes to stderr: args.JSON_OUT
-    try:
-        run = _evolve(args, model, settings, bar)
-    finally:
-        bar.close()
-    files = write_outputs(run, out)
+    # checked before computing, as band does; removed again if the run fails
+    with output_dir(out, "out") as out_dir:
+        check_out(out_dir)
+        opts = PETSc.Options()
+        if args.petsc:
+            opts.insertString(args.petsc)
+        if args.json and not opts.hasName("options_left"):
+            # PETSc reports unused options on stdout at exit: --json keeps stdout to one object
+            opts.setValue("options_left", "0")
+        bar = _Bar(args.t_end)
+        # with --json, what PETSc prints while computing (-ts_monitor) goes to stderr: args.JSON_OUT
+        try:
+            run = _evolve(args, model, settings, bar)
+        finally:
+            bar.close()
+        files = write_outputs(run, out)
     s = run.summary.as_dict()
     s.update({"series_npz": files["npz"], "series_xdmf": files["xdmf"], "final_state_npz": files["final_state"]})
     s["wall_time"] = time.perf_counter() - tic
