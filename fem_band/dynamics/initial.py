@@ -106,30 +106,31 @@ def noise(pb: FlowProblem, amplitude: float, seed: int) -> np.ndarray:
     return x0 + d
 
 
-def load_state(pb: FlowProblem, path: str) -> np.ndarray:
+def load_state(pb: FlowProblem, path: str, param: str = "init") -> np.ndarray:
     """A saved state interpolated onto this mesh: an npz of per-field profiles (written by
     ``fem-band evolve``: keys y_nu, nu, y_u, u, y_v, v, y_T, T) or the CSV of
     ``fem-band band`` (columns y, nu, T, u, u_y; v = 0). Profiles on other nodes are
     interpolated linearly and ν then shifted by a constant to the mass ν̄ of this run
     (constants lie in the ν space); a file with a ν outside (0, ν_lim), or whose mean
-    density differs from ν̄ by more than 1e-3 relative, is refused."""
+    density differs from ν̄ by more than 1e-3 relative, is refused. Every refusal names
+    ``param``, the option that gave the file (``init``; ``base`` for a 2D base state)."""
     p = Path(path)
     if not p.is_file():
-        raise InputError(f"init = file:{path}: no such file")
-    prof = read_profiles(p, f"init = file:{path}")
+        raise InputError(f"{param} = file:{path}: no such file")
+    prof = read_profiles(p, f"{param} = file:{path}")
     nu = prof["nu"][1]
     if not (np.all(nu > 0) and np.all(nu < pb.nu_lim)):  # before the mean: it is what is wrong
         raise InputError(
-            f"init = file:{path}: nu in [{nu.min():.6g}, {nu.max():.6g}] is outside the allowed range "
+            f"{param} = file:{path}: nu in [{nu.min():.6g}, {nu.max():.6g}] is outside the allowed range "
             f"(0, {at_most(pb.nu_lim)}) of model {pb.model.name}"
         )
     x = pb.set_fields(pb.uniform_vector(), prof)
     x[pb.wall_dofs] = pb.wall_values
     m = pb.mass(x)
     if not abs(m - pb.nu_bar) <= 1e-3 * pb.nu_bar:
-        raise InputError(f"init = file:{path}: its mean density {m:.12g} differs from nu = {pb.nu_bar:g}")
+        raise InputError(f"{param} = file:{path}: its mean density {m:.12g} differs from nu = {pb.nu_bar:g}")
     x[pb.nu_dofs()] += pb.nu_bar - m
-    pb.check_state(x, f"init = file:{path}")
+    pb.check_state(x, f"{param} = file:{path}")
     return x
 
 

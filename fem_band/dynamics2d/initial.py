@@ -80,11 +80,7 @@ def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str) -> np.ndarray:
     check_base(base)
     if base == "uniform":
         return pb.uniform_vector()
-    try:
-        x1 = load_state(p1, base[5:])
-    except InputError as err:  # the 1D loader names its own option (--init file:): this one is --base
-        msg = str(err)
-        raise InputError("base = " + msg[len("init = ") :] if msg.startswith("init = ") else msg) from None
+    x1 = load_state(p1, base[5:], param="base")
     prof = {name: p1.field(x1, i) for name, i in (("nu", 0), ("u", 1), ("v", 2), ("theta", 3))}
     x = pb.from_profiles(prof)
     x[pb.wall_dofs] = pb.wall_values
