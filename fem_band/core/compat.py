@@ -37,33 +37,34 @@ _MAIN = threading.current_thread() is threading.main_thread()
 if _MAIN:
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
-if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
-    import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
+try:  # the SIGINT state is put back whether or not the imports succeed
+    if importlib.util.find_spec("dolfinx_solver") is not None:  # PyPI wheel only
+        import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
 
-# PETSc's initialisation installs C-level handlers for SIGINT, SIGPIPE, SIGTERM,
-# SIGSEGV and a dozen more, over Python's: Ctrl-C then killed the process without
-# a word or was lost inside a solve, and a closed stdout pipe ended in PETSc's
-# "signal 13" block with exit 15. PETSc is therefore initialised here, before
-# dolfinx can do it, with -no_signal_handler: every signal stays with Python
-# (SIGINT raises KeyboardInterrupt, SIGPIPE is ignored so a write raises
-# BrokenPipeError), from the first moment PETSc exists. If PETSc was already
-# initialised in this process (a caller imported petsc4py first), that is kept.
-if "petsc4py.PETSc" not in sys.modules:
-    import petsc4py
+    # PETSc's initialisation installs C-level handlers for SIGINT, SIGPIPE, SIGTERM,
+    # SIGSEGV and a dozen more, over Python's: Ctrl-C then killed the process without
+    # a word or was lost inside a solve, and a closed stdout pipe ended in PETSc's
+    # "signal 13" block with exit 15. PETSc is therefore initialised here, before
+    # dolfinx can do it, with -no_signal_handler: every signal stays with Python
+    # (SIGINT raises KeyboardInterrupt, SIGPIPE is ignored so a write raises
+    # BrokenPipeError), from the first moment PETSc exists. If PETSc was already
+    # initialised in this process (a caller imported petsc4py first), that is kept.
+    if "petsc4py.PETSc" not in sys.modules:
+        import petsc4py
 
-    petsc4py.init(["-no_signal_handler"])
+        petsc4py.init(["-no_signal_handler"])
 
-import dolfinx  # noqa: E402
-import dolfinx.fem.petsc  # noqa: E402,F401
-from mpi4py import MPI  # noqa: E402
-from petsc4py import PETSc  # noqa: E402
-from slepc4py import SLEPc  # noqa: E402
-
-# Belt and braces for a PETSc initialised elsewhere with its handlers: SIGINT goes
-# back to the Python handler that was in force before the import.
-if _MAIN:
-    signal.signal(signal.SIGINT, _SIGINT if callable(_SIGINT) else signal.default_int_handler)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a held interrupt arrives now
+    import dolfinx  # noqa: E402
+    import dolfinx.fem.petsc  # noqa: E402,F401
+    from mpi4py import MPI  # noqa: E402
+    from petsc4py import PETSc  # noqa: E402
+    from slepc4py import SLEPc  # noqa: E402
+finally:
+    # Belt and braces for a PETSc initialised elsewhere with its handlers: SIGINT goes
+    # back to the Python handler that was in force before the import.
+    if _MAIN:
+        signal.signal(signal.SIGINT, _SIGINT if callable(_SIGINT) else signal.default_int_handler)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a held interrupt arrives now
 mark("petsc-ready")
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
