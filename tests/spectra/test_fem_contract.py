@@ -116,17 +116,17 @@ def test_json_output_is_one_object_with_no_petsc_message() -> None:
 
 def test_code_options_live_only_during_a_solve() -> None:
     pytest.importorskip("dolfinx")
-    from fem_band.core.compat import PETSc
-    from fem_band.spectra.fem.sinvert import CODE_OPTIONS, code_options
+    from fem_band.core.compat import PETSc, petsc_defaults
+    from fem_band.spectra.fem.sinvert import CODE_OPTIONS
 
     opts = PETSc.Options()
     key = "fem_band_probe_" + next(iter(CODE_OPTIONS))
-    with code_options("fem_band_probe_"):
+    with petsc_defaults("fem_band_probe_", CODE_OPTIONS):
         assert opts.hasName(key)
     assert not opts.hasName(key)
     opts.setValue(key, "50")  # a user's value is left alone
     try:
-        with code_options("fem_band_probe_"):
+        with petsc_defaults("fem_band_probe_", CODE_OPTIONS):
             assert opts.getString(key) == "50"
         assert opts.getString(key) == "50"
     finally:

@@ -15,14 +15,12 @@ Start vectors are deterministic.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import PETSc, SLEPc, aij_from_scipy
+from fem_band.core.compat import PETSc, SLEPc, aij_from_scipy, petsc_defaults
 from fem_band.core.errors import ConvergenceError
 from fem_band.spectra.fem.complex_shift import decode, real_form
 from fem_band.spectra.fem.pencil import Pencil
@@ -88,25 +86,11 @@ def shift_invert_eps(prefix: str, which: Any, tol: float, max_it: int) -> Any:
     return eps
 
 
-@contextmanager
-def code_options(prefix: str) -> Iterator[None]:
-    """:data:`CODE_OPTIONS` under ``prefix`` in PETSc's database for the duration of
-    the block (a user's value wins and is left alone)."""
-    opts = PETSc.Options()
-    mine = [prefix + k for k in CODE_OPTIONS if not opts.hasName(prefix + k)]
-    for key in mine:
-        opts.setValue(key, CODE_OPTIONS[key[len(prefix) :]])
-    try:
-        yield
-    finally:
-        for key in mine:
-            opts.delValue(key)
-
-
 def run(eps: Any, where: str) -> None:
-    """eps.solve() with the code's options (:func:`code_options`); PETSc errors as
-    ConvergenceError naming ``where``. Every SLEPc solve of route 3 goes through it."""
-    with code_options(eps.getOptionsPrefix()):
+    """eps.solve() with the code's options (:data:`CODE_OPTIONS`, by
+    :func:`~fem_band.core.compat.petsc_defaults`); PETSc errors as ConvergenceError
+    naming ``where``. Every SLEPc solve of route 3 goes through it."""
+    with petsc_defaults(eps.getOptionsPrefix(), CODE_OPTIONS):
         try:
             eps.solve()
         except (PETSc.Error, SystemError) as exc:  # petsc4py re-raises some as SystemError
