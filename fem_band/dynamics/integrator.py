@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -189,27 +190,21 @@ class Integrator:
         self.prefix = prefix
         self.linear_rate = linear_rate
 
-    def _defaults(self) -> list[str]:
-        """Option defaults under the prefix (a value the user set wins); returns the keys set
-        here, removed again after the run so that they never look user-set to the next one."""
-        s = self.settings
-        opts = PETSc.Options(self.prefix)
-        mine = []
-        for key, val in (
-            ("ts_bdf_order", 2),
-            ("ts_adapt_dt_min", DT_MIN),
-            ("ts_adapt_dt_max", s.dt_max),
-            ("snes_linesearch_type", "basic"),
-            ("snes_force_iteration", "true"),
-            ("snes_rtol", 1e-10),
-            ("snes_atol", 1e-14),
-            ("snes_stol", 1e-14),
-            ("snes_max_it", 25),
-        ):
-            if not opts.hasName(key):
-                opts.setValue(key, val)
-                mine.append(key)
-        return mine
+    def defaults(self) -> dict[str, str | int | float]:
+        """The code's option defaults under the prefix, for
+        :func:`~fem_band.core.compat.petsc_defaults` (a value the user set wins; they are
+        removed again after the run, so that they never look user-set to the next one)."""
+        return {
+            "ts_bdf_order": 2,
+            "ts_adapt_dt_min": DT_MIN,
+            "ts_adapt_dt_max": self.settings.dt_max,
+            "snes_linesearch_type": "basic",
+            "snes_force_iteration": "true",
+            "snes_rtol": 1e-10,
+            "snes_atol": 1e-14,
+            "snes_stol": 1e-14,
+            "snes_max_it": 25,
+        }
 
     def _refuse_own_options(self) -> None:
         """InputError for a TS option of :data:`OWN_OPTIONS` under the prefix."""
@@ -241,7 +236,8 @@ class Integrator:
         x0[pb.wall_dofs] = pb.wall_values
         xu = pb.uniform_vector()
         nu_dofs = pb.nu_dofs()
-        mine = self._defaults()
+        held = ExitStack()  # the code's option defaults, for the whole run
+        held.enter_context(petsc_defaults(self.prefix, self.defaults()))
         Jsp = pb.jacobian(x0, np.zeros(n), 1.0)
         J = aij_from_scipy(Jsp)
         J.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)  # type: ignore[arg-type]
@@ -315,9 +311,7 @@ class Integrator:
             record(0.0, x0, 0.0, math.inf)
             result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
         finally:
-            opts = PETSc.Options(self.prefix)
-            for key in mine:
-                opts.delValue(key)
+            held.close()
             ts.destroy()
             J.destroy()
             Fv.destroy()

@@ -20,6 +20,7 @@ run is the serial Trajectory whatever the number of ranks.
 
 from __future__ import annotations
 
+from contextlib import ExitStack
 from typing import Any
 
 import numpy as np
@@ -88,7 +89,8 @@ class DistributedRun:
         the perturbation is measured from the base, and steady needs it to have grown."""
         pb, s, comm = self.pb, self.settings, self.comm
         integ = Integrator(self.twin, s, prefix=self.prefix)  # type: ignore[arg-type]
-        mine = integ._defaults()
+        held = ExitStack()  # the code's option defaults, for the whole run
+        held.enter_context(petsc_defaults(self.prefix, integ.defaults()))
         X = pb.U.x.petsc_vec.duplicate()
         X.setArray(x0_twin[self.to_twin[: self.owned]])  # type: ignore[arg-type]
         Fv = X.duplicate()
@@ -184,9 +186,7 @@ class DistributedRun:
                 scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
             last = (float(ts.getTime()), X.getArray().copy())
         finally:
-            opts = PETSc.Options(self.prefix)
-            for key in mine:
-                opts.delValue(key)
+            held.close()
             ts.destroy()
             J.destroy()
             Fv.destroy()

@@ -108,6 +108,28 @@ def test_uniform_state_is_steady_for_1e6() -> None:
     assert tr.steps < 200
 
 
+def test_code_defaults_live_only_during_a_run_and_a_users_value_wins() -> None:
+    """The integrator's option defaults (through compat.petsc_defaults) are in PETSc's
+    database only while it runs; one the user set is left as the user set it."""
+    pb = FlowProblem("A", 0.2, 50.0, 0.9, mesh="wall8", degree=4)
+    prefix = options("fem_band_probe_dyn_", snes_max_it="30")
+    integ = Integrator(pb, Settings(t_end=1.0), prefix=prefix)
+    seen: dict[str, bool] = {}
+
+    def observe(_t: float, _x: Any) -> tuple[()]:
+        seen.update({k: PETSc.Options(prefix).hasName(k) for k in integ.defaults()})
+        return ()
+
+    opts = PETSc.Options(prefix)
+    try:
+        integ.run(pb.uniform_vector(), observe=observe)
+        assert seen and all(seen.values())  # every default in force during the run
+        assert [k for k in integ.defaults() if opts.hasName(k)] == ["snes_max_it"]  # only the user's stays
+        assert opts.getString("snes_max_it") == "30"
+    finally:
+        opts.delValue("snes_max_it")
+
+
 def test_bdf2_order_under_step_refinement() -> None:
     """Fixed steps (adapt none): halving Δt divides the change of the state at t = 200 by
     2² for the default BDF2 (successive differences at Δt = 10, 5, 2.5: measured 3.79),
