@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.app.scenes.registry import _SCENES, register_custom
+from fem_band.app.scenes.registry import _SCENES, exact, register_custom
 
 Params = tuple[tuple[str, Any], ...]
 #: one curve of the map: (label, model name, e, parameters)
@@ -172,18 +172,10 @@ register_custom(
 )
 
 
-def _exact(v: Any) -> str:
-    """A number by its shortest round-trip repr, anything else as str (the rule of
-    ``scene phase``'s names): names are as exact as the cache keys."""
-    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
-        return repr(float(v))
-    return str(v)
-
-
 def landau_name(model: str, e: float = E, params: Params = ()) -> str:
     """``landau-map-MODEL``, with ``-eE`` when e ≠ 0.9 and ``-K=V`` per parameter."""
-    name = f"landau-map-{model}" + ("" if e == E else f"-e{_exact(e)}")
-    return name + "".join(f"-{k}={_exact(v)}" for k, v in params)
+    name = f"landau-map-{model}" + ("" if e == E else f"-e{exact(e)}")
+    return name + "".join(f"-{k}={exact(v)}" for k, v in params)
 
 
 def landau_scene(model: str, e: float = E, params: Params = ()) -> str:
@@ -200,14 +192,14 @@ def landau_scene(model: str, e: float = E, params: Params = ()) -> str:
     name = landau_name(model, e, params)
     if name in _SCENES:
         return name
-    ptxt = "".join(f", {k} = {_exact(v)}" for k, v in params)
+    ptxt = "".join(f", {k} = {exact(v)}" for k, v in params)
     case: Case = (model, model, e, params)
 
     def compute(ctx: Any) -> dict[str, Any] | None:
         return _compute_cases(ctx, [case])
 
     def plot(fig: Any, data: dict[str, Any], ctx: Any) -> None:
-        _draw(fig, data, f"model {model}{ptxt}: first Landau coefficient of mode 1, e = {_exact(e)}")
+        _draw(fig, data, f"model {model}{ptxt}: first Landau coefficient of mode 1, e = {exact(e)}")
 
     def keys(data: dict[str, Any], ctx: Any) -> dict[str, Any]:
         head = {"model": model, "e": e, "params": [list(kv) for kv in params], "stable_side": STABLE_SIDE}
@@ -215,7 +207,7 @@ def landau_scene(model: str, e: float = E, params: Params = ()) -> str:
 
     register_custom(
         name,
-        f"Model {model} ({what}{ptxt}), e = {_exact(e)}: the first Landau coefficient a3 of mode 1 "
+        f"Model {model} ({what}{ptxt}), e = {exact(e)}: the first Landau coefficient a3 of mode 1 "
         "along the neutral curve H_1(ν) (a3 < 0 supercritical, > 0 subcritical; dotted: sign changes) "
         f"and, where subcritical, the threshold density amplitude above which the linearly stable flow "
         f"at H = {STABLE_SIDE:g} H_1 bands.",

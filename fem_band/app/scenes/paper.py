@@ -23,7 +23,7 @@ import numpy as np
 from fem_band.app.scenes.catalog import CURVE_SIZES, H_RANGE, NU_LOW, NU_TOP, PHASE_SIZES, phase_key_numbers
 from fem_band.app.scenes.engine import Context, model_of
 from fem_band.app.scenes.plotting import phase_diagram
-from fem_band.app.scenes.registry import _SCENES, Scene, register, register_custom
+from fem_band.app.scenes.registry import _SCENES, Scene, exact, register, register_custom
 from fem_band.app.scenes.requests import Criterion, NeutralCurve, StabilityGrid
 from fem_band.core.errors import InputError
 
@@ -120,15 +120,6 @@ def _phase_keys(e: float):
         return out
 
     return keys
-
-
-def exact(v: Any) -> str:
-    """A number as its shortest round-trip repr (``float(exact(x)) == x``), anything else
-    as str: scene and file names are as exact as the cache keys (which write floats by
-    repr), so two inputs that differ get two names (``0.9000000001`` is not ``0.9``)."""
-    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
-        return repr(float(v))
-    return str(v)
 
 
 def phase_name(model: str, e: float = E, params: Params = ()) -> str:

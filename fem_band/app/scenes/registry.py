@@ -19,7 +19,19 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from fem_band.core.errors import InputError
+
+
+def exact(v: Any) -> str:
+    """A number as its shortest round-trip repr (``float(exact(x)) == x``), anything else
+    as str: scene and file names (``phase-…``, ``landau-map-…``) are as exact as the cache
+    keys (which write floats by repr), so two inputs that differ get two names
+    (``0.9000000001`` is not ``0.9``)."""
+    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
+        return repr(float(v))
+    return str(v)
 
 
 @dataclass
@@ -83,4 +95,4 @@ def _order(name: str) -> tuple[int, int, str]:
     return (1, 0, name)
 
 
-__all__ = ["Scene", "get_scene", "register", "register_custom", "scene_names"]
+__all__ = ["Scene", "exact", "get_scene", "register", "register_custom", "scene_names"]
