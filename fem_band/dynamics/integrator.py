@@ -272,27 +272,10 @@ class Integrator:
 
         ts = PETSc.TS().create(PETSc.COMM_SELF)
         try:
-            ts.setOptionsPrefix(self.prefix)
-            ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
-            ts.setType("bdf")
-            ts.setIFunction(ifunction, Fv)
-            ts.setIJacobian(ijacobian, J, J)
-            ts.setTime(0.0)
-            ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
-            ts.setMaxTime(float(s.t_end))
-            ts.setMaxSteps(int(s.max_steps))
-            ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
             D0 = float(np.max(np.abs(x0 - xu)))
             tol0 = float(s.tol) * self.scale(D0)
-            ts.setTolerances(rtol=tol0, atol=tol0)
-            ts.setMaxSNESFailures(-1)
-            ts.setMaxStepRejections(MAX_REJECTIONS)
-            ts.setErrorIfStepFails(False)
-            snes = ts.getSNES()
-            snes.setType("newtonls")
             try:
-                with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-                    ts.setFromOptions()
+                configure_ts(ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J))
                 ts.setSolution(X)
                 ts.setUp()
             except PETSc.Error as exc:
@@ -454,6 +437,41 @@ class Integrator:
         elif why == "steady":
             msg = f"steady at t = {t_last:.6g}: |dX/dt|_inf = {last[3]:.3g} <= {s.steady_tol:g}"
         return last, why, msg, steps, rejected, fails, scheme
+
+
+def configure_ts(
+    ts: Any,
+    prefix: str,
+    s: Settings,
+    H: float,
+    tol0: float,
+    ifunction: tuple[Callable[..., None], Any],
+    ijacobian: tuple[Callable[..., None], Any],
+) -> None:
+    """The TS set-up of every run, 1D (:class:`Integrator`) and 2D
+    (fem_band.dynamics2d.parallel): under ``prefix``, implicit BDF of the residual
+    ``ifunction = (callback, vector)`` and its Jacobian ``ijacobian = (callback,
+    matrix)``, first step ``s.dt0`` (else 1e-2/H), stop at ``s.t_end`` or
+    ``s.max_steps``, tolerances ``tol0``, failed Newton solves and rejected steps
+    retried by the step (the command decides what a failure is), Newton with the
+    direct LU; then the user's options (``setFromOptions``), which win."""
+    ts.setOptionsPrefix(prefix)
+    ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+    ts.setType("bdf")
+    ts.setIFunction(ifunction[0], ifunction[1])
+    ts.setIJacobian(ijacobian[0], ijacobian[1], ijacobian[1])
+    ts.setTime(0.0)
+    ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / H, float(s.t_end)))
+    ts.setMaxTime(float(s.t_end))
+    ts.setMaxSteps(int(s.max_steps))
+    ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
+    ts.setTolerances(rtol=tol0, atol=tol0)
+    ts.setMaxSNESFailures(-1)
+    ts.setMaxStepRejections(MAX_REJECTIONS)
+    ts.setErrorIfStepFails(False)
+    ts.getSNES().setType("newtonls")
+    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+        ts.setFromOptions()
 
 
 def _edge(pb: FlowProblem, numax: float, numin: float) -> str:

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import MPI, PETSc, direct_lu, dolfinx, petsc_defaults
+from fem_band.core.compat import MPI, PETSc, dolfinx, petsc_defaults
 from fem_band.core.errors import ConvergenceError
-from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, STEADY_FRACTION, Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import LIMIT_MARGIN, STEADY_FRACTION, Integrator, Settings, Trajectory, configure_ts
 from fem_band.dynamics2d.problem import FlowProblem2D
 
 fem = dolfinx.fem
@@ -119,28 +119,11 @@ class DistributedRun:
                 _J.assemble()
 
         ts = PETSc.TS().create(comm)
-        ts.setOptionsPrefix(self.prefix)
-        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
-        ts.setType("bdf")
-        ts.setIFunction(ifunction, Fv)
-        ts.setIJacobian(ijacobian, J, J)
-        ts.setTime(0.0)
-        ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
-        ts.setMaxTime(float(s.t_end))
-        ts.setMaxSteps(int(s.max_steps))
-        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
         # TS tolerances relative to the perturbation of uniform shear, as the serial integrator's
         xu = (pb.uniform_vector() if base_twin is None else base_twin[self.to_twin])[:owned]
         D0 = comm.allreduce(float(np.max(np.abs(X.getArray() - xu))) if owned else 0.0, op=MPI.MAX)
         tol0 = float(s.tol) * integ.scale(D0)
-        ts.setTolerances(rtol=tol0, atol=tol0)
-        ts.setMaxSNESFailures(-1)
-        ts.setMaxStepRejections(MAX_REJECTIONS)
-        ts.setErrorIfStepFails(False)
-        snes = ts.getSNES()
-        snes.setType("newtonls")
-        with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-            ts.setFromOptions()
+        configure_ts(ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J))
         user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
         nu_own = pb.nu_dofs()[pb.nu_dofs() < owned]
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
