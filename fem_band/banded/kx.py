@@ -26,7 +26,7 @@ import numpy as np
 from fem_band.banded.api import banded_state, problem
 from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError, check_range
-from fem_band.physics.models import Model
+from fem_band.physics.models import Model, get_model
 from fem_band.spectra.fem.kx import KxSolver
 from fem_band.spectra.fem.resolution import check_size, resolvable_kx
 from fem_band.spectra.result import verdict
@@ -164,8 +164,9 @@ def banded_kx_solver(
 ) -> tuple[KxSolver, Any]:
     """The k_x solver about the banded state of ``mode`` at (ν̄, H) on the state's own
     mesh and degree, and the state."""
-    st, _ = banded_state(model, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
-    return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
+    m = get_model(model)  # resolved once, passed inward
+    st, _ = banded_state(m, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
+    return solver_about(st, m, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
 
 
 #: k_x solvers about banded states, one per (mesh object, degree) (bounded, fem_band.core.cache;
@@ -173,7 +174,7 @@ def banded_kx_solver(
 _KX_SOLVERS: Memo[tuple[int, int], KxSolver] = Memo("banded-kx-solvers")
 
 
-def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
+def solver_about(st: Any, model: Model, e: float, **kw: Any) -> KxSolver:
     """A k_x solver whose base is the banded state ``st`` (on its disc's mesh and
     degree; one solver per mesh object is kept, so a branch compiles once)."""
     pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
@@ -187,7 +188,7 @@ def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
     return S
 
 
-def bvp_base(st: Any, model: Model | str, e: float) -> Any:
+def bvp_base(st: Any, model: Model, e: float) -> Any:
     """The banded state ``st`` re-solved by the independent reduced BVP
     (:func:`fem_band.banded.bvp.solve_banded`, started from the FEM profile) as a
     :class:`fem_band.spectra.chebyshev_kx.Base` for the Chebyshev route: ν, u from its

@@ -176,8 +176,8 @@ class LandauSolver:
     (its space, base Function, pencil and mode labels); the forcing forms R_k are
     compiled once per order on the same space."""
 
-    def __init__(self, model: Model | str, *, cells: int, degree: int = DEFAULT_DEGREE, prefix: str = "fem_band_"):
-        self.model = get_model(model)
+    def __init__(self, model: Model, *, cells: int, degree: int = DEFAULT_DEGREE, prefix: str = "fem_band_"):
+        self.model = model  # resolved by landau() (names are resolved once, at the entry)
         self.eig = StabilitySolver(self.model, cells=cells, degree=degree, prefix=prefix)
         self.degree, self.cells = self.eig.degree, self.eig.cells
         V, msh = self.eig.V, self.eig.mesh

@@ -75,7 +75,7 @@ from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, direct_lu, do
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.core.progress import mark
 from fem_band.physics.forms import steady_reduced_residual
-from fem_band.physics.models import UFL, Model, get_model
+from fem_band.physics.models import UFL, Model
 from fem_band.physics.transport import reduced_steady, transport_laws, uniform_temperature
 from fem_band.spectra.fem.resolution import BANDED_DEGREE
 from fem_band.spectra.fem.spaces import field_element
@@ -148,7 +148,7 @@ class SteadySolver:
 
     def __init__(
         self,
-        model: Model | str,
+        model: Model,
         mesh: Any,
         *,
         e: float = 0.9,
@@ -157,7 +157,7 @@ class SteadySolver:
         step_tol: float = 1e-10,
         max_it: int = 40,
     ):
-        self.model = get_model(model)
+        self.model = model  # resolved by the caller (banded.api: names are resolved once, at the entry)
         if not 2 <= int(degree) <= 10:
             raise InputError(f"degree = {degree} is outside the allowed range [2, 10]")
         self.degree = int(degree)

@@ -46,33 +46,30 @@ _H = 1e-30  #: complex step
 StressLaw = Callable[[Any, Any], tuple[Any, Any]]
 
 
-def bagnold_coefficients(model: Model | str, nu: Any, e: float) -> tuple[Any, Any]:
+def bagnold_coefficients(model: Model, nu: Any, e: float) -> tuple[Any, Any]:
     """(p⁰_yx, p⁰_yy) = (f2^{3/2} f5^{-1/2}, f1 f2/f5): the stresses of uniform shear at γ = 1."""
-    m = get_model(model)
-    f1, f2, f5 = m.f1(nu, e, NUMPY), m.f2(nu, e, NUMPY), m.f5(nu, e, NUMPY)
+    f1, f2, f5 = model.f1(nu, e, NUMPY), model.f2(nu, e, NUMPY), model.f5(nu, e, NUMPY)
     return f2 * np.sqrt(f2 / f5), f1 * f2 / f5
 
 
-def model_stresses(model: Model | str, e: float) -> StressLaw:
+def model_stresses(model: Model, e: float) -> StressLaw:
     """The model's stresses of uniform shear as functions of (ν, γ): T = (f2/f5) γ²
     from μγ² = D, p_yy = f1 T, p_yx = f2 √T γ (gap H = 1)."""
-    m = get_model(model)
 
     def law(nu: Any, gamma: Any) -> tuple[Any, Any]:
-        f1, f2, f5 = m.f1(nu, e, NUMPY), m.f2(nu, e, NUMPY), m.f5(nu, e, NUMPY)
+        f1, f2, f5 = model.f1(nu, e, NUMPY), model.f2(nu, e, NUMPY), model.f5(nu, e, NUMPY)
         T = f2 / f5 * gamma**2
         return f2 * np.sqrt(T) * gamma, f1 * T
 
     return law
 
 
-def power_law_stresses(model: Model | str, e: float, n: float) -> StressLaw:
+def power_law_stresses(model: Model, e: float, n: float) -> StressLaw:
     """p_yx = p⁰_yx(ν) γ^{n+1}, p_yy = p⁰_yy(ν) γ^{2n} with the model's p⁰ (n = 1: Bagnold)."""
     n = check_index(n)
-    m = get_model(model)
 
     def law(nu: Any, gamma: Any) -> tuple[Any, Any]:
-        pyx, pyy = bagnold_coefficients(m, nu, e)
+        pyx, pyy = bagnold_coefficients(model, nu, e)
         return pyx * gamma ** (n + 1.0), pyy * gamma ** (2.0 * n)
 
     return law
@@ -109,16 +106,15 @@ def general_form(law: StressLaw, nu: Any, gamma: float = 1.0) -> np.ndarray:
     return a + b
 
 
-def bagnold_terms(model: Model | str, nu: Any, e: float) -> tuple[np.ndarray, np.ndarray]:
+def bagnold_terms(model: Model, nu: Any, e: float) -> tuple[np.ndarray, np.ndarray]:
     """d ln(p⁰_yx/p⁰_yy)/dν as its two terms ((ln p⁰_yx)', −(ln p⁰_yy)'): the Bagnold
     reduction d(p⁰_yx/p⁰_yy)/dν ≥ 0 divided by the positive p⁰_yx/p⁰_yy."""
-    m = get_model(model)
     nu = np.asarray(nu, dtype=float)
-    pyx, pyy = bagnold_coefficients(m, nu + 1j * _H, e)
+    pyx, pyy = bagnold_coefficients(model, nu + 1j * _H, e)
     return np.imag(pyx) / (_H * np.real(pyx)), -np.imag(pyy) / (_H * np.real(pyy))
 
 
-def index_terms(model: Model | str, nu: Any, e: float, n: float) -> tuple[np.ndarray, np.ndarray]:
+def index_terms(model: Model, nu: Any, e: float, n: float) -> tuple[np.ndarray, np.ndarray]:
     """(5.16) divided by p⁰_yx p⁰_yy: ((2n/(n+1)) (ln p⁰_yx)', −(ln p⁰_yy)'), unstable where the sum ≥ 0."""
     n = check_index(n)
     a, b = bagnold_terms(model, nu, e)

@@ -31,6 +31,9 @@ Chebyshev route all read them from :func:`linear_coefficients`.
 The steady banded problem (docs/physics.md §6) eliminates T = P/f1(ν) and
 u' = S/μ by its first integrals p = P, μ u' = S; :func:`reduced_steady` gives
 the laws on that reduced state, for numpy and UFL alike.
+
+Every function here takes a resolved :class:`~fem_band.physics.models.Model`: names
+are resolved once, at the entry (``get_model``), and the model is passed inward.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.physics.models import _CSTEP, NUMPY, Model, get_model
+from fem_band.physics.models import _CSTEP, NUMPY, Model
 
 #: names of the transport laws, in docs/physics.md §2's order
 LAWS: tuple[str, ...] = ("p", "mu", "zeta", "kappa", "D")
@@ -60,14 +63,14 @@ class TransportLaws:
         return {k: getattr(self, k) for k in LAWS}
 
 
-def transport_laws(model: Model | str, nu: Any, T: Any, H: Any, e: Any, xp: Any = NUMPY) -> TransportLaws:
+def transport_laws(model: Model, nu: Any, T: Any, H: Any, e: Any, xp: Any = NUMPY) -> TransportLaws:
     """The scaled transport laws of docs/physics.md §2 at density ν and temperature T.
 
     ``xp`` is :data:`~fem_band.physics.models.NUMPY` (arrays, also complex, for
     complex-step derivatives) or :data:`~fem_band.physics.models.UFL` (``nu``,
     ``T``, ``H``, ``e`` UFL expressions or Constants): one code path for both.
     """
-    f1, f2, f3, f4, f5 = get_model(model).coefficients(nu, e, xp)
+    f1, f2, f3, f4, f5 = model.coefficients(nu, e, xp)
     sT = xp.sqrt(T)
     return TransportLaws(p=f1 * T, mu=f2 * sT / H, zeta=f3 * sT / H, kappa=f4 * sT / H, D=H * f5 * T * sT)
 
@@ -88,10 +91,9 @@ def _real_imag(laws: TransportLaws, shape: tuple[int, ...]) -> tuple[TransportLa
     return re, im
 
 
-def transport_derivatives(model: Model | str, nu: Any, T: Any, H: Any, e: float) -> TransportDerivatives:
+def transport_derivatives(model: Model, nu: Any, T: Any, H: Any, e: float) -> TransportDerivatives:
     """The numpy laws and their ν- and T-derivatives, each by one complex step
     through :func:`transport_laws` (exact to rounding: no cancellation)."""
-    model = get_model(model)
     nu = np.asarray(nu, dtype=float)
     T = np.asarray(T, dtype=float)
     H = np.asarray(H, dtype=float)
@@ -102,10 +104,9 @@ def transport_derivatives(model: Model | str, nu: Any, T: Any, H: Any, e: float)
 
 
 # ------------------------------------------------------------- uniform shear
-def uniform_temperature(model: Model | str, nu: Any, H: Any, e: Any) -> Any:
+def uniform_temperature(model: Model, nu: Any, H: Any, e: Any) -> Any:
     """T0 = f2/(f5 H²) of uniform shear (docs/physics.md §4): the energy balance
     μ0 · 1² = D0 at shear rate 1. numpy (real or complex ν)."""
-    model = get_model(model)
     return model.f2(nu, e, NUMPY) / (model.f5(nu, e, NUMPY) * np.asarray(H, dtype=float) ** 2)
 
 
@@ -134,9 +135,8 @@ class UniformCoefficients:
         return asdict(self)
 
 
-def uniform_coefficients(model: Model | str, nu: Any, H: Any, e: float) -> UniformCoefficients:
+def uniform_coefficients(model: Model, nu: Any, H: Any, e: float) -> UniformCoefficients:
     """:class:`UniformCoefficients` of uniform shear of ``model`` at (ν, H, e)."""
-    model = get_model(model)
     nu, H = np.broadcast_arrays(np.asarray(nu, dtype=float), np.asarray(H, dtype=float))
     T0 = np.asarray(uniform_temperature(model, nu, H, e), dtype=float)
     d = transport_derivatives(model, nu, T0, H, e)
@@ -181,10 +181,9 @@ class LinearCoefficients:
     work_v: np.ndarray  #: p0/T0
 
 
-def linear_coefficients(model: Model | str, nu: Any, e: float) -> LinearCoefficients:
+def linear_coefficients(model: Model, nu: Any, e: float) -> LinearCoefficients:
     """:class:`LinearCoefficients` of uniform shear of ``model`` at (ν, e): the
     coefficients of the gap H = 1, where T0 = τ."""
-    model = get_model(model)
     nu = np.asarray(nu, dtype=float)
     c = uniform_coefficients(model, nu, 1.0, e)
     tau = c.T0
@@ -218,19 +217,17 @@ class ReducedSteady:
     u_y: Any
 
 
-def reduced_steady(model: Model | str, nu: Any, P: Any, S: Any, H: Any, e: Any, xp: Any = NUMPY) -> ReducedSteady:
+def reduced_steady(model: Model, nu: Any, P: Any, S: Any, H: Any, e: Any, xp: Any = NUMPY) -> ReducedSteady:
     """:class:`ReducedSteady` at density ν for the constants P (pressure) and S
     (shear stress); numpy or UFL (``xp``)."""
-    model = get_model(model)
     T = P / model.f1(nu, e, xp)
     laws = transport_laws(model, nu, T, H, e, xp)
     return ReducedSteady(T=T, laws=laws, u_y=S / laws.mu)
 
 
-def reduced_temperature_slope(model: Model | str, nu: Any, P: Any, e: float) -> np.ndarray:
+def reduced_temperature_slope(model: Model, nu: Any, P: Any, e: float) -> np.ndarray:
     """dT/dν = −P f1'/f1² of T = P/f1(ν) (numpy, complex step): the heat flux of a
     reduced steady state is q = κ T' = κ (dT/dν) ν'."""
-    model = get_model(model)
     z = np.asarray(nu, dtype=float) + 1j * _CSTEP
     return np.imag(np.asarray(P / model.f1(z, e, NUMPY), dtype=complex)) / _CSTEP
 

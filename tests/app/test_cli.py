@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from typing import Any
 
 import pytest
 
@@ -114,6 +115,62 @@ def test_number_errors_name_the_allowed_range(argv: list[str], expect: str, caps
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
     assert out == "" and len(lines) == 1 and expect in lines[0], lines
+
+
+#: modules, and functions of modules, that take a resolved Model and never resolve one
+INNER_MODULES = ("physics/transport.py", "banded/steady.py")
+INNER_FUNCTIONS = ("bagnold_coefficients", "model_stresses", "power_law_stresses", "bagnold_terms", "index_terms")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["criterion", "--model", "A", "--loose-hess", "--json"],
+        [*EIG, "--method", "analytic", "--json"],
+        [*EIG, "--method", "chebyshev", "--json"],
+        ["eig", "--model", "A", "--nu", "0.5", "--H", "5", "--method", "fem", "--json"],
+    ],
+    ids=["criterion", "analytic", "chebyshev", "fem"],
+)
+def test_the_model_is_resolved_once_at_the_edge(argv: list[str], monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """A command turns its --model name into a Model once (args.model_from_args) and
+    passes the Model inward: get_model sees a name exactly once, and the inner layers
+    (the transport laws, the Loose-Hess helpers, the steady solver) never call it."""
+    import traceback
+
+    import fem_band.physics.models as M
+    from fem_band.app.cli.main import main
+
+    real, calls = M.get_model, []
+
+    def counting(name: object, /, **params: object) -> object:
+        frame = traceback.extract_stack(limit=2)[0]
+        calls.append((frame.filename.replace(os.sep, "/"), frame.name, isinstance(name, str)))
+        return real(name, **params)  # type: ignore[arg-type]
+
+    counting.__wrapped__ = real  # type: ignore[attr-defined]
+
+    def bound() -> list[Any]:  # fem_band modules that bound the name (a wrapper left by an earlier run too)
+        return [
+            m
+            for m in list(sys.modules.values())
+            if getattr(m, "__name__", "").startswith("fem_band")
+            and getattr(getattr(m, "get_model", None), "__wrapped__", getattr(m, "get_model", None)) is real
+        ]
+
+    monkeypatch.setattr(M, "get_model", counting)
+    for mod in bound():
+        monkeypatch.setattr(mod, "get_model", counting)
+    try:
+        assert main(argv) == 0
+    finally:
+        for mod in bound():  # modules first imported during the run bound the wrapper: unbind it
+            if mod is not M:
+                mod.get_model = real
+    capsys.readouterr()
+    assert sum(named for _, _, named in calls) == 1, calls
+    inner = [(f, fn) for f, fn, _ in calls if f.endswith(INNER_MODULES) or fn in INNER_FUNCTIONS]
+    assert inner == [], inner
 
 
 def test_unused_petsc_option_is_said_on_stderr_not_stdout() -> None:

@@ -27,7 +27,7 @@ def nearest_rel(values: np.ndarray, ref: np.ndarray) -> float:
 @pytest.fixture(scope="module")
 def banded():
     S, st = banded_kx_solver(MODEL, NU, H, E)
-    return S, st, bvp_base(st, MODEL, E)
+    return S, st, bvp_base(st, S.model, E)
 
 
 def test_six_leading_agree_with_chebyshev_about_the_bvp_state(banded) -> None:

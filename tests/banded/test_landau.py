@@ -202,7 +202,8 @@ def test_predicted_band_matches_the_reduced_bvp_started_from_the_prediction(mode
         r = landau(model, nu, H, E, order=3)
         assert r.nu_profile is not None and r.nu_deviation_predicted is not None
         y, nu_pred = r.nu_profile
-        laws = transport_laws(model, nu, UniformState(model, nu, H, E).T0, H, E)
+        state = UniformState(model, nu, H, E)
+        laws = transport_laws(state.model, nu, state.T0, H, E)
         guess = {
             "y": y,
             "nu": nu_pred,

@@ -291,11 +291,12 @@ def test_dedalus_peer_reads_the_transport_coefficients() -> None:
     UniformCoefficients (as measure.py sends them, JSON floats): at H = 1 they are the
     H-free linear coefficients of every route (exact: sums of the same numbers)."""
     from fem_band.bench import dedalus_peer
+    from fem_band.physics.models import get_model
     from fem_band.physics.transport import linear_coefficients, uniform_coefficients
 
-    coef = {k: float(v) for k, v in uniform_coefficients("A", 0.5, 1.0, 0.9).as_dict().items()}
+    coef = {k: float(v) for k, v in uniform_coefficients(get_model("A"), 0.5, 1.0, 0.9).as_dict().items()}
     p = dedalus_peer._param_values(json.loads(json.dumps(coef)))
-    L = linear_coefficients("A", 0.5, 0.9)
+    L = linear_coefficients(get_model("A"), 0.5, 0.9)
     assert set(p) == set(dedalus_peer.PARAMS)
     assert p["n0"] == 0.5 and p["mu0"] == L.mu and p["kappa0"] == L.kappa and p["p_nu"] == L.p_nu
     assert p["zm"] == L.visc and p["q_T"] == L.src_theta

@@ -49,7 +49,7 @@ def test_unstable_side_is_where_beta_d_rises() -> None:
 def test_model_stresses_are_bagnold_and_give_beta_d() -> None:
     """p_yx, p_yy ∝ γ², p_yx/p_yy = β_d; the general form is 2 d ln β_d/dν at n = 1."""
     nu = np.array([0.2, 0.5, 0.8])
-    law = model_stresses("B", E)
+    law = model_stresses(get_model("B"), E)
     yx1, yy1 = law(nu, 1.0)
     yx3, yy3 = law(nu, 3.0)
     np.testing.assert_allclose(yx3 / yx1, 9.0, rtol=1e-14)
@@ -106,7 +106,7 @@ def test_index_n_reproduces_a_closed_form(n: float) -> None:
 
 
 def test_power_law_stresses_scale_with_the_index() -> None:
-    law = power_law_stresses("A", E, 0.5)
+    law = power_law_stresses(get_model("A"), E, 0.5)
     yx1, yy1 = law(np.array([0.4]), 1.0)
     yx2, yy2 = law(np.array([0.4]), 2.0)
     assert yx2 / yx1 == pytest.approx(2**1.5, rel=1e-14) and yy2 / yy1 == pytest.approx(2.0, rel=1e-14)

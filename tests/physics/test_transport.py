@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fem_band.physics.models import get_model, model_names
+from fem_band.physics.models import Model, get_model, model_names
 from fem_band.physics.transport import (
     LAWS,
     linear_coefficients,
@@ -29,13 +29,14 @@ KINDS = ("A", "B", "C", "A_torquato", "E", "A0")
 E = 0.9
 
 
-def _densities(model: str, k: int = 7) -> np.ndarray:
+def _densities(model: Model | str, k: int = 7) -> np.ndarray:
     lim = get_model(model).nu_limit
     return np.linspace(0.05, 0.95, k) * lim
 
 
-@pytest.mark.parametrize("model", KINDS)
-def test_numpy_and_ufl_laws_agree(model: str) -> None:
+# the transport laws take a resolved model (names are resolved once, at the entry)
+@pytest.mark.parametrize("model", [get_model(k) for k in KINDS], ids=KINDS)
+def test_numpy_and_ufl_laws_agree(model: Model) -> None:
     """The UFL backend, compiled and assembled by dolfinx with ν and T piecewise constant
     (DG0, 24 cells of a unit-length mesh, ν across the whole density range, through
     ν_f = 0.7 where Torquato's χ switches branch), gives the numpy values cell by cell
@@ -66,8 +67,8 @@ def test_numpy_and_ufl_laws_agree(model: str) -> None:
         np.testing.assert_allclose(vals[:, i], want, rtol=1e-13, atol=0.0, err_msg=k)
 
 
-@pytest.mark.parametrize("model", KINDS)
-def test_derivatives_match_central_differences(model: str) -> None:
+@pytest.mark.parametrize("model", [get_model(k) for k in KINDS], ids=KINDS)
+def test_derivatives_match_central_differences(model: Model) -> None:
     """∂/∂ν and ∂/∂T by complex step agree with central differences (step 1e-5 of the
     distance to the nearest singularity, ν = 0 or the limit density: truncation ~1e-10,
     rounding ~1e-11) to 1e-8 relative of each law's scale."""
@@ -96,14 +97,14 @@ def test_temperature_derivatives_are_the_power_laws() -> None:
     (a few ulp: complex square root and products)."""
     nu = _densities("A")
     T = 3e-4 * (1.0 + nu)
-    d = transport_derivatives("A", nu, T, 12.0, E)
+    d = transport_derivatives(get_model("A"), nu, T, 12.0, E)
     for k, power in zip(LAWS, (1.0, 0.5, 0.5, 0.5, 1.5)):
         v = np.asarray(getattr(d.value, k))
         np.testing.assert_allclose(T * getattr(d.d_T, k), power * v, rtol=2e-15, atol=1e-300, err_msg=k)
 
 
-@pytest.mark.parametrize("model", model_names())
-def test_T0_makes_the_uniform_energy_balance_vanish(model: str) -> None:
+@pytest.mark.parametrize("model", [get_model(k) for k in model_names()], ids=model_names())
+def test_T0_makes_the_uniform_energy_balance_vanish(model: Model) -> None:
     """At T0, uniform shear (shear rate 1) heats as much as it dissipates: μ0 = D0,
     for every registered model, at gaps from 1 to 1e5; and T0 ∝ 1/H²."""
     nu = _densities(model)
@@ -120,9 +121,9 @@ def test_uniform_coefficients_scale_exactly_with_H() -> None:
     """Every coefficient of uniform shear scales like H⁻² except p_T, μ_T, D_T (H⁰): the
     gap-H coefficients times those powers are the H = 1 ones, at H = 10 and 1e6."""
     nu = _densities("A")
-    one = uniform_coefficients("A", nu, 1.0, E).as_dict()
+    one = uniform_coefficients(get_model("A"), nu, 1.0, E).as_dict()
     for H in (10.0, 1e6):
-        at = uniform_coefficients("A", nu, H, E).as_dict()
+        at = uniform_coefficients(get_model("A"), nu, H, E).as_dict()
         for k, v in at.items():
             power = 0 if k in ("nu", "p_T", "mu_T", "D_T") else 2
             np.testing.assert_allclose(v * H**power, one[k], rtol=2e-15, err_msg=k)

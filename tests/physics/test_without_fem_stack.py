@@ -34,7 +34,7 @@ st = uniform.UniformState("A", 0.5, 50.0, 0.9)
 a = analytic.spectrum(st, 4).values
 c = chebyshev.spectrum(st, 4).values
 assert np.max(np.abs(a - c) / np.abs(a)) < 1e-8, (a, c)
-assert abs(float(transport.uniform_temperature("A", 0.5, 50.0, 0.9)) - st.T0) == 0.0
+assert abs(float(transport.uniform_temperature(st.model, 0.5, 50.0, 0.9)) - st.T0) == 0.0
 try:
     import fem_band.spectra.fem.eigen  # noqa: F401
 except ImportError:

@@ -213,12 +213,14 @@ def _bands_compute(ctx: Any) -> dict[str, Any] | None:
     def make() -> dict[str, np.ndarray] | None:
         from fem_band.banded.api import banded_branch
         from fem_band.banded.kx import scan, solver_about
+        from fem_band.physics.models import get_model
 
-        br = banded_branch("A", 0.5, Hmax, E, mesh=mesh)  # every rank: the states live on its meshes
+        model = get_model("A")  # resolved once, passed inward
+        br = banded_branch(model, 0.5, Hmax, E, mesh=mesh)  # every rank: the states live on its meshes
         states = br.states
 
         def work(i: int) -> np.ndarray:
-            S = solver_about(states[i], "A", E, mesh=mesh)
+            S = solver_about(states[i], model, E, mesh=mesh)
             return scan(S, ks, nev=2, refine=False).omega
 
         rows = _dealt(ctx, list(range(len(states))), work)

@@ -249,14 +249,15 @@ def _lh_compute(ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
     ns = np.unique(np.concatenate([np.geomspace(*LH_N, n_n), [0.5, 1.0, 2.0]]))
     out = {}
     for m in LH_MODELS:
-        lim = model_of(m).nu_limit
-        roots = nu_cr_of_index(m, ns, E)
+        model = model_of(m)  # resolved once, passed inward
+        lim = model.nu_limit
+        roots = nu_cr_of_index(model, ns, E)
         k = max(1, max(len(r) for r in roots))
         R = np.full((ns.size, k), np.nan)
         for i, r in enumerate(roots):
             R[i, : len(r)] = r
         nu = np.linspace(1e-3, lim * (1 - 1e-4), n_nu)
-        holds = np.array([np.sum(index_terms(m, nu, E, float(n)), axis=0) > 0 for n in ns])
+        holds = np.array([np.sum(index_terms(model, nu, E, float(n)), axis=0) > 0 for n in ns])
         out[m] = {
             "n": ns,
             "nu_cr": R,
