@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 
 from fem_band.banded.api import banded_state, problem
+from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError, InputError, check_range
-from fem_band.physics.models import Model
+from fem_band.physics.models import Model, get_model
 from fem_band.spectra.fem.kx import KxSolver
 from fem_band.spectra.fem.resolution import check_size, resolvable_kx
 from fem_band.spectra.result import verdict
@@ -163,28 +164,31 @@ def banded_kx_solver(
 ) -> tuple[KxSolver, Any]:
     """The k_x solver about the banded state of ``mode`` at (ν̄, H) on the state's own
     mesh and degree, and the state."""
-    st, _ = banded_state(model, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
-    return solver_about(st, model, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
+    m = get_model(model)  # resolved once, passed inward
+    st, _ = banded_state(m, nu, H, e, mode=mode, sign=sign, stability=False, **kw)
+    return solver_about(st, m, e, **{k: v for k, v in kw.items() if k in ("mesh", "degree", "adapt")}), st
 
 
-_KX_SOLVERS: list[tuple[Any, int, KxSolver]] = []
+#: k_x solvers about banded states, one per (mesh object, degree) (bounded, fem_band.core.cache;
+#: adaptive runs visit many meshes). A kept solver holds its mesh, so the mesh's id stays its own.
+_KX_SOLVERS: Memo[tuple[int, int], KxSolver] = Memo("banded-kx-solvers")
 
 
-def solver_about(st: Any, model: Model | str, e: float, **kw: Any) -> KxSolver:
+def solver_about(st: Any, model: Model, e: float, **kw: Any) -> KxSolver:
     """A k_x solver whose base is the banded state ``st`` (on its disc's mesh and
     degree; one solver per mesh object is kept, so a branch compiles once)."""
     pb = problem(model, e, kw.get("mesh"), kw.get("degree"), bool(kw.get("adapt", False)))
     disc = st.disc or pb.base
-    S = next((s for m, d, s in _KX_SOLVERS if m is disc.mesh and d == disc.degree and s.model == pb.model), None)
-    if S is None:
-        S = KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh)
-        _KX_SOLVERS.append((disc.mesh, disc.degree, S))
-        del _KX_SOLVERS[:-4]  # adaptive runs visit many meshes: keep the last few
+    S = _KX_SOLVERS.get_or_make(
+        (id(disc.mesh), int(disc.degree)),
+        lambda: KxSolver(pb.model, degree=disc.degree, mesh=disc.mesh),
+        valid=lambda s: s.mesh is disc.mesh and s.model == pb.model,
+    )
     S.set_base(pb.base_function(st.z, st.H, disc), st.H, e)
     return S
 
 
-def bvp_base(st: Any, model: Model | str, e: float) -> Any:
+def bvp_base(st: Any, model: Model, e: float) -> Any:
     """The banded state ``st`` re-solved by the independent reduced BVP
     (:func:`fem_band.banded.bvp.solve_banded`, started from the FEM profile) as a
     :class:`fem_band.spectra.chebyshev_kx.Base` for the Chebyshev route: ν, u from its

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -189,27 +190,21 @@ class Integrator:
         self.prefix = prefix
         self.linear_rate = linear_rate
 
-    def _defaults(self) -> list[str]:
-        """Option defaults under the prefix (a value the user set wins); returns the keys set
-        here, removed again after the run so that they never look user-set to the next one."""
-        s = self.settings
-        opts = PETSc.Options(self.prefix)
-        mine = []
-        for key, val in (
-            ("ts_bdf_order", 2),
-            ("ts_adapt_dt_min", DT_MIN),
-            ("ts_adapt_dt_max", s.dt_max),
-            ("snes_linesearch_type", "basic"),
-            ("snes_force_iteration", "true"),
-            ("snes_rtol", 1e-10),
-            ("snes_atol", 1e-14),
-            ("snes_stol", 1e-14),
-            ("snes_max_it", 25),
-        ):
-            if not opts.hasName(key):
-                opts.setValue(key, val)
-                mine.append(key)
-        return mine
+    def defaults(self) -> dict[str, str | int | float]:
+        """The code's option defaults under the prefix, for
+        :func:`~fem_band.core.compat.petsc_defaults` (a value the user set wins; they are
+        removed again after the run, so that they never look user-set to the next one)."""
+        return {
+            "ts_bdf_order": 2,
+            "ts_adapt_dt_min": DT_MIN,
+            "ts_adapt_dt_max": self.settings.dt_max,
+            "snes_linesearch_type": "basic",
+            "snes_force_iteration": "true",
+            "snes_rtol": 1e-10,
+            "snes_atol": 1e-14,
+            "snes_stol": 1e-14,
+            "snes_max_it": 25,
+        }
 
     def _refuse_own_options(self) -> None:
         """InputError for a TS option of :data:`OWN_OPTIONS` under the prefix."""
@@ -241,7 +236,8 @@ class Integrator:
         x0[pb.wall_dofs] = pb.wall_values
         xu = pb.uniform_vector()
         nu_dofs = pb.nu_dofs()
-        mine = self._defaults()
+        held = ExitStack()  # the code's option defaults, for the whole run
+        held.enter_context(petsc_defaults(self.prefix, self.defaults()))
         Jsp = pb.jacobian(x0, np.zeros(n), 1.0)
         J = aij_from_scipy(Jsp)
         J.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)  # type: ignore[arg-type]
@@ -276,27 +272,10 @@ class Integrator:
 
         ts = PETSc.TS().create(PETSc.COMM_SELF)
         try:
-            ts.setOptionsPrefix(self.prefix)
-            ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
-            ts.setType("bdf")
-            ts.setIFunction(ifunction, Fv)
-            ts.setIJacobian(ijacobian, J, J)
-            ts.setTime(0.0)
-            ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
-            ts.setMaxTime(float(s.t_end))
-            ts.setMaxSteps(int(s.max_steps))
-            ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
             D0 = float(np.max(np.abs(x0 - xu)))
             tol0 = float(s.tol) * self.scale(D0)
-            ts.setTolerances(rtol=tol0, atol=tol0)
-            ts.setMaxSNESFailures(-1)
-            ts.setMaxStepRejections(MAX_REJECTIONS)
-            ts.setErrorIfStepFails(False)
-            snes = ts.getSNES()
-            snes.setType("newtonls")
             try:
-                with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-                    ts.setFromOptions()
+                configure_ts(ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J))
                 ts.setSolution(X)
                 ts.setUp()
             except PETSc.Error as exc:
@@ -315,9 +294,7 @@ class Integrator:
             record(0.0, x0, 0.0, math.inf)
             result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
         finally:
-            opts = PETSc.Options(self.prefix)
-            for key in mine:
-                opts.delValue(key)
+            held.close()
             ts.destroy()
             J.destroy()
             Fv.destroy()
@@ -460,6 +437,41 @@ class Integrator:
         elif why == "steady":
             msg = f"steady at t = {t_last:.6g}: |dX/dt|_inf = {last[3]:.3g} <= {s.steady_tol:g}"
         return last, why, msg, steps, rejected, fails, scheme
+
+
+def configure_ts(
+    ts: Any,
+    prefix: str,
+    s: Settings,
+    H: float,
+    tol0: float,
+    ifunction: tuple[Callable[..., None], Any],
+    ijacobian: tuple[Callable[..., None], Any],
+) -> None:
+    """The TS set-up of every run, 1D (:class:`Integrator`) and 2D
+    (fem_band.dynamics2d.parallel): under ``prefix``, implicit BDF of the residual
+    ``ifunction = (callback, vector)`` and its Jacobian ``ijacobian = (callback,
+    matrix)``, first step ``s.dt0`` (else 1e-2/H), stop at ``s.t_end`` or
+    ``s.max_steps``, tolerances ``tol0``, failed Newton solves and rejected steps
+    retried by the step (the command decides what a failure is), Newton with the
+    direct LU; then the user's options (``setFromOptions``), which win."""
+    ts.setOptionsPrefix(prefix)
+    ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+    ts.setType("bdf")
+    ts.setIFunction(ifunction[0], ifunction[1])
+    ts.setIJacobian(ijacobian[0], ijacobian[1], ijacobian[1])
+    ts.setTime(0.0)
+    ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / H, float(s.t_end)))
+    ts.setMaxTime(float(s.t_end))
+    ts.setMaxSteps(int(s.max_steps))
+    ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
+    ts.setTolerances(rtol=tol0, atol=tol0)
+    ts.setMaxSNESFailures(-1)
+    ts.setMaxStepRejections(MAX_REJECTIONS)
+    ts.setErrorIfStepFails(False)
+    ts.getSNES().setType("newtonls")
+    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+        ts.setFromOptions()
 
 
 def _edge(pb: FlowProblem, numax: float, numin: float) -> str:

@@ -20,13 +20,14 @@ run is the serial Trajectory whatever the number of ranks.
 
 from __future__ import annotations
 
+from contextlib import ExitStack
 from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import MPI, PETSc, direct_lu, dolfinx, petsc_defaults
+from fem_band.core.compat import MPI, PETSc, dolfinx, petsc_defaults
 from fem_band.core.errors import ConvergenceError
-from fem_band.dynamics.integrator import LIMIT_MARGIN, MAX_REJECTIONS, STEADY_FRACTION, Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import LIMIT_MARGIN, STEADY_FRACTION, Integrator, Settings, Trajectory, configure_ts
 from fem_band.dynamics2d.problem import FlowProblem2D
 
 fem = dolfinx.fem
@@ -88,7 +89,8 @@ class DistributedRun:
         the perturbation is measured from the base, and steady needs it to have grown."""
         pb, s, comm = self.pb, self.settings, self.comm
         integ = Integrator(self.twin, s, prefix=self.prefix)  # type: ignore[arg-type]
-        mine = integ._defaults()
+        held = ExitStack()  # the code's option defaults, for the whole run
+        held.enter_context(petsc_defaults(self.prefix, integ.defaults()))
         X = pb.U.x.petsc_vec.duplicate()
         X.setArray(x0_twin[self.to_twin[: self.owned]])  # type: ignore[arg-type]
         Fv = X.duplicate()
@@ -117,28 +119,11 @@ class DistributedRun:
                 _J.assemble()
 
         ts = PETSc.TS().create(comm)
-        ts.setOptionsPrefix(self.prefix)
-        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)  # type: ignore[arg-type]
-        ts.setType("bdf")
-        ts.setIFunction(ifunction, Fv)
-        ts.setIJacobian(ijacobian, J, J)
-        ts.setTime(0.0)
-        ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / pb.H_value, float(s.t_end)))
-        ts.setMaxTime(float(s.t_end))
-        ts.setMaxSteps(int(s.max_steps))
-        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)  # type: ignore[arg-type]
         # TS tolerances relative to the perturbation of uniform shear, as the serial integrator's
         xu = (pb.uniform_vector() if base_twin is None else base_twin[self.to_twin])[:owned]
         D0 = comm.allreduce(float(np.max(np.abs(X.getArray() - xu))) if owned else 0.0, op=MPI.MAX)
         tol0 = float(s.tol) * integ.scale(D0)
-        ts.setTolerances(rtol=tol0, atol=tol0)
-        ts.setMaxSNESFailures(-1)
-        ts.setMaxStepRejections(MAX_REJECTIONS)
-        ts.setErrorIfStepFails(False)
-        snes = ts.getSNES()
-        snes.setType("newtonls")
-        with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-            ts.setFromOptions()
+        configure_ts(ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J))
         user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
         nu_own = pb.nu_dofs()[pb.nu_dofs() < owned]
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
@@ -184,9 +169,7 @@ class DistributedRun:
                 scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
             last = (float(ts.getTime()), X.getArray().copy())
         finally:
-            opts = PETSc.Options(self.prefix)
-            for key in mine:
-                opts.delValue(key)
+            held.close()
             ts.destroy()
             J.destroy()
             Fv.destroy()

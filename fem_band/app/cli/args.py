@@ -26,20 +26,22 @@ def number(
     hi_open: bool = True,
     integer: bool = False,
 ) -> Any:
-    """argparse type: a finite number in a range, else a message naming ``name``."""
+    """argparse type: a finite number in a range, else a message naming ``name`` and
+    the allowed range."""
+    allowed = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
     def parse(text: str) -> float | int:
         try:
             x: float | int = int(text) if integer else float(text)
         except ValueError:
             kind = "an integer" if integer else "a number"
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not {kind}") from None
+            msg = f"{name} = {text!r} is not {kind} in the allowed range {allowed}"
+            raise argparse.ArgumentTypeError(msg) from None
         if isinstance(x, float) and not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is not a finite number in the allowed range {allowed}")
         bad = (x <= lo if lo_open else x < lo) or (x >= hi if hi_open else x > hi)
         if bad:
-            lb, rb = ("(" if lo_open else "["), (")" if hi_open else "]")
-            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {lb}{lo:g}, {hi:g}{rb}")
+            raise argparse.ArgumentTypeError(f"{name} = {text} is outside the allowed range {allowed}")
         return x
 
     parse.__name__ = name
@@ -173,7 +175,43 @@ def add_resolution_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_banded_args(p: argparse.ArgumentParser) -> None:
+    """The options that choose a banded state, shared by ``band`` and ``branch``."""
+    p.add_argument(
+        "--mode",
+        default=1,
+        type=number("mode", lo=1, hi=100, lo_open=False, integer=True),
+        help="mode number n of the bifurcation point (default 1)",
+    )
+    p.add_argument(
+        "--sign",
+        default=1,
+        type=int,
+        choices=[1, -1],
+        help="member of the symmetric pair: +1 or -1 times the eigenvector (default 1)",
+    )
+    p.add_argument(
+        "--mesh",
+        default=None,
+        help="mesh name: a file meshes/<name>.json, uniform<N> or wall<N>[-<a>] (default: the package's DEFAULT_MESH)",
+    )
+    p.add_argument(
+        "--degree",
+        type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
+        help="polynomial degree of s, nu = nu_lim sigmoid(s) (default 6)",
+    )
+    p.add_argument(
+        "--adapt",
+        action="store_true",
+        help="adaptive refinement: a state whose beta_d changes by more than 1e-9 "
+        "(relative) under one uniform refinement is refined where the profile "
+        "changes and re-solved (every state carries this verdict, 'resolved', "
+        "with or without --adapt)",
+    )
+
+
 __all__ = [
+    "add_banded_args",
     "JSON_OUT",
     "add_model_args",
     "add_param_arg",

@@ -11,19 +11,34 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
 
-from fem_band.app.cli import banded, criterion, evolve, evolve2d, landau, models, ranks, scenes, uniform
+from fem_band.app.cli import band, branch, criterion, evolve, evolve2d, landau, models, ranks, scenes, uniform
 from fem_band.app.cli.args import JSON_OUT, readable
 from fem_band.core.errors import ConvergenceError, InputError
 
 #: The library's sub-command modules (each defines ``add_parser(subparsers)``).
 #: Commands above the library (the benchmark) are passed in by the launcher
 #: (:mod:`fem_band.launcher`) as ``extra``: nothing here imports them.
-COMMAND_MODULES: tuple[ModuleType, ...] = (uniform, criterion, models, banded, scenes, evolve, evolve2d, landau)
+COMMAND_MODULES: tuple[ModuleType, ...] = (
+    uniform,
+    criterion,
+    models,
+    band,
+    branch,
+    scenes,
+    evolve,
+    evolve2d,
+    landau,
+)
+
+
+#: an argument that is a negative number, not an option: -1, -.5, -1e9, -2.5E-3, -inf, -nan
+NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,6 +48,10 @@ class _Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs["allow_abbrev"] = False
         super().__init__(*args, **kwargs)
+        # argparse takes "-1e9", "-1e-3" or "-inf" for an option ("expected one argument"):
+        # its negative-number pattern has no exponent. With this one they reach the
+        # option's type, which names the allowed range (no option here looks like a number).
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"fem-band: error: {message}\n")

@@ -23,7 +23,7 @@ import numpy as np
 from fem_band.app.scenes.catalog import CURVE_SIZES, H_RANGE, NU_LOW, NU_TOP, PHASE_SIZES, phase_key_numbers
 from fem_band.app.scenes.engine import Context, model_of
 from fem_band.app.scenes.plotting import phase_diagram
-from fem_band.app.scenes.registry import _SCENES, Scene, register, register_custom
+from fem_band.app.scenes.registry import _SCENES, Scene, exact, register, register_custom
 from fem_band.app.scenes.requests import Criterion, NeutralCurve, StabilityGrid
 from fem_band.core.errors import InputError
 
@@ -120,15 +120,6 @@ def _phase_keys(e: float):
         return out
 
     return keys
-
-
-def exact(v: Any) -> str:
-    """A number as its shortest round-trip repr (``float(exact(x)) == x``), anything else
-    as str: scene and file names are as exact as the cache keys (which write floats by
-    repr), so two inputs that differ get two names (``0.9000000001`` is not ``0.9``)."""
-    if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(v, bool):
-        return repr(float(v))
-    return str(v)
 
 
 def phase_name(model: str, e: float = E, params: Params = ()) -> str:
@@ -258,14 +249,15 @@ def _lh_compute(ctx: Context) -> dict[str, dict[str, np.ndarray]] | None:
     ns = np.unique(np.concatenate([np.geomspace(*LH_N, n_n), [0.5, 1.0, 2.0]]))
     out = {}
     for m in LH_MODELS:
-        lim = model_of(m).nu_limit
-        roots = nu_cr_of_index(m, ns, E)
+        model = model_of(m)  # resolved once, passed inward
+        lim = model.nu_limit
+        roots = nu_cr_of_index(model, ns, E)
         k = max(1, max(len(r) for r in roots))
         R = np.full((ns.size, k), np.nan)
         for i, r in enumerate(roots):
             R[i, : len(r)] = r
         nu = np.linspace(1e-3, lim * (1 - 1e-4), n_nu)
-        holds = np.array([np.sum(index_terms(m, nu, E, float(n)), axis=0) > 0 for n in ns])
+        holds = np.array([np.sum(index_terms(model, nu, E, float(n)), axis=0) > 0 for n in ns])
         out[m] = {
             "n": ns,
             "nu_cr": R,
