@@ -44,37 +44,14 @@ def _column(model: str, nu: float, H: float, ks: np.ndarray, method: str, ctx: A
     """Leading ω at every k of one uniform state (one assembly for all k with the FEM)."""
     from fem_band.physics.models import get_model
     from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.dispatch import kx_column
 
     st = UniformState(get_model(model), nu, H, E)
-    out = np.full(ks.size, np.nan + 0j)
-    if method == "chebyshev":
-        from fem_band.spectra.dispatch import spectrum
-
-        for i, k in enumerate(ks):
-            sp = spectrum(st, 2, "chebyshev", kx=float(k), N=ctx.N)
-            out[i] = sp.modes[0].value if sp.modes else np.nan
-        return out
-    from fem_band.core.errors import ConvergenceError
-    from fem_band.spectra.fem import kx as fkx
-    from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, check_size, kx_cells
-
-    # the FEM column is one solver on one mesh for every k (one assembly; the
-    # dispatcher's two-resolution check per k would cost two meshes per point)
-    degree = ctx.degree or DEFAULT_DEGREE
-    cells = ctx.cells or kx_cells(H, E, float(ks.max()), degree)
-    check_size(cells, degree, f"H = {H:g}, kx up to {float(ks.max()):g} needs {cells} cells at degree {degree}")
-    S = fkx.solver_for(model, degree=degree, cells=cells)
-    S.set_uniform(st)
-    hint = None
-    for i, k in enumerate(ks):
-        try:
-            sp = S.solve(float(k), 2, hint=hint)
-        except ConvergenceError:
-            hint = None
-            continue  # NaN: not converged, counted in the key numbers
-        out[i] = sp.modes[0].value if sp.modes else np.nan
-        hint = out[i] if k > 0 and sp.modes else None  # continuation in k
-    return out
+    # the batched dispatcher entry: the FEM column is one solver on one mesh for every
+    # k (one assembly), the leader of each k the hint of the next
+    res = {"N": ctx.N} if method == "chebyshev" else {"degree": ctx.degree, "cells": ctx.cells}
+    spectra = kx_column(st, ks, 2, method, **res)
+    return np.array([s.modes[0].value if s is not None and s.modes else np.nan + 0j for s in spectra])
 
 
 def _dealt(ctx: Any, columns: list[Any], work: Any) -> list[Any] | None:

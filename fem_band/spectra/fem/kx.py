@@ -60,6 +60,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 
 from fem_band.core.compat import SLEPc, dolfinx
@@ -81,6 +82,24 @@ from fem_band.spectra.result import Mode, Spectrum, count_holes, cut_at_accumula
 
 fem = dolfinx.fem
 FIELDS = ("nu", "u", "v", "T")
+
+
+def dense_ritz_values(P: np.ndarray, PB: np.ndarray) -> np.ndarray:
+    """Finite eigenvalues of the projected pencil (P, PB), PB = V^T B V symmetric
+    positive definite on the probe basis (B's mass part; the basis is zero on the
+    Dirichlet dofs): the standard problem C⁻¹ P C⁻ᵀ of its Cholesky factor C, whose
+    eigenvalues alone (no vectors, no QZ) are 5–10× cheaper than the generalised
+    problem's (only shifts are taken from them). Falls back to QZ where PB is not
+    positive definite."""
+    try:
+        C = scipy.linalg.cholesky(PB, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:  # pragma: no cover - a base state with a non-positive mass
+        w = scipy.linalg.eigvals(P, PB, check_finite=False)
+        return w[np.isfinite(w) & (np.abs(w) < 1e12)]
+    T = scipy.linalg.solve_triangular(C, P, lower=True, check_finite=False)
+    T = scipy.linalg.solve_triangular(C, T.T, lower=True, check_finite=False).T
+    w = scipy.linalg.eigvals(T, check_finite=False, overwrite_a=True)
+    return w[np.isfinite(w) & (np.abs(w) < 1e12)]
 
 
 def check_kx(kx: Any) -> float:
@@ -164,6 +183,7 @@ class KxSolver:
         self.projection = projection_for(self.layout, self.layout.size)
         self._probe_basis: np.ndarray | None = None
         self._mats: tuple[sp.csr_matrix, ...] | None = None
+        self._projections: tuple[np.ndarray, ...] | None = None
         self.accumulation: float | None = None
         self.last_info: dict[str, Any] = {}
 
@@ -171,13 +191,13 @@ class KxSolver:
     def set_uniform(self, state: UniformState) -> None:
         """Base state = uniform shear (ν̄, u = y, v = 0, T0) of ``state``."""
         self.base.set_uniform(state)
-        self.accumulation, self._mats = self.base.accumulation, None
+        self.accumulation, self._mats, self._projections = self.base.accumulation, None, None
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady x-invariant Function with this solver's element
         on this solver's mesh (e.g. a banded state, ν0(y), u0(y), T0(y))."""
         self.base.set_function(U, H, e)
-        self.accumulation, self._mats = self.base.accumulation, None
+        self.accumulation, self._mats, self._projections = self.base.accumulation, None, None
 
     # --------------------------------------------------------------- matrices
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
@@ -216,10 +236,14 @@ class KxSolver:
         rows = b > 0
         return float(np.finfo(float).eps * (np.max(a[rows] / b[rows]) if rows.any() else 1.0))
 
-    def probe(self, L: sp.csr_matrix, B: sp.csr_matrix) -> np.ndarray:
+    def probe(self, L: sp.csr_matrix, B: sp.csr_matrix, kx: float | None = None) -> np.ndarray:
         """The locating Ritz values: L(k) projected on the cos/sin modes 0 … M of every
         field (M = ``probe_modes``, at most what the mesh resolves), largest real part
-        first; right of the accumulation point only."""
+        first; right of the accumulation point only. With ``kx`` (L = L(kx) of
+        :meth:`pencil`) the projection is recombined from the base state's projected
+        A0, A1, A2, B (:meth:`_projected`, once per base state) instead of projecting
+        L again: V^T L(k) V = V^T A0 V + i k V^T A1 V − k² V^T A2 V (the basis is zero
+        on the Dirichlet dofs, so their diagonal 1 drops out)."""
         M = min(int(self.settings.probe_modes), int(self.cells * self.degree / np.pi))
         if M < 1:
             return np.empty(0, dtype=complex)
@@ -230,10 +254,24 @@ class KxSolver:
                     v = self.projection.column(c, k)
                     cols.append(v / np.linalg.norm(v))
             self._probe_basis = np.column_stack(cols)
-        w = ritz_values(L, B, self._probe_basis)
+            self._projections = None
+        if kx is None:
+            w = ritz_values(L, B, self._probe_basis)
+        else:
+            P0, P1, P2, PB = self._projected()
+            w = dense_ritz_values(P0 - kx**2 * P2 + 1j * kx * P1, PB)
         if self.accumulation is not None:
             w = w[w.real > self.accumulation]
         return w[np.lexsort((-w.imag, -w.real))]
+
+    def _projected(self) -> tuple[np.ndarray, ...]:
+        """V^T A V of the probe basis V for A = A0, A1, A2, B of the current base state
+        (kept until the base state changes)."""
+        if self._projections is None:
+            V = self._probe_basis
+            assert V is not None
+            self._projections = tuple(V.T @ (A @ V) for A in self.matrices())
+        return self._projections
 
     # ------------------------------------------------------------------ solve
     def solve(self, kx: float, nev: int = 6, *, vectors: bool = False, hint: complex | None = None) -> Spectrum:
@@ -248,7 +286,7 @@ class KxSolver:
         L, B = self.pencil(k)
         n = L.shape[0]
         rounding = self.rounding(L, B)
-        probe = self.probe(L, B)
+        probe = self.probe(L, B, k)
         if k == 0.0:
             found, shifts = self._solve_bordered(L, B, nev, probe)
         else:
@@ -262,7 +300,8 @@ class KxSolver:
         resolved = [(w, x) for (w, x), bad in zip(found, flags) if not bad]
         unresolved = [w for (w, _), bad in zip(found, flags) if bad]
         K, B2 = self._bordered(L.real.tocsr(), B) if k == 0.0 else (None, None)
-        polished = [self._polish(K, B2, L, B, k, w, x) for w, x in resolved[: nev + 2]]
+        ops = self._polish_operators(K, B2, L, B) if resolved and self.settings.polish_steps > 0 else None
+        polished = [self._polish(ops, k, w, x) for w, x in resolved[: nev + 2]]
         modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in polished]
         modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
         holes = count_holes(modes, unresolved, self.accumulation)
@@ -444,35 +483,47 @@ class KxSolver:
         nB = sp.linalg.norm(B, 1)
         top = max((abs(c[0]) for c in cands), default=1.0)
         out: list[tuple[complex, np.ndarray]] = []
-        for om, x in cands:
-            nx = np.linalg.norm(x, 1)
-            if nx == 0.0 or not np.isfinite(om):
+        if not cands:
+            return out
+        # all residuals in two sparse products (one per matrix) instead of two per candidate
+        om = np.array([c[0] for c in cands], dtype=complex)
+        X = np.column_stack([c[1] for c in cands])
+        nx = np.abs(X).sum(axis=0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            res = np.abs(L @ X - (B @ X) * om[None, :]).sum(axis=0) / ((nL + np.abs(om) * nB) * nx)
+        for i, (w, x) in enumerate(cands):
+            if nx[i] == 0.0 or not np.isfinite(w):
                 continue
-            res = np.linalg.norm(L @ x - om * (B @ x), 1) / ((nL + abs(om) * nB) * nx)
-            if res > self.settings.residual_tol:
+            if not res[i] <= self.settings.residual_tol:
                 continue
             # real eigenvalues come twice from the real form: the copies differ by rounding
-            scale = max(abs(om), 1e-6 * top)
-            if any(abs(om - q) <= 1e-9 * scale for q, _ in out):
+            scale = max(abs(w), 1e-6 * top)
+            if any(abs(w - q) <= 1e-9 * scale for q, _ in out):
                 continue
-            out.append((complex(om), x))
+            out.append((complex(w), x))
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return out
 
+    @staticmethod
+    def _polish_operators(
+        K: sp.csr_matrix | None, B2: sp.csr_matrix | None, L: sp.csr_matrix, B: sp.csr_matrix
+    ) -> tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, bool]:
+        """The complex (A, B, Bᵀ) of the polish's inverse iterations (CSC, the layout
+        SuperLU factors), made once per solve for all its modes: L(k) and B (k ≠ 0)
+        or the bordered pencil (K, B2) (k = 0); and whether it is bordered."""
+        bordered = K is not None and B2 is not None
+        A, Bm = (K, B2) if bordered else (L, B)
+        Bc = Bm.astype(complex).tocsc()  # type: ignore[union-attr]
+        return A.astype(complex).tocsc(), Bc, Bc.T.tocsc(), bordered  # type: ignore[union-attr]
+
     def _polish(
-        self,
-        K: sp.csr_matrix | None,
-        B2: sp.csr_matrix | None,
-        L: sp.csr_matrix,
-        B: sp.csr_matrix,
-        k: float,
-        w: complex,
-        x: np.ndarray,
+        self, ops: tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, bool] | None, k: float, w: complex, x: np.ndarray
     ) -> tuple[complex, np.ndarray]:
         """Two-sided Rayleigh quotient ω = a_k(x, y)/b(x, y) after ``polish_steps``
         inverse iterations (right x, left y in the transpose sense) at the fixed
-        shift w, on L(k) (k ≠ 0) or the bordered pencil (K, B2) (k = 0), the functionals
-        evaluated from the forms at quadrature points, not through the matrices.
+        shift w, on L(k) (k ≠ 0) or the bordered pencil (K, B2) (k = 0) (``ops``, of
+        :meth:`_polish_operators`), the functionals evaluated from the forms at
+        quadrature points, not through the matrices.
         Why (as the y-only solver's polish): SLEPc's value is backward stable for
         the assembled pencil, whose entries are far larger than small eigenvalues
         (A ν = 0.5 H = 50 k = 0: 1.6e-12 relative off at 3.4e-4 even with the
@@ -480,32 +531,28 @@ class KxSolver:
         vectors' error and forms no cancelling sums A·x. A quotient that moves w
         by more than ``polish_jump`` relative is rejected (SLEPc's pair kept)."""
         s = self.settings
-        if s.polish_steps <= 0:
+        if s.polish_steps <= 0 or ops is None:
             return w, x
-        if K is not None and B2 is not None:
-            A, Bm = K.astype(complex), B2.astype(complex)
-            xr = np.append(x, 0.0).astype(complex)
-        else:
-            A, Bm = L.astype(complex), B.astype(complex)
-            xr = x.astype(complex)
+        A, Bm, BmT, bordered = ops
+        xr = np.append(x, 0.0).astype(complex) if bordered else x.astype(complex)
         m = x.size
         # A − wB can be exactly singular in floating point (a zero pivot, e.g. w = 0 at
         # a bifurcation point); the inverse iteration needs only a shift near w
         lu, d = None, 1e-10 * max(abs(w), 1e-6)
         for shift in (w, w + d, w - 10 * d):
             try:
-                lu = sp.linalg.splu((A - shift * Bm).tocsc())
+                lu = sp.linalg.splu(A - shift * Bm)
                 break
             except RuntimeError:
                 continue
         if lu is None:
             return w, x
-        yl = Bm.T @ xr
+        yl = BmT @ xr
         for _ in range(s.polish_steps):
             xr = lu.solve(Bm @ xr)
             xr[m:] = 0.0  # the multiplier of a mode with ω ≠ 0 (k = 0 border)
             xr /= np.linalg.norm(xr)
-            yl = lu.solve(Bm.T @ yl, trans="T")
+            yl = lu.solve(BmT @ yl, trans="T")
             yl /= np.linalg.norm(yl)
         xf, yf = xr[:m] * self._S, yl[:m] * self._R
         a0, a1, a2, b = (bilinear_value(f, self._X, self._Y, xf, yf) for f in self._functionals)

@@ -1,0 +1,351 @@
+"""Workload "kx": perturbations varying along the flow (k_x ≠ 0), the FEM k_x route
+against the Chebyshev k_x route (:mod:`fem_band.spectra.chebyshev_kx`) side by side.
+
+Two kinds of ratio (goal 1 each, issue #20):
+
+* **Points** (the four states of docs/kx.md): six leading eigenvalues of one
+  uniform state at one k. Each route at its *cheapest resolution that meets*
+  :data:`TARGET` (relative error of all six against the truth), chosen from a
+  ladder (FEM cells :data:`FEM_CELLS` at degree 8, Chebyshev N :data:`CHEB_N`)
+  before the timing; then timed per point, median of ``repeats``: FEM
+  ``KxSolver.spectrum`` (set the base state, assemble the four matrices, locate,
+  solve, polish; the solver and its compiled forms made once, as in a sweep),
+  Chebyshev ``chebyshev_kx.spectrum`` at that N (build, dense solve, polish; no
+  N search). Truth: Chebyshev k_x at N = :data:`TRUTH_N` (ten leaders), checked
+  against the FEM at :data:`CHECK_CELLS` cells (degree 8) — the two routes share
+  no code (import-linter's independence contract); the check's deviation is in
+  the note, and a truth the fine FEM does not confirm to :data:`TARGET` is said.
+* **Map**: the leading ω on a (k_x, H) grid of model A, ν = 0.5, e = 0.9
+  (:func:`map_grid`: k = 0, logarithmic from 1e-4 to 0.1, linear to 3; H from 5
+  to 150), 64 × 64 (quick: 8 × 8). FEM through the batched dispatcher entry
+  :func:`fem_band.spectra.dispatch.kx_column` (one solver, one assembly per H,
+  the k_x policy's cells for k ≤ 3), every cost included (meshes, compiled forms
+  from the JIT cache, assembly); the peer the same dispatcher entry with
+  method chebyshev at the smallest N of :data:`MAP_N` that meets :data:`TARGET`
+  on the sample. Accuracy: the leader at :data:`MAP_SAMPLE` points of the grid
+  against Chebyshev N = :data:`TRUTH_N`. The full map's peer is timed on every
+  :data:`PEER_STRIDE`-th H column and scaled (stated in the note). The issue's
+  absolute goal (64 × 64 in ≤ 60 s serial) is a second ratio against 60 s, and
+  ``mpirun -n 2`` of the same map (a subprocess, columns dealt round-robin,
+  gathered on rank 0) must give the serial numbers bit for bit: its verdict and
+  time are in the notes; a map that differs is reported as an error of inf.
+
+``python -m fem_band.bench.workloads.kx --map NK NH --out FILE`` computes the FEM
+map over the ranks of COMM_WORLD and writes it (rank 0) with its wall time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fem_band.bench.ratios import Log, Ratio
+
+#: (model, ν, H, k_x) of docs/kx.md's table
+POINTS = (("A", 0.5, 50.0, 1.0), ("A", 0.5, 50.0, 5.0), ("Ad", 0.1, 100.0, 2.0), ("A", 0.5, 150.0, 1.0))
+E = 0.9
+NEV = 6
+#: the accuracy both routes must reach (relative, every leader): errors below it count as equal
+TARGET = 1e-10
+#: the truth's Chebyshev N and the FEM cells (degree 8) of its check
+TRUTH_N = 160
+CHECK_CELLS = 48
+#: resolution ladders: the cheapest that meets TARGET is timed
+FEM_CELLS = (8, 10, 12, 16, 20, 24, 28, 32, 40, 48)
+CHEB_N = (24, 32, 40, 48, 56, 64, 80, 96, 112, 128)
+#: the map's peer: Chebyshev N candidates, and the stride of the full map's timed columns
+MAP_N = (32, 40, 48, 56, 64, 80, 96)
+PEER_STRIDE = 8
+#: the map's accuracy sample: (k index, H index) as fractions of the grid
+MAP_SAMPLE = ((0, 0), (1, 0), (0.5, 0.5), (1, 1), (0, 1), (0.25, 1), (0.75, 0.25), (0.1, 0.6))
+#: the issue's absolute goal for the 64 × 64 map, serial, seconds
+MAP_GOAL_SECONDS = 60.0
+
+
+def _state(model: str, nu: float, H: float) -> Any:
+    from fem_band.physics.models import get_model
+    from fem_band.physics.uniform import UniformState
+
+    return UniformState(get_model(model), nu, H, E)
+
+
+def rel_error(values: np.ndarray, truth: np.ndarray) -> float:
+    """Largest over ``values`` of the relative distance to the nearest truth value
+    (inf if fewer than asked were reported)."""
+    if values.size == 0:
+        return float("inf")
+    return float(max(np.min(np.abs(truth - v)) / abs(v) for v in values))
+
+
+def _median_time(f: Any, repeats: int) -> tuple[float, Any]:
+    ts, out = [], None
+    for _ in range(max(1, repeats)):
+        t = time.perf_counter()
+        out = f()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts)), out
+
+
+# ------------------------------------------------------------------ points
+def _fem_point(state: Any, k: float, cells: int) -> np.ndarray:
+    from fem_band.spectra.fem.kx import solver_for
+
+    return solver_for(state.model, degree=8, cells=cells).spectrum(state, k, NEV).values
+
+
+def _cheb_point(state: Any, k: float, N: int) -> np.ndarray:
+    from fem_band.spectra import chebyshev_kx
+
+    return chebyshev_kx.spectrum(state, k, NEV, N=N).values
+
+
+def _cheapest(ladder: tuple[int, ...], run: Any, truth: np.ndarray) -> tuple[int, float]:
+    """The first resolution of ``ladder`` whose six leaders meet TARGET (else the last),
+    and its error."""
+    err = float("inf")
+    for r in ladder:
+        try:
+            v = run(r)
+        except Exception:  # a resolution the route refuses or cannot converge at: not cheapest
+            continue
+        err = rel_error(v, truth) if v.size >= NEV else float("inf")
+        if err <= TARGET:
+            return r, err
+    return ladder[-1], err
+
+
+def point_ratio(model: str, nu: float, H: float, k: float, quick: bool, repeats: int, log: Log) -> Ratio:
+    """One docs/kx.md point: FEM vs Chebyshev k_x at their cheapest resolutions meeting TARGET."""
+    from fem_band.spectra import chebyshev_kx
+
+    st = _state(model, nu, H)
+    truth = chebyshev_kx.spectrum(st, k, NEV + 4, N=TRUTH_N).values
+    check = rel_error(_fem_point(st, k, CHECK_CELLS), truth)
+    cells, _ = _cheapest(FEM_CELLS, lambda c: _fem_point(st, k, c), truth)
+    N, _ = _cheapest(CHEB_N, lambda n: _cheb_point(st, k, n), truth)
+    _fem_point(st, k, cells)  # warm: solver and forms exist, as in a sweep
+    tf, vf = _median_time(lambda: _fem_point(st, k, cells), repeats)
+    tc, vc = _median_time(lambda: _cheb_point(st, k, N), repeats)
+    ef, ec = rel_error(vf, truth), rel_error(vc, truth)
+    name = f"kx point {model} ν {nu:g} H {H:g} k {k:g}"
+    log(f"bench: {name}: FEM {cells} cells {tf:.3f} s ({ef:.1e}), Chebyshev N {N} {tc:.3f} s ({ec:.1e})")
+    truth_note = f"Chebyshev k_x N {TRUTH_N} (ten leaders); FEM at {CHECK_CELLS} cells agrees to {check:.1e}"
+    if not check <= TARGET:
+        truth_note += f" — NOT within the target {TARGET:.0e}: the truth is in doubt"
+    return Ratio(
+        workload=name,
+        fem_seconds=tf,
+        fem_error=ef,
+        peer=f"Chebyshev k_x N {N}",
+        peer_seconds=tc,
+        peer_error=ec,
+        goal=1.0,
+        error_floor=TARGET,
+        truth=truth_note,
+        note=f"six leaders, each route at its cheapest resolution meeting {TARGET:.0e} (FEM degree 8, {cells} cells); "
+        f"median of {max(1, repeats)}",
+    )
+
+
+# --------------------------------------------------------------------- map
+def map_grid(n_k: int, n_H: int) -> tuple[np.ndarray, np.ndarray]:
+    """The map's k grid (k = 0, about a quarter logarithmic in [1e-4, 0.1], the rest
+    linear to 3) and H grid (linear, 5 to 150)."""
+    n_log = max(1, (n_k - 1) // 4)
+    n_lin = n_k - 1 - n_log
+    ks = np.concatenate([[0.0], np.logspace(-4, -1, n_log), np.linspace(0.1, 3.0, n_lin + 1)[1:]])
+    return ks, np.linspace(5.0, 150.0, n_H)
+
+
+def _column(H: float, ks: np.ndarray, method: str, **res: Any) -> np.ndarray:
+    """The leader at every k of one H, as Re ω + i |Im ω|: uniform shear's spectrum is
+    closed under conjugation ((x, y) → (−x, −y), docs/kx.md), so which of a travelling
+    pair a route lists first is not part of the answer."""
+    from fem_band.spectra.dispatch import kx_column
+
+    spectra = kx_column(_state("A", 0.5, float(H)), ks, 1, method, **res)
+    w = np.array([s.modes[0].value if s is not None and s.modes else np.nan + 0j for s in spectra])
+    return w.real + 1j * np.abs(w.imag)
+
+
+def fem_map(n_k: int, n_H: int, comm: Any = None) -> np.ndarray | None:
+    """The FEM map (rows H, columns k), columns dealt round-robin over ``comm``'s
+    ranks and gathered on rank 0 (None on the others)."""
+    ks, Hs = map_grid(n_k, n_H)
+    rank, size = (0, 1) if comm is None else (comm.rank, comm.size)
+    mine = [(i, _column(H, ks, "fem")) for i, H in enumerate(Hs) if i % size == rank]
+    parts = [mine] if comm is None else comm.gather(mine, root=0)
+    if rank != 0:
+        return None
+    out = np.full((n_H, n_k), np.nan + 0j)
+    for part in parts:
+        for i, row in part:
+            out[i] = row
+    return out
+
+
+def _sample(n_k: int, n_H: int) -> list[tuple[int, int]]:
+    pts = {(round(a * (n_k - 1)), round(b * (n_H - 1))) for a, b in MAP_SAMPLE}
+    return sorted(pts)
+
+
+def _mpirun() -> str | None:
+    cand = Path(sys.executable).parent / "mpirun"
+    if cand.exists():
+        return str(cand)
+    from shutil import which
+
+    return which("mpirun")
+
+
+def _mpi_map(n_k: int, n_H: int, log: Log) -> tuple[np.ndarray | None, float, str]:
+    """The FEM map by ``mpirun -n 2`` (subprocess): the map, its wall time, and why not."""
+    mpirun = _mpirun()
+    if mpirun is None:
+        return None, float("nan"), "no mpirun found"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "map.npy"
+        cmd = [mpirun, "-n", "2", sys.executable, "-m", "fem_band.bench.workloads.kx"]
+        cmd += ["--map", str(n_k), str(n_H), "--out", str(out)]
+        log(f"bench: kx map {n_k} x {n_H} by mpirun -n 2 (subprocess)")
+        t = time.perf_counter()
+        r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
+        wall = time.perf_counter() - t
+        if r.returncode != 0 or not out.exists():
+            tail = (r.stderr.strip().splitlines() or ["no output"])[-1]
+            return None, wall, f"mpirun -n 2 failed (status {r.returncode}: {tail})"
+        return np.load(out), wall, ""
+
+
+def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
+    """The (k_x, H) map: FEM vs Chebyshev k_x, and the FEM against the 60 s goal."""
+    from fem_band.spectra import chebyshev_kx
+
+    n = 8 if quick else 64
+    ks, Hs = map_grid(n, n)
+    sample = _sample(n, n)
+    truth = {}
+    for i, j in sample:
+        w = chebyshev_kx.spectrum(_state("A", 0.5, float(Hs[j])), float(ks[i]), 2, N=TRUTH_N).values[0]
+        truth[i, j] = complex(w.real, abs(w.imag))
+    log(f"bench: kx map {n} x {n}, FEM serial")
+    t = time.perf_counter()
+    W = fem_map(n, n)
+    tf = time.perf_counter() - t
+    assert W is not None
+
+    def err(M: np.ndarray, cols: list[int] | None = None) -> float:
+        pts = [(i, j) for i, j in sample if cols is None or j in cols]
+        e = [abs(M[j, i] - truth[i, j]) / abs(truth[i, j]) for i, j in pts]
+        return float(max(e)) if e and np.all(np.isfinite(e)) else float("inf")
+
+    ef = err(W)
+    # the truth checked by the FEM at CHECK_CELLS (the routes share no code)
+    check = max(
+        abs(_column(Hs[j], np.array([ks[i]]), "fem", cells=CHECK_CELLS)[0] - truth[i, j]) / abs(truth[i, j])
+        for i, j in sample
+    )
+    # the peer's N: the smallest meeting TARGET on the sample
+    N, ec_sample = MAP_N[-1], float("inf")
+    for cand in MAP_N:
+        e = max(
+            abs(_column(Hs[j], np.array([ks[i]]), "chebyshev", N=cand)[0] - truth[i, j]) / abs(truth[i, j])
+            for i, j in sample
+        )
+        if e <= TARGET:
+            N, ec_sample = cand, e
+            break
+        ec_sample = e
+    stride = 1 if quick else PEER_STRIDE
+    cols = list(range(0, n, stride))
+    log(f"bench: kx map, Chebyshev N {N} on {len(cols)} of {n} columns")
+    t = time.perf_counter()
+    C = np.full_like(W, np.nan)
+    for j in cols:
+        C[j] = _column(Hs[j], ks, "chebyshev", N=N)
+    tc = (time.perf_counter() - t) * n / len(cols)
+    ec = max(err(C, cols), ec_sample) if stride > 1 else err(C)
+    M2, t2, why = _mpi_map(n, n, log)
+    same = M2 is not None and M2.shape == W.shape and M2.tobytes() == W.tobytes()
+    if M2 is None:
+        mpi_note = f"mpirun -n 2: not run ({why})"
+    elif same:
+        mpi_note = f"mpirun -n 2: bit-identical to the serial map ({t2:.1f} s wall, startup included)"
+    else:
+        diff = float(np.nanmax(np.abs(M2 - W))) if M2.shape == W.shape else float("nan")
+        mpi_note = f"mpirun -n 2: DIFFERS from the serial map (max |Δω| {diff:.1e}; {t2:.1f} s)"
+    name = f"kx map {n}x{n} A ν 0.5 (k ≤ 3, H 5–150)"
+    truth_note = (
+        f"leader at {len(sample)} grid points vs Chebyshev k_x N {TRUTH_N}; "
+        f"FEM at {CHECK_CELLS} cells agrees to {check:.1e}"
+    )
+    scaled = "" if stride == 1 else f"; peer timed on {len(cols)} of {n} H columns and scaled by {n / len(cols):g}"
+    fem_err = ef if (same or M2 is None) else float("inf")
+    log(f"bench: {name}: FEM {tf:.1f} s ({ef:.1e}), Chebyshev N {N} {tc:.1f} s ({ec:.1e}); {mpi_note}")
+    return [
+        Ratio(
+            workload=name,
+            fem_seconds=tf,
+            fem_error=fem_err,
+            peer=f"Chebyshev k_x N {N} map",
+            peer_seconds=tc,
+            peer_error=ec,
+            goal=1.0,
+            error_floor=TARGET,
+            truth=truth_note,
+            note=f"FEM serial through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
+            f"included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: "
+            f"{'met' if tf <= MAP_GOAL_SECONDS and n == 64 else 'not met' if n == 64 else 'quick map: not judged'}; "
+            f"{mpi_note}",
+        ),
+        Ratio(
+            workload=f"{name} vs the 60 s goal",
+            fem_seconds=tf * (64 * 64) / (n * n),
+            fem_error=fem_err,
+            peer="the issue's goal: 64 x 64 in 60 s serial",
+            peer_seconds=MAP_GOAL_SECONDS,
+            peer_error=float("inf"),
+            goal=1.0,
+            error_floor=TARGET,
+            truth=truth_note,
+            note=("measured at 64 x 64" if n == 64 else f"quick: the {n} x {n} map's time scaled by 4096/{n * n}")
+            + f"; {mpi_note}",
+        ),
+    ]
+
+
+def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
+    """The four docs/kx.md points, then the map."""
+    out = [point_ratio(*p, quick=quick, repeats=repeats, log=log) for p in POINTS]
+    return out + map_ratios(quick, repeats, log)
+
+
+def _main(argv: list[str]) -> int:
+    """``--map NK NH --out FILE``: the FEM map over COMM_WORLD's ranks, written by rank 0."""
+    import argparse
+
+    from fem_band.core.compat import MPI
+
+    p = argparse.ArgumentParser(prog="python -m fem_band.bench.workloads.kx")
+    p.add_argument("--map", nargs=2, type=int, required=True, metavar=("NK", "NH"))
+    p.add_argument("--out", required=True)
+    a = p.parse_args(argv)
+    comm = MPI.COMM_WORLD
+    t = time.perf_counter()
+    W = fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None)
+    if comm.rank == 0 and W is not None:
+        np.save(a.out, W)
+        print(json.dumps({"seconds": time.perf_counter() - t, "ranks": comm.size}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1:]))
