@@ -192,6 +192,11 @@ def fem_map(n_k: int, n_H: int, comm: Any = None) -> np.ndarray | None:
     return out
 
 
+def _worst(errors: list[float]) -> float:
+    """The largest error; inf if any is not finite (``max`` would skip a NaN)."""
+    return float(max(errors)) if errors and np.all(np.isfinite(errors)) else float("inf")
+
+
 def _sample(n_k: int, n_H: int) -> list[tuple[int, int]]:
     pts = {(round(a * (n_k - 1)), round(b * (n_H - 1))) for a, b in MAP_SAMPLE}
     return sorted(pts)
@@ -243,27 +248,36 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     assert W is not None
 
     def err(M: np.ndarray, cols: list[int] | None = None) -> float:
+        """Largest relative error at the sample points; inf if any point of the map (of
+        ``cols``) has no answer (a failed point is not an answer)."""
+        rows = M if cols is None else M[cols]
         pts = [(i, j) for i, j in sample if cols is None or j in cols]
-        e = [abs(M[j, i] - truth[i, j]) / abs(truth[i, j]) for i, j in pts]
-        return float(max(e)) if e and np.all(np.isfinite(e)) else float("inf")
+        if not pts or not np.all(np.isfinite(rows)):
+            return float("inf")
+        return _worst([abs(M[j, i] - truth[i, j]) / abs(truth[i, j]) for i, j in pts])
 
     ef = err(W)
     # the truth checked by the FEM at CHECK_CELLS (the routes share no code)
-    check = max(
-        abs(_column(Hs[j], np.array([ks[i]]), "fem", cells=CHECK_CELLS)[0] - truth[i, j]) / abs(truth[i, j])
-        for i, j in sample
+    check = _worst(
+        [
+            abs(_column(Hs[j], np.array([ks[i]]), "fem", cells=CHECK_CELLS)[0] - truth[i, j]) / abs(truth[i, j])
+            for i, j in sample
+        ]
     )
-    # the peer's N: the smallest meeting TARGET on the sample
+    # the peer's N: the smallest meeting TARGET on the sample and answering every k of the
+    # two extreme gaps (the largest H needs the largest N)
     N, ec_sample = MAP_N[-1], float("inf")
     for cand in MAP_N:
-        e = max(
-            abs(_column(Hs[j], np.array([ks[i]]), "chebyshev", N=cand)[0] - truth[i, j]) / abs(truth[i, j])
-            for i, j in sample
+        e = _worst(
+            [
+                abs(_column(Hs[j], np.array([ks[i]]), "chebyshev", N=cand)[0] - truth[i, j]) / abs(truth[i, j])
+                for i, j in sample
+            ]
         )
-        if e <= TARGET:
-            N, ec_sample = cand, e
-            break
         ec_sample = e
+        if e <= TARGET and all(np.all(np.isfinite(_column(Hs[j], ks, "chebyshev", N=cand))) for j in (0, n - 1)):
+            N = cand
+            break
     stride = 1 if quick else PEER_STRIDE
     cols = list(range(0, n, stride))
     log(f"bench: kx map, Chebyshev N {N} on {len(cols)} of {n} columns")
@@ -272,7 +286,8 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     for j in cols:
         C[j] = _column(Hs[j], ks, "chebyshev", N=N)
     tc = (time.perf_counter() - t) * n / len(cols)
-    ec = max(err(C, cols), ec_sample) if stride > 1 else err(C)
+    ec = _worst([err(C, cols), ec_sample]) if stride > 1 else err(C)
+    fails = int(np.count_nonzero(~np.isfinite(W))), int(np.count_nonzero(~np.isfinite(C[cols])))
     M2, t2, why = _mpi_map(n, n, log)
     same = M2 is not None and M2.shape == W.shape and M2.tobytes() == W.tobytes()
     if M2 is None:
@@ -301,7 +316,8 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             goal=1.0,
             error_floor=TARGET,
             truth=truth_note,
-            note=f"FEM serial through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
+            note=f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; "
+            f"FEM serial through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
             f"included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: "
             f"{'met' if tf <= MAP_GOAL_SECONDS and n == 64 else 'not met' if n == 64 else 'quick map: not judged'}; "
             f"{mpi_note}",

@@ -84,21 +84,22 @@ fem = dolfinx.fem
 FIELDS = ("nu", "u", "v", "T")
 
 
-def dense_ritz_values(P: np.ndarray, PB: np.ndarray) -> np.ndarray:
-    """Finite eigenvalues of the projected pencil (P, PB), PB = V^T B V symmetric
-    positive definite on the probe basis (B's mass part; the basis is zero on the
-    Dirichlet dofs): the standard problem C⁻¹ P C⁻ᵀ of its Cholesky factor C, whose
-    eigenvalues alone (no vectors, no QZ) are 5–10× cheaper than the generalised
-    problem's (only shifts are taken from them). Falls back to QZ where PB is not
-    positive definite."""
+def standard_projections(P: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...] | None:
+    """The projected (A0, A1, A2) of the probe, P = (VᵀA0V, VᵀA1V, VᵀA2V, VᵀBV), in
+    standard form C⁻¹ VᵀAᵢV C⁻ᵀ with C the Cholesky factor of VᵀBV (positive definite:
+    B's mass part on a basis that is zero on the Dirichlet dofs); None if it is not.
+    Once per base state; per k the Ritz values are then the eigenvalues alone (no
+    vectors, no QZ) of T0 + i k T1 − k² T2, several times cheaper than the
+    generalised problem's (only shifts are taken from them)."""
     try:
-        C = scipy.linalg.cholesky(PB, lower=True, check_finite=False)
+        C = scipy.linalg.cholesky(P[3], lower=True, check_finite=False)
     except np.linalg.LinAlgError:  # pragma: no cover - a base state with a non-positive mass
-        w = scipy.linalg.eigvals(P, PB, check_finite=False)
-        return w[np.isfinite(w) & (np.abs(w) < 1e12)]
-    T = scipy.linalg.solve_triangular(C, P, lower=True, check_finite=False)
-    T = scipy.linalg.solve_triangular(C, T.T, lower=True, check_finite=False).T
-    w = scipy.linalg.eigvals(T, check_finite=False, overwrite_a=True)
+        return None
+    Ci = scipy.linalg.solve_triangular(C, np.eye(C.shape[0]), lower=True, check_finite=False)
+    return tuple(Ci @ Pi @ Ci.T for Pi in P[:3])
+
+
+def _finite(w: np.ndarray) -> np.ndarray:
     return w[np.isfinite(w) & (np.abs(w) < 1e12)]
 
 
@@ -183,7 +184,7 @@ class KxSolver:
         self.projection = projection_for(self.layout, self.layout.size)
         self._probe_basis: np.ndarray | None = None
         self._mats: tuple[sp.csr_matrix, ...] | None = None
-        self._projections: tuple[np.ndarray, ...] | None = None
+        self._projections: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None] | None = None
         self.accumulation: float | None = None
         self.last_info: dict[str, Any] = {}
 
@@ -241,9 +242,9 @@ class KxSolver:
         field (M = ``probe_modes``, at most what the mesh resolves), largest real part
         first; right of the accumulation point only. With ``kx`` (L = L(kx) of
         :meth:`pencil`) the projection is recombined from the base state's projected
-        A0, A1, A2, B (:meth:`_projected`, once per base state) instead of projecting
-        L again: V^T L(k) V = V^T A0 V + i k V^T A1 V − k² V^T A2 V (the basis is zero
-        on the Dirichlet dofs, so their diagonal 1 drops out)."""
+        A0, A1, A2, B in standard form (:meth:`_projected`, once per base state)
+        instead of projecting L again: V^T L(k) V = V^T A0 V + i k V^T A1 V − k² V^T A2 V
+        (the basis is zero on the Dirichlet dofs, so their diagonal 1 drops out)."""
         M = min(int(self.settings.probe_modes), int(self.cells * self.degree / np.pi))
         if M < 1:
             return np.empty(0, dtype=complex)
@@ -258,19 +259,23 @@ class KxSolver:
         if kx is None:
             w = ritz_values(L, B, self._probe_basis)
         else:
-            P0, P1, P2, PB = self._projected()
-            w = dense_ritz_values(P0 - kx**2 * P2 + 1j * kx * P1, PB)
+            P, T = self._projected()
+            if T is not None:
+                w = _finite(scipy.linalg.eigvals(T[0] - kx**2 * T[2] + 1j * kx * T[1], check_finite=False))
+            else:  # pragma: no cover - QZ of the projected pencil
+                w = _finite(scipy.linalg.eigvals(P[0] - kx**2 * P[2] + 1j * kx * P[1], P[3], check_finite=False))
         if self.accumulation is not None:
             w = w[w.real > self.accumulation]
         return w[np.lexsort((-w.imag, -w.real))]
 
-    def _projected(self) -> tuple[np.ndarray, ...]:
-        """V^T A V of the probe basis V for A = A0, A1, A2, B of the current base state
-        (kept until the base state changes)."""
+    def _projected(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None]:
+        """V^T A V of the probe basis V for A = A0, A1, A2, B of the current base state,
+        and their :func:`standard_projections` (kept until the base state changes)."""
         if self._projections is None:
             V = self._probe_basis
             assert V is not None
-            self._projections = tuple(V.T @ (A @ V) for A in self.matrices())
+            P = tuple(V.T @ (A @ V) for A in self.matrices())
+            self._projections = (P, standard_projections(P))
         return self._projections
 
     # ------------------------------------------------------------------ solve
