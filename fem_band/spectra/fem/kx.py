@@ -509,20 +509,31 @@ class KxSolver:
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return out
 
-    @staticmethod
     def _polish_operators(
-        K: sp.csr_matrix | None, B2: sp.csr_matrix | None, L: sp.csr_matrix, B: sp.csr_matrix
-    ) -> tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, bool]:
+        self, K: sp.csr_matrix | None, B2: sp.csr_matrix | None, L: sp.csr_matrix, B: sp.csr_matrix
+    ) -> tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, np.ndarray | None]:
         """The complex (A, B, Bᵀ) of the polish's inverse iterations (CSC, the layout
-        SuperLU factors), made once per solve for all its modes: L(k) and B (k ≠ 0)
-        or the bordered pencil (K, B2) (k = 0); and whether it is bordered."""
-        bordered = K is not None and B2 is not None
-        A, Bm = (K, B2) if bordered else (L, B)
-        Bc = Bm.astype(complex).tocsc()  # type: ignore[union-attr]
-        return A.astype(complex).tocsc(), Bc, Bc.T.tocsc(), bordered  # type: ignore[union-attr]
+        SuperLU factors), made once per solve for all its modes, and the permutation
+        they are in (None: none, bordered). k ≠ 0: L(k) and B with rows and columns
+        in the order of the dofs along the gap (``Layout.gap_order``), where
+        A − wB is banded (cells couple only neighbours), so SuperLU factors it in
+        that natural order and fills only the band (as the y-only polish; its own
+        fill-reducing ordering took 19 ms per mode at 12 cells, degree 8). k = 0:
+        the bordered pencil (K, B2) as it is (its dense border row and column)."""
+        if K is not None and B2 is not None:
+            Bc = B2.astype(complex).tocsc()
+            return K.astype(complex).tocsc(), Bc, Bc.T.tocsc(), None
+        perm = self.layout.gap_order()
+        Ap = L[perm][:, perm].astype(complex).tocsc()
+        Bp = B[perm][:, perm].astype(complex).tocsc()
+        return Ap, Bp, Bp.T.tocsc(), perm
 
     def _polish(
-        self, ops: tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, bool] | None, k: float, w: complex, x: np.ndarray
+        self,
+        ops: tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, np.ndarray | None] | None,
+        k: float,
+        w: complex,
+        x: np.ndarray,
     ) -> tuple[complex, np.ndarray]:
         """Two-sided Rayleigh quotient ω = a_k(x, y)/b(x, y) after ``polish_steps``
         inverse iterations (right x, left y in the transpose sense) at the fixed
@@ -538,15 +549,15 @@ class KxSolver:
         s = self.settings
         if s.polish_steps <= 0 or ops is None:
             return w, x
-        A, Bm, BmT, bordered = ops
-        xr = np.append(x, 0.0).astype(complex) if bordered else x.astype(complex)
+        A, Bm, BmT, perm = ops
+        xr = np.append(x, 0.0).astype(complex) if perm is None else x[perm].astype(complex)
         m = x.size
         # A − wB can be exactly singular in floating point (a zero pivot, e.g. w = 0 at
         # a bifurcation point); the inverse iteration needs only a shift near w
         lu, d = None, 1e-10 * max(abs(w), 1e-6)
         for shift in (w, w + d, w - 10 * d):
             try:
-                lu = sp.linalg.splu(A - shift * Bm)
+                lu = sp.linalg.splu(A - shift * Bm, permc_spec="COLAMD" if perm is None else "NATURAL")
                 break
             except RuntimeError:
                 continue
@@ -559,6 +570,10 @@ class KxSolver:
             xr /= np.linalg.norm(xr)
             yl = lu.solve(BmT @ yl, trans="T")
             yl /= np.linalg.norm(yl)
+        if perm is not None:  # back to the mixed space's order
+            xo, yo = np.empty_like(xr), np.empty_like(yl)
+            xo[perm], yo[perm] = xr, yl
+            xr, yl = xo, yo
         xf, yf = xr[:m] * self._S, yl[:m] * self._R
         a0, a1, a2, b = (bilinear_value(f, self._X, self._Y, xf, yf) for f in self._functionals)
         den = b
