@@ -28,7 +28,9 @@ Two kinds of ratio (goal 1 each, issue #20):
   absolute goal (64 × 64 in ≤ 60 s serial) is a second ratio against 60 s, and
   ``mpirun -n 2`` of the same map (a subprocess, columns dealt round-robin,
   gathered on rank 0) must give the serial numbers bit for bit: its verdict and
-  time are in the notes; a map that differs is reported as an error of inf.
+  time are in the notes; a map that differs is reported as an error of inf. Both
+  FEM maps run in fresh processes (:func:`_map_run`; the time is the map's own,
+  interpreter start and imports excluded).
 
 ``python -m fem_band.bench.workloads.kx --map NK NH --out FILE`` computes the FEM
 map over the ranks of COMM_WORLD and writes it (rank 0) with its wall time.
@@ -211,23 +213,28 @@ def _mpirun() -> str | None:
     return which("mpirun")
 
 
-def _mpi_map(n_k: int, n_H: int, log: Log) -> tuple[np.ndarray | None, float, str]:
-    """The FEM map by ``mpirun -n 2`` (subprocess): the map, its wall time, and why not."""
-    mpirun = _mpirun()
-    if mpirun is None:
-        return None, float("nan"), "no mpirun found"
+def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | None, float, str]:
+    """The FEM map by a fresh ``python -m fem_band.bench.workloads.kx --map`` process
+    (``ranks`` > 1: under ``mpirun -n ranks``): the map, the seconds it reports for the
+    map itself (interpreter start and imports excluded; meshes, forms and solves
+    included), and why not."""
+    pre: list[str] = []
+    if ranks > 1:
+        mpirun = _mpirun()
+        if mpirun is None:
+            return None, float("nan"), "no mpirun found"
+        pre = [mpirun, "-n", str(ranks)]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "map.npy"
-        cmd = [mpirun, "-n", "2", sys.executable, "-m", "fem_band.bench.workloads.kx"]
+        cmd = [*pre, sys.executable, "-m", "fem_band.bench.workloads.kx"]
         cmd += ["--map", str(n_k), str(n_H), "--out", str(out)]
-        log(f"bench: kx map {n_k} x {n_H} by mpirun -n 2 (subprocess)")
-        t = time.perf_counter()
+        log(f"bench: kx map {n_k} x {n_H}, FEM, {ranks} rank(s) (subprocess)")
         r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
-        wall = time.perf_counter() - t
         if r.returncode != 0 or not out.exists():
             tail = (r.stderr.strip().splitlines() or ["no output"])[-1]
-            return None, wall, f"mpirun -n 2 failed (status {r.returncode}: {tail})"
-        return np.load(out), wall, ""
+            return None, float("nan"), f"{' '.join(pre) or 'serial'} failed (status {r.returncode}: {tail})"
+        seconds = float(json.loads(r.stdout.strip().splitlines()[-1])["seconds"])
+        return np.load(out), seconds, ""
 
 
 def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
@@ -241,11 +248,13 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     for i, j in sample:
         w = chebyshev_kx.spectrum(_state("A", 0.5, float(Hs[j])), float(ks[i]), 2, N=TRUTH_N).values[0]
         truth[i, j] = complex(w.real, abs(w.imag))
-    log(f"bench: kx map {n} x {n}, FEM serial")
-    t = time.perf_counter()
-    W = fem_map(n, n)
-    tf = time.perf_counter() - t
-    assert W is not None
+    # serial and mpirun -n 2 each in a fresh process: the same command, so the same history
+    # (in the bench's own process, after the point workloads, the serial map differed
+    # from mpirun's by 3.3e-15 on 2026-12-21: see docs/kx.md)
+    W0, tf, why0 = _map_run(n, n, 1, log)
+    if W0 is None:
+        raise RuntimeError(f"bench kx: the serial FEM map did not run: {why0}")
+    W = W0
 
     def err(M: np.ndarray, cols: list[int] | None = None) -> float:
         """Largest relative error at the sample points; inf if any point of the map (of
@@ -288,12 +297,12 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     tc = (time.perf_counter() - t) * n / len(cols)
     ec = _worst([err(C, cols), ec_sample]) if stride > 1 else err(C)
     fails = int(np.count_nonzero(~np.isfinite(W))), int(np.count_nonzero(~np.isfinite(C[cols])))
-    M2, t2, why = _mpi_map(n, n, log)
+    M2, t2, why = _map_run(n, n, 2, log)
     same = M2 is not None and M2.shape == W.shape and M2.tobytes() == W.tobytes()
     if M2 is None:
         mpi_note = f"mpirun -n 2: not run ({why})"
     elif same:
-        mpi_note = f"mpirun -n 2: bit-identical to the serial map ({t2:.1f} s wall, startup included)"
+        mpi_note = f"mpirun -n 2: bit-identical to the serial map ({t2:.1f} s)"
     else:
         diff = float(np.nanmax(np.abs(M2 - W))) if M2.shape == W.shape else float("nan")
         mpi_note = f"mpirun -n 2: DIFFERS from the serial map (max |Δω| {diff:.1e}; {t2:.1f} s)"
@@ -317,7 +326,7 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             error_floor=TARGET,
             truth=truth_note,
             note=f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; "
-            f"FEM serial through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
+            f"FEM serial (a fresh process, its map's own seconds) through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
             f"included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: "
             f"{'met' if tf <= MAP_GOAL_SECONDS and n == 64 else 'not met' if n == 64 else 'quick map: not judged'}; "
             f"{mpi_note}",
@@ -354,6 +363,8 @@ def _main(argv: list[str]) -> int:
     p.add_argument("--map", nargs=2, type=int, required=True, metavar=("NK", "NH"))
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
+    import fem_band.spectra.fem.kx  # noqa: F401  (the FEM stack's imports, outside the timing)
+
     comm = MPI.COMM_WORLD
     t = time.perf_counter()
     W = fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None)
