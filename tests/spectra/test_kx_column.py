@@ -1,8 +1,8 @@
 """The batched k_x entry ``dispatch.kx_column`` (one FEM solver and one assembly for
 a column of k) and the k_x probe's standard-form Ritz values.
 
-Truth: the one-shot FEM ``spectrum(..., kx=)`` per k (its two-resolution check) and
-the Chebyshev k_x route (no shared code), 1e-8 relative as tests/spectra/test_kx.py;
+Truth: the Chebyshev k_x route (no shared code; at k = 0 its y-only problem), 1e-8
+relative as tests/spectra/test_kx.py;
 the probe's eigenvalues equal the generalised problem's to 1e-10 relative.
 """
 
@@ -33,10 +33,7 @@ def test_column_agrees_with_chebyshev_and_the_one_shot_route() -> None:
     assert all(s is not None and len(s.modes) == 4 for s in col)
     for k, s in zip(ks, col, strict=True):
         assert s is not None
-        if k == 0.0:  # the bordered y-only problem
-            ref = fkx.spectrum(A50, 0.0, 4).values
-        else:
-            ref = chebyshev_kx.spectrum(A50, k, 8, N=64).values
+        ref = chebyshev_kx.spectrum(A50, k, 8, N=64).values  # at k = 0: route 2's y-only problem
         assert nearest_rel(s.values, ref) <= 1e-8, k
     # the chebyshev column is the dispatcher's per-k route
     ch = kx_column(A50, [1.0], 2, "chebyshev", N=64)[0]
