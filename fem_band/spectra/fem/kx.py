@@ -59,6 +59,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 
 from fem_band.core.cache import BOUNDS, Memo
@@ -81,6 +82,25 @@ from fem_band.spectra.result import Mode, Spectrum, count_holes, cut_at_accumula
 
 fem = dolfinx.fem
 FIELDS = ("nu", "u", "v", "T")
+
+
+def standard_projections(P: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...] | None:
+    """The projected (A0, A1, A2) of the probe, P = (VᵀA0V, VᵀA1V, VᵀA2V, VᵀBV), in
+    standard form C⁻¹ VᵀAᵢV C⁻ᵀ with C the Cholesky factor of VᵀBV (positive definite:
+    B's mass part on a basis that is zero on the Dirichlet dofs); None if it is not.
+    Once per base state; per k the Ritz values are then the eigenvalues alone (no
+    vectors, no QZ) of T0 + i k T1 − k² T2, several times cheaper than the
+    generalised problem's (only shifts are taken from them)."""
+    try:
+        C = scipy.linalg.cholesky(P[3], lower=True, check_finite=False)
+    except np.linalg.LinAlgError:  # pragma: no cover - a base state with a non-positive mass
+        return None
+    Ci = scipy.linalg.solve_triangular(C, np.eye(C.shape[0]), lower=True, check_finite=False)
+    return tuple(Ci @ Pi @ Ci.T for Pi in P[:3])
+
+
+def _finite(w: np.ndarray) -> np.ndarray:
+    return w[np.isfinite(w) & (np.abs(w) < 1e12)]
 
 
 def check_kx(kx: Any) -> float:
@@ -164,6 +184,7 @@ class KxSolver:
         self.projection = projection_for(self.layout, self.layout.size)
         self._probe_basis: np.ndarray | None = None
         self._mats: tuple[sp.csr_matrix, ...] | None = None
+        self._projections: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None] | None = None
         self.accumulation: float | None = None
         self.last_info: dict[str, Any] = {}
 
@@ -171,13 +192,13 @@ class KxSolver:
     def set_uniform(self, state: UniformState) -> None:
         """Base state = uniform shear (ν̄, u = y, v = 0, T0) of ``state``."""
         self.base.set_uniform(state)
-        self.accumulation, self._mats = self.base.accumulation, None
+        self.accumulation, self._mats, self._projections = self.base.accumulation, None, None
 
     def set_base(self, U: Any, H: float, e: float) -> None:
         """Base state = any steady x-invariant Function with this solver's element
         on this solver's mesh (e.g. a banded state, ν0(y), u0(y), T0(y))."""
         self.base.set_function(U, H, e)
-        self.accumulation, self._mats = self.base.accumulation, None
+        self.accumulation, self._mats, self._projections = self.base.accumulation, None, None
 
     # --------------------------------------------------------------- matrices
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
@@ -216,10 +237,14 @@ class KxSolver:
         rows = b > 0
         return float(np.finfo(float).eps * (np.max(a[rows] / b[rows]) if rows.any() else 1.0))
 
-    def probe(self, L: sp.csr_matrix, B: sp.csr_matrix) -> np.ndarray:
+    def probe(self, L: sp.csr_matrix, B: sp.csr_matrix, kx: float | None = None) -> np.ndarray:
         """The locating Ritz values: L(k) projected on the cos/sin modes 0 … M of every
         field (M = ``probe_modes``, at most what the mesh resolves), largest real part
-        first; right of the accumulation point only."""
+        first; right of the accumulation point only. With ``kx`` (L = L(kx) of
+        :meth:`pencil`) the projection is recombined from the base state's projected
+        A0, A1, A2, B in standard form (:meth:`_projected`, once per base state)
+        instead of projecting L again: V^T L(k) V = V^T A0 V + i k V^T A1 V − k² V^T A2 V
+        (the basis is zero on the Dirichlet dofs, so their diagonal 1 drops out)."""
         M = min(int(self.settings.probe_modes), int(self.cells * self.degree / np.pi))
         if M < 1:
             return np.empty(0, dtype=complex)
@@ -230,10 +255,28 @@ class KxSolver:
                     v = self.projection.column(c, k)
                     cols.append(v / np.linalg.norm(v))
             self._probe_basis = np.column_stack(cols)
-        w = ritz_values(L, B, self._probe_basis)
+            self._projections = None
+        if kx is None:
+            w = ritz_values(L, B, self._probe_basis)
+        else:
+            P, T = self._projected()
+            if T is not None:
+                w = _finite(scipy.linalg.eigvals(T[0] - kx**2 * T[2] + 1j * kx * T[1], check_finite=False))
+            else:  # pragma: no cover - QZ of the projected pencil
+                w = _finite(scipy.linalg.eigvals(P[0] - kx**2 * P[2] + 1j * kx * P[1], P[3], check_finite=False))
         if self.accumulation is not None:
             w = w[w.real > self.accumulation]
         return w[np.lexsort((-w.imag, -w.real))]
+
+    def _projected(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None]:
+        """V^T A V of the probe basis V for A = A0, A1, A2, B of the current base state,
+        and their :func:`standard_projections` (kept until the base state changes)."""
+        if self._projections is None:
+            V = self._probe_basis
+            assert V is not None
+            P = tuple(V.T @ (A @ V) for A in self.matrices())
+            self._projections = (P, standard_projections(P))
+        return self._projections
 
     # ------------------------------------------------------------------ solve
     def solve(self, kx: float, nev: int = 6, *, vectors: bool = False, hint: complex | None = None) -> Spectrum:
@@ -248,7 +291,7 @@ class KxSolver:
         L, B = self.pencil(k)
         n = L.shape[0]
         rounding = self.rounding(L, B)
-        probe = self.probe(L, B)
+        probe = self.probe(L, B, k)
         if k == 0.0:
             found, shifts = self._solve_bordered(L, B, nev, probe)
         else:
@@ -262,7 +305,8 @@ class KxSolver:
         resolved = [(w, x) for (w, x), bad in zip(found, flags) if not bad]
         unresolved = [w for (w, _), bad in zip(found, flags) if bad]
         K, B2 = self._bordered(L.real.tocsr(), B) if k == 0.0 else (None, None)
-        polished = [self._polish(K, B2, L, B, k, w, x) for w, x in resolved[: nev + 2]]
+        ops = self._polish_operators(K, B2, L, B) if resolved and self.settings.polish_steps > 0 else None
+        polished = [self._polish(ops, k, w, x) for w, x in resolved[: nev + 2]]
         modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in polished]
         modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
         holes = count_holes(modes, unresolved, self.accumulation)
@@ -444,35 +488,58 @@ class KxSolver:
         nB = sp.linalg.norm(B, 1)
         top = max((abs(c[0]) for c in cands), default=1.0)
         out: list[tuple[complex, np.ndarray]] = []
-        for om, x in cands:
-            nx = np.linalg.norm(x, 1)
-            if nx == 0.0 or not np.isfinite(om):
+        if not cands:
+            return out
+        # all residuals in two sparse products (one per matrix) instead of two per candidate
+        om = np.array([c[0] for c in cands], dtype=complex)
+        X = np.column_stack([c[1] for c in cands])
+        nx = np.abs(X).sum(axis=0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            res = np.abs(L @ X - (B @ X) * om[None, :]).sum(axis=0) / ((nL + np.abs(om) * nB) * nx)
+        for i, (w, x) in enumerate(cands):
+            if nx[i] == 0.0 or not np.isfinite(w):
                 continue
-            res = np.linalg.norm(L @ x - om * (B @ x), 1) / ((nL + abs(om) * nB) * nx)
-            if res > self.settings.residual_tol:
+            if not res[i] <= self.settings.residual_tol:
                 continue
             # real eigenvalues come twice from the real form: the copies differ by rounding
-            scale = max(abs(om), 1e-6 * top)
-            if any(abs(om - q) <= 1e-9 * scale for q, _ in out):
+            scale = max(abs(w), 1e-6 * top)
+            if any(abs(w - q) <= 1e-9 * scale for q, _ in out):
                 continue
-            out.append((complex(om), x))
+            out.append((complex(w), x))
         out.sort(key=lambda c: (-c[0].real, -c[0].imag))
         return out
 
+    def _polish_operators(
+        self, K: sp.csr_matrix | None, B2: sp.csr_matrix | None, L: sp.csr_matrix, B: sp.csr_matrix
+    ) -> tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, np.ndarray | None]:
+        """The complex (A, B, Bᵀ) of the polish's inverse iterations (CSC, the layout
+        SuperLU factors), made once per solve for all its modes, and the permutation
+        they are in (None: none, bordered). k ≠ 0: L(k) and B with rows and columns
+        in the order of the dofs along the gap (``Layout.gap_order``), where
+        A − wB is banded (cells couple only neighbours), so SuperLU factors it in
+        that natural order and fills only the band (as the y-only polish; its own
+        fill-reducing ordering took 19 ms per mode at 12 cells, degree 8). k = 0:
+        the bordered pencil (K, B2) as it is (its dense border row and column)."""
+        if K is not None and B2 is not None:
+            Bc = B2.astype(complex).tocsc()
+            return K.astype(complex).tocsc(), Bc, Bc.T.tocsc(), None
+        perm = self.layout.gap_order()
+        Ap = L[perm][:, perm].astype(complex).tocsc()
+        Bp = B[perm][:, perm].astype(complex).tocsc()
+        return Ap, Bp, Bp.T.tocsc(), perm
+
     def _polish(
         self,
-        K: sp.csr_matrix | None,
-        B2: sp.csr_matrix | None,
-        L: sp.csr_matrix,
-        B: sp.csr_matrix,
+        ops: tuple[sp.csc_matrix, sp.csc_matrix, sp.csc_matrix, np.ndarray | None] | None,
         k: float,
         w: complex,
         x: np.ndarray,
     ) -> tuple[complex, np.ndarray]:
         """Two-sided Rayleigh quotient ω = a_k(x, y)/b(x, y) after ``polish_steps``
         inverse iterations (right x, left y in the transpose sense) at the fixed
-        shift w, on L(k) (k ≠ 0) or the bordered pencil (K, B2) (k = 0), the functionals
-        evaluated from the forms at quadrature points, not through the matrices.
+        shift w, on L(k) (k ≠ 0) or the bordered pencil (K, B2) (k = 0) (``ops``, of
+        :meth:`_polish_operators`), the functionals evaluated from the forms at
+        quadrature points, not through the matrices.
         Why (as the y-only solver's polish): SLEPc's value is backward stable for
         the assembled pencil, whose entries are far larger than small eigenvalues
         (A ν = 0.5 H = 50 k = 0: 1.6e-12 relative off at 3.4e-4 even with the
@@ -480,33 +547,33 @@ class KxSolver:
         vectors' error and forms no cancelling sums A·x. A quotient that moves w
         by more than ``polish_jump`` relative is rejected (SLEPc's pair kept)."""
         s = self.settings
-        if s.polish_steps <= 0:
+        if s.polish_steps <= 0 or ops is None:
             return w, x
-        if K is not None and B2 is not None:
-            A, Bm = K.astype(complex), B2.astype(complex)
-            xr = np.append(x, 0.0).astype(complex)
-        else:
-            A, Bm = L.astype(complex), B.astype(complex)
-            xr = x.astype(complex)
+        A, Bm, BmT, perm = ops
+        xr = np.append(x, 0.0).astype(complex) if perm is None else x[perm].astype(complex)
         m = x.size
         # A − wB can be exactly singular in floating point (a zero pivot, e.g. w = 0 at
         # a bifurcation point); the inverse iteration needs only a shift near w
         lu, d = None, 1e-10 * max(abs(w), 1e-6)
         for shift in (w, w + d, w - 10 * d):
             try:
-                lu = sp.linalg.splu((A - shift * Bm).tocsc())
+                lu = sp.linalg.splu(A - shift * Bm, permc_spec="COLAMD" if perm is None else "NATURAL")
                 break
             except RuntimeError:
                 continue
         if lu is None:
             return w, x
-        yl = Bm.T @ xr
+        yl = BmT @ xr
         for _ in range(s.polish_steps):
             xr = lu.solve(Bm @ xr)
             xr[m:] = 0.0  # the multiplier of a mode with ω ≠ 0 (k = 0 border)
             xr /= np.linalg.norm(xr)
-            yl = lu.solve(Bm.T @ yl, trans="T")
+            yl = lu.solve(BmT @ yl, trans="T")
             yl /= np.linalg.norm(yl)
+        if perm is not None:  # back to the mixed space's order
+            xo, yo = np.empty_like(xr), np.empty_like(yl)
+            xo[perm], yo[perm] = xr, yl
+            xr, yl = xo, yo
         xf, yf = xr[:m] * self._S, yl[:m] * self._R
         a0, a1, a2, b = (bilinear_value(f, self._X, self._Y, xf, yf) for f in self._functionals)
         den = b
