@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -55,6 +55,9 @@ from fem_band.spectra.fem.eigen import StabilitySolver
 from fem_band.spectra.fem.pencil import Pencil
 from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, uniform_resolution
 from fem_band.spectra.fem.sinvert import RealShiftSolver, SlepcSettings
+
+if TYPE_CHECKING:
+    from fem_band.banded.hopf import HopfResult
 
 fem = dolfinx.fem
 
@@ -424,9 +427,11 @@ def landau(
     cells: int | None = None,
     degree: int | None = None,
     solver: LandauSolver | None = None,
-) -> LandauResult:
+) -> LandauResult | HopfResult:
     """The amplitude equation of mode ``mode`` of uniform shear at (ν̄, H, e) to ``order``
-    (3 or 5), and its predictions (module docstring; docs/landau.md)."""
+    (3 or 5), and its predictions (module docstring; docs/landau.md). Where a travelling
+    pair carries mode n's slow dynamics, the Stuart–Landau (Hopf) normal form instead
+    (:func:`fem_band.banded.hopf.landau_hopf`, a :class:`~fem_band.banded.hopf.HopfResult`)."""
     m = get_model(model)
     state = UniformState(m, nu, H, e)
     if isinstance(mode, bool) or not isinstance(mode, int | np.integer) or not 1 <= int(mode) <= 100:
@@ -434,6 +439,14 @@ def landau(
     if order not in ORDERS:
         raise InputError(f"order = {order!r} is not one of: 3, 5")
     n = int(mode)
+    from fem_band.banded.hopf import HopfSolver, landau_hopf, travelling_root
+
+    root = travelling_root(m, state, n)
+    if root is not None:  # a travelling pair carries mode n's slow dynamics: the Hopf normal form
+        hs = solver if isinstance(solver, HopfSolver) else None
+        if solver is not None and hs is None:
+            hs = HopfSolver(m, cells=solver.cells, degree=solver.degree)
+        return landau_hopf(m, state, n, int(order), root, cells=cells, degree=degree, solver=hs)
     if solver is None:
         res = uniform_resolution(state.H, state.e, degree, cells)
         if cells is None:  # the uniform-state rule resolves the leading modes; mode n needs its own

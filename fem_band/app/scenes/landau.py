@@ -44,7 +44,9 @@ def _nus(model: Any, level: str) -> np.ndarray:
 
 
 def _point(model: Any, nu: float, e: float = E) -> tuple[float, float, float, float]:
-    """(H_1, a3 at H_1, c at H_1, ν̄ A_th at STABLE_SIDE · H_1), NaN where not defined."""
+    """(H_1, a3 at H_1, c at H_1, ν̄ A_th at STABLE_SIDE · H_1), NaN where not defined. Where
+    a travelling pair carries mode 1's slow dynamics the expansion is the Hopf normal form
+    (docs/landau.md): its Re a3 and Re c (the sign of Re a3 tells super- from subcritical)."""
     from fem_band.banded.landau import landau
     from fem_band.core.errors import ConvergenceError
     from fem_band.physics.uniform import neutral_gap
@@ -54,13 +56,14 @@ def _point(model: Any, nu: float, e: float = E) -> tuple[float, float, float, fl
         return (np.nan, np.nan, np.nan, np.nan)
     try:
         r = landau(model, nu, Hn, e, order=3)
+        a3, c = float(np.real(r.a3)), float(np.real(r.c))
         th = np.nan
-        if r.a3 > 0:
+        if a3 > 0:
             rs = landau(model, nu, STABLE_SIDE * Hn, e, order=3)
             th = nu * rs.amplitude_threshold if rs.amplitude_threshold is not None else np.nan
     except ConvergenceError:
         return (Hn, np.nan, np.nan, np.nan)
-    return (Hn, r.a3, r.c, th)
+    return (Hn, a3, c, th)
 
 
 def _compute(ctx: Any) -> dict[str, Any] | None:

@@ -1,0 +1,499 @@
+"""Landau (Stuart–Landau) coefficients of a travelling mode of uniform shear: the
+normal form of a Hopf bifurcation, from the one residual (docs/landau.md, "Travelling
+modes").
+
+Where the slow dynamics of mode n is a complex pair λ, λ̄ (λ = σ + iω, ω > 0) the state
+near uniform shear U0 is expanded at the given point (the Stuart–Watson expansion; at
+σ = 0 the centre-manifold reduction of the Hopf point) as
+
+    U = U0 + (A q1 + c.c.) + (A² q20 + c.c.) + |A|² q11 + O(|A|³),
+    dA/dt = λ A + c3 |A|² A + O(|A|⁵),
+
+with A complex. Put into the residual F(U, U_t; W) of
+:func:`fem_band.physics.forms.residual` and collected by harmonics (Z = (U, U_t) the
+residual's joint argument, z1 = (q1, λ q1) the eigen-direction, D^k F its k-th Fréchet
+derivative at (U0, 0)):
+
+    A¹:    (A − λ B) q1 = 0,
+    A²:    (A − 2λ B) q20 = ½ D²F[z1, z1],
+    |A|²:  (A − 2σ B) q11 = D²F[z1, z̄1],
+    A²Ā:   (A − (2λ + λ̄) B) q21 = c3 B q1 + D²F[z1, z11] + D²F[z̄1, z20] + ½ D³F[z1, z1, z̄1],
+
+z20 = (q20, 2λ q20), z11 = (q11, 2σ q11); A = −∂F/∂U, B = ∂F/∂U_t (the stability
+pencil). The third line's solvability (q21 B-orthogonal to the left eigenvector p of λ,
+p^T (A − λB) = 0) gives
+
+    c3 = −p^T R21 / p^T B q1,
+
+the standard normal-form coefficient (Kuznetsov's c1 for x' = f(x) with B = I). D²F and
+D³F with real directions are ``ufl.derivative`` of the one residual in two or three
+scalar amplitude variables (DG0 Functions, replaced by 0 after), compiled once; complex
+directions by multilinearity (real and imaginary parts). The complex shifted solves are
+the real form of twice the size of the bordered, scaled real pencil
+(:func:`fem_band.spectra.fem.complex_shift.real_form`), by PETSc LU. The eigenvectors
+are SLEPc's at a complex shift next to the dispersion relation's root
+(:func:`fem_band.spectra.fem.sinvert.solve_complex_shift`), the left one on the
+transposed pencil.
+
+Convention: q1's density part has cos(nπ(y + ½)) coefficient ν̄/2 (real), so that
+ν = ν̄ (1 + |A| cos(θ) cos(nπ(y + ½))) + O(|A|²) with A = |A| e^{iθ}: |A| is the relative
+amplitude of the density oscillation, as A is the relative band amplitude of the
+stationary expansion.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import ufl
+from scipy.optimize import brentq
+
+from fem_band.banded.landau import MATCH_TOL, LandauSolver, cells_for_landau_mode
+from fem_band.banded.steady import solve_sparse
+from fem_band.core.compat import dolfinx
+from fem_band.core.errors import ConvergenceError
+from fem_band.physics.forms import residual
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.uniform import UniformState, accumulation_rate
+from fem_band.spectra.analytic import mode_eigenvalues
+from fem_band.spectra.fem.complex_shift import real_form
+from fem_band.spectra.fem.pencil import Pencil
+from fem_band.spectra.fem.resolution import uniform_resolution
+from fem_band.spectra.fem.sinvert import SlepcSettings, solve_complex_shift
+
+fem = dolfinx.fem
+
+#: the complex shift sits this fraction of the rate scale to the right of the root
+#: (near it, never on it: the shifted matrix stays regular)
+SHIFT_OFFSET = 1e-3
+#: phases of the oscillation sampled for max|ν − ν̄| of the predicted cycle
+PHASES = 256
+
+CONVENTION = (
+    "travelling mode: A is the complex amplitude of U = U0 + (A q1 + c.c.) + (A^2 q20 + c.c.) + |A|^2 q11 + ..., "
+    "q1 the eigenfunction of the eigenvalue c = sigma + i omega (omega > 0) whose density part has "
+    "cos(n pi (y + 1/2)) coefficient nu_bar/2 (nu = nu_bar (1 + |A| cos(theta) cos(n pi (y + 1/2))) + O(|A|^2), "
+    "A = |A| e^{i theta}); dA/dt = c A + a3 |A|^2 A (a3 = c3, the first Landau coefficient; b = a4 = 0 by the "
+    "phase symmetry of the normal form: not computed); the limit cycle has |A|^2 = -sigma/Re a3 and frequency "
+    "omega + Im a3 |A|^2 (rates and frequencies in units of the shear rate)"
+)
+
+
+def travelling_root(model: Model, state: UniformState, n: int) -> complex | None:
+    """The travelling eigenvalue (Im > 0) of mode n that carries its slow dynamics, from the
+    dispersion relation, or None where mode n is stationary: the conditions under which
+    :meth:`LandauSolver._analytic_mode` refuses the stationary expansion as travelling
+    (no real root above the accumulation point ω∞ and a complex pair above it, or a
+    complex pair decaying more slowly than the real root nearest 0)."""
+    w = np.asarray(mode_eigenvalues(model, state.nu, state.H, state.e, n))
+    if not np.all(np.isfinite(w)):
+        return None
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(w))))
+    w_inf = float(accumulation_rate(model, state.nu, state.e))
+    stationary = [float(x.real) for x in w if abs(x.imag) <= tol and x.real > w_inf]
+    pairs = [complex(x.real, abs(x.imag)) for x in w if abs(x.imag) > tol and x.real > w_inf]
+    if not pairs:
+        return None
+    lead = max(pairs, key=lambda x: x.real)
+    if stationary and lead.real <= min(stationary, key=abs):
+        return None
+    return lead
+
+
+def _pair_rate(model: Model, nu: float, H: float, e: float, n: int) -> float:
+    w = np.asarray(mode_eigenvalues(model, nu, H, e, n))
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(w))))
+    tr = [x.real for x in w if abs(x.imag) > tol]
+    return max(tr) if tr else math.nan
+
+
+def hopf_gap(model: Model | str, nu: float, e: float, n: int, H: float) -> float | None:
+    """The gap nearest H (within a factor 4) where mode n's travelling pair crosses
+    Re λ = 0 (the dispersion relation, bracketed on 400 log-spaced gaps, then Brent to
+    rounding), or None where it does not cross there."""
+    m = get_model(model)
+    Hs = np.geomspace(H / 4.0, H * 4.0, 401)
+    r = np.array([_pair_rate(m, nu, float(h), e, n) for h in Hs])
+    best: float | None = None
+    for i in range(Hs.size - 1):
+        if np.isfinite(r[i]) and np.isfinite(r[i + 1]) and r[i] * r[i + 1] < 0:
+            Hh = float(brentq(lambda h: _pair_rate(m, nu, h, e, n), Hs[i], Hs[i + 1], xtol=1e-14 * Hs[i], rtol=1e-15))
+            if best is None or abs(math.log(Hh / H)) < abs(math.log(best / H)):
+                best = Hh
+    return best
+
+
+@dataclass(frozen=True)
+class HopfExpansion:
+    """The expansion of one travelling mode: eigenvalue λ, c3, dλ/dH, q1 (convention
+    applied), q20, q11 (complex / real field dofs), the left eigenvector p (as
+    solved: any scale) and the checks (mass multipliers of the bordered solves and
+    the eigenvalue's agreement with the dispersion relation)."""
+
+    lam: complex
+    c3: complex
+    lam_H: complex
+    q1: np.ndarray
+    q20: np.ndarray
+    q11: np.ndarray
+    p: np.ndarray
+    checks: dict[str, float]
+
+
+class HopfSolver(LandauSolver):
+    """:class:`LandauSolver` with the multilinear forms D²F, D³F of the one residual and
+    the complex eigenpairs of a travelling mode."""
+
+    def __init__(self, model: Model | str, *, cells: int, degree: int | None = None, prefix: str = "fem_band_"):
+        if degree is None:
+            super().__init__(model, cells=cells, prefix=prefix)
+        else:
+            super().__init__(model, cells=cells, degree=degree, prefix=prefix)
+        V = self.eig.V
+        R0 = self._amp.function_space
+        self._ha = [fem.Function(R0, name=f"hopf_a{j}") for j in range(3)]
+        self._hu = [fem.Function(V, name=f"hopf_u{j}") for j in range(3)]
+        self._hr = [fem.Function(V, name=f"hopf_r{j}") for j in range(3)]
+        self._mforms: dict[int, Any] = {}
+        self._prefix = prefix
+        self.settings = SlepcSettings()
+
+    # ----------------------------------------------------------------- forms
+    def _multilinear_form(self, k: int) -> Any:
+        """D^k F[z_0, …, z_{k−1}] at (U0, 0) for the directions z_j = (hu_j, hr_j):
+        ``ufl.derivative`` of F(U0 + Σ a_j hu_j, Σ a_j hr_j) in a_0 … a_{k−1}, at a = 0."""
+        if k not in self._mforms:
+            a, U0 = self._ha[:k], self.eig.U0
+            zero = ufl.as_vector([0.0] * 4)
+            U = U0 + sum((a[j] * self._hu[j] for j in range(k)), zero)
+            Ut = sum((a[j] * self._hr[j] for j in range(k)), zero)
+            W = self._W
+            F = residual(
+                self.model,
+                [U[i] for i in range(4)],
+                [Ut[i] for i in range(4)],
+                [W[i] for i in range(4)],
+                self._Hf,
+                self.eig.e,
+                self.eig.quadrature_degree,
+            )
+            for j in range(k):
+                F = ufl.derivative(F, a[j], self._one)
+            F = ufl.replace(F, {aj: ufl.as_ufl(0.0) for aj in a})
+            self._mforms[k] = fem.form(F)
+        return self._mforms[k]
+
+    def multilinear(self, *dirs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """D^k F[z_1, …, z_k] (k = len(dirs), 2 or 3) as an assembled (complex) vector, each
+        direction z = (u, rate) with complex field dofs: by multilinearity, the sum over
+        the real/imaginary parts of each direction of i^(number of imaginary parts) times
+        the real evaluation."""
+        k = len(dirs)
+        form = self._multilinear_form(k)
+        out = np.zeros(self._mass_vec.size, dtype=complex)
+        for pick in itertools.product((0, 1), repeat=k):
+            parts = []
+            for (u, r), im in zip(dirs, pick):
+                pu, pr = (np.imag(u), np.imag(r)) if im else (np.real(u), np.real(r))
+                parts.append((pu, pr))
+            if any(not (np.any(pu) or np.any(pr)) for pu, pr in parts):
+                continue
+            for j, (pu, pr) in enumerate(parts):
+                self._hu[j].x.array[:] = pu
+                self._hr[j].x.array[:] = pr
+            out += (1j ** sum(pick)) * fem.assemble_vector(form).array
+        return out
+
+    # ------------------------------------------------------------ eigenpairs
+    def travelling_mode(
+        self, state: UniformState, n: int, root: complex
+    ) -> tuple[complex, np.ndarray, np.ndarray, Pencil]:
+        """(λ, q1, p, pencil): the FEM eigenvalue of mode n's travelling pair nearest the
+        dispersion relation's ``root`` (Im > 0), its right eigenvector and the left one
+        (from the transposed pencil), both field dofs of arbitrary complex scale."""
+        self.eig.set_uniform(state)
+        pencil = self.eig.pencil()
+        scale = self.eig.rate_scale
+        shift = complex(root) + SHIFT_OFFSET * scale
+        what = f"travelling mode {n} of model {self.model.name}"
+        pt = Pencil(
+            pencil.A.T.tocsr(), pencil.B.T.tocsr(), pencil.col_scale, pencil.row_scale, None, pencil.pattern, True
+        )
+        vecs = []
+        lam = complex(root)
+        for pen, tag, pre in ((pencil, "", "landau_hopf_"), (pt, " (adjoint)", "landau_hopf_adjoint_")):
+            eigs = solve_complex_shift(pen, shift, 1, self.settings, self._prefix + pre, what + tag)
+            w, v = min(eigs.pairs, key=lambda p: abs(p[0] - root))
+            if abs(w - root) > MATCH_TOL * max(scale, abs(root)):
+                raise ConvergenceError(
+                    f"the FEM eigenvalue {w.real:.10g} {w.imag:+.10g}i nearest the dispersion relation's root "
+                    f"{root.real:.10g} {root.imag:+.10g}i of {what}{tag} differs from it by {abs(w - root):.3g} "
+                    f"({self.cells} cells, degree {self.degree}): a finer mesh (--cells) may resolve it"
+                )
+            if not tag:
+                lam = complex(w)
+            vecs.append(v / v[np.argmax(np.abs(v))])
+        return lam, vecs[0], vecs[1], pencil
+
+    def cos_coefficient_complex(self, q: np.ndarray, n: int) -> complex:
+        """:meth:`cos_coefficient` of complex field dofs (real and imaginary parts)."""
+        return complex(self.cos_coefficient(np.real(q), n), self.cos_coefficient(np.imag(q), n))
+
+    def _shifted_solve(self, pencil: Pencil, mu: complex, rhs: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+        """x of the bordered, scaled (A − μB) x = rhs (μ, rhs complex; real form of twice
+        the size when μ is complex), and the mass multiplier relative to the forcing."""
+        N = pencil.size
+        b = np.concatenate([rhs, [0.0]])
+        if mu.imag == 0.0 and not np.any(np.imag(b)):
+            K = (pencil.A - mu.real * pencil.B).tocsr()
+            sol = solve_sparse(K, np.real(b), prefix=f"{self._prefix}landau_hopf_{what}_")
+            x = sol.astype(complex)
+        else:
+            K, _ = real_form(pencil.A, pencil.B, mu)
+            sol = solve_sparse(
+                sp.csr_matrix(K), np.concatenate([np.real(b), np.imag(b)]), prefix=f"{self._prefix}landau_hopf_{what}_"
+            )
+            x = sol[:N] + 1j * sol[N:]
+        size = float(np.max(np.abs(rhs))) or 1.0
+        return x, float(abs(x[pencil.fields]) / size)
+
+    # ------------------------------------------------------------- expansion
+    def expand_hopf(self, state: UniformState, n: int, root: complex, q1: Any = None, p: Any = None) -> HopfExpansion:
+        """The expansion of mode n's travelling pair at ``state`` (module docstring).
+        ``q1``, ``p``: eigenvectors to use instead of SLEPc's (any complex scale; the
+        convention is applied here): the normalisation test passes rescaled ones."""
+        lam, r, adj, pencil = self.travelling_mode(state, n, root)
+        r = r if q1 is None else np.asarray(q1, dtype=complex)
+        adj = adj if p is None else np.asarray(p, dtype=complex)
+        r = r * (0.5 * state.nu / self.cos_coefficient_complex(r, n))
+        R, S, keep = pencil.row_scale, pencil.col_scale, pencil.pattern.keep
+        nf = pencil.fields
+        Bs = pencil.B[:nf, :nf]
+        x1, y1 = r / S, adj / R
+        norm = complex(y1 @ (Bs @ x1))
+        if norm == 0.0:
+            raise ConvergenceError("the adjoint is B-orthogonal to the eigenvector (a degenerate mode)")
+        self._Hf.x.array[:] = state.H
+        checks: dict[str, float] = {"eigenvalue_vs_dispersion": float(abs(lam - root) / abs(root))}
+        sigma = lam.real
+        z1 = (r, lam * r)
+        z1c = (np.conj(r), np.conj(lam) * np.conj(r))
+
+        def scaled(F: np.ndarray) -> np.ndarray:
+            return keep * R * F
+
+        R20 = 0.5 * self.multilinear(z1, z1)
+        x20, checks["q20_mass_multiplier"] = self._shifted_solve(pencil, 2 * lam, scaled(R20), "q20")
+        R11 = self.multilinear(z1, z1c)
+        checks["q11_imag"] = float(np.max(np.abs(np.imag(R11))) / max(np.max(np.abs(R11)), 1e-300))
+        x11, checks["q11_mass_multiplier"] = self._shifted_solve(
+            pencil, complex(2 * sigma), scaled(np.real(R11)), "q11"
+        )
+        q20, q11 = S * x20[:nf], np.real(S * x11[:nf])
+        z20 = (q20, 2 * lam * q20)
+        z11 = (q11.astype(complex), 2 * sigma * q11.astype(complex))
+        R21 = self.multilinear(z1, z11) + self.multilinear(z1c, z20) + 0.5 * self.multilinear(z1, z1, z1c)
+        c3 = complex(-(y1 @ scaled(R21)) / norm)
+        # dλ/dH by first-order perturbation of the eigenvalue (the stationary form, linear in q1)
+        self._dU0.x.array[:] = 0.0
+        self._dU0.x.array[self.eig.layout.dofs[3]] = -2.0 * state.T0 / state.H
+        dL = np.zeros(nf, dtype=complex)
+        for part, unit in ((np.real, 1.0), (np.imag, 1j)):
+            self._Q[1].x.array[:] = part(r)
+            self._P[1].x.array[:] = part(lam * r)
+            dL += unit * fem.assemble_vector(self._dc_dH_form()).array
+        lam_H = complex(-(adj @ dL) / norm)
+        for arr in (self._Q[1], self._P[1]):
+            arr.x.array[:] = 0.0
+        checks["q20_mass"] = float(abs(self._mass_vec @ q20) / max(np.max(np.abs(q20)), 1e-300))
+        checks["q11_mass"] = float(abs(self._mass_vec @ q11) / max(np.max(np.abs(q11)), 1e-300))
+        return HopfExpansion(lam, c3, lam_H, r, q20, q11, adj, checks)
+
+
+@dataclass
+class HopfResult:
+    """The Stuart–Landau equation of mode ``n``'s travelling pair and what it predicts
+    (the JSON shape of :class:`fem_band.banded.landau.LandauResult`)."""
+
+    model: str
+    nu: float
+    H: float
+    e: float
+    n: int
+    order: int
+    H_n: float | None
+    c: complex
+    c_H: complex
+    a3: complex
+    kind: str
+    amplitude_branch: float | None
+    amplitude_equilibrium: float | None
+    amplitude_threshold: float | None
+    frequency_predicted: float | None
+    nu_deviation_predicted: float | None
+    cells: int
+    degree: int
+    checks: dict[str, float] = field(default_factory=dict)
+    note: str | None = None
+    complete: bool = True
+    reason: str | None = None
+    convention: str = CONVENTION
+
+    @property
+    def b(self) -> None:
+        return None
+
+    @property
+    def a4(self) -> None:
+        return None
+
+    @property
+    def a5(self) -> None:
+        return None
+
+    @property
+    def H_fold_predicted(self) -> None:
+        return None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON object of ``fem-band landau --json`` at a travelling mode."""
+
+        def cx(z: complex | None) -> dict[str, float] | None:
+            return None if z is None else {"real": float(z.real), "imag": float(z.imag)}
+
+        out: dict[str, Any] = {
+            "model": self.model,
+            "nu": self.nu,
+            "H": self.H,
+            "e": self.e,
+            "mode": self.n,
+            "order": self.order,
+            "travelling": True,
+            "H_n": self.H_n,
+            "c": cx(self.c),
+            "dc_dH": cx(self.c_H),
+            "b": None,
+            "a3": cx(self.a3),
+            "a4": None,
+            "a5": None,
+            "kind": self.kind,
+            "amplitude_branch": self.amplitude_branch,
+            "amplitude_equilibrium": self.amplitude_equilibrium,
+            "amplitude_threshold": self.amplitude_threshold,
+            "frequency_linear": float(self.c.imag),
+            "frequency_predicted": self.frequency_predicted,
+            "nu_deviation_predicted": self.nu_deviation_predicted,
+            "H_fold_predicted": None,
+            "equilibria": [],
+            "note": self.note,
+            "convention": self.convention,
+            "resolution": {"cells": self.cells, "degree": self.degree},
+            "checks": self.checks,
+            "complete": self.complete,
+        }
+        if self.reason is not None:
+            out["reason"] = self.reason
+        return out
+
+
+def landau_hopf(
+    model: Model,
+    state: UniformState,
+    n: int,
+    order: int,
+    root: complex,
+    *,
+    cells: int | None = None,
+    degree: int | None = None,
+    solver: HopfSolver | None = None,
+) -> HopfResult:
+    """The Stuart–Landau equation of mode n's travelling pair at ``state`` (the root of
+    the dispersion relation ``root``) and its predictions: the limit cycle
+    |A|² = −σ/Re c3 where σ Re c3 < 0 (stable where Re c3 < 0: ``amplitude_equilibrium``;
+    unstable where Re c3 > 0 and σ < 0: ``amplitude_threshold``) and its frequency
+    ω + Im c3 |A|². ``order`` 5 is reported incomplete (c5 is not computed)."""
+    if solver is None:
+        res = uniform_resolution(state.H, state.e, degree, cells)
+        if cells is None:
+            res = uniform_resolution(state.H, state.e, res.degree, max(res.cells, cells_for_landau_mode(n, res.degree)))
+        solver = hopf_solver_for(model, res.cells, res.degree)
+    ex = solver.expand_hopf(state, n, root)
+    lam, c3 = ex.lam, ex.c3
+    sigma, omega = lam.real, lam.imag
+    kind = "supercritical" if c3.real < 0 else "subcritical"
+    r2 = -sigma / c3.real if c3.real != 0.0 else math.nan
+    amp = math.sqrt(r2) if r2 > 0 else None
+    equilibrium = amp if (amp is not None and c3.real < 0) else None
+    threshold = amp if (amp is not None and c3.real > 0) else None
+    freq = float(omega + c3.imag * r2) if amp is not None else None
+    deviation = None
+    nu_d = solver._nu_dofs
+    if amp is not None:
+        th = np.linspace(0.0, 2 * np.pi, PHASES, endpoint=False)
+        z = amp * np.exp(1j * th)[:, None]
+        dnu = 2 * np.real(z * ex.q1[nu_d]) + 2 * np.real(z**2 * ex.q20[nu_d]) + amp**2 * ex.q11[nu_d]
+        deviation = float(np.max(np.abs(dnu)))
+    H_n = hopf_gap(model, state.nu, state.e, n, state.H)
+    notes = [
+        f"mode {n} is travelling (eigenvalue {sigma:.6g} {omega:+.6g}i): Stuart-Landau (Hopf) normal form, "
+        "complex amplitude"
+    ]
+    if H_n is None:
+        notes.append(f"its travelling pair does not cross Re = 0 within a factor 4 of H (no Hopf gap H_{n} nearby)")
+    complete, reason = True, None
+    if order >= 5:
+        complete = False
+        reason = "order 5 of a travelling mode (c5 |A|^4 A) is not computed: a3 = c3 only"
+    return HopfResult(
+        model=model.name,
+        nu=state.nu,
+        H=state.H,
+        e=state.e,
+        n=n,
+        order=int(order),
+        H_n=H_n,
+        c=lam,
+        c_H=ex.lam_H,
+        a3=c3,
+        kind=kind,
+        amplitude_branch=amp,
+        amplitude_equilibrium=equilibrium,
+        amplitude_threshold=threshold,
+        frequency_predicted=freq,
+        nu_deviation_predicted=deviation,
+        cells=solver.cells,
+        degree=solver.degree,
+        checks=ex.checks,
+        note="; ".join(notes),
+        complete=complete,
+        reason=reason,
+    )
+
+
+_SOLVERS: dict[tuple[str, int, int], HopfSolver] = {}
+
+
+def hopf_solver_for(model: Model, cells: int, degree: int) -> HopfSolver:
+    """A cached :class:`HopfSolver` of (model, cells, degree) (forms compile once)."""
+    key = (model.name, int(cells), int(degree))
+    s = _SOLVERS.get(key)
+    if s is None or s.model != model:
+        s = _SOLVERS[key] = HopfSolver(model, cells=cells, degree=degree)
+    return s
+
+
+__all__ = [
+    "CONVENTION",
+    "HopfExpansion",
+    "HopfResult",
+    "HopfSolver",
+    "hopf_gap",
+    "hopf_solver_for",
+    "landau_hopf",
+    "travelling_root",
+]
