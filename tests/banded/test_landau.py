@@ -248,7 +248,6 @@ def test_a_high_mode_gets_a_mesh_that_resolves_it_and_is_mode_1_at_a_tenth_of_th
 @pytest.mark.parametrize(
     "nu,H,needle",
     [
-        (0.02, 30.0, "mode 1 is travelling"),  # its real roots lie below w_inf, a complex pair above
         (0.01, 10.0, "below the accumulation point"),  # every root of mode 1 lies below w_inf
     ],
 )
@@ -283,22 +282,22 @@ def test_a_quintic_fold_beyond_the_expansions_reach_is_not_reported() -> None:
     assert r.note is not None and f"fold at A = {A_f:.6g}" in r.note
 
 
-def test_a_mode_led_by_its_travelling_pair_is_refused_as_travelling() -> None:
+@pytest.mark.parametrize("nu,H", [(0.08, 10.0), (0.02, 30.0)])
+def test_a_mode_led_by_its_travelling_pair_gets_the_hopf_normal_form(nu: float, H: float) -> None:
     """A, ν̄ = 0.08, H = 10: mode 1's roots (dispersion relation) are a travelling pair
-    ≈ −1.99 ± 2.78i and a stationary −2.32 above ω∞ ≈ −3.98. Mode 1's slow dynamics is the
-    pair's: expanding the stationary root would be an amplitude equation of nothing slow.
-    Refused (exit 3) naming both eigenvalues."""
-    from fem_band.core.errors import ConvergenceError
+    ≈ −1.99 ± 2.78i and a stationary −2.32 above ω∞ ≈ −3.98; at ν̄ = 0.02, H = 30 its real
+    roots lie below ω∞ and a complex pair above. Mode 1's slow dynamics is the pair's:
+    expanding the stationary root would be an amplitude equation of nothing slow. Once
+    refused (exit 3), now the Stuart–Landau normal form of the pair (fem_band.banded.hopf):
+    its c is the pair's root, and a damped pair has no limit cycle."""
+    from fem_band.banded.hopf import HopfResult
     from fem_band.spectra.analytic import mode_eigenvalues
 
-    w = mode_eigenvalues("A", 0.08, 10.0, E, 1)
-    pair = w[np.argmax(w.imag)]
-    stationary = w[(w.imag == 0) & (w.real > -3.0)]
-    assert stationary.size == 1 and pair.real > stationary[0].real
-    with pytest.raises(ConvergenceError, match="mode 1 is travelling") as err:
-        landau("A", 0.08, 10.0, E)
-    want = f"{pair.real:.6g} +{pair.imag:.6g}i decays more slowly than its stationary one {stationary[0].real:.6g}"
-    assert want in str(err.value)
+    w = mode_eigenvalues("A", nu, H, E, 1)
+    pair = complex(w[np.argmax(w.imag)])
+    r = landau("A", nu, H, E)
+    assert isinstance(r, HopfResult) and abs(r.c - pair) <= 1e-10 * abs(pair)
+    assert r.amplitude_equilibrium is None and r.note is not None and "travelling" in r.note
 
 
 def test_a_fold_mapped_to_H_by_a_dc_dH_that_no_longer_holds_is_not_reported() -> None:

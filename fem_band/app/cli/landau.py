@@ -67,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(res.as_dict())
         return 0
+    from fem_band.banded.hopf import HopfResult
+
+    if isinstance(res, HopfResult):
+        return _print_hopf(res)
     print(
         f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
         f"(H_{res.n} = {_fmt(res.H_n, '.8g')}; {res.cells} cells, degree {res.degree})"
@@ -86,6 +90,27 @@ def run(args: argparse.Namespace) -> int:
     print(f"max |nu - nu_bar| of the predicted banded state: {_fmt(res.nu_deviation_predicted)}")
     if res.order >= 5:
         print(f"fold of the quintic branch: H = {_fmt(res.H_fold_predicted, '.8g')}")
+    print(f"convention: {res.convention}")
+    return 0
+
+
+def _print_hopf(res: Any) -> int:
+    """The text output at a travelling mode (the Hopf normal form)."""
+    print(
+        f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
+        f"(Hopf gap H_{res.n} = {_fmt(res.H_n, '.10g')}; {res.cells} cells, degree {res.degree})"
+    )
+    print("travelling mode: Stuart-Landau (Hopf) normal form dA/dt = c A + a3 |A|^2 A (A complex)")
+    print(f"  c  = {res.c.real:.10e} {res.c.imag:+.10e}i   (dc/dH = {res.c_H.real:.6e} {res.c_H.imag:+.6e}i)")
+    print(f"  a3 = {res.a3.real:.10e} {res.a3.imag:+.10e}i")
+    print(f"bifurcation: {res.kind} (sign of Re a3)")
+    if not res.complete:
+        print(f"incomplete: {res.reason}")
+    print(f"note: {res.note}")
+    print(f"limit cycle |A| (stable): {_fmt(res.amplitude_equilibrium)}")
+    print(f"limit cycle |A| (unstable, threshold): {_fmt(res.amplitude_threshold)}")
+    print(f"frequency of the limit cycle: {_fmt(res.frequency_predicted, '.10e')} (linear {res.c.imag:.10e})")
+    print(f"max |nu - nu_bar| over the predicted cycle: {_fmt(res.nu_deviation_predicted)}")
     print(f"convention: {res.convention}")
     return 0
 

@@ -1,0 +1,138 @@
+"""The Stuart–Landau (Hopf) coefficients of a travelling mode (fem_band.banded.hopf)
+against independent truth: the dispersion relation of uniform shear (eigenvalue and its
+H-derivative), degree and mesh refinement, invariance under the eigenvectors' complex
+scale, and the JSON/CLI contract (docs/landau.md, "Travelling modes"). The comparison
+with the nonlinear dynamics (`evolve`) is in docs/landau.md with its numbers (minutes)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dolfinx")
+
+from fem_band.banded.hopf import HopfResult, hopf_gap, hopf_solver_for, travelling_root  # noqa: E402
+from fem_band.banded.landau import landau  # noqa: E402
+from fem_band.physics.models import get_model  # noqa: E402
+from fem_band.physics.uniform import UniformState  # noqa: E402
+from fem_band.spectra.analytic import mode_eigenvalues  # noqa: E402
+
+E = 0.9
+#: the dense-limit model A_d at ν̄ = 0.1: mode 1's travelling pair crosses Re = 0 at
+#: H ≈ 9.3687 while every other mode decays (the next, mode 1's stationary root, at −4.1e-3)
+MODEL, NU = "Ad", 0.1
+
+
+def _pair(H: float) -> complex:
+    w = mode_eigenvalues(MODEL, NU, H, E, 1)
+    return complex(w[np.argmax(w.imag)])
+
+
+def _state(eps: float) -> tuple[UniformState, complex]:
+    m = get_model(MODEL)
+    Hh = hopf_gap(m, NU, E, 1, 9.0)
+    assert Hh is not None
+    st = UniformState(m, NU, Hh * (1 + eps), E)
+    root = travelling_root(m, st, 1)
+    assert root is not None
+    return st, root
+
+
+def test_hopf_gap_is_where_the_pair_crosses() -> None:
+    """hopf_gap: Re of the dispersion relation's pair vanishes there to rounding and changes sign."""
+    Hh = hopf_gap(MODEL, NU, E, 1, 9.0)
+    assert Hh is not None and 9.36 < Hh < 9.38
+    assert abs(_pair(Hh).real) <= 1e-13
+    assert _pair(Hh * (1 - 1e-6)).real < 0 < _pair(Hh * (1 + 1e-6)).real
+
+
+def test_eigenvalue_and_its_H_derivative_match_the_dispersion_relation() -> None:
+    """λ (SLEPc, complex shift) is the dispersion relation's root to 1e-12 relative, and
+    dλ/dH (first-order perturbation with the left eigenvector, ufl.derivative in H) its
+    centred difference (δH = 1e-4 H, error ~1e-9) to 1e-7 relative."""
+    st, root = _state(1e-3)
+    ex = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root)
+    assert abs(ex.lam - _pair(st.H)) <= 1e-12 * abs(ex.lam)
+    d = 1e-4 * st.H
+    fd = (_pair(st.H + d) - _pair(st.H - d)) / (2 * d)
+    assert abs(ex.lam_H - fd) <= 1e-7 * abs(fd)
+    for key in ("q20_mass_multiplier", "q11_mass_multiplier", "q20_mass", "q11_mass", "q11_imag"):
+        assert ex.checks[key] <= 1e-12, key
+
+
+def test_c3_does_not_depend_on_the_eigenvectors_complex_scale() -> None:
+    """q1 × (−3.7 + 2.1i) and p × 1e4 e^{0.7i}: the convention fixes q1's scale and phase,
+    and c3 is a ratio in p: the same c3 and dλ/dH to 1e-12."""
+    st, root = _state(1e-3)
+    s = hopf_solver_for(st.model, 8, 8)
+    ex = s.expand_hopf(st, 1, root)
+    ex2 = s.expand_hopf(st, 1, root, q1=ex.q1 * (-3.7 + 2.1j), p=ex.p * 1e4 * np.exp(0.7j))
+    assert abs(ex2.c3 - ex.c3) <= 1e-12 * abs(ex.c3)
+    assert abs(ex2.lam_H - ex.lam_H) <= 1e-12 * abs(ex.lam_H)
+    assert np.max(np.abs(ex2.q1 - ex.q1)) <= 1e-12 * np.max(np.abs(ex.q1))
+
+
+def test_c3_converges_under_degree_and_mesh_refinement() -> None:
+    """8 cells: c3 at degree 4 differs from degree 8 by ~3e-8 relative (measured 2.8e-8;
+    degree 6: 2e-13, docs/landau.md), so it is asserted in (1e-9, 1e-7): the degree matters
+    and has converged; 16 cells at degree 8 agree with 8 cells to 1e-10."""
+    st, root = _state(1e-3)
+    ref = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root).c3
+    d4 = abs(hopf_solver_for(st.model, 8, 4).expand_hopf(st, 1, root).c3 - ref) / abs(ref)
+    assert 1e-9 < d4 < 1e-7
+    c16 = hopf_solver_for(st.model, 16, 8).expand_hopf(st, 1, root).c3
+    assert abs(c16 - ref) <= 1e-10 * abs(ref)
+
+
+def test_landau_of_a_travelling_mode_predicts_the_limit_cycle() -> None:
+    """landau() at H = H_hopf (1 + 1e-2) gives the Hopf normal form, not a refusal:
+    supercritical (Re c3 < 0), |A|² = −σ/Re c3 and ω + Im c3 |A|² from its own
+    coefficients; order 5 is incomplete with the reason."""
+    st, _ = _state(1e-2)
+    r = landau(MODEL, NU, st.H, E)
+    assert isinstance(r, HopfResult) and r.kind == "supercritical"
+    assert r.c.real > 0 and r.a3.real < 0
+    A = float(np.sqrt(-r.c.real / r.a3.real))
+    assert r.amplitude_equilibrium is not None and abs(r.amplitude_equilibrium - A) <= 1e-14 * A
+    assert r.frequency_predicted is not None
+    assert abs(r.frequency_predicted - (r.c.imag + r.a3.imag * A**2)) <= 1e-14
+    assert r.amplitude_threshold is None and r.H_n is not None and abs(r.H_n / st.H - 1 / 1.01) < 1e-12
+    # max|ν − ν̄| of the cycle: ν̄ A at first order (the convention), plus O(A²)
+    assert r.nu_deviation_predicted is not None and abs(r.nu_deviation_predicted / (NU * A) - 1) < 3 * A
+    d = r.as_dict()
+    assert d["travelling"] is True and d["complete"] is True and d["b"] is None
+    r5 = landau(MODEL, NU, st.H, E, order=5)
+    assert isinstance(r5, HopfResult) and r5.complete is False and r5.reason and "order 5" in r5.reason
+    assert r5.a3 == r.a3
+
+
+def test_subcritical_side_gives_no_cycle_below_the_hopf_gap() -> None:
+    """Below H_hopf (σ < 0) a supercritical Hopf point has no cycle: no equilibrium, no threshold."""
+    st, _ = _state(-1e-2)
+    r = landau(MODEL, NU, st.H, E)
+    assert isinstance(r, HopfResult) and r.c.real < 0 and r.a3.real < 0
+    assert r.amplitude_equilibrium is None and r.amplitude_threshold is None and r.frequency_predicted is None
+
+
+def test_cli_json_of_a_travelling_mode() -> None:
+    """`fem-band landau --json` at a travelling mode: one JSON object, exit 0, c and a3 as
+    {real, imag} equal to the API's; bad input is refused as for the stationary case (exit 2)."""
+    st, _ = _state(1e-2)
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "fem_band", "landau", "--model", MODEL, "--nu", str(NU), "--H", repr(st.H)]
+    p = subprocess.run([*cmd, "--json"], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    api = landau(MODEL, NU, st.H, E)
+    assert d["travelling"] is True and d["kind"] == "supercritical"
+    assert abs(complex(d["a3"]["real"], d["a3"]["imag"]) - api.a3) <= 1e-12 * abs(api.a3)
+    assert d["amplitude_equilibrium"] == pytest.approx(api.amplitude_equilibrium, rel=1e-12)
+    t = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert t.returncode == 0 and "Hopf" in t.stdout and "limit cycle" in t.stdout
+    bad = subprocess.run([*cmd, "--mode", "0"], capture_output=True, text=True, env=env, timeout=600)
+    assert bad.returncode == 2 and "mode" in bad.stderr and "Traceback" not in bad.stderr
