@@ -84,12 +84,15 @@ CONVENTION = (
 )
 
 
-def travelling_root(model: Model, state: UniformState, n: int) -> complex | None:
+def travelling_root(model: Model, state: UniformState, n: int, force: bool = False) -> complex | None:
     """The travelling eigenvalue (Im > 0) of mode n that carries its slow dynamics, from the
     dispersion relation, or None where mode n is stationary: the conditions under which
     :meth:`LandauSolver._analytic_mode` refuses the stationary expansion as travelling
     (no real root above the accumulation point ω∞ and a complex pair above it, or a
-    complex pair decaying more slowly than the real root nearest 0)."""
+    complex pair decaying more slowly than the real root nearest 0). ``force``: mode n's
+    leading pair above ω∞ even where a stationary root of mode n decays more slowly (a
+    secondary Hopf point, e.g. the travelling window of models C and D), None where it
+    has none."""
     w = np.asarray(mode_eigenvalues(model, state.nu, state.H, state.e, n))
     if not np.all(np.isfinite(w)):
         return None
@@ -100,7 +103,7 @@ def travelling_root(model: Model, state: UniformState, n: int) -> complex | None
     if not pairs:
         return None
     lead = max(pairs, key=lambda x: x.real)
-    if stationary and lead.real <= min(stationary, key=abs):
+    if not force and stationary and lead.real <= min(stationary, key=abs):
         return None
     return lead
 

@@ -427,11 +427,14 @@ def landau(
     cells: int | None = None,
     degree: int | None = None,
     solver: LandauSolver | None = None,
+    travelling: bool = False,
 ) -> LandauResult | HopfResult:
     """The amplitude equation of mode ``mode`` of uniform shear at (ν̄, H, e) to ``order``
     (3 or 5), and its predictions (module docstring; docs/landau.md). Where a travelling
     pair carries mode n's slow dynamics, the Stuart–Landau (Hopf) normal form instead
-    (:func:`fem_band.banded.hopf.landau_hopf`, a :class:`~fem_band.banded.hopf.HopfResult`)."""
+    (:func:`fem_band.banded.hopf.landau_hopf`, a :class:`~fem_band.banded.hopf.HopfResult`);
+    ``travelling=True`` asks for mode n's travelling pair even where its stationary root
+    decays more slowly (a secondary Hopf point)."""
     m = get_model(model)
     state = UniformState(m, nu, H, e)
     if isinstance(mode, bool) or not isinstance(mode, int | np.integer) or not 1 <= int(mode) <= 100:
@@ -441,7 +444,12 @@ def landau(
     n = int(mode)
     from fem_band.banded.hopf import HopfSolver, landau_hopf, travelling_root
 
-    root = travelling_root(m, state, n)
+    root = travelling_root(m, state, n, force=bool(travelling))
+    if travelling and root is None:
+        raise ConvergenceError(
+            f"mode {n} has no travelling pair above the accumulation point at nu = {state.nu:g}, H = {state.H:g}, "
+            f"e = {state.e:g} (dispersion relation): nothing to expand with --travelling"
+        )
     if root is not None:  # a travelling pair carries mode n's slow dynamics: the Hopf normal form
         hs = solver if isinstance(solver, HopfSolver) else None
         if solver is not None and hs is None:

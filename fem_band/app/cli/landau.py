@@ -38,6 +38,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--cells", type=number("cells", lo=1, hi=100000, lo_open=False, integer=True), help="number of cells"
     )
+    p.add_argument(
+        "--travelling",
+        action="store_true",
+        help="expand mode n's travelling pair (Hopf normal form) even where its stationary root decays more slowly",
+    )
     p.set_defaults(func=run)
 
 
@@ -63,7 +68,17 @@ def run(args: argparse.Namespace) -> int:
     model = model_from_args(args)
     from fem_band.banded.landau import landau
 
-    res = landau(model, args.nu, args.H, args.e, mode=args.mode, order=args.order, cells=args.cells, degree=args.degree)
+    res = landau(
+        model,
+        args.nu,
+        args.H,
+        args.e,
+        mode=args.mode,
+        order=args.order,
+        cells=args.cells,
+        degree=args.degree,
+        travelling=args.travelling,
+    )
     if args.json:
         emit_json(res.as_dict())
         return 0
