@@ -136,3 +136,26 @@ def test_cli_json_of_a_travelling_mode() -> None:
     assert t.returncode == 0 and "Hopf" in t.stdout and "limit cycle" in t.stdout
     bad = subprocess.run([*cmd, "--mode", "0"], capture_output=True, text=True, env=env, timeout=600)
     assert bad.returncode == 2 and "mode" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_travelling_asks_for_the_pair_at_a_secondary_hopf_point() -> None:
+    """C, ν̄ = 0.70, H = 1.001 H_hopf (the C/D travelling window, docs/findings.md §1): mode 1's
+    stationary root (≈ 0.34) grows faster than the pair, so landau() expands the stationary
+    root; travelling=True gives the pair's normal form, its c the dispersion relation's pair
+    to 1e-10 and c3 the same on twice the cells to 1e-10 (measured 8e-13). Where mode 1 has no
+    pair above ω∞ (A, ν̄ = 0.01, H = 10), travelling=True is refused with the reason."""
+    from fem_band.banded.landau import LandauResult
+    from fem_band.core.errors import ConvergenceError
+
+    Hh = hopf_gap("C", 0.70, E, 1, 50.0)
+    assert Hh is not None
+    H = Hh * 1.001
+    w = mode_eigenvalues("C", 0.70, H, E, 1)
+    pair = complex(w[np.argmax(w.imag)])
+    assert isinstance(landau("C", 0.70, H, E), LandauResult)
+    r = landau("C", 0.70, H, E, travelling=True)
+    assert isinstance(r, HopfResult) and abs(r.c - pair) <= 1e-10 * abs(pair) and r.c.real > 0
+    r2 = landau("C", 0.70, H, E, travelling=True, cells=2 * r.cells)
+    assert abs(r2.a3 - r.a3) <= 1e-10 * abs(r.a3)
+    with pytest.raises(ConvergenceError, match="no travelling pair"):
+        landau("A", 0.01, 10.0, E, travelling=True)
