@@ -105,3 +105,22 @@ def test_bad_landau_map_input_is_one_line_exit_2(argv, word, tmp_path, capsys) -
         code = exc.code
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and word in err and "Traceback" not in err
+
+
+def test_landau_map_marks_a_travelling_point_with_the_hopf_coefficient(tmp_path, monkeypatch) -> None:
+    """C_d at ν̄ = 0.3, H = H_1: mode 1's travelling pair (dispersion relation ≈ 2.2e-3 + 0.18i)
+    grows faster than its stationary root (0 at H_1), so the point (refused before) carries
+    Re a3 of the Hopf normal form, marked travelling in the key numbers."""
+    from fem_band.app.cli.main import main
+    from fem_band.banded.hopf import HopfResult
+
+    monkeypatch.setattr(landau_scene, "_nus", lambda model, level: np.array([0.3]))
+    argv = ["scene", "landau-map", "--model", "Cd", "--resolution", "coarse"]
+    argv += ["--out", str(tmp_path / "out"), "--cache-dir", str(tmp_path / "cache"), "--quiet"]
+    assert main(argv) == 0
+    k = json.loads((tmp_path / "out" / "landau-map-Cd.json").read_text())["key_numbers"]["Cd"]
+    H1 = float(neutral_gap("Cd", 0.3, 0.9, 1))
+    ref = landau("Cd", 0.3, H1, 0.9, order=3)
+    assert isinstance(ref, HopfResult)
+    assert k["travelling"] == [True] and k["travelling_points"] == 1 and k["failed_points"] == 0
+    assert abs(k["a3"][0] - ref.a3.real) <= 1e-12 * abs(ref.a3.real)

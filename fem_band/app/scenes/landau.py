@@ -43,27 +43,32 @@ def _nus(model: Any, level: str) -> np.ndarray:
     return np.linspace(NU_LOW, top, POINTS[level])
 
 
-def _point(model: Any, nu: float, e: float = E) -> tuple[float, float, float, float]:
-    """(H_1, a3 at H_1, c at H_1, ν̄ A_th at STABLE_SIDE · H_1), NaN where not defined. Where
-    a travelling pair carries mode 1's slow dynamics the expansion is the Hopf normal form
-    (docs/landau.md): its Re a3 and Re c (the sign of Re a3 tells super- from subcritical)."""
+def _point(model: Any, nu: float, e: float = E) -> tuple[float, float, float, float, float]:
+    """(H_1, a3 at H_1, c at H_1, ν̄ A_th at STABLE_SIDE · H_1, travelling), NaN where not
+    defined. Where a travelling pair carries mode 1's slow dynamics at H_1 the expansion is
+    the Hopf normal form (docs/landau.md): its Re a3 and Re c (the sign of Re a3 tells
+    super- from subcritical), travelling = 1 (0 for the stationary expansion); its
+    threshold only from the Hopf normal form at STABLE_SIDE · H_1 as well."""
+    from fem_band.banded.hopf import HopfResult
     from fem_band.banded.landau import landau
     from fem_band.core.errors import ConvergenceError
     from fem_band.physics.uniform import neutral_gap
 
     Hn = float(neutral_gap(model, nu, e, 1))
     if not np.isfinite(Hn):
-        return (np.nan, np.nan, np.nan, np.nan)
+        return (np.nan, np.nan, np.nan, np.nan, np.nan)
     try:
         r = landau(model, nu, Hn, e, order=3)
+        hopf = isinstance(r, HopfResult)
         a3, c = float(np.real(r.a3)), float(np.real(r.c))
         th = np.nan
         if a3 > 0:
             rs = landau(model, nu, STABLE_SIDE * Hn, e, order=3)
-            th = nu * rs.amplitude_threshold if rs.amplitude_threshold is not None else np.nan
+            same = isinstance(rs, HopfResult) == hopf
+            th = nu * rs.amplitude_threshold if (same and rs.amplitude_threshold is not None) else np.nan
     except ConvergenceError:
-        return (Hn, np.nan, np.nan, np.nan)
-    return (Hn, a3, c, th)
+        return (Hn, np.nan, np.nan, np.nan, np.nan)
+    return (Hn, a3, c, th, float(hopf))
 
 
 def _compute(ctx: Any) -> dict[str, Any] | None:
@@ -96,11 +101,18 @@ def _compute_cases(ctx: Any, cases: list[Case]) -> dict[str, Any] | None:
             parts = ctx.comm.gather(mine, root=0)
             data = None
             if ctx.root:
-                rows = np.full((nus.size, 4), np.nan)
+                rows = np.full((nus.size, 5), np.nan)
                 for part in parts:
                     for i, v in part:
                         rows[i] = v
-                data = {"nu": nus, "H1": rows[:, 0], "a3": rows[:, 1], "c": rows[:, 2], "threshold": rows[:, 3]}
+                data = {
+                    "nu": nus,
+                    "H1": rows[:, 0],
+                    "a3": rows[:, 1],
+                    "c": rows[:, 2],
+                    "threshold": rows[:, 3],
+                    "travelling": rows[:, 4],
+                }
                 STATS["misses"] += 1
                 ctx.cache.save("landau-map", name, key, data)
         if ctx.root:
@@ -128,6 +140,9 @@ def _draw(fig: Any, data: dict[str, Any], title: str) -> None:
         (line,) = ax1.plot(d["nu"], d["a3"], "-o", ms=3, label=f"model {model}")
         for x in sign_changes(d["nu"], d["a3"]):
             ax1.axvline(x, color=line.get_color(), lw=0.6, ls=":")
+        tr = np.asarray(d.get("travelling", np.zeros_like(d["a3"]))) == 1.0
+        if tr.any():  # Re a3 of the Hopf normal form (mode 1 travelling at H_1)
+            ax1.plot(d["nu"][tr], d["a3"][tr], "s", mfc="none", ms=7, color=line.get_color(), label="Re a3, travelling")
         ax2.semilogy(d["nu"], d["threshold"], "-o", ms=3, color=line.get_color(), label=f"model {model}")
     ax1.axhline(0.0, color="k", lw=0.8)
     ax1.set_yscale("symlog", linthresh=1e-4)
@@ -152,6 +167,7 @@ def _curve_keys(data: dict[str, Any], head: dict[str, Any]) -> dict[str, Any]:
     for model, d in data.items():
         a3 = d["a3"]
         ok = np.isfinite(a3)
+        tr = np.asarray(d.get("travelling", np.zeros_like(a3))) == 1.0
         out[model] = {
             "nu": [float(x) for x in d["nu"]],
             "a3": [float(x) for x in a3],
@@ -159,6 +175,8 @@ def _curve_keys(data: dict[str, Any], head: dict[str, Any]) -> dict[str, Any]:
             "sign_changes_nu": sign_changes(d["nu"], a3),
             "threshold_nu_amplitude": [float(x) for x in d["threshold"]],
             "failed_points": int(np.count_nonzero(np.isfinite(d["H1"]) & ~ok)),
+            "travelling": [bool(x) for x in tr],
+            "travelling_points": int(np.count_nonzero(tr)),
         }
     return out
 
