@@ -159,3 +159,30 @@ def test_travelling_asks_for_the_pair_at_a_secondary_hopf_point() -> None:
     assert abs(r2.a3 - r.a3) <= 1e-10 * abs(r.a3)
     with pytest.raises(ConvergenceError, match="no travelling pair"):
         landau("A", 0.01, 10.0, E, travelling=True)
+
+
+def test_evolve_at_the_hopf_gap_decays_with_the_landau_constant() -> None:
+    """The nonlinear dynamics (fem_band.dynamics, its own mesh and degree, PETSc TS; it
+    shares only the physics' laws with the expansion) at H = H_hopf, where σ = 0: started
+    from the travelling eigenvector with |A(0)| = 0.1, the oscillation's amplitude decays
+    like |A|⁻² = |A(0)|⁻² − 2 Re a3 t (linear theory: no decay at all). The slope of |A|⁻²
+    fitted over t ∈ [10, 60] (|A| = |z|/|z(0)| · 0.1, z the run's modal amplitude) is
+    −2 Re a3 to 8.0 % (measured −7.97 %; over t ≤ 200 +2.9 %, at |A(0)| = 0.05 +1.3 %,
+    docs/landau.md): asserted within 12 %."""
+    from fem_band.dynamics.api import evolve
+    from fem_band.dynamics.integrator import Settings
+
+    st, _ = _state(0.0)
+    r = landau(MODEL, NU, st.H, E)
+    assert isinstance(r, HopfResult) and abs(r.c.real) <= 1e-12
+    A0 = 0.1
+    run = evolve(
+        MODEL, NU, st.H, E, init="mode:1", amplitude=NU * A0, settings=Settings(t_end=60.0, tol=1e-6),
+        polish=False, branches=False,
+    )  # fmt: skip
+    rows = run.trajectory.rows
+    t, z = rows[:, 0], rows[:, 5] + 1j * rows[:, 6]
+    A = np.abs(z) / abs(z[0]) * A0
+    m = (t >= 10.0) & (t <= 60.0)
+    slope = np.polyfit(t[m], 1.0 / A[m] ** 2, 1)[0]
+    assert abs(slope / (-2.0 * r.a3.real) - 1.0) <= 0.12
