@@ -63,7 +63,7 @@ from fem_band.physics.uniform import UniformState, accumulation_rate
 from fem_band.spectra.analytic import mode_eigenvalues
 from fem_band.spectra.fem.complex_shift import real_form
 from fem_band.spectra.fem.pencil import Pencil
-from fem_band.spectra.fem.resolution import uniform_resolution
+from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, uniform_resolution
 from fem_band.spectra.fem.sinvert import SlepcSettings, solve_complex_shift
 
 fem = dolfinx.fem
@@ -152,11 +152,8 @@ class HopfSolver(LandauSolver):
     """:class:`LandauSolver` with the multilinear forms D²F, D³F of the one residual and
     the complex eigenpairs of a travelling mode."""
 
-    def __init__(self, model: Model | str, *, cells: int, degree: int | None = None, prefix: str = "fem_band_"):
-        if degree is None:
-            super().__init__(model, cells=cells, prefix=prefix)
-        else:
-            super().__init__(model, cells=cells, degree=degree, prefix=prefix)
+    def __init__(self, model: Model | str, *, cells: int, degree: int = DEFAULT_DEGREE, prefix: str = "fem_band_"):
+        super().__init__(model, cells=cells, degree=degree, prefix=prefix)
         V = self.eig.V
         R0 = self._amp.function_space
         self._ha = [fem.Function(R0, name=f"hopf_a{j}") for j in range(3)]
