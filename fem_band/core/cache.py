@@ -41,6 +41,7 @@ BOUNDS: dict[str, tuple[int, bool]] = {
     "banded-problems": (8, True),  # banded.api.problem (each keeps its discretisations, banded.discretisation)
     "banded-kx-solvers": (4, True),  # banded.kx.solver_about: adaptive runs visit many meshes
     "landau-solvers": (4, True),  # banded.landau.solver_for
+    "hopf-solvers": (4, True),  # banded.hopf.hopf_solver_for
     "steady-templates": (4, True),  # banded.steady: compiled forms, bound to the first mesh's coefficients
     "fold-templates": (4, True),  # banded.fold: likewise
     "scene-models": (64, False),  # app.scenes.engine.model_of: one model instance per (name, params)
