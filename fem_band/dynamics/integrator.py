@@ -58,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import PETSc, aij_from_scipy, direct_lu, petsc_defaults
+from fem_band.core.compat import PETSc, aij_from_scipy, petsc_defaults
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
@@ -95,6 +95,12 @@ OWN_OPTIONS = {
     "ts_max_snes_failures": "nothing (failed Newton solves are retried as rejected steps)",
     "ts_error_if_step_fails": "nothing (a failed step is reported, not raised)",
 }
+#: the default scheme's order (BDF3: A(86°)-stable; measured against BDF2/4/5, ARKIMEX 3 and
+#: ROSW on the bench's dynamics rows, docs/dynamics.md "Scheme and linear solve")
+BDF_ORDER = 3
+#: the default linear solve of each Newton step: PETSc's own sequential LU (the problem is
+#: serial and small, ~600 unknowns; MUMPS's fixed cost per factorisation was a quarter of a run)
+LINEAR_SOLVE = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -196,7 +202,7 @@ class Integrator:
         opts = PETSc.Options(self.prefix)
         mine = []
         for key, val in (
-            ("ts_bdf_order", 2),
+            ("ts_bdf_order", BDF_ORDER),
             ("ts_adapt_dt_min", DT_MIN),
             ("ts_adapt_dt_max", s.dt_max),
             ("snes_linesearch_type", "basic"),
@@ -252,12 +258,13 @@ class Integrator:
         def ifunction(_ts: Any, _t: float, u: Any, udot: Any, f: Any) -> None:
             f.setArray(pb.residual(u.getArray(readonly=True).copy(), udot.getArray(readonly=True).copy()))
 
+        indptr, indices = (a.astype(PETSc.IntType) for a in pb.pattern)  # the fixed pattern, converted once
+
         def ijacobian(_ts: Any, _t: float, u: Any, udot: Any, a: float, _J: Any, P: Any) -> None:
             xu_ = u.getArray(readonly=True).copy()
             if not pb.admissible(xu_):  # the residual there is NaN already: keep the old matrix
                 return
-            A = pb.jacobian(xu_, udot.getArray(readonly=True).copy(), a)
-            P.setValuesCSR(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data)
+            P.setValuesCSR(indptr, indices, pb.jacobian_values(xu_, udot.getArray(readonly=True).copy(), a))
             P.assemble()
             if _J != P:
                 _J.assemble()
@@ -295,7 +302,7 @@ class Integrator:
             snes = ts.getSNES()
             snes.setType("newtonls")
             try:
-                with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+                with petsc_defaults(self.prefix, LINEAR_SOLVE):
                     ts.setFromOptions()
                 ts.setSolution(X)
                 ts.setUp()
@@ -431,7 +438,7 @@ class Integrator:
         fails = int(ts.getSNESFailures())
         scheme = str(ts.getType())
         if scheme == "bdf":
-            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
+            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', BDF_ORDER)}"
         last = state["last"]
         t_last, x_last = last[0], last[1]
         why, msg = state["reason"], state["message"]

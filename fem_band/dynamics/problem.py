@@ -78,9 +78,16 @@ class WallRows:
             self._diag = np.nonzero(wall & (rows == A.indices))[0]
             if self._diag.size != self.wall_dofs.size:  # pragma: no cover - structural
                 raise RuntimeError("wall dofs without a diagonal entry in the Jacobian pattern")
-        A.data[self._rows] = 0.0
-        A.data[self._diag] = 1.0
+        self.apply_data(A.data)
         return A
+
+    def apply_data(self, data: np.ndarray) -> np.ndarray:
+        """The same on the value array of a matrix of the pattern :meth:`apply` saw first."""
+        if self._rows is None or self._diag is None:  # pragma: no cover - usage
+            raise RuntimeError("WallRows.apply_data before the pattern was seen by apply")
+        data[self._rows] = 0.0
+        data[self._diag] = 1.0
+        return data
 
 
 class FlowProblem:
@@ -125,6 +132,7 @@ class FlowProblem:
         self._F = fem.form(F)
         self._J = fem.form(J)
         self._mass = fem.form(nu * dx)
+        self._mass_weights = fem.form(W[0] * dx)  # ∫ν = w·x: the mass functional is linear in U
         self._stress = fem.form(c["mu"] * u.dx(0) * dx)
         self._pressure = fem.form(c["p"] * dx)
 
@@ -143,6 +151,14 @@ class FlowProblem:
         self.size = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
         self._Jcsr = fem.create_matrix(self._J)
         self._walls = WallRows(self.wall_dofs)
+        self._walls.apply(self._Jcsr.to_scipy())  # positions of the wall entries in the fixed pattern
+        nnz = int(self._Jcsr.indptr[self.size])
+        self._nnz = nnz
+        self.pattern = (self._Jcsr.indptr[: self.size + 1].copy(), self._Jcsr.indices[:nnz].copy())
+        self._F_array = np.zeros(self.size)
+        w = np.zeros(self.size)
+        fem.assemble_vector(w, self._mass_weights)
+        self.mass_weights = w
 
     # ----------------------------------------------------------------- states
     def nu_dofs(self) -> np.ndarray:
@@ -192,8 +208,8 @@ class FlowProblem:
         )
 
     def mass(self, x: np.ndarray) -> float:
-        self.U.x.array[:] = x
-        return scalar(self._mass)
+        """∫ν dy = w·x (w = ∫ q_j dy over the ν test functions; exact, ν lies in the space)."""
+        return float(self.mass_weights @ x)
 
     # --------------------------------------------------------------- assembly
     def residual(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
@@ -202,9 +218,11 @@ class FlowProblem:
             return np.full(self.size, np.nan)
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
-        F = fem.assemble_vector(self._F).array.copy()
+        F = self._F_array
+        F[:] = 0.0
+        fem.assemble_vector(F, self._F)  # into one array: no allocation per call
         F[self.wall_dofs] = x[self.wall_dofs] - self.wall_values
-        return F
+        return F.copy()
 
     def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
@@ -215,6 +233,17 @@ class FlowProblem:
         M.set_value(0.0)
         fem.assemble_matrix(M, self._J)
         return self._walls.apply(M.to_scipy())
+
+    def jacobian_values(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> np.ndarray:
+        """The values of :meth:`jacobian` in the fixed CSR pattern :attr:`pattern` (indptr,
+        indices), without building a scipy matrix: what the time stepper passes to PETSc."""
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        return self._walls.apply_data(M.data[: self._nnz])
 
     def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
         if x.shape != (self.size,):
