@@ -2,14 +2,14 @@
 
 TS object with options prefix ``fem_band_dyn_`` (its SNES/KSP/PC inherit it), so
 the scheme and its controls are chosen on the command line or in PETSC_OPTIONS:
-``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3``, ``-fem_band_dyn_ts_type arkimex``,
+``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 2``, ``-fem_band_dyn_ts_type arkimex``,
 ``-fem_band_dyn_ts_type rosw``, ``-fem_band_dyn_ts_adapt_type none`` (fixed steps), …
-Defaults set here (a user value wins): BDF of order 2, step limits
+Defaults set here (a user value wins): BDF of order :data:`BDF_ORDER` (3), step limits
 [:data:`DT_MIN`, ``dt_max``], at most :data:`MAX_REJECTIONS` rejections of one step
 (an inadmissible trial state fails the Newton solve, TS retries the step smaller;
 without a bound it retries with a step shrinking to zero for ever), Newton with
 the plain full step (a non-finite residual is not a line-search direction) and
-one forced iteration, LU by MUMPS. Option values PETSc refuses (an unknown
+one forced iteration, PETSc's own LU (:data:`LINEAR_SOLVE`). Option values PETSc refuses (an unknown
 ``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
 are an :class:`~fem_band.core.errors.InputError`, and so are the TS options that would
 move the stop, the start or the handling of failed steps away from the settings the
@@ -101,6 +101,10 @@ BDF_ORDER = 3
 #: the default linear solve of each Newton step: PETSc's own sequential LU (the problem is
 #: serial and small, ~600 unknowns; MUMPS's fixed cost per factorisation was a quarter of a run)
 LINEAR_SOLVE = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
+#: step-size controller: after a failed Newton solve (an inadmissible trial state, near ν_lim)
+#: keep the reduced step for 5 steps before growing it again (without: fail, grow, fail, …;
+#: B ν̄ 0.5 H 20 to the limit had 256 failed solves, with it 73)
+ADAPT = {"ts_adapt_time_step_increase_delay": 5}
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -302,7 +306,7 @@ class Integrator:
             snes = ts.getSNES()
             snes.setType("newtonls")
             try:
-                with petsc_defaults(self.prefix, LINEAR_SOLVE):
+                with petsc_defaults(self.prefix, {**LINEAR_SOLVE, **ADAPT}):
                     ts.setFromOptions()
                 ts.setSolution(X)
                 ts.setUp()

@@ -299,8 +299,8 @@ def fem_run(
     kw: dict[str, Any] = {}
     if mesh is not None:
         kw["mesh"] = mesh
-    if tol is not None:
-        kw["settings"] = Settings(tol=tol)
+    if tol is not None or stop == "collapse":  # every row kept: the crossing needs the accepted steps
+        kw["settings"] = Settings(tol=tol if tol is not None else Settings().tol, rows=1 << 18)
     t0 = time.perf_counter()
     run = evolve(model, nu_bar, H, amplitude=amplitude, polish=False, branches=False, **kw)
     secs = time.perf_counter() - t0
