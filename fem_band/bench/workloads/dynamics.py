@@ -41,13 +41,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF
+from scipy.optimize import brentq
 from scipy.sparse.linalg import eigs
 
 from fem_band.bench.ratios import Log, Ratio
@@ -227,43 +227,52 @@ def peer_run(
     yu = fv.uniform()
     m0 = fv.mass(y0)
     rate = max(float(omega.real), 0.0)
-
-    def steady(_t: float, y: np.ndarray) -> float:
-        r = float(np.max(np.abs(fv.rhs(y))))
-        D = float(np.max(np.abs(y - yu)))
-        bound = min(steady_tol, 1e-2 * rate * D) if rate > 0 else steady_tol
-        return math.log(r) - math.log(bound)
-
-    def collapse(_t: float, y: np.ndarray) -> float:
-        return float(np.max(y[fv.i_nu])) - fv.nu_lim * (1.0 - COLLAPSE)
-
-    event: Callable[[float, np.ndarray], float] = steady if stop == "steady" else collapse
-    event.terminal = True  # type: ignore[attr-defined]
-    sol = solve_ivp(
+    level = fv.nu_lim * (1.0 - COLLAPSE)
+    # scipy's BDF stepped by hand: the stop is tested at the accepted steps, as evolve does
+    # (an event function on the dense output evaluates f at interpolated states, whose
+    # interpolation error times the stiff Jacobian is above the 1e-9 steady bound)
+    solver = BDF(
         lambda _t, y: fv.rhs(y),
-        (0.0, t_end),
+        0.0,
         y0,
-        method="BDF",
+        t_end,
         rtol=rtol,
         atol=atol,
         jac=lambda _t, y: fv.jacobian(y),
-        events=event,
         first_step=1e-2 / H,
     )
+    steps = 0
+    t_stop, y_stop = math.nan, y0
+    while solver.status == "running":
+        t_old = solver.t
+        solver.step()
+        if solver.status == "failed":
+            break
+        steps += 1
+        y = solver.y
+        if stop == "steady":
+            r = float(np.max(np.abs(fv.rhs(y))))
+            D = float(np.max(np.abs(y - yu)))
+            if r <= steady_tol and (rate <= 0 or r <= 1e-2 * rate * D):
+                t_stop, y_stop = solver.t, y.copy()
+                break
+        elif float(np.max(y[fv.i_nu])) >= level:
+            dense = solver.dense_output()
+            t_stop = float(brentq(lambda t: float(np.max(dense(t)[fv.i_nu])) - level, t_old, solver.t, xtol=1e-12))
+            y_stop = dense(t_stop)
+            break
+    if not math.isfinite(t_stop):
+        raise RuntimeError(f"peer ({model} H {H}, {cells} cells) did not reach {stop}: status {solver.status}")
     secs = time.perf_counter() - t0
-    if sol.status != 1 or not sol.t_events[0].size:
-        raise RuntimeError(f"peer ({model} H {H}, {cells} cells) did not reach {stop}: {sol.message}")
-    t_stop = float(sol.t_events[0][0])
-    y_stop = sol.y_events[0][0]
     return PeerRun(
         reason=stop,
         t=t_stop,
         beta_d=fv.beta_d(y_stop),
         nu_max=float(np.max(y_stop[fv.i_nu])),
-        steps=int(sol.t.size - 1),
-        rhs_calls=int(sol.nfev),
-        jacobians=int(sol.njev),
-        lu=int(sol.nlu),
+        steps=steps,
+        rhs_calls=int(solver.nfev),
+        jacobians=int(solver.njev),
+        lu=int(solver.nlu),
         seconds=secs,
         mass_error=abs(fv.mass(y_stop) - m0) / m0,
     )
