@@ -2,8 +2,9 @@
 
 The peer is what a user would otherwise write: the same equations of docs/physics.md §1
 with ∂/∂x = 0 (strong form of :func:`fem_band.physics.forms.residual`), on a staggered
-finite-volume grid, integrated by ``scipy.integrate.solve_ivp(method="BDF")`` (variable
-order 1–5, scipy's own step control and Jacobian reuse) with an exact banded Jacobian.
+finite-volume grid, integrated by scipy's BDF (``scipy.integrate.BDF``, the solver of ``solve_ivp(method="BDF")``:
+variable order 1–5, scipy's own step control and Jacobian reuse; stepped by hand so that
+the stop is tested at the accepted steps) with an exact banded Jacobian.
 It shares no code with the FEM beyond the constitutive model functions f1..f5 (numpy
 backend); its initial state is the mode-n eigenvector of its *own* linearisation.
 
@@ -282,7 +283,8 @@ def peer_run(
 @dataclass(frozen=True)
 class FemRun:
     reason: str
-    t: float
+    t: float  #: the compared time: the stop, or t_c for ``stop = "collapse"``
+    t_final: float  #: where evolve stopped
     beta_d: float
     steps: int
     seconds: float
@@ -317,7 +319,9 @@ def fem_run(
     t_end = float(s.t_final)
     if stop == "collapse":
         t_end = _crossing(run, run.problem.nu_lim * (1.0 - COLLAPSE))
-    return FemRun(s.final_state, t_end, float(s.beta_d_final_unpolished), int(s.steps), secs, s.scheme)
+    return FemRun(
+        s.final_state, t_end, float(s.t_final), float(s.beta_d_final_unpolished), int(s.steps), secs, s.scheme
+    )
 
 
 def _crossing(run: Any, level: float) -> float:
@@ -427,7 +431,7 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         what = "beta_d of the end state" if c.stop == "steady" else f"t_c (nu_max = nu_lim (1 - {COLLAPSE:g}))"
         note = (
             f"{what}, relative; target {c.target:g}. evolve: {fem.steps} steps ({fem.scheme}, defaults, "
-            f"to '{fem.reason}' at t = {fem.t:.6g}), whole evolve(polish=False, branches=False); peer: "
+            f"to '{fem.reason}' at t = {fem.t_final:.6g}), whole evolve(polish=False, branches=False); peer: "
             f"{peer.steps} steps, {peer.jacobians} Jacobians, {peer.lu} LU, {peer.rhs_calls} f-calls "
             f"({c.peer_cells} cells, rtol {c.peer_rtol:g}, atol {c.peer_atol:g}); CPU seconds (process time)"
         )
@@ -435,7 +439,7 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             workload=f"dynamics {c.name} ({c.model} nu {c.nu:g} H {c.H:g}, mode:1 {c.amplitude:g})",
             fem_seconds=fem_t,
             fem_error=fem_err,
-            peer="scipy solve_ivp BDF, finite volumes, exact banded Jacobian",
+            peer="scipy BDF (order 1-5), finite volumes, exact banded Jacobian",
             peer_seconds=peer_t,
             peer_error=peer_err,
             goal=1.0,
