@@ -27,7 +27,7 @@ from fem_band.core.compat import MPI, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import GrowthFit, LinearWindow, ModalProjector, dominant_mode
 from fem_band.dynamics.initial import at_most, initial_state, parse_init, save_state, uniform_spectrum
-from fem_band.dynamics.integrator import Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import EVOLVE, Integrator, Settings, Trajectory
 from fem_band.dynamics.outcome import Polished, Polisher
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, linear_resolution, mesh_from_nodes, resolved_spectrum
@@ -176,7 +176,7 @@ def evolve(
     same = [m for m in rspec.modes if m.n == lead.n and (m.value.imag == 0) == (lead.value.imag == 0)]
     ref = min(same, key=lambda m: abs(m.value - lead.value)) if same else None
     linear_rate = uspec.modes[0].value.real
-    integ = Integrator(pb, settings, linear_rate=linear_rate)
+    integ = Integrator(pb, settings, linear_rate=linear_rate, scheme=EVOLVE)
     project = ModalProjector(pb, lead)
     xu = pb.uniform_vector()
     window = LinearWindow(room=min(pb.nu_bar, pb.nu_lim - pb.nu_bar))

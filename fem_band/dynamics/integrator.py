@@ -4,12 +4,13 @@ TS object with options prefix ``fem_band_dyn_`` (its SNES/KSP/PC inherit it), so
 the scheme and its controls are chosen on the command line or in PETSC_OPTIONS:
 ``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 2``, ``-fem_band_dyn_ts_type arkimex``,
 ``-fem_band_dyn_ts_type rosw``, ``-fem_band_dyn_ts_adapt_type none`` (fixed steps), …
-Defaults set here (a user value wins): BDF of order :data:`BDF_ORDER` (3), step limits
+Defaults set here (a user value wins): the :class:`Scheme` (BDF order, LU, step control;
+``evolve`` uses :data:`EVOLVE`: BDF3, PETSc's own LU), step limits
 [:data:`DT_MIN`, ``dt_max``], at most :data:`MAX_REJECTIONS` rejections of one step
 (an inadmissible trial state fails the Newton solve, TS retries the step smaller;
 without a bound it retries with a step shrinking to zero for ever), Newton with
 the plain full step (a non-finite residual is not a line-search direction) and
-one forced iteration, PETSc's own LU (:data:`LINEAR_SOLVE`). Option values PETSc refuses (an unknown
+one forced iteration. Option values PETSc refuses (an unknown
 ``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
 are an :class:`~fem_band.core.errors.InputError`, and so are the TS options that would
 move the stop, the start or the handling of failed steps away from the settings the
@@ -58,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.compat import PETSc, aij_from_scipy, petsc_defaults
+from fem_band.core.compat import PETSc, aij_from_scipy, direct_lu, petsc_defaults
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
@@ -95,16 +96,40 @@ OWN_OPTIONS = {
     "ts_max_snes_failures": "nothing (failed Newton solves are retried as rejected steps)",
     "ts_error_if_step_fails": "nothing (a failed step is reported, not raised)",
 }
-#: the default scheme's order (BDF3: A(86°)-stable; measured against BDF2/4/5, ARKIMEX 3 and
-#: ROSW on the bench's dynamics rows, docs/dynamics.md "Scheme and linear solve")
-BDF_ORDER = 3
-#: the default linear solve of each Newton step: PETSc's own sequential LU (the problem is
-#: serial and small, ~600 unknowns; MUMPS's fixed cost per factorisation was a quarter of a run)
-LINEAR_SOLVE = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
-#: step-size controller: after a failed Newton solve (an inadmissible trial state, near ν_lim)
-#: keep the reduced step for 5 steps before growing it again (without: fail, grow, fail, …;
-#: B ν̄ 0.5 H 20 to the limit had 256 failed solves, with it 73)
-ADAPT = {"ts_adapt_time_step_increase_delay": 5}
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """The scheme defaults of one kind of run (options under the prefix; a user value wins):
+    the BDF order, the LU of each Newton step (``None``: :func:`~fem_band.core.compat.direct_lu`,
+    MUMPS where the build has it; else the factor package, e.g. "petsc"), and how many steps
+    TSAdapt keeps a step reduced after a failed Newton solve before growing it again."""
+
+    bdf_order: int = 2
+    lu: str | None = None
+    step_increase_delay: int = 0
+
+    def options(self) -> dict[str, Any]:
+        """The KSP/PC/TSAdapt options of :func:`~fem_band.core.compat.petsc_defaults`."""
+        out: dict[str, Any] = (
+            direct_lu()
+            if self.lu is None
+            else {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": self.lu}
+        )
+        if self.step_increase_delay:
+            out["ts_adapt_time_step_increase_delay"] = int(self.step_increase_delay)
+        return out
+
+
+#: the scheme of ``evolve`` (1D), chosen by measurement on the bench's dynamics rows
+#: (docs/dynamics.md "Scheme, linear solve and step control"): BDF3 (A(86°)-stable; BDF2,
+#: BDF4/5, ARKIMEX 3 and ROSW measured), PETSc's own sequential LU (the problem is serial and
+#: ~600 unknowns: MUMPS's fixed cost per factorisation was a quarter of a run), and after a
+#: failed Newton solve (an inadmissible trial state, near ν_lim) the reduced step kept for 5
+#: steps (without: fail, grow, fail, …; B ν̄ 0.5 H 20 to the limit had 256 failed solves, with
+#: it 73). An :class:`Integrator` without a scheme keeps BDF2 and :func:`direct_lu` (the 2D runs).
+EVOLVE = Scheme(bdf_order=3, lu="petsc", step_increase_delay=5)
+
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -193,8 +218,10 @@ class Integrator:
         settings: Settings | None = None,
         prefix: str = "fem_band_dyn_",
         linear_rate: float | None = None,
+        scheme: Scheme | None = None,
     ):
         self.problem = problem
+        self.scheme = scheme or Scheme()
         self.settings = settings or Settings()
         self.prefix = prefix
         self.linear_rate = linear_rate
@@ -206,7 +233,7 @@ class Integrator:
         opts = PETSc.Options(self.prefix)
         mine = []
         for key, val in (
-            ("ts_bdf_order", BDF_ORDER),
+            ("ts_bdf_order", self.scheme.bdf_order),
             ("ts_adapt_dt_min", DT_MIN),
             ("ts_adapt_dt_max", s.dt_max),
             ("snes_linesearch_type", "basic"),
@@ -262,13 +289,21 @@ class Integrator:
         def ifunction(_ts: Any, _t: float, u: Any, udot: Any, f: Any) -> None:
             f.setArray(pb.residual(u.getArray(readonly=True).copy(), udot.getArray(readonly=True).copy()))
 
-        indptr, indices = (a.astype(PETSc.IntType) for a in pb.pattern)  # the fixed pattern, converted once
+        # a problem that gives its Jacobian's values in its fixed CSR pattern (FlowProblem) is
+        # passed to PETSc without a scipy matrix per call; others (the 2D problem) as a matrix
+        fixed = getattr(pb, "pattern", None)
+        indptr, indices = (a.astype(PETSc.IntType) for a in (fixed or (Jsp.indptr, Jsp.indices)))
 
         def ijacobian(_ts: Any, _t: float, u: Any, udot: Any, a: float, _J: Any, P: Any) -> None:
             xu_ = u.getArray(readonly=True).copy()
             if not pb.admissible(xu_):  # the residual there is NaN already: keep the old matrix
                 return
-            P.setValuesCSR(indptr, indices, pb.jacobian_values(xu_, udot.getArray(readonly=True).copy(), a))
+            xd = udot.getArray(readonly=True).copy()
+            if fixed is not None:
+                P.setValuesCSR(indptr, indices, pb.jacobian_values(xu_, xd, a))
+            else:
+                A = pb.jacobian(xu_, xd, a)
+                P.setValuesCSR(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data)
             P.assemble()
             if _J != P:
                 _J.assemble()
@@ -306,7 +341,7 @@ class Integrator:
             snes = ts.getSNES()
             snes.setType("newtonls")
             try:
-                with petsc_defaults(self.prefix, {**LINEAR_SOLVE, **ADAPT}):
+                with petsc_defaults(self.prefix, self.scheme.options()):
                     ts.setFromOptions()
                 ts.setSolution(X)
                 ts.setUp()
@@ -442,7 +477,7 @@ class Integrator:
         fails = int(ts.getSNESFailures())
         scheme = str(ts.getType())
         if scheme == "bdf":
-            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', BDF_ORDER)}"
+            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', self.scheme.bdf_order)}"
         last = state["last"]
         t_last, x_last = last[0], last[1]
         why, msg = state["reason"], state["message"]
@@ -497,11 +532,13 @@ def _edge_text(pb: FlowProblem, edge: str, numax: float, numin: float) -> str:
 __all__ = [
     "COLLAPSE_MARGIN",
     "DT_MIN",
+    "EVOLVE",
     "FRAMES",
     "Integrator",
     "LIMIT_MARGIN",
     "MAX_REJECTIONS",
     "ROWS",
+    "Scheme",
     "Settings",
     "Trajectory",
 ]
