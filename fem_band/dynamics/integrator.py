@@ -2,14 +2,15 @@
 
 TS object with options prefix ``fem_band_dyn_`` (its SNES/KSP/PC inherit it), so
 the scheme and its controls are chosen on the command line or in PETSC_OPTIONS:
-``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 3``, ``-fem_band_dyn_ts_type arkimex``,
+``-fem_band_dyn_ts_type bdf -fem_band_dyn_ts_bdf_order 2``, ``-fem_band_dyn_ts_type arkimex``,
 ``-fem_band_dyn_ts_type rosw``, ``-fem_band_dyn_ts_adapt_type none`` (fixed steps), …
-Defaults set here (a user value wins): BDF of order 2, step limits
+Defaults set here (a user value wins): the :class:`Scheme` (BDF order, LU, step control;
+``evolve`` uses :data:`EVOLVE`: BDF3, PETSc's own LU), step limits
 [:data:`DT_MIN`, ``dt_max``], at most :data:`MAX_REJECTIONS` rejections of one step
 (an inadmissible trial state fails the Newton solve, TS retries the step smaller;
 without a bound it retries with a step shrinking to zero for ever), Newton with
 the plain full step (a non-finite residual is not a line-search direction) and
-one forced iteration, LU by MUMPS. Option values PETSc refuses (an unknown
+one forced iteration. Option values PETSc refuses (an unknown
 ``ts_type``, ``ts_bdf_order 9``, a scheme that cannot take an implicit residual)
 are an :class:`~fem_band.core.errors.InputError`, and so are the TS options that would
 move the stop, the start or the handling of failed steps away from the settings the
@@ -96,6 +97,40 @@ OWN_OPTIONS = {
     "ts_max_snes_failures": "nothing (failed Newton solves are retried as rejected steps)",
     "ts_error_if_step_fails": "nothing (a failed step is reported, not raised)",
 }
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """The scheme defaults of one kind of run (options under the prefix; a user value wins):
+    the BDF order, the LU of each Newton step (``None``: :func:`~fem_band.core.compat.direct_lu`,
+    MUMPS where the build has it; else the factor package, e.g. "petsc"), and how many steps
+    TSAdapt keeps a step reduced after a failed Newton solve before growing it again."""
+
+    bdf_order: int = 2
+    lu: str | None = None
+    step_increase_delay: int = 0
+
+    def options(self) -> dict[str, Any]:
+        """The KSP/PC/TSAdapt options of :func:`~fem_band.core.compat.petsc_defaults`."""
+        out: dict[str, Any] = (
+            direct_lu()
+            if self.lu is None
+            else {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": self.lu}
+        )
+        if self.step_increase_delay:
+            out["ts_adapt_time_step_increase_delay"] = int(self.step_increase_delay)
+        return out
+
+
+#: the scheme of ``evolve`` (1D), chosen by measurement on the bench's dynamics rows
+#: (docs/dynamics.md "Scheme, linear solve and step control"): BDF3 (A(86°)-stable; BDF2,
+#: BDF4/5, ARKIMEX 3 and ROSW measured), PETSc's own sequential LU (the problem is serial and
+#: ~600 unknowns: MUMPS's fixed cost per factorisation was a quarter of a run), and after a
+#: failed Newton solve (an inadmissible trial state, near ν_lim) the reduced step kept for 5
+#: steps (without: fail, grow, fail, …; B ν̄ 0.5 H 20 to the limit had 256 failed solves, with
+#: it 73). An :class:`Integrator` without a scheme keeps BDF2 and :func:`direct_lu` (the 2D runs).
+EVOLVE = Scheme(bdf_order=3, lu="petsc", step_increase_delay=5)
+
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
 FRAMES = 512
@@ -184,8 +219,10 @@ class Integrator:
         settings: Settings | None = None,
         prefix: str = "fem_band_dyn_",
         linear_rate: float | None = None,
+        scheme: Scheme | None = None,
     ):
         self.problem = problem
+        self.scheme = scheme or Scheme()
         self.settings = settings or Settings()
         self.prefix = prefix
         self.linear_rate = linear_rate
@@ -195,7 +232,7 @@ class Integrator:
         :func:`~fem_band.core.compat.petsc_defaults` (a value the user set wins; they are
         removed again after the run, so that they never look user-set to the next one)."""
         return {
-            "ts_bdf_order": 2,
+            "ts_bdf_order": self.scheme.bdf_order,
             "ts_adapt_dt_min": DT_MIN,
             "ts_adapt_dt_max": self.settings.dt_max,
             "snes_linesearch_type": "basic",
@@ -248,12 +285,21 @@ class Integrator:
         def ifunction(_ts: Any, _t: float, u: Any, udot: Any, f: Any) -> None:
             f.setArray(pb.residual(u.getArray(readonly=True).copy(), udot.getArray(readonly=True).copy()))
 
+        # a problem that gives its Jacobian's values in its fixed CSR pattern (FlowProblem) is
+        # passed to PETSc without a scipy matrix per call; others (the 2D problem) as a matrix
+        fixed = getattr(pb, "pattern", None)
+        indptr, indices = (a.astype(PETSc.IntType) for a in (fixed or (Jsp.indptr, Jsp.indices)))
+
         def ijacobian(_ts: Any, _t: float, u: Any, udot: Any, a: float, _J: Any, P: Any) -> None:
             xu_ = u.getArray(readonly=True).copy()
             if not pb.admissible(xu_):  # the residual there is NaN already: keep the old matrix
                 return
-            A = pb.jacobian(xu_, udot.getArray(readonly=True).copy(), a)
-            P.setValuesCSR(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data)
+            xd = udot.getArray(readonly=True).copy()
+            if fixed is not None:
+                P.setValuesCSR(indptr, indices, pb.jacobian_values(xu_, xd, a))
+            else:
+                A = pb.jacobian(xu_, xd, a)
+                P.setValuesCSR(A.indptr.astype(PETSc.IntType), A.indices.astype(PETSc.IntType), A.data)
             P.assemble()
             if _J != P:
                 _J.assemble()
@@ -275,7 +321,9 @@ class Integrator:
             D0 = float(np.max(np.abs(x0 - xu)))
             tol0 = float(s.tol) * self.scale(D0)
             try:
-                configure_ts(ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J))
+                configure_ts(
+                    ts, self.prefix, s, pb.H_value, tol0, (ifunction, Fv), (ijacobian, J), self.scheme.options()
+                )
                 ts.setSolution(X)
                 ts.setUp()
             except PETSc.Error as exc:
@@ -408,7 +456,7 @@ class Integrator:
         fails = int(ts.getSNESFailures())
         scheme = str(ts.getType())
         if scheme == "bdf":
-            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', 2)}"
+            scheme += f"{PETSc.Options(self.prefix).getInt('ts_bdf_order', self.scheme.bdf_order)}"
         last = state["last"]
         t_last, x_last = last[0], last[1]
         why, msg = state["reason"], state["message"]
@@ -447,6 +495,7 @@ def configure_ts(
     tol0: float,
     ifunction: tuple[Callable[..., None], Any],
     ijacobian: tuple[Callable[..., None], Any],
+    linear: dict[str, Any] | None = None,
 ) -> None:
     """The TS set-up of every run, 1D (:class:`Integrator`) and 2D
     (fem_band.dynamics2d.parallel): under ``prefix``, implicit BDF of the residual
@@ -454,7 +503,9 @@ def configure_ts(
     matrix)``, first step ``s.dt0`` (else 1e-2/H), stop at ``s.t_end`` or
     ``s.max_steps``, tolerances ``tol0``, failed Newton solves and rejected steps
     retried by the step (the command decides what a failure is), Newton with the
-    direct LU; then the user's options (``setFromOptions``), which win."""
+    linear-solve (and TSAdapt) defaults ``linear`` (default :func:`direct_lu`: MUMPS LU,
+    PETSc's own where no MUMPS; :meth:`Scheme.options`); then the user's options
+    (``setFromOptions``), which win."""
     ts.setOptionsPrefix(prefix)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
     ts.setType("bdf")
@@ -470,7 +521,7 @@ def configure_ts(
     ts.setMaxStepRejections(MAX_REJECTIONS)
     ts.setErrorIfStepFails(False)
     ts.getSNES().setType("newtonls")
-    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+    with petsc_defaults(prefix, direct_lu() if linear is None else linear):
         ts.setFromOptions()
 
 
@@ -498,11 +549,13 @@ def _edge_text(pb: FlowProblem, edge: str, numax: float, numin: float) -> str:
 __all__ = [
     "COLLAPSE_MARGIN",
     "DT_MIN",
+    "EVOLVE",
     "FRAMES",
     "Integrator",
     "LIMIT_MARGIN",
     "MAX_REJECTIONS",
     "ROWS",
+    "Scheme",
     "Settings",
     "Trajectory",
 ]
