@@ -25,6 +25,7 @@ from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d,
 from fem_band.dynamics2d.initial import (
     base_state,
     check_base,
+    discrete_mode,
     kx_mode,
     kx_multiple,
     kx_solver,
@@ -80,6 +81,7 @@ def evolve2d(
     init: str = "noise:0",
     amplitude: float = 1e-3,
     phase: float = 0.0,
+    project: bool = True,
     settings: Settings | None = None,
     monitor: Callable[[float, float], None] | None = None,
     comm: Any = None,
@@ -119,13 +121,16 @@ def evolve2d(
         )
     p1 = line_problem(pb)
     x_base = base_state(pb, p1, base)
-    mode, basis = None, None
+    mode, basis, dm = None, None, None
     E = kx_solver(pb, x_base)
     linear_rate = strip_growth_rate(pb, x_base, E)
     if spec.kind == "mode2d":
         mode = kx_mode(pb, x_base, spec.kx, spec.n, E)
-        Br, Bi = mode_basis(pb, x_base, mode, spec.kx)
-        basis = (Br, Bi)
+        basis = mode_basis(pb, x_base, mode, spec.kx)
+        if project:  # the 2D operator's own eigenvector (initial.discrete_mode): one exponential
+            dm = discrete_mode(pb, x_base, mode, basis)
+            basis = dm.basis
+        Br, Bi = basis
         d = math.cos(phase) * Br + math.sin(phase) * Bi
         x0 = x_base + amplitude * d / np.abs(d[pb.nu_dofs()]).max()
     elif spec.kind == "noise":
@@ -166,6 +171,7 @@ def evolve2d(
         "reason": verdict.reason,
         "speed": verdict.speed,
         "period": verdict.period,
+        "x_invariant": verdict.x_invariant,
         "t_final": float(tr.t_end),
         "dominant_kx": Harmonics(pb).dominant_kx(tr.x_end - x_base),
         "growth_rate_measured": None if growth is None else growth.growth_rate,
@@ -176,6 +182,9 @@ def evolve2d(
         "growth_rate_linear": None if mode is None else float(mode.value.real),
         "frequency_linear": None if mode is None else float(mode.value.imag),
         "kx_linear": None if mode is None else spec.kx,
+        "growth_rate_discrete": None if dm is None else dm.value.real,
+        "frequency_discrete": None if dm is None else dm.value.imag,
+        "projection_cosine": None if dm is None else dm.cosine,
         "growth_rate_linear_strip": linear_rate,
         "mass_error": float(tr.info.get("mass_error", np.max(np.abs(tr.mass - mass0)) / abs(mass0))),
         "nu_min": snap.nu_min,

@@ -18,10 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fem_band.core.errors import InputError
+from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.initial import load_state
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import mesh_from_nodes
+from fem_band.dynamics2d.analysis import field_weights
 from fem_band.dynamics2d.problem import FlowProblem2D
 from fem_band.spectra.fem.kx import KxSettings, KxSolver
 from fem_band.spectra.result import Mode
@@ -161,6 +162,86 @@ def mode_basis(pb: FlowProblem2D, x_base: np.ndarray, mode: Mode, kx: float) -> 
     return out[0], out[1]
 
 
+#: inverse iterations at most, and the relative residual ‖A v − λ B v‖/‖A v‖ they must reach
+PROJECTION_ITERATIONS = 60
+PROJECTION_RESIDUAL = 1e-11
+#: least weighted cosine between the 2D eigenvector and the interpolated k_x mode it came from
+PROJECTION_COSINE = 0.9
+
+
+@dataclass(frozen=True)
+class DiscreteMode:
+    """The eigenpair of the 2D operator (linearised about the base) nearest the k_x mode:
+    ``value`` ω₂ (X' ∝ e^{ω₂ t}), ``basis`` (Re, Im) of its eigenvector, phased and scaled to
+    match the interpolated X̂(y) e^{i k x} in weighted least squares, ``cosine`` their weighted
+    cosine, ``iterations`` and ``residual`` of the inverse iteration."""
+
+    value: complex
+    basis: tuple[np.ndarray, np.ndarray]
+    cosine: float
+    iterations: int
+    residual: float
+
+
+def discrete_mode(
+    pb: FlowProblem2D, x_base: np.ndarray, mode: Mode, basis: tuple[np.ndarray, np.ndarray]
+) -> DiscreteMode:
+    """The projection of the k_x mode onto the 2D operator's own eigenvector.
+
+    The k_x mode interpolated into the strip (``basis``: X̂(y) e^{ikx} at the nodes) is not an
+    eigenvector of the 2D discrete operator: it differs from the nearest one by the
+    x-interpolation error, O((k h)^{p+1}), and that difference is a mixture of the operator's
+    other eigenvectors at the same Bloch wavenumber — the other physical modes and the intra-cell
+    ones of ν, which has no x-diffusion. Each decays at its own rate and bends ln|z| along the fit
+    window. Started from the eigenvector itself, the linear phase is one exponential and the
+    measured rate is the 2D operator's eigenvalue ω₂ up to the time stepper's and the fit's
+    error; ω₂ − ω (the k_x solver's) is the x-discretisation error alone.
+
+    Shift-invert inverse iteration on −∂F/∂U v = ω ∂F/∂U̇ v (the Jacobian of the time-stepping
+    residual at the steady base; the wall rows are identity rows in the first and zero in the
+    second, so the eigenvector has zero wall values) at the shift ω of the k_x solver, started
+    from the interpolated mode. ConvergenceError (exit 3) if it does not reach
+    ``PROJECTION_RESIDUAL`` or lands on a vector unlike the mode (weighted cosine below
+    ``PROJECTION_COSINE``)."""
+    import scipy.sparse.linalg as sla
+
+    zero = np.zeros(pb.size)
+    J0 = pb.jacobian(x_base, zero, 0.0).tocsc()
+    B = (pb.jacobian(x_base, zero, 1.0).tocsc() - J0).tocsc()
+    A = -J0
+    sigma = complex(mode.value)
+    g = basis[0] + 1j * basis[1]
+    w = field_weights(pb, *basis)
+    try:
+        lu = sla.splu((A - sigma * B).astype(complex).tocsc())
+    except RuntimeError as err:  # exactly singular: the shift is an eigenvalue of the 2D operator to rounding
+        raise ConvergenceError(f"init: the 2D operator is singular at the k_x mode's shift {sigma:.6g}") from err
+    v = g / np.linalg.norm(w * g)
+    lam, res, it = sigma, math.inf, 0
+    while it < PROJECTION_ITERATIONS:
+        it += 1
+        v = lu.solve(B @ v)
+        v /= np.linalg.norm(w * v)
+        Av, Bv = A @ v, B @ v
+        lam = complex(np.vdot(Bv, Av) / np.vdot(Bv, Bv))
+        res = float(np.linalg.norm(Av - lam * Bv) / max(np.linalg.norm(Av), 1e-300))
+        if res <= PROJECTION_RESIDUAL:
+            break
+    if res > PROJECTION_RESIDUAL:
+        raise ConvergenceError(
+            f"init: the 2D eigenvector of the k_x mode did not converge ({it} inverse iterations, residual {res:.2g})"
+        )
+    c = complex(np.vdot(w * v, w * g) / np.vdot(w * v, w * v))  # least-squares phase and scale onto g
+    v = c * v
+    cosine = float(abs(np.vdot(w * v, w * g)) / (np.linalg.norm(w * v) * np.linalg.norm(w * g)))
+    if cosine < PROJECTION_COSINE:
+        raise ConvergenceError(
+            f"init: the 2D eigenvalue nearest the k_x mode ({lam:.6g}) has an eigenvector unlike the mode "
+            f"(weighted cosine {cosine:.3g} < {PROJECTION_COSINE}): the strip does not resolve the mode"
+        )
+    return DiscreteMode(lam, (v.real.copy(), v.imag.copy()), cosine, it, res)
+
+
 def noise2d(pb: FlowProblem2D, x_base: np.ndarray, amplitude: float, seed: int) -> np.ndarray:
     rng = np.random.default_rng(int(seed))
     d = np.zeros(pb.size)
@@ -171,9 +252,11 @@ def noise2d(pb: FlowProblem2D, x_base: np.ndarray, amplitude: float, seed: int) 
 
 
 __all__ = [
+    "DiscreteMode",
     "Init2D",
     "base_state",
     "check_base",
+    "discrete_mode",
     "kx_mode",
     "kx_solver",
     "kx_multiple",

@@ -400,3 +400,65 @@ def test_ctrl_c_inside_the_time_stepping_is_one_line_and_status_130() -> None:
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=600)  # a guard against a hang only
     assert p.returncode == 130 and err.strip() == "fem-band: interrupted" and out == "", (p.returncode, err, out)
+
+
+def discrete_value(nx: int, degree: int, y_mesh: str = "uniform4") -> tuple[complex, complex, float]:
+    """(ω₂, ω, cosine): the 2D operator's eigenvalue nearest the k_x mode (the projection of the
+    mode2d start, initial.discrete_mode) and the k_x solver's ω, uniform A ν 0.5 H 50, k_x 0.25."""
+    from fem_band.dynamics2d.initial import discrete_mode, kx_mode, kx_solver, mode_basis
+
+    k = 0.25
+    pb = FlowProblem2D("A", 0.5, 50, 0.9, Lx=2 * math.pi / k, nx=nx, y_mesh=y_mesh, degree=degree)
+    xb = pb.uniform_vector()
+    mode = kx_mode(pb, xb, k, 1, kx_solver(pb, xb))
+    dm = discrete_mode(pb, xb, mode, mode_basis(pb, xb, mode, k))
+    return dm.value, complex(mode.value), dm.cosine
+
+
+def test_the_2d_eigenvalue_of_a_travelling_kx_pair_converges_at_order_2p() -> None:
+    """H 50, k_x 0.25: the leading pair ω = −0.0079225 ± 0.10579i (uniform4, Q4) decays 13 times
+    slower than it turns, so the relative error of its decay rate is ~13× that of ω. Q4 (ν in
+    Q3): the 2D operator's decay rate converges to the k_x solver's at order ≈ 9 in N_x
+    (measured 1.6e-4, 3.8e-6, 2.7e-7 at N_x 4, 6, 8; Q3 is pre-asymptotic there: 3.9e-3,
+    1.5e-3, 6.5e-4, 4.0e-5 at N_x 4, 6, 8, 12 — the ~order 2.4 the last stop measured)."""
+    errs = []
+    for nx in (4, 6, 8):
+        w2, w, cos = discrete_value(nx, 4)
+        assert cos > 0.99
+        errs.append(abs(w2.real / w.real - 1))
+        assert abs(w2.imag / w.imag - 1) <= errs[-1]  # the frequency converges faster (relative)
+    orders = [math.log(errs[i] / errs[i + 1]) / math.log(b / a) for i, (a, b) in enumerate([(4, 6), (6, 8)])]
+    assert min(orders) >= 7.0, (errs, orders)  # 2p = 8 expected; measured ≈ 9.2, 9.2
+    assert errs[1] <= 1e-5 and errs[2] <= 1e-6
+
+
+def test_decay_rate_of_the_h50_travelling_pair_meets_1e_4_from_the_projected_start() -> None:
+    """Uniform A ν 0.5, H 50, k_x 0.25 (L_x 8π), y = uniform3, Q4, N_x 5, BDF4, tol 1e-10, t ≤ 40,
+    from the projected mode2d start: the measured decay rate is the 2D operator's (to the time
+    stepper's 6.0e-6) and within 1e-4 of the k_x solver's (measured 2.7e-5; the 2D operator's
+    own 2.1e-5, N_x 4: 1.6e-4, order ≈ 9). The frequency agrees to 6.5e-7.
+    Finer runs (docs/dynamics2d.md): uniform4, t ≤ 150, N_x 4, 6, 8: 1.7e-4, 1.3e-5, 9.2e-6."""
+    options(ts_bdf_order=4)
+    try:
+        r = evolve2d(
+            "A",
+            0.5,
+            50,
+            Lx=8 * math.pi,
+            nx=5,
+            y_mesh="uniform3",
+            degree=4,
+            init="mode2d:0.25",
+            amplitude=1e-6,
+            settings=Settings(t_end=40.0, tol=1e-10),
+        )
+    finally:
+        clear("ts_bdf_order")
+    s = r.summary
+    g, w, w2 = s["growth_rate_measured"], s["growth_rate_linear"], s["growth_rate_discrete"]
+    assert w < 0 and s["frequency_linear"] != 0  # a decaying travelling pair
+    assert abs(g / w2 - 1) <= 2e-5  # time stepping and fit
+    assert abs(w2 / w - 1) <= 5e-5  # the x-discretisation at N_x 5
+    assert abs(g / w - 1) <= 1e-4
+    assert abs(s["frequency_measured"] / s["frequency_linear"] - 1) <= 1e-5
+    assert s["projection_cosine"] > 0.9999
