@@ -106,16 +106,21 @@ def growth(nx: int) -> tuple[float, float, dict[str, Any]]:
 
 def test_linear_growth_of_a_kx_mode_matches_the_kx_solver_under_refinement() -> None:
     """Uniform A, ν 0.5, H 150, k_x = 1 (L_x = 2π): the real leading mode (ω = 0.01247 on
-    these y nodes, the k_x solver on the same y nodes and degree). The measured rate
-    converges to it in N_x (Q3): relative error 6.4e-3 (N_x 3), 1.2e-3 (4) over t ≤ 30
-    (main's tolerances relative to the perturbation; 8.5e-3, 6.2e-4 with absolute ones);
-    over t ≤ 120 (too long for the suite, docs/dynamics2d.md) 1.7e-3 (N_x 4) and 7.0e-5 (N_x 8)."""
-    g3, lin, _ = growth(3)
+    these y nodes, the k_x solver on the same y nodes and degree). From the projected start
+    (the 2D operator's eigenvector) the measured rate is the 2D eigenvalue (to 1e-9 here), whose
+    error converges in N_x at order 2(p − 1) = 4 (ν is in Q2): relative error 3.216e-3 (N_x 3),
+    1.009e-3 (4) over t ≤ 30, i.e. order 4.0 (the 2D eigenvalue alone: 1.9e-4, 5.5e-5 at N_x 6, 8,
+    orders 4.1, 4.4). From the interpolated start (the last stop) it measured 6.4e-3 and 1.2e-3:
+    the start's other eigenvectors, not the x-discretisation, had set the N_x 3 value."""
+    g3, lin, s3 = growth(3)
     g4, lin4, s = growth(4)
     assert lin4 == lin and lin > 0
+    for g, ss in ((g3, s3), (g4, s)):
+        assert abs(g / ss["growth_rate_discrete"] - 1) <= 1e-6  # the time stepper's share
     e3, e4 = abs(g3 / lin - 1), abs(g4 / lin - 1)
-    assert e4 < e3 / 4  # converging at (at least) the rate of (h)^2
-    assert e4 <= 2e-3  # the long-run fit at N_x 4 (t 120) measures 1.7e-3
+    order = math.log(e3 / e4) / math.log(4 / 3)
+    assert 3.5 <= order <= 5.0, (e3, e4, order)  # 2(p − 1) = 4 expected
+    assert e4 <= 1.1e-3
     assert s["dominant_kx"] == pytest.approx(1.0)
 
 
@@ -420,7 +425,8 @@ def test_the_2d_eigenvalue_of_a_travelling_kx_pair_converges_at_order_2p() -> No
     slower than it turns, so the relative error of its decay rate is ~13× that of ω. Q4 (ν in
     Q3): the 2D operator's decay rate converges to the k_x solver's at order ≈ 9 in N_x
     (measured 1.6e-4, 3.8e-6, 2.7e-7 at N_x 4, 6, 8; Q3 is pre-asymptotic there: 3.9e-3,
-    1.5e-3, 6.5e-4, 4.0e-5 at N_x 4, 6, 8, 12 — the ~order 2.4 the last stop measured)."""
+    1.5e-3, 6.5e-4, 4.0e-5 at N_x 4, 6, 8, 12 — the ~order 2.4 the last stop measured — and
+    tends to order 2(p − 1) = 4 only beyond)."""
     errs = []
     for nx in (4, 6, 8):
         w2, w, cos = discrete_value(nx, 4)
@@ -428,7 +434,7 @@ def test_the_2d_eigenvalue_of_a_travelling_kx_pair_converges_at_order_2p() -> No
         errs.append(abs(w2.real / w.real - 1))
         assert abs(w2.imag / w.imag - 1) <= errs[-1]  # the frequency converges faster (relative)
     orders = [math.log(errs[i] / errs[i + 1]) / math.log(b / a) for i, (a, b) in enumerate([(4, 6), (6, 8)])]
-    assert min(orders) >= 7.0, (errs, orders)  # 2p = 8 expected; measured ≈ 9.2, 9.2
+    assert min(orders) >= 7.0, (errs, orders)  # at least 2(p − 1) = 6 expected; measured 9.2, 9.2
     assert errs[1] <= 1e-5 and errs[2] <= 1e-6
 
 
