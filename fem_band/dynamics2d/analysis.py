@@ -93,8 +93,10 @@ class Verdict:
     x_invariant: bool | None = None  #: of a steady state: ν independent of x (to X_INVARIANT_TOL)
 
 
-#: relative size of ν's x-harmonics m >= 1 below which a steady state is x-invariant
-X_INVARIANT_TOL = 1e-8
+#: relative size of ν's x-harmonics m >= 1 (to its x-mean) below which a steady state is
+#: x-invariant: a harmonic of size a decaying at rate λ moves the state at λa, so a steady stop at
+#: steady-tol 1e-9 leaves harmonics of ~1e-9/|λ|; this bound is met for |λ| ≥ 2e-3
+X_INVARIANT_TOL = 1e-6
 #: relative distance of the shift-invariant signature at which a state has returned (periodic)
 #: or stayed put (travelling)
 RETURN_TOL = 1e-3

@@ -123,3 +123,26 @@ def test_a_decaying_oscillation_is_a_transient_not_irregular(pb: FlowProblem2D) 
     growing = series(pb, t, lambda x, y, s: 1e-4 * np.exp(0.05 * s) * np.cos(k * x) * np.cos(np.pi * (y + 0.5)))
     g = classify(pb, t, growing, "t_end", "t reached t_end", 1e-6)
     assert g.final_state == "undetermined" and not g.complete, g.reason
+
+
+def test_a_real_run_to_a_steady_x_invariant_band() -> None:
+    """Uniform A ν 0.5, H 50 is unstable across the gap (mode 1) and, on a strip this short
+    (L_x = 2: k_x ≥ π), stable along it: x-dependent noise ends in a steady banded state,
+    x-invariant, which the 1D flow's residual on the same y nodes and degree (a second
+    route: the 1D forms) confirms as its steady state."""
+    from fem_band.dynamics.integrator import Settings
+    from fem_band.dynamics2d.api import evolve2d
+    from fem_band.dynamics2d.initial import line_problem, profile
+
+    r = evolve2d(
+        "A", 0.5, 50, Lx=2.0, nx=3, y_mesh="uniform4", degree=2, init="noise:1", amplitude=1e-2,
+        settings=Settings(t_end=1e6, tol=1e-6, steady_tol=1e-8),
+    )  # fmt: skip
+    s = r.summary
+    assert s["final_state"] == "steady" and s["complete"] and s["x_invariant"] is True, s["reason"]
+    assert s["nu_max"] - s["nu_min"] > 0.1  # banded, not uniform
+    p1 = line_problem(r.problem)
+    names = ("nu", "u", "v", "theta")
+    x1 = p1.set_fields(p1.uniform_vector(), {n: profile(r.problem, r.trajectory.x_end, i) for i, n in enumerate(names)})
+    F = p1.residual(x1, np.zeros_like(x1))
+    assert np.abs(F).max() <= 1e-8  # steady_tol 1e-8 on U̇, times the mass matrix's ≤ 1 weights
