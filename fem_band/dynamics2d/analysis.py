@@ -107,6 +107,8 @@ MIN_SWINGS = 6
 #: largest change (factor) of the signature's size and of its rate of change over the last half
 #: of the record for a motion to count as sustained (a decaying oscillation is a transient)
 SUSTAIN = 2.0
+#: largest drift of the signature's mean between the last two quarters, relative to its swings
+DRIFT = 0.5
 
 
 def signature(H: Harmonics, x: np.ndarray, nu_bar: float) -> np.ndarray:
@@ -185,15 +187,32 @@ def trend(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.exp(abs(g) * (t[-1] - t[0])))
 
 
+def drift(t: np.ndarray, A: np.ndarray) -> float:
+    """‖mean of A over the third quarter − over the fourth‖ / RMS of A about its mean over the last
+    half of the record (time averages): ≪ 1 for a statistically stationary motion, ≳ 1 where the
+    state still drifts under its swings."""
+    h = t >= t[0] + (t[-1] - t[0]) / 2.0
+    th, Ah = t[h], A[h]
+    mid = 0.5 * (th[0] + th[-1])
+    q3, q4 = th <= mid, th >= mid
+    if q3.sum() < 2 or q4.sum() < 2:
+        return np.inf
+    mean = lambda m: np.trapezoid(Ah[m], th[m], axis=0) / (th[m][-1] - th[m][0])  # noqa: E731
+    m_all = np.trapezoid(Ah, th, axis=0) / (th[-1] - th[0])
+    rms = float(np.sqrt(np.trapezoid(np.sum((Ah - m_all) ** 2, axis=1), th) / (th[-1] - th[0])))
+    return float(np.linalg.norm(mean(q3) - mean(q4)) / max(rms, 1e-300))
+
+
 def sustained(t: np.ndarray, A: np.ndarray) -> bool:
-    """Over the last half of the record neither ‖A‖ nor ‖dA/dt‖ (between frames) changes by SUSTAIN or more."""
+    """Over the last half of the record neither ‖A‖ nor ‖dA/dt‖ (between frames) changes by SUSTAIN
+    or more, and the mean of A does not drift (:func:`drift` ≤ DRIFT)."""
     h = t >= t[0] + (t[-1] - t[0]) / 2.0
     th, Ah = t[h], A[h]
     if th.size < 4:
         return False
     rate = np.linalg.norm(np.diff(Ah, axis=0), axis=1) / np.diff(th)
     tm = 0.5 * (th[1:] + th[:-1])
-    return trend(th, np.linalg.norm(Ah, axis=1)) < SUSTAIN and trend(tm, rate) < SUSTAIN
+    return trend(th, np.linalg.norm(Ah, axis=1)) < SUSTAIN and trend(tm, rate) < SUSTAIN and drift(t, A) <= DRIFT
 
 
 def at_time(t: np.ndarray, Y: np.ndarray, tq: float) -> np.ndarray:
@@ -223,7 +242,9 @@ def classify(
     * ``irregular``: the signature keeps swinging (at least MIN_SWINGS minima of its distance to the
       last state within the last half of the record) without any return within RETURN_TOL, and the
       motion is sustained (neither the signature's size nor its rate of change trends by SUSTAIN
-      over the last half: a decaying oscillation is a transient);
+      over the last half: a decaying oscillation is a transient) and stationary (its mean over the
+      third and the fourth quarter differ by at most DRIFT times its swings: a drift under the
+      swings is a transient too);
     * otherwise ``undetermined`` (complete: false): a transient, or too short a record.
     """
     H = Harmonics(pb)
@@ -310,7 +331,9 @@ __all__ = [
     "RETURN_TOL",
     "RISE",
     "SHIFT_TOL",
+    "DRIFT",
     "SUSTAIN",
+    "drift",
     "X_INVARIANT_TOL",
     "at_time",
     "Harmonics",

@@ -146,3 +146,21 @@ def test_a_real_run_to_a_steady_x_invariant_band() -> None:
     x1 = p1.set_fields(p1.uniform_vector(), {n: profile(r.problem, r.trajectory.x_end, i) for i, n in enumerate(names)})
     F = p1.residual(x1, np.zeros_like(x1))
     assert np.abs(F).max() <= 1e-8  # steady_tol 1e-8 on U̇, times the mass matrix's ≤ 1 weights
+
+
+def test_swings_over_a_drifting_mean_are_a_transient(pb: FlowProblem2D) -> None:
+    """The irregular series of the test above plus a slow drift of the mean profile (as the
+    banded A H 50 run showed, docs/dynamics2d.md): no longer irregular but undetermined."""
+    k = 2 * np.pi / pb.Lx
+
+    def f(x: np.ndarray, y: np.ndarray, s: float) -> np.ndarray:
+        c = np.cos(np.pi * (y + 0.5))
+        return 1e-2 * (
+            np.cos(k * x) * c * (1 + 0.3 * np.sin(s))
+            + 0.5 * np.cos(2 * k * x) * c * (1 + 0.3 * np.sin(np.sqrt(2) * s + 1))
+            + 0.3 * np.cos(3 * k * x + 1) * c * (1 + 0.3 * np.sin((np.sqrt(5) - 1) * s))
+        ) + 2e-4 * s * np.cos(np.pi * (y + 0.5))
+
+    t = uneven(200.0, 1500, seed=3)
+    v = classify(pb, t, series(pb, t, f), "t_end", "t reached t_end", 1e-6)
+    assert v.final_state == "undetermined" and not v.complete, v.reason
