@@ -42,13 +42,15 @@ class Discretisation:
         return self._eig
 
     def release(self) -> None:
-        """Drop the eigen-solver (remade when next needed). Every dolfinx mesh, space and
-        solver holds duplicated MPI communicators, of which MPICH has only 2048 per
-        process: adaptive runs must not keep one eigen-solver per visited mesh. Its
-        PETSc/SLEPc objects are destroyed here, not left to the garbage collector."""
+        """Drop the eigen-solver and the steady solver's kept PETSc solvers (remade when
+        next needed). Every dolfinx mesh, space and solver holds duplicated MPI
+        communicators, of which MPICH has only 2048 per process: adaptive runs must
+        not keep one eigen-solver per visited mesh. Its PETSc/SLEPc objects are
+        destroyed here, not left to the garbage collector."""
         if self._eig is not None:
             self._eig.release()
         self._eig = None
+        self.steady.release()
 
 
 #: discretisations kept per problem besides the base and the current one (see release)

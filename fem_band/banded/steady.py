@@ -206,6 +206,10 @@ class SteadySolver:
         self._vel, self._dvel = bind("vel", 0), bind("dvel", 1)
         self._dvel_g, self._dvel_H = bind("dvel_g", 0), bind("dvel_H", 0)
         self.M = fem.assemble_matrix(bind("M", 2)).to_scipy().tocsr()
+        self._Jcsr = fem.create_matrix(self._J)  #: ∂F/∂s, assembled into (fixed sparsity)
+        self._layouts: dict[int, _BorderedLayout] = {}  #: border width -> CSR layout
+        self._newton: dict[int, SnesNewton] = {}  #: system size -> its kept Newton solver
+        self._tangent_lu = SparseLU("fem_band_tangent_")
         self._coords = [self.W.tabulate_dof_coordinates()[:, 0]]
         self._sub = [(self.W, np.arange(self.N, dtype=np.int32))]
         self.nsnes = 0
@@ -245,6 +249,13 @@ class SteadySolver:
             k: [fem.compile_form(comm, f) for f in v] if isinstance(v, list) else fem.compile_form(comm, v)
             for k, v in forms.items()
         }
+
+    def release(self) -> None:
+        """Destroy the kept PETSc solvers (Newton, tangent); made again when next needed."""
+        for newton in self._newton.values():
+            newton.destroy()
+        self._newton.clear()
+        self._tangent_lu.destroy()
 
     # ------------------------------------------------------------ variables
     def nu_of(self, s: Any) -> Any:
@@ -345,10 +356,19 @@ class SteadySolver:
         return np.vstack([C, corner])
 
     def jacobian(self, z: np.ndarray, arc: Arclength | None = None) -> sp.csr_matrix:
-        """Bordered Jacobian of :meth:`residual_vector` (scipy CSR)."""
+        """Bordered Jacobian of :meth:`residual_vector` (scipy CSR, sorted indices, explicit
+        zeros kept: one fixed pattern per system size).
+
+        Why a fixed layout. The ∂F/∂s block is assembled into one dolfinx matrix made
+        once (its sparsity is the mesh's), and its values and the dense border columns
+        and rows are written into a CSR layout computed once per border width
+        (:class:`_BorderedLayout`): building the matrix by scipy block stacking cost
+        ~5 ms per call, 45 % of a model-A branch (profile in docs/measurements.md §10)."""
         free = arc.free if arc else None
         self._set(z, free)
-        A = fem.assemble_matrix(self._J).to_scipy().tocsr()
+        A = self._Jcsr
+        A.data[:] = 0.0
+        fem.assemble_matrix(A, self._J)
         cols = [fem.assemble_vector(c).array.copy() for c in self._cols]
         rmass = fem.assemble_vector(self._dmass).array.copy()
         rvel = fem.assemble_vector(self._dvel).array.copy()
@@ -363,15 +383,14 @@ class SteadySolver:
                 cols.append(np.zeros(self.N))
                 cmass.append(-1.0)
                 cvel.append(0.0)
-        C = np.column_stack(cols)
-        top = sp.hstack([A, sp.csr_matrix(_dense_block(C))])
-        border = np.vstack([np.concatenate([rmass, cmass]), np.concatenate([rvel, cvel])])
-        rows = [top, sp.csr_matrix(_dense_block(border))]
+        border = [np.concatenate([rmass, cmass]), np.concatenate([rvel, cvel])]
         if arc is not None:
-            rows.append(sp.csr_matrix(_dense_block(self._weights(arc.tangent, arc.weight)[None, :])))
-        J = sp.vstack(rows).tocsr()
-        J.sort_indices()
-        return J
+            border.append(self._weights(arc.tangent, arc.weight))
+        k = len(cols)
+        lay = self._layouts.get(k)
+        if lay is None:
+            lay = self._layouts[k] = _BorderedLayout(A.indptr, A.indices, self.N, k)
+        return lay.matrix(A.data, np.column_stack(cols), np.vstack(border))
 
     # ---------------------------------------------------------------- Newton
     def _state(self) -> tuple[np.ndarray, float, float, float, float]:
@@ -387,13 +406,13 @@ class SteadySolver:
     def solve(self, z0: np.ndarray, arc: Arclength | None = None) -> tuple[np.ndarray, SolveInfo]:
         """Newton (PETSc SNES, line search) from z0; returns (z, info) or raises ConvergenceError."""
         saved = self._state()
-        z, its, reason, last = snes_newton(
+        newton = self._newton.get(z0.size)
+        if newton is None:  # one per system size: plain (N + 2) and in continuation (N + 3)
+            newton = self._newton[z0.size] = SnesNewton(self.prefix, self.step_tol, self.max_it)
+        z, its, reason, last = newton.solve(
             lambda z: self.residual_vector(z, arc),
             lambda z: self.jacobian(z, arc),
             z0,
-            self.prefix,
-            self.step_tol,
-            self.max_it,
         )
         self.nsnes += 1
         ok = reason > 0 and np.all(np.isfinite(z))
@@ -415,7 +434,7 @@ class SteadySolver:
         Jsp = self.jacobian(z, arc)
         rhs = np.zeros(z.size)
         rhs[-1] = 1.0
-        t = solve_sparse(Jsp, rhs, prefix="fem_band_tangent_")
+        t = self._tangent_lu.solve(Jsp, rhs)
         t /= self.norm(t, arc.weight)
         if self._inner(t, arc.tangent, arc.weight) < 0:
             t = -t
@@ -423,10 +442,152 @@ class SteadySolver:
 
 
 # ------------------------------------------------------------------ helpers
+class _BorderedLayout:
+    """The CSR layout of the bordered matrix [[A, C], [R]] with A (N × N, the pattern of one
+    dolfinx CSR matrix), C (N × k dense columns) and R (r × (N + k) dense rows): sorted
+    column indices, explicit zeros kept, so every call gives the same pattern (PETSc's
+    factorisation of the previous Newton step stays valid for it).
+
+    Row i < N holds A's row i (sorted) then the k border columns; the dense rows follow."""
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, N: int, k: int):
+        indptr = np.asarray(indptr[: N + 1], dtype=np.int64)
+        indices = np.asarray(indices[: indptr[-1]], dtype=np.int64)
+        self.N, self.k, self.nnz_a = N, k, int(indptr[-1])
+        lengths = np.diff(indptr)
+        rows = np.repeat(np.arange(N), lengths)
+        self.perm = np.lexsort((indices, rows))  #: A's data in row-then-column order
+        top_ptr = indptr + np.arange(N + 1) * k
+        self.pos_a = np.arange(self.nnz_a) + rows * k  #: slot of sorted A entry j (row r): j + r k
+        self.pos_c = (indptr[1:] + np.arange(N) * k)[:, None] + np.arange(k)[None, :]
+        top_idx = np.empty(top_ptr[-1], dtype=np.int64)
+        top_idx[self.pos_a] = indices[self.perm]
+        top_idx[self.pos_c] = N + np.arange(k)[None, :]
+        self.top_ptr, self.top_idx = top_ptr, top_idx
+
+    def matrix(self, a_data: np.ndarray, C: np.ndarray, R: np.ndarray) -> sp.csr_matrix:
+        """The bordered matrix with A's values ``a_data`` (dolfinx order), C and R."""
+        N, k = self.N, self.k
+        r, width = R.shape
+        top = self.top_ptr[-1]
+        data = np.empty(top + r * width)
+        data[self.pos_a] = np.asarray(a_data[: self.nnz_a])[self.perm]
+        data[self.pos_c] = C
+        data[top:] = R.ravel()
+        indptr = np.concatenate([self.top_ptr, top + width * np.arange(1, r + 1)])
+        indices = np.concatenate([self.top_idx, np.tile(np.arange(width), r)])
+        return sp.csr_matrix((data, indices, indptr), shape=(N + r, N + k))
+
+
 def _dense_block(C: np.ndarray) -> sp.coo_matrix:
     """A COO block that keeps explicit zeros (fixed sparsity across Newton steps)."""
     r, c = np.indices(C.shape)
     return sp.coo_matrix((C.ravel(), (r.ravel(), c.ravel())), shape=C.shape)
+
+
+class SnesNewton:
+    """Newton by PETSc SNES ``newtonls`` (back-tracking line search, LU by MUMPS, options
+    prefix ``prefix``) on small serial systems of one size given by numpy callbacks,
+    kept alive across solves.
+
+    Why kept. A continuation step is 2–4 Newton iterations on a ~150-unknown system:
+    making the SNES, its KSP/PC and the matrix per solve (and MUMPS' analysis of the
+    same pattern every time) cost more than the iterations. The Jacobians of one size
+    share one pattern (:class:`_BorderedLayout`), so the symbolic factorisation is
+    reused; every solve starts from its own z0 and the same options.
+
+    Converged when the max-norm of the Newton step is ≤ ``step_tol``; gives up after
+    ``max_it`` iterations or at a non-finite residual."""
+
+    def __init__(self, prefix: str, step_tol: float, max_it: int):
+        self.prefix, self.step_tol, self.max_it = prefix, float(step_tol), int(max_it)
+        self._snes: Any = None
+        self._mats: list[Any] = []
+        self.size = -1
+        self._residual: Callable[[np.ndarray], np.ndarray] | None = None
+        self._jacobian: Callable[[np.ndarray], sp.csr_matrix] | None = None
+        self._last = {"step": np.inf, "fnorm": np.inf}
+        self._prev = np.zeros(0)
+
+    def _make(self, J0: sp.csr_matrix) -> None:
+        n = J0.shape[0]
+        Jm = aij_from_scipy(J0)
+        Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stub: int
+        b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
+        snes = PETSc.SNES().create(PETSc.COMM_SELF)
+        snes.setOptionsPrefix(self.prefix)
+        snes.setType("newtonls")
+        set_line_search(snes, "bt")
+        snes.setFunction(self._fun, b)
+        snes.setJacobian(self._jac, Jm)
+        snes.setConvergenceTest(self._converged)
+        snes.setTolerances(max_it=self.max_it)
+        with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+            snes.setFromOptions()
+        self._snes, self._mats, self.size = snes, [Jm, b], n
+
+    def _fun(self, _snes: Any, xv: Any, fv: Any) -> None:
+        assert self._residual is not None
+        fv.setArray(self._residual(xv.getArray(readonly=True).copy()))
+
+    def _jac(self, _snes: Any, xv: Any, J: Any, P: Any) -> None:
+        assert self._jacobian is not None
+        mark("newton")
+        M = self._jacobian(xv.getArray(readonly=True).copy())
+        P.zeroEntries()
+        P.setValuesCSR(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType))
+        P.assemble()
+        if J != P:
+            J.assemble()
+
+    def _converged(self, _snes: Any, its: int, norms: Any) -> Any:  # a SNES.ConvergedReason
+        _xn, _gn, fnorm = norms
+        xcur = _snes.getSolution().getArray(readonly=True)
+        step = float(np.max(np.abs(xcur - self._prev))) if its > 0 else np.inf
+        self._prev = xcur.copy()
+        self._last["step"], self._last["fnorm"] = step, float(fnorm)
+        if not np.isfinite(fnorm):
+            return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN  # type: ignore[attr-defined]  # not in the stubs
+        if fnorm == 0.0 or (its > 0 and step <= self.step_tol):
+            return PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE
+        if its >= self.max_it:
+            return PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT
+        return PETSc.SNES.ConvergedReason.ITERATING
+
+    def solve(
+        self,
+        residual: Callable[[np.ndarray], np.ndarray],
+        jacobian: Callable[[np.ndarray], sp.csr_matrix],
+        z0: np.ndarray,
+    ) -> tuple[np.ndarray, int, int, dict[str, float]]:
+        """Newton from z0. Returns (z, iterations, SNES converged reason, {"step", "fnorm"}
+        of the last iteration); the caller judges the reason (> 0: converged). A system of
+        another size than the last gets new PETSc objects."""
+        if self._snes is None or z0.size != self.size:
+            self.destroy()
+            self._make(jacobian(z0))
+        self._residual, self._jacobian = residual, jacobian
+        self._last = {"step": np.inf, "fnorm": np.inf}
+        self._prev = z0.copy()
+        x = PETSc.Vec().createSeq(z0.size, comm=PETSc.COMM_SELF)
+        x.setArray(z0.copy())  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
+        try:
+            self._snes.solve(None, x)
+            reason = int(self._snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
+            its = int(self._snes.getIterationNumber())
+            z = x.getArray().copy()
+        finally:
+            x.destroy()
+            self._residual = self._jacobian = None
+        return z, its, reason, dict(self._last)
+
+    def destroy(self) -> None:
+        """Destroy the PETSc objects (made again by the next solve)."""
+        if self._snes is not None:
+            self._snes.destroy()
+        for m in self._mats:
+            m.destroy()
+        self._snes, self._mats, self.size = None, [], -1
 
 
 def snes_newton(
@@ -437,96 +598,76 @@ def snes_newton(
     step_tol: float,
     max_it: int,
 ) -> tuple[np.ndarray, int, int, dict[str, float]]:
-    """Newton by PETSc SNES ``newtonls`` (back-tracking line search, LU by MUMPS, options
-    prefix ``prefix``) on a small serial system given by numpy callbacks, from z0.
-
-    Converged when the max-norm of the Newton step is ≤ ``step_tol``; gives up after
-    ``max_it`` iterations or at a non-finite residual. Returns (z, iterations, SNES
-    converged reason, {"step", "fnorm"} of the last iteration); the caller judges
-    the reason (> 0: converged)."""
-    n = z0.size
-    Jm = aij_from_scipy(jacobian(z0))
-    Jm.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stub: int
-    b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-    x = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-    x.setArray(z0.copy())  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
-    snes = PETSc.SNES().create(PETSc.COMM_SELF)
-    snes.setOptionsPrefix(prefix)
-    snes.setType("newtonls")
-    set_line_search(snes, "bt")
-    last = {"step": np.inf, "fnorm": np.inf}
-
-    def fun(_snes: Any, xv: Any, fv: Any) -> None:
-        r = residual(xv.getArray(readonly=True).copy())
-        fv.setArray(r)
-
-    def jac(_snes: Any, xv: Any, J: Any, P: Any) -> None:
-        mark("newton")
-        M = jacobian(xv.getArray(readonly=True).copy())
-        P.zeroEntries()
-        P.setValuesCSR(M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType))
-        P.assemble()
-        if J != P:
-            J.assemble()
-
-    prev = {"x": z0.copy()}
-
-    def converged(_snes: Any, its: int, norms: Any) -> Any:  # a SNES.ConvergedReason
-        _xn, _gn, fnorm = norms
-        xcur = _snes.getSolution().getArray(readonly=True)
-        step = float(np.max(np.abs(xcur - prev["x"]))) if its > 0 else np.inf
-        prev["x"] = xcur.copy()
-        last["step"], last["fnorm"] = step, float(fnorm)
-        if not np.isfinite(fnorm):
-            return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN  # type: ignore[attr-defined]  # not in the stubs
-        if fnorm == 0.0 or (its > 0 and step <= step_tol):
-            return PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE
-        if its >= max_it:
-            return PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT
-        return PETSc.SNES.ConvergedReason.ITERATING
-
-    snes.setFunction(fun, b)
-    snes.setJacobian(jac, Jm)
-    snes.setConvergenceTest(converged)
-    snes.setTolerances(max_it=max_it)
-    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-        snes.setFromOptions()
+    """One Newton solve by a :class:`SnesNewton` made for it (and destroyed after); see
+    there. Returns (z, iterations, SNES converged reason, {"step", "fnorm"})."""
+    newton = SnesNewton(prefix, step_tol, max_it)
     try:
-        snes.solve(None, x)
-        reason = int(snes.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
-        its = int(snes.getIterationNumber())
-        z = x.getArray().copy()
+        return newton.solve(residual, jacobian, z0)
     finally:
-        snes.destroy()
-        Jm.destroy()
-        b.destroy()
-        x.destroy()
-    return z, its, reason, last
+        newton.destroy()
+
+
+class SparseLU:
+    """x = M⁻¹ rhs by PETSc LU (KSP preonly, options prefix ``prefix``) for matrices of one
+    pattern, the KSP kept alive so that the symbolic factorisation is reused (tangents:
+    one per continuation step, all with the pattern of :class:`_BorderedLayout`). A
+    matrix of another shape or pattern gets new PETSc objects."""
+
+    def __init__(self, prefix: str):
+        self.prefix = prefix
+        self._ksp: Any = None
+        self._A: Any = None
+        self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+
+    def solve(self, M: sp.csr_matrix, rhs: np.ndarray) -> np.ndarray:
+        M = M.tocsr()
+        M.sort_indices()
+        p = self._pattern
+        if self._ksp is None or p is None or not (np.array_equal(p[0], M.indptr) and np.array_equal(p[1], M.indices)):
+            self.destroy()
+            self._A = aij_from_scipy(M)
+            self._ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+            self._ksp.setOptionsPrefix(self.prefix)
+            self._ksp.setOperators(self._A)
+            with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+                self._ksp.setFromOptions()
+            self._pattern = (M.indptr.copy(), M.indices.copy())
+        else:
+            self._A.zeroEntries()
+            self._A.setValuesCSR(
+                M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType), M.data.astype(PETSc.ScalarType)
+            )
+            self._A.assemble()
+            self._ksp.setOperators(self._A)
+        b = PETSc.Vec().createSeq(rhs.size, comm=PETSc.COMM_SELF)
+        b.setArray(rhs)  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
+        x = b.duplicate()
+        try:
+            self._ksp.solve(b, x)
+            reason = int(self._ksp.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
+            out = x.getArray().copy()
+        finally:
+            b.destroy()
+            x.destroy()
+        if reason < 0 or not np.all(np.isfinite(out)):
+            raise ConvergenceError(f"linear solve ({self.prefix}) failed: reason {reason}")
+        return out
+
+    def destroy(self) -> None:
+        if self._ksp is not None:
+            self._ksp.destroy()
+        if self._A is not None:
+            self._A.destroy()
+        self._ksp = self._A = self._pattern = None
 
 
 def solve_sparse(M: sp.csr_matrix, rhs: np.ndarray, prefix: str) -> np.ndarray:
-    """x = M⁻¹ rhs by PETSc LU (KSP preonly, options prefix ``prefix``)."""
-    A = aij_from_scipy(M)
-    b = PETSc.Vec().createSeq(rhs.size, comm=PETSc.COMM_SELF)
-    b.setArray(rhs)  # type: ignore[arg-type]  # petsc4py stubs want a Sequence
-    x = b.duplicate()
-    ksp = PETSc.KSP().create(PETSc.COMM_SELF)
-    ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A)
-    with petsc_defaults(prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
-        ksp.setFromOptions()
+    """x = M⁻¹ rhs by PETSc LU (KSP preonly, options prefix ``prefix``), one-off."""
+    lu = SparseLU(prefix)
     try:
-        ksp.solve(b, x)
-        reason = int(ksp.getConvergedReason())  # type: ignore[call-overload]  # an IntEnum at run time
-        out = x.getArray().copy()
+        return lu.solve(M, rhs)
     finally:
-        ksp.destroy()
-        A.destroy()
-        b.destroy()
-        x.destroy()
-    if reason < 0 or not np.all(np.isfinite(out)):
-        raise ConvergenceError(f"linear solve ({prefix}) failed: reason {reason}")
-    return out
+        lu.destroy()
 
 
-__all__ = ["Arclength", "SolveInfo", "SteadySolver", "snes_newton", "solve_sparse"]
+__all__ = ["Arclength", "SnesNewton", "SolveInfo", "SparseLU", "SteadySolver", "snes_newton", "solve_sparse"]
