@@ -141,8 +141,10 @@ def banded_branch(
     mesh: str | None = None,
     degree: int | None = None,
     adapt: bool = False,
+    stability: bool = True,
 ) -> Branch:
-    """The banded branch of ``mode`` from H_n to Hmax, every state with its stability and
+    """The banded branch of ``mode`` from H_n to Hmax, every state with its stability (unless
+    ``stability`` is False: the states, folds and verdicts alone, for about half the time) and
     resolution verdict (``adapt``: adaptive refinement where a state fails it), and every
     fold it passes located exactly (``branch.fold_points``: :class:`~.state.Fold`, with the
     state there, its profile by ``fold.state.profile()``, the stability solve at the fold
@@ -150,7 +152,9 @@ def banded_branch(
     of ``fem-band branch``."""
     pb = problem(model, e, mesh, degree, adapt)
     nu, Hmax = _check_state(pb.model, nu, Hmax, mode, sign, name="Hmax")
-    return pb.branch_from_bifurcation(nu, Hmax, n=mode, sign=sign, record=True, require_target=False)
+    return pb.branch_from_bifurcation(
+        nu, Hmax, n=mode, sign=sign, record=True, require_target=False, stability=bool(stability)
+    )
 
 
 def branch_table(br: Branch) -> dict[str, np.ndarray]:

@@ -88,6 +88,7 @@ class Continuation:
         record: bool = True,
         raise_on_stall: bool = True,
         reject: Callable[[np.ndarray, SteadySolver], str] | None = None,
+        stability: bool | None = None,
     ) -> Branch:
         """Continuation on ``disc`` from (z0, t0): z0 = (field dofs, π, σ, λ) a solution, t0
         the initial direction (unit W-norm).
@@ -96,8 +97,10 @@ class Continuation:
         ``stop(state)`` returns a non-empty reason, or before a corrected solution z is
         accepted when ``reject(z, solver)`` does (z is then discarded). ``record``: keep
         every state (else only the one at the target). Every fold passed is located
-        (:func:`~.fold.locate_fold`, with its stability when the states have theirs)."""
+        (:func:`~.fold.locate_fold`, with its stability when the states have theirs).
+        ``stability``: the states' stability solves (default: the problem's ``want_stability``)."""
         pb, free = self.problem, self.free
+        stability = pb.want_stability if stability is None else bool(stability)
         S = self.solver(disc)
         tic = time.perf_counter()
         its_log: list[int] = []
@@ -162,7 +165,7 @@ class Continuation:
                     self.n,
                     (z, t),
                     (znew, tnew),
-                    stability=record and pb.want_stability,
+                    stability=record and stability,
                 )
                 if record and states:
                     fold = replace(fold, stable_before=states[-1].stable)
@@ -183,7 +186,17 @@ class Continuation:
                     t = S.tangent(z, self.arclength(t_moved, z))
             st = None
             if record or hit:
-                st = pb.state(z[:-1], H, nu, self.n, info.iterations, info.residual_norm, resolution=verdict, disc=disc)
+                st = pb.state(
+                    z[:-1],
+                    H,
+                    nu,
+                    self.n,
+                    info.iterations,
+                    info.residual_norm,
+                    stability=stability,
+                    resolution=verdict,
+                    disc=disc,
+                )
                 states.append(st)
             if fold is not None:
                 folds.append(replace(fold, stable_after=st.stable) if record and st is not None else fold)

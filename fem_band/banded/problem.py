@@ -397,6 +397,7 @@ class BandedProblem:
         require_target: bool = True,
         nu_margin: float = 1e-7,
         subcritical: bool = False,
+        stability: bool | None = None,
     ) -> Branch:
         """The banded branch of mode n from its bifurcation point to H = H_target.
 
@@ -406,7 +407,8 @@ class BandedProblem:
         limit density (a state with ν_max > ν_lim(1 − ``nu_margin``) at a node is
         discarded; e.g. ν_μ of models C, D: the branch ends there) or the branch
         returns to the uniform state; with ``require_target`` an early stop raises
-        ConvergenceError, otherwise the partial branch is returned (``stopped`` says why)."""
+        ConvergenceError, otherwise the partial branch is returned (``stopped`` says why).
+        ``stability``: each state's stability solve (default: the problem's ``want_stability``)."""
         bif = bif or self.bifurcation(nu_bar, n)
         if H_target <= bif.H and not (subcritical and H_target < bif.H):
             raise InputError(
@@ -452,6 +454,7 @@ class BandedProblem:
             max_steps=max_steps,
             raise_on_stall=require_target,
             reject=reject,
+            stability=stability,
         )
         br = replace(br, bifurcation=bif)
         if require_target and br.stopped != "target":

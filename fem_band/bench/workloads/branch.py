@@ -2,9 +2,11 @@
 
 Two parts, each timed side by side with its peer in one run:
 
-* **H_1 → 125**: ``banded_branch("A", 0.5, 125, adapt=True)`` — the bifurcation point
-  (closed form refined by the FEM eigen-solver), the continuation, every state with
-  its resolution verdict and its stability (the product of ``fem-band branch``);
+* **H_1 → 125**: ``banded_branch("A", 0.5, 125, adapt=True, stability=False)`` — the
+  bifurcation point (closed form refined by the FEM eigen-solver), the continuation,
+  every state with its resolution verdict and every fold located: the same product
+  as the peer's (which gives no stability). The time with every state's stability
+  solve (the product of ``fem-band branch``) is measured too and stated in the note;
 * **whole branch**: the same to ``Hmax`` 1000, which the branch never reaches: it
   ends at H ≈ 378.6, where the dense band's ν_max reaches ν_m(1 − 1e-7)
   (docs/measurements.md §7). ``adapt=True`` because on the default mesh the states
@@ -66,10 +68,10 @@ def _best(fn: Callable[[], Any], repeats: int) -> tuple[Any, float]:
 
 
 # ------------------------------------------------------------------ fem_band
-def _fem(Hmax: float) -> Any:
+def _fem(Hmax: float, stability: bool = False) -> Any:
     from fem_band.banded.api import banded_branch
 
-    return banded_branch(MODEL, NU, Hmax, E, mode=MODE, adapt=True)
+    return banded_branch(MODEL, NU, Hmax, E, mode=MODE, adapt=True, stability=stability)
 
 
 def _fem_values(st: Any) -> tuple[float, float, float]:
@@ -184,9 +186,11 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         truth = [_truth(states[i]) for i in idx]
         fem_err = _error([_fem_values(states[i]) for i in idx], truth)
         steps, its = br.steps, sum(br.newton_iterations)
+        _, t_full = _best(functools.partial(_fem, Hmax, True), 1)
         log(
             f"bench: branch {name}: fem_band {t_fem:.3f} s, {len(states)} states to H = {Hs[-1]:.6g} "
-            f"({br.stopped}), {steps} steps, {its} Newton iterations, error {fem_err:.1e}"
+            f"({br.stopped}), {steps} steps, {its} Newton iterations, error {fem_err:.1e}; "
+            f"with stability {t_full:.3f} s"
         )
         peer_err, t_peer, tol = np.inf, np.inf, PEER_TOLS[-1]
         for tol in PEER_TOLS:
@@ -197,9 +201,10 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
                 break
         peer = f"scipy solve_bvp natural continuation, tol {tol:g}, at the {len(states)} FEM gaps"
         note = (
-            f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt) with stability and resolution verdict per state: "
+            f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt, stability=False), resolution verdict per state: "
             f"{len(states)} states to H = {Hs[-1]:.6g} ({br.stopped[:40]}), {steps} steps, {its} Newton "
-            f"iterations; warm (forms compiled); the peer gives no stability; target {budget:g} s"
+            f"iterations; warm (forms compiled); with every state's stability (fem-band branch) "
+            f"{t_full:.2f} s; target {budget:g} s"
         )
         out.append(Ratio(f"branch A {name}", t_fem, fem_err, peer, t_peer, peer_err, 1.0, FLOOR, TRUTH, note))
         out.append(
