@@ -169,9 +169,10 @@ def _peer_branch(tol: float, Hs: np.ndarray) -> list[tuple[float, float, float]]
 
 
 # ------------------------------------------------------------------- measure
-def _error(values: list[tuple[float, float, float]], truth: list[tuple[float, float, float]]) -> float:
+def _errors(values: list[tuple[float, float, float]], truth: list[tuple[float, float, float]]) -> tuple[float, float]:
+    """(largest relative β_d error, largest absolute wall-density error)."""
     v, t = np.asarray(values), np.asarray(truth)
-    return float(max(np.max(np.abs(v[:, 0] - t[:, 0]) / t[:, 0]), np.max(np.abs(v[:, 1:] - t[:, 1:]))))
+    return float(np.max(np.abs(v[:, 0] - t[:, 0]) / t[:, 0])), float(np.max(np.abs(v[:, 1:] - t[:, 1:])))
 
 
 def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
@@ -184,19 +185,25 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         Hs = np.array([s.H for s in states])
         idx = np.unique(np.linspace(0, len(states) - 1, CHECKPOINTS).round().astype(int))
         truth = [_truth(states[i]) for i in idx]
-        fem_err = _error([_fem_values(states[i]) for i in idx], truth)
+        fem_b, fem_w = _errors([_fem_values(states[i]) for i in idx], truth)
+        fem_err = max(fem_b, fem_w)
         steps, its = br.steps, sum(br.newton_iterations)
         _, t_full = _best(functools.partial(_fem, Hmax, True), 1)
         log(
             f"bench: branch {name}: fem_band {t_fem:.3f} s, {len(states)} states to H = {Hs[-1]:.6g} "
-            f"({br.stopped}), {steps} steps, {its} Newton iterations, error {fem_err:.1e}; "
+            f"({br.stopped[:40]}), {steps} steps, {its} Newton iterations, error beta_d {fem_b:.1e}, "
+            f"wall density {fem_w:.1e}; "
             f"with stability {t_full:.3f} s"
         )
         peer_err, t_peer, tol = np.inf, np.inf, PEER_TOLS[-1]
         for tol in PEER_TOLS:
             vals, t_peer = _best(functools.partial(_peer_branch, tol, Hs), reps)
-            peer_err = _error([vals[i] for i in idx], truth)
-            log(f"bench: branch {name}: solve_bvp tol {tol:g}: {t_peer:.3f} s, error {peer_err:.1e}")
+            peer_b, peer_w = _errors([vals[i] for i in idx], truth)
+            peer_err = max(peer_b, peer_w)
+            log(
+                f"bench: branch {name}: solve_bvp tol {tol:g}: {t_peer:.3f} s, error beta_d {peer_b:.1e}, "
+                f"wall density {peer_w:.1e}"
+            )
             if peer_err <= FLOOR:
                 break
         peer = f"scipy solve_bvp natural continuation, tol {tol:g}, at the {len(states)} FEM gaps"
@@ -204,7 +211,8 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt, stability=False), resolution verdict per state: "
             f"{len(states)} states to H = {Hs[-1]:.6g} ({br.stopped[:40]}), {steps} steps, {its} Newton "
             f"iterations; warm (forms compiled); with every state's stability (fem-band branch) "
-            f"{t_full:.2f} s; target {budget:g} s"
+            f"{t_full:.2f} s; target {budget:g} s; errors beta_d {fem_b:.1e}, wall density {fem_w:.1e} "
+            f"(peer {peer_b:.1e}, {peer_w:.1e})"
         )
         out.append(Ratio(f"branch A {name}", t_fem, fem_err, peer, t_peer, peer_err, 1.0, FLOOR, TRUTH, note))
         out.append(
