@@ -1,0 +1,69 @@
+"""The fast paths of the steady solver change no number (issue 20): the fixed-pattern
+bordered Jacobian is the scipy block matrix of the same blocks, a kept SNES gives the
+iterates of a fresh one, and a branch without stability solves has the same states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+pytest.importorskip("dolfinx")
+
+from fem_band.banded.api import banded_branch, problem  # noqa: E402
+from fem_band.banded.steady import Arclength, _BorderedLayout, snes_newton  # noqa: E402
+
+MODEL, NU, E = "A", 0.5, 0.9
+
+
+def test_bordered_layout_is_the_block_matrix():
+    """A random sparse A with a random pattern, dense C and R: the layout's matrix equals
+    the dense [[A, C], [R]] entry for entry, with sorted indices and every border
+    entry stored (explicit zeros kept)."""
+    rng = np.random.default_rng(7)
+    N, k, r = 30, 3, 4
+    A = sp.random(N, N, density=0.2, random_state=11, format="csr") + sp.eye(N, format="csr")
+    # dolfinx's order within a row need not be sorted: shuffle it
+    data, indices = A.data.copy(), A.indices.copy()
+    for i in range(N):
+        lo, hi = A.indptr[i], A.indptr[i + 1]
+        p = rng.permutation(hi - lo)
+        data[lo:hi], indices[lo:hi] = data[lo:hi][p], indices[lo:hi][p]
+    C, R = rng.standard_normal((N, k)), rng.standard_normal((r, N + k))
+    C[0, 1] = 0.0  # an explicit zero must keep its slot
+    M = _BorderedLayout(A.indptr, indices, N, k).matrix(data, C, R)
+    ref = np.vstack([np.hstack([A.toarray(), C]), R])
+    assert M.has_sorted_indices and M.nnz == A.nnz + N * k + r * (N + k)
+    assert np.array_equal(M.toarray(), ref)
+
+
+def test_kept_newton_gives_the_iterates_of_a_fresh_one():
+    """Two solves on the steady solver's kept SNES (the second after a solve of another
+    size) and a one-off snes_newton from the same start: the same z bit for bit."""
+    pb = problem(MODEL, E)
+    S = pb.steady
+    br = pb.branch_from_bifurcation(NU, 45.0, record=True, stability=False)
+    st = br.states[-1]
+    S.set_parameters(H=st.H, nu_bar=NU)
+    z0 = st.z + 1e-4 * np.cos(np.arange(st.z.size))
+    fresh, *_ = snes_newton(S.residual_vector, S.jacobian, z0, "fem_band_snes_", S.step_tol, S.max_it)
+    S.set_parameters(H=st.H, nu_bar=NU)
+    a, _ = S.solve(z0)
+    Z = np.concatenate([st.z, [st.H]])
+    t = np.zeros(Z.size)
+    t[-1] = 1.0
+    S.solve(Z, Arclength("H", t, Z, 1.0))  # another size in between
+    S.set_parameters(H=st.H, nu_bar=NU)
+    b, _ = S.solve(z0)
+    assert np.array_equal(a, fresh) and np.array_equal(b, fresh)
+
+
+def test_branch_without_stability_has_the_same_states():
+    """stability=False: the same gaps, β_d and Newton counts bit for bit, no eigenvalues."""
+    with_ = banded_branch(MODEL, NU, 40.0, E)
+    without = banded_branch(MODEL, NU, 40.0, E, stability=False)
+    assert [s.H for s in without.states] == [s.H for s in with_.states]
+    assert [s.beta_d for s in without.states] == [s.beta_d for s in with_.states]
+    assert without.newton_iterations == with_.newton_iterations
+    assert all(s.leading_eigenvalue is None and s.stable is None for s in without.states)
+    assert all(s.stable is True for s in with_.states)
