@@ -31,6 +31,8 @@ against the FEM state re-solved by Newton on the state's mesh bisected three tim
 2^-(p+1) per bisection, so the reference is 1e-5 of the state's own error or
 rounding). Floor: 1e-9, the banded solver's β_d target (adapt.DEFAULT_TOL).
 
+**Time** is CPU time (see :func:`_best`), best of the bench's repeats.
+
 **Budgets**: the issue's absolute targets (H_1 → 125 in ≤ 0.34 s, the whole branch in
 ≤ 2 s) as a second Ratio per part whose "peer" is the budget.
 """
@@ -59,11 +61,15 @@ TRUTH = (
 
 
 def _best(fn: Callable[[], Any], repeats: int) -> tuple[Any, float]:
+    """(result, best CPU seconds of ``repeats`` runs). CPU time (``time.process_time``),
+    not wall: both routes are single-threaded (one BLAS thread, no subprocess), so on a
+    quiet machine the two are the same, while on a shared one wall time measures the
+    other jobs (measured: wall 4–8× CPU at load 18, the ratio moving by 2× between runs)."""
     out, best = None, np.inf
     for _ in range(max(1, repeats)):
-        t = time.perf_counter()
+        t = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, time.process_time() - t)
     return out, best
 
 
@@ -190,7 +196,7 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         steps, its = br.steps, sum(br.newton_iterations)
         _, t_full = _best(functools.partial(_fem, Hmax, True), 1)
         log(
-            f"bench: branch {name}: fem_band {t_fem:.3f} s, {len(states)} states to H = {Hs[-1]:.6g} "
+            f"bench: branch {name}: fem_band {t_fem:.3f} s CPU, {len(states)} states to H = {Hs[-1]:.6g} "
             f"({br.stopped[:40]}), {steps} steps, {its} Newton iterations, error beta_d {fem_b:.1e}, "
             f"wall density {fem_w:.1e}; "
             f"with stability {t_full:.3f} s"
@@ -210,7 +216,7 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         note = (
             f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt, stability=False), resolution verdict per state: "
             f"{len(states)} states to H = {Hs[-1]:.6g} ({br.stopped[:40]}), {steps} steps, {its} Newton "
-            f"iterations; warm (forms compiled); with every state's stability (fem-band branch) "
+            f"iterations; warm (forms compiled); CPU seconds; with every state's stability (fem-band branch) "
             f"{t_full:.2f} s; target {budget:g} s; errors beta_d {fem_b:.1e}, wall density {fem_w:.1e} "
             f"(peer {peer_b:.1e}, {peer_w:.1e})"
         )
