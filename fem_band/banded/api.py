@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from fem_band.banded.adapt import DEFAULT_TOL
 from fem_band.banded.meshes import DEFAULT_MESH, mesh_nodes
 from fem_band.banded.problem import BandedProblem
 from fem_band.banded.state import BandedState, Branch
@@ -63,17 +64,23 @@ _PROBLEMS: dict[tuple[Any, ...], BandedProblem] = {}
 
 
 def problem(
-    model: Model | str, e: float = 0.9, mesh: str | None = None, degree: int | None = None, adapt: bool = False
+    model: Model | str,
+    e: float = 0.9,
+    mesh: str | None = None,
+    degree: int | None = None,
+    adapt: bool = False,
+    tol: float = DEFAULT_TOL,
 ) -> BandedProblem:
-    """The cached BandedProblem of (model, e, mesh, degree, adapt)."""
+    """The cached BandedProblem of (model, e, mesh, degree, adapt, tol); ``tol``: the
+    resolution verdict's β_d tolerance (:mod:`.adapt`)."""
     m = get_model(model)
     e = _check_problem(m, e, mesh, degree)
-    key = (m, float(e), mesh or DEFAULT_MESH, int(degree or DEFAULT_DEGREE), bool(adapt))
+    key = (m, float(e), mesh or DEFAULT_MESH, int(degree or DEFAULT_DEGREE), bool(adapt), float(tol))
     try:
         return _PROBLEMS[key]
     except (KeyError, TypeError):
         pass
-    pb = BandedProblem(m, e=e, mesh=key[2], degree=key[3], adapt=key[4])
+    pb = BandedProblem(m, e=e, mesh=key[2], degree=key[3], adapt=key[4], tol=key[5])
     try:
         _PROBLEMS[key] = pb
     except TypeError:
@@ -142,6 +149,7 @@ def banded_branch(
     degree: int | None = None,
     adapt: bool = False,
     stability: bool = True,
+    tol: float = DEFAULT_TOL,
 ) -> Branch:
     """The banded branch of ``mode`` from H_n to Hmax, every state with its stability (unless
     ``stability`` is False: the states, folds and verdicts alone, for about half the time) and
@@ -149,8 +157,9 @@ def banded_branch(
     fold it passes located exactly (``branch.fold_points``: :class:`~.state.Fold`, with the
     state there, its profile by ``fold.state.profile()``, the stability solve at the fold
     and which side is stable; ``branch.folds``: their H). ``branch.as_dict()`` is the JSON
-    of ``fem-band branch``."""
-    pb = problem(model, e, mesh, degree, adapt)
+    of ``fem-band branch``. ``tol``: the verdict's β_d tolerance (with ``adapt``, states
+    are refined until they meet it)."""
+    pb = problem(model, e, mesh, degree, adapt, tol)
     nu, Hmax = _check_state(pb.model, nu, Hmax, mode, sign, name="Hmax")
     return pb.branch_from_bifurcation(
         nu, Hmax, n=mode, sign=sign, record=True, require_target=False, stability=bool(stability)

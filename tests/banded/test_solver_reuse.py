@@ -67,3 +67,11 @@ def test_branch_without_stability_has_the_same_states():
     assert without.newton_iterations == with_.newton_iterations
     assert all(s.leading_eigenvalue is None and s.stable is None for s in without.states)
     assert all(s.stable is True for s in with_.states)
+
+
+def test_branch_verdict_tolerance_reaches_the_states():
+    """banded_branch(tol=...) is the verdict's tolerance of every state (a problem of its own
+    in the cache: the default problem's states keep 1e-9)."""
+    br = banded_branch(MODEL, NU, 40.0, E, stability=False, tol=1e-11)
+    assert all(s.resolution.tol == 1e-11 and s.resolved is True for s in br.states)
+    assert all(s.resolution.tol == 1e-9 for s in banded_branch(MODEL, NU, 40.0, E, stability=False).states)

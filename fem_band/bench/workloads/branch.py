@@ -31,6 +31,12 @@ against the FEM state re-solved by Newton on the state's mesh bisected three tim
 2^-(p+1) per bisection, so the reference is 1e-5 of the state's own error or
 rounding). Floor: 1e-9, the banded solver's β_d target (adapt.DEFAULT_TOL).
 
+**Tolerances on both sides**: the FEM's verdict tolerance (``tol`` of the β_d change
+under uniform refinement, to which ``adapt`` refines) is the loosest of 1e-9 (the
+default) and 1e-10 whose error meets the floor, as the peer's is the loosest of its
+ladder: on the whole branch the default meets β_d but the dilute-wall density is
+1.04e-9 at H ≈ 267 on 24 cells, so 1e-10 is used there.
+
 **Time** is CPU time (see :func:`_best`), best of the bench's repeats.
 
 **Budgets**: the issue's absolute targets (H_1 → 125 in ≤ 0.34 s, the whole branch in
@@ -52,6 +58,7 @@ MODEL, NU, E, MODE = "A", 0.5, 0.9, 1
 PARTS = (("H_1 -> 125", 125.0, 0.34), ("whole branch", 1000.0, 2.0))
 FLOOR = 1e-9  #: β_d target of the banded solver (fem_band.banded.adapt.DEFAULT_TOL)
 PEER_TOLS = (1e-6, 1e-7, 1e-8)
+FEM_TOLS = (1e-9, 1e-10)  #: the verdict's β_d tolerance (adapt refines to it), loosest first
 CHECKPOINTS = 8
 THIN = 150  #: nodes the peer carries from one solve to the next
 TRUTH = (
@@ -74,10 +81,10 @@ def _best(fn: Callable[[], Any], repeats: int) -> tuple[Any, float]:
 
 
 # ------------------------------------------------------------------ fem_band
-def _fem(Hmax: float, stability: bool = False) -> Any:
+def _fem(Hmax: float, tol: float, stability: bool = False) -> Any:
     from fem_band.banded.api import banded_branch
 
-    return banded_branch(MODEL, NU, Hmax, E, mode=MODE, adapt=True, stability=stability)
+    return banded_branch(MODEL, NU, Hmax, E, mode=MODE, adapt=True, stability=stability, tol=tol)
 
 
 def _fem_values(st: Any) -> tuple[float, float, float]:
@@ -183,24 +190,28 @@ def _errors(values: list[tuple[float, float, float]], truth: list[tuple[float, f
 
 def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     reps = 1 if quick else max(1, repeats)
-    _fem(40.0)  # forms compiled and problem made: every timed run below is warm
+    for tol in FEM_TOLS:
+        _fem(40.0, tol)  # forms compiled and problems made: every timed run below is warm
     out: list[Ratio] = []
     for name, Hmax, budget in PARTS:
-        br, t_fem = _best(functools.partial(_fem, Hmax), reps)
-        states = br.states
-        Hs = np.array([s.H for s in states])
-        idx = np.unique(np.linspace(0, len(states) - 1, CHECKPOINTS).round().astype(int))
-        truth = [_truth(states[i]) for i in idx]
-        fem_b, fem_w = _errors([_fem_values(states[i]) for i in idx], truth)
-        fem_err = max(fem_b, fem_w)
-        steps, its = br.steps, sum(br.newton_iterations)
-        _, t_full = _best(functools.partial(_fem, Hmax, True), 1)
-        log(
-            f"bench: branch {name}: fem_band {t_fem:.3f} s CPU, {len(states)} states to H = {Hs[-1]:.6g} "
-            f"({br.stopped[:40]}), {steps} steps, {its} Newton iterations, error beta_d {fem_b:.1e}, "
-            f"wall density {fem_w:.1e}; "
-            f"with stability {t_full:.3f} s"
-        )
+        for ftol in FEM_TOLS:
+            br, t_fem = _best(functools.partial(_fem, Hmax, ftol), reps)
+            states = br.states
+            Hs = np.array([s.H for s in states])
+            idx = np.unique(np.linspace(0, len(states) - 1, CHECKPOINTS).round().astype(int))
+            truth = [_truth(states[i]) for i in idx]
+            fem_b, fem_w = _errors([_fem_values(states[i]) for i in idx], truth)
+            fem_err = max(fem_b, fem_w)
+            steps, its = br.steps, sum(br.newton_iterations)
+            log(
+                f"bench: branch {name}: fem_band (verdict tol {ftol:g}) {t_fem:.3f} s CPU, {len(states)} states "
+                f"to H = {Hs[-1]:.6g} ({br.stopped[:40]}), {steps} steps, {its} Newton iterations, error beta_d "
+                f"{fem_b:.1e}, wall density {fem_w:.1e}"
+            )
+            if fem_err <= FLOOR:
+                break
+        _, t_full = _best(functools.partial(_fem, Hmax, ftol, True), 1)
+        log(f"bench: branch {name}: fem_band with every state's stability {t_full:.3f} s CPU")
         peer_err, t_peer, tol = np.inf, np.inf, PEER_TOLS[-1]
         for tol in PEER_TOLS:
             vals, t_peer = _best(functools.partial(_peer_branch, tol, Hs), reps)
@@ -214,7 +225,7 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
                 break
         peer = f"scipy solve_bvp natural continuation, tol {tol:g}, at the {len(states)} FEM gaps"
         note = (
-            f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt, stability=False), resolution verdict per state: "
+            f"banded_branch(A, 0.5, Hmax {Hmax:g}, adapt, tol {ftol:g}, stability=False), verdict per state: "
             f"{len(states)} states to H = {Hs[-1]:.6g} ({br.stopped[:40]}), {steps} steps, {its} Newton "
             f"iterations; warm (forms compiled); CPU seconds; with every state's stability (fem-band branch) "
             f"{t_full:.2f} s; target {budget:g} s; errors beta_d {fem_b:.1e}, wall density {fem_w:.1e} "
