@@ -366,9 +366,9 @@ class SteadySolver:
         ~5 ms per call, 45 % of a model-A branch (profile in docs/measurements.md §10)."""
         free = arc.free if arc else None
         self._set(z, free)
-        A = self._Jcsr
-        A.data[:] = 0.0
-        fem.assemble_matrix(A, self._J)
+        self._Jcsr.set_value(0.0)
+        fem.assemble_matrix(self._Jcsr, self._J)
+        A = self._Jcsr.to_scipy()  # a view of the dolfinx matrix's arrays
         cols = [fem.assemble_vector(c).array.copy() for c in self._cols]
         rmass = fem.assemble_vector(self._dmass).array.copy()
         rvel = fem.assemble_vector(self._dvel).array.copy()
