@@ -5,10 +5,12 @@ solver holds a dolfinx mesh and its spaces, and every dolfinx mesh duplicates MP
 communicators, of which MPICH has only 2048 per process (measured: about 550
 meshes kept alive exhaust them, tests/spectra/test_fem_contract.py). So every
 table is bounded, the bounds of all of them are stated here in one place
-(:data:`BOUNDS`), and the tables that hold meshes together keep at most
-:data:`MESH_BUDGET` of them. Memory follows the same bound: each FEM entry is at
-most the size guard's 160 000 unknowns (spectra/fem/resolution.py), so the
-tables hold at most MESH_BUDGET such problems.
+(:data:`BOUNDS`: entries, and meshes one entry may keep alive), and the tables
+together keep at most :data:`MESH_BUDGET` meshes: entries times meshes per entry,
+summed (a banded problem keeps several discretisations, each with its mesh).
+Memory follows the same bound: each mesh's problem is at most the size guard's
+160 000 unknowns (spectra/fem/resolution.py), so the tables hold at most
+MESH_BUDGET such problems.
 
 :class:`Memo` is a least-recently-used mapping (the ``collections.OrderedDict``
 idiom of ``functools.lru_cache``, which has no eviction hook). An evicted or
@@ -33,22 +35,24 @@ COMMUNICATOR_LIMIT = 2048
 #: ~550 meshes that exhaust the communicators, leaving the rest to what is running
 MESH_BUDGET = 100
 
-#: every table: (entries kept, whether each entry holds a mesh). One place, so the
+#: every table: (entries kept, meshes one entry may keep alive). One place, so the
 #: sum is seen at once and checked against MESH_BUDGET when a table is made.
-BOUNDS: dict[str, tuple[int, bool]] = {
-    "uniform-solvers": (16, True),  # spectra.fem.eigen.solver_for
-    "kx-solvers": (16, True),  # spectra.fem.kx.solver_for
-    "banded-problems": (8, True),  # banded.api.problem (each keeps its discretisations, banded.discretisation)
-    "banded-kx-solvers": (4, True),  # banded.kx.solver_about: adaptive runs visit many meshes
-    "landau-solvers": (4, True),  # banded.landau.solver_for
-    "steady-templates": (4, True),  # banded.steady: compiled forms, bound to the first mesh's coefficients
-    "fold-templates": (4, True),  # banded.fold: likewise
-    "scene-models": (64, False),  # app.scenes.engine.model_of: one model instance per (name, params)
-    "scene-digests": (16, False),  # app.scenes.engine.route_digest: one per route
-    "scene-references": (32, False),  # app.scenes.requests: analytic reference arrays per request
-    "bench-fem": (16, True),  # bench.stress: one model's solvers (per cells) at a time
+BOUNDS: dict[str, tuple[int, int]] = {
+    "uniform-solvers": (16, 1),  # spectra.fem.eigen.solver_for (a fixed-mesh solver: one mesh)
+    "kx-solvers": (16, 1),  # spectra.fem.kx.solver_for
+    # banded.api.problem: each keeps up to banded.discretisation.DISC_CACHE + 2 discretisations
+    # (the least recently used, the base, the one kept), each with its own mesh
+    "banded-problems": (4, 8),
+    "banded-kx-solvers": (4, 1),  # banded.kx.solver_about: adaptive runs visit many meshes
+    "landau-solvers": (4, 1),  # banded.landau.solver_for
+    "steady-templates": (4, 1),  # banded.steady: compiled forms, bound to the first mesh's coefficients
+    "fold-templates": (4, 1),  # banded.fold: likewise
+    "scene-models": (64, 0),  # app.scenes.engine.model_of: one model instance per (name, params)
+    "scene-digests": (16, 0),  # app.scenes.engine.route_digest: one per route
+    "scene-references": (32, 0),  # app.scenes.requests: analytic reference arrays per request
+    "bench-fem": (16, 1),  # bench.stress: one model's solvers (per cells) at a time
 }
-assert sum(n for n, meshes in BOUNDS.values() if meshes) <= MESH_BUDGET, "memo tables exceed MESH_BUDGET"
+assert sum(n * meshes for n, meshes in BOUNDS.values()) <= MESH_BUDGET, "memo tables exceed MESH_BUDGET"
 
 _TABLES: list[weakref.ref[Memo[Any, Any]]] = []  # a Mapping is unhashable: no WeakSet
 

@@ -20,7 +20,7 @@ class Held:
 
 
 def test_every_bound_is_stated_once_and_the_mesh_tables_fit_the_budget() -> None:
-    assert sum(n for n, meshes in BOUNDS.values() if meshes) <= MESH_BUDGET
+    assert sum(n * meshes for n, meshes in BOUNDS.values()) <= MESH_BUDGET
     with pytest.raises(KeyError, match="no bound"):
         Memo("a table nobody declared")
 
