@@ -97,8 +97,15 @@ EIG = ["eig", "--model", "A", "--nu", "0.5", "--H", "50"]
     [
         # negative numbers with an exponent, or -inf, reach the range check (argparse took them for options)
         ([*EIG, "--kx", "-1e9"], "kx = -1e9 is outside the allowed range [0, inf)"),
-        ([*EIG[:-1], "-2.5E1"], "H = -2.5E1 is outside the allowed range (0, inf)"),
-        ([*EIG[:-1], "-inf"], "H = -inf is not a finite number in the allowed range (0, inf)"),
+        ([*EIG[:-1], "-2.5E1"], "argument --H: H = -2.5E1 is outside the allowed range [1e-10, 1e+12]"),
+        ([*EIG[:-1], "-inf"], "argument --H: H = -inf is not a finite number in the allowed range [1e-10, 1e+12]"),
+        # a gap names the range the library checks: not (0, inf), which let 1e13 through to a second wording
+        ([*EIG[:-1], "1e13"], "argument --H: H = 1e13 is outside the allowed range [1e-10, 1e+12]"),
+        ([*EIG[:-1], "inf"], "argument --H: H = inf is not a finite number in the allowed range [1e-10, 1e+12]"),
+        (
+            ["branch", "--model", "A", "--nu", "0.5", "--Hmax", "2e12"],
+            "Hmax = 2e12 is outside the allowed range (0, 1e+12]",
+        ),
         (
             ["evolve", "--model", "A", "--nu", "0.5", "--H", "50", "--amplitude", "-1e-3"],
             "amplitude = -1e-3 is outside the allowed range (0, inf)",

@@ -129,7 +129,7 @@ def test_analytic_route_flags_what_it_cannot_search_and_huge_gaps_are_refused(mo
     code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e7", "--method", "analytic", "--json")
     assert code == 3 and json.loads(out)["complete"] is False and "do not fall below" in err
     code, out, err = call("eig", "--model", "A", "--nu", "0.5", "--H", "1e300", "--method", "analytic")
-    assert code == 2 and "H = 1e+300" in err and "[1e-10, 1e+12]" in err
+    assert code == 2 and "H = 1e300" in err and "[1e-10, 1e+12]" in err
 
 
 def test_windowed_search_finds_what_enumeration_finds() -> None:

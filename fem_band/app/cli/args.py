@@ -48,6 +48,22 @@ def number(
     return parse
 
 
+def gap(name: str, *, lowest: bool = True) -> Any:
+    """argparse type of a gap (H, Hmax): :func:`number` in the range the library
+    checks, [H_MIN, H_MAX] (``lowest``; else (0, H_MAX]), so the parser names the
+    same range as a value it lets through and the library then refuses. The bounds
+    are read when a value is parsed, so loading the parser loads no physics."""
+
+    def parse(text: str) -> float | int:
+        from fem_band.physics.uniform import H_MAX, H_MIN
+
+        lo = H_MIN if lowest else 0.0
+        return number(name, lo=lo, hi=H_MAX, lo_open=not lowest, hi_open=False)(text)
+
+    parse.__name__ = name
+    return parse
+
+
 def _flush_all() -> None:
     """Flush Python's stdout and every C stdio buffer (PETSc prints through C's stdout)."""
     import ctypes
@@ -149,7 +165,7 @@ def add_model_args(p: argparse.ArgumentParser, *, nu: bool = True, H: bool = Tru
             help="mean area fraction, 0 < nu < the model's limit",
         )
     if H:
-        p.add_argument("--H", required=True, type=number("H", lo=0.0), help="gap in diameters, H > 0")
+        p.add_argument("--H", required=True, type=gap("H"), help="gap in diameters, 1e-10 <= H <= 1e12")
     p.add_argument(
         "--e", default=0.9, type=number("e", lo=0.0, hi=1.0), help="restitution coefficient, 0 < e < 1 (default 0.9)"
     )
@@ -217,6 +233,7 @@ __all__ = [
     "add_param_arg",
     "add_resolution_args",
     "emit_json",
+    "gap",
     "model_from_args",
     "number",
 ]

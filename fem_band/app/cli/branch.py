@@ -7,14 +7,14 @@ import sys
 import time
 from typing import Any
 
-from fem_band.app.cli.args import add_banded_args, add_model_args, emit_json, model_from_args, number
+from fem_band.app.cli.args import add_banded_args, add_model_args, emit_json, gap, model_from_args, number
 from fem_band.app.cli.report import bifurcation_of
 
 
 def add_parser(sub: Any) -> None:
     r = sub.add_parser("branch", help="bifurcation diagram beta_d(H) of the banded branch, with stability")
     add_model_args(r, H=False)
-    r.add_argument("--Hmax", required=True, type=number("Hmax", lo=0.0), help="last gap of the branch")
+    r.add_argument("--Hmax", required=True, type=gap("Hmax", lowest=False), help="last gap of the branch")
     add_banded_args(r)
     r.add_argument(
         "--kx-max",
