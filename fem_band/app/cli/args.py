@@ -64,6 +64,12 @@ def gap(name: str, *, lowest: bool = True) -> Any:
     return parse
 
 
+def banded_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of :func:`add_banded_args` as the keywords of banded_state and
+    banded_branch (mode, sign, mesh, degree, adapt): band and branch pass them alike."""
+    return {"mode": args.mode, "sign": args.sign, "mesh": args.mesh, "degree": args.degree, "adapt": args.adapt}
+
+
 def _flush_all() -> None:
     """Flush Python's stdout and every C stdio buffer (PETSc prints through C's stdout)."""
     import ctypes
@@ -232,6 +238,7 @@ __all__ = [
     "add_model_args",
     "add_param_arg",
     "add_resolution_args",
+    "banded_options",
     "emit_json",
     "gap",
     "model_from_args",

@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import Any
 
-from fem_band.app.cli.args import add_banded_args, add_model_args, emit_json, model_from_args, number
+from fem_band.app.cli.args import add_banded_args, add_model_args, banded_options, emit_json, model_from_args, number
 from fem_band.app.cli.report import bifurcation_of
 
 
@@ -43,18 +43,7 @@ def run_band(args: argparse.Namespace) -> int:
     model = model_from_args(args)
     prefix = args.out or f"band-{model.name}-nu{args.nu:g}-H{args.H:g}-n{args.mode}"
     writable_prefix(prefix, "--out", (".csv", ".xdmf", ".h5"))  # before any computation
-    st, br = banded_state(
-        model,
-        args.nu,
-        args.H,
-        args.e,
-        mode=args.mode,
-        sign=args.sign,
-        mesh=args.mesh,
-        degree=args.degree,
-        adapt=args.adapt,
-        subcritical=args.subcritical,
-    )
+    st, br = banded_state(model, args.nu, args.H, args.e, **banded_options(args), subcritical=args.subcritical)
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     prof = st.profile()
     files = write_profile(

@@ -7,7 +7,15 @@ import sys
 import time
 from typing import Any
 
-from fem_band.app.cli.args import add_banded_args, add_model_args, emit_json, gap, model_from_args, number
+from fem_band.app.cli.args import (
+    add_banded_args,
+    add_model_args,
+    banded_options,
+    emit_json,
+    gap,
+    model_from_args,
+    number,
+)
 from fem_band.app.cli.report import bifurcation_of
 
 
@@ -61,17 +69,7 @@ def run_branch(args: argparse.Namespace) -> int:
 
     tic = time.perf_counter()
     model = model_from_args(args)
-    br = banded_branch(
-        model,
-        args.nu,
-        args.Hmax,
-        args.e,
-        mode=args.mode,
-        sign=args.sign,
-        mesh=args.mesh,
-        degree=args.degree,
-        adapt=args.adapt,
-    )
+    br = banded_branch(model, args.nu, args.Hmax, args.e, **banded_options(args))
     pb = problem(model, args.e, args.mesh, args.degree, args.adapt)
     bif = bifurcation_of(br)
     out = {
