@@ -76,9 +76,9 @@ def test_a_flagged_point_walks_the_ladder_and_reports_what_it_used(monkeypatch, 
     calls: list[tuple[str, int]] = []
     monkeypatch.setattr(engine, "_solve_on", _fake(clean, calls))
     ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
-    re, im, n, flagged, first, route, res = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, True, 0)
+    re, im, n, flagged, first, route, res, agree = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, True, 0)
     assert (re, flagged, first, route, res) == pytest.approx(expect, abs=0, rel=1e-15)
-    assert calls == tried
+    assert calls == tried and math.isnan(agree)
 
 
 def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch):
@@ -87,7 +87,7 @@ def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch)
 
     monkeypatch.setattr(engine, "_solve_on", fail)
     r = least_stable_point(Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 50.0, 0.9, False)
-    assert math.isnan(r[0]) and r[2:] == (-2, 1, 1, 0, 20)
+    assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 20) and math.isnan(r[7])
 
 
 def test_the_flagged_two_lobe_point_is_re_solved_and_checked_against_the_analytic_route(tmp_path):
@@ -145,3 +145,59 @@ def test_resolve_summary_and_verdict_say_what_was_done():
     line, bad = verdict(rec)
     assert not bad and line.startswith("fem-band: scene two-lobe note: grid: 2 of 3 points re-solved")
     assert "1 by fem, 40 cells" in line and len(line.splitlines()) == 1
+
+
+def _rounding_fake(values: dict[tuple[str, int], tuple[float, str]], calls: list[tuple[str, int]]):
+    """A stand-in for engine._solve_on: (ω, warning) per (route, resolution); "" is clean."""
+
+    def solve_on(route, resolution, ctx, model, state, label):
+        calls.append((route, resolution))
+        w, warn = values[(route, resolution)]
+        mode = SimpleNamespace(value=complex(w, 0.0), n=1)
+        return SimpleNamespace(least_stable=mode, warnings=[warn] if warn else [])
+
+    return solve_on
+
+
+ROUND = "ill-conditioned: polished w = 2.7e-05, but SLEPc's rounding estimate 1.8e-04 is so large"
+
+
+@pytest.mark.parametrize(
+    "first, second, accepted",
+    [
+        ((1.0, ROUND), (1.0 + 2e-9, ROUND), True),  # two meshes agree to the target: the measured error
+        ((1.0, ROUND), (1.0 + 2e-8, ROUND), False),  # they disagree beyond it
+        ((1.0, "not converged: SLEPc stopped"), (1.0, ROUND), False),  # the first may have missed a mode
+        ((1.0, ROUND), (1.0, "missed leader: the probe has a Ritz value"), False),
+    ],
+)
+def test_a_rounding_flag_is_cleared_only_by_two_meshes_that_agree(monkeypatch, first, second, accepted):
+    calls: list[tuple[str, int]] = []
+    flagged = (1.0, "stopped short")  # the Chebyshev rungs never clear it here
+    values = {("fem", 20): first, ("fem", 40): second, ("chebyshev", 48): flagged, ("chebyshev", 96): flagged}
+    monkeypatch.setattr(engine, "_solve_on", _rounding_fake(values, calls))
+    ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
+    re, im, n, flag, was, route, res, agree = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, True, 0)
+    if accepted:
+        assert (re, flag, was, route, res) == (second[0], 0, 1, engine.RESOLVE_ROUTES.index("fem agreement"), 40)
+        assert agree == pytest.approx(2e-9 / (1 + 2e-9), rel=1e-6) and calls == [("fem", 20), ("fem", 40)]
+    else:
+        assert (re, flag, route) == (first[0], 1, 0) and math.isnan(agree) and len(calls) == 4
+
+
+#: fig5's grid point (31, 20) (model B^k, ν = 0.9, H = 162; measured on d10aa6d): every mesh
+#: of the buckets flags the value by its a-priori rounding estimate (1.8e-8 at 20 cells, more
+#: on finer meshes) and Chebyshev's N + 8 cross-check disagrees at its rounding (4.5e-10), so
+#: the ladder left it flagged; 20 and 40 cells agree to 8.6e-11, the analytic route to 4e-11.
+ROUNDING_FLAGGED = ("Bk", 0.9, 162.0)
+
+
+def test_fig5s_rounding_flagged_point_is_resolved_by_two_agreeing_meshes():
+    pytest.importorskip("dolfinx")
+    model, nu, H = ROUNDING_FLAGGED
+    ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
+    re, im, n, flag, was, route, res, agree = least_stable_point(ctx, model_of(model), nu, H, 0.9, False, 0)
+    assert was == 1 and flag == 0 and engine.RESOLVE_ROUTES[route] == "fem agreement" and res == 40
+    assert agree <= ACCURACY_TARGET
+    ref, _ = analytic_least_stable(model_of(model), np.array([nu]), np.array([H]), 0.9)
+    assert abs(complex(re, im) - ref[0]) / abs(ref[0]) <= ACCURACY_TARGET

@@ -243,15 +243,26 @@ def scene_solver(model: Any, degree: int, cells: int) -> Any:
     return solver_for(model, degree=int(degree), cells=int(cells), settings=EigenSettings.of(target=SCENE_TARGET))
 
 
-#: The route of a point's reported value, by code (the ``resolve_route`` arrays).
-RESOLVE_ROUTES = ("first solve", "fem", "chebyshev")
+#: The route of a point's reported value, by code (the ``resolve_route`` arrays):
+#: "fem agreement" is a fem re-solve whose flag, like the first solve's, is only the
+#: a-priori rounding estimate ("ill-conditioned") and whose value agrees with the first
+#: solve's to :data:`ACCURACY_TARGET`.
+RESOLVE_ROUTES = ("first solve", "fem", "chebyshev", "fem agreement")
+#: Warnings of a FEM spectrum that are about the rounding of the reported values only
+#: (the polish's a-priori estimate eps·r/|ω|), not about which eigenvalues were found:
+#: two meshes (two different pencils, whose rounding errors are independent) that agree
+#: measure the actual error of such a value.
+ROUNDING_ONLY = "ill-conditioned"
 #: What :func:`least_stable_point` does with a flagged point (recorded in the cache key).
 RESOLVE_POLICY = (
     "a point whose first solve is flagged (solver warning or failure) is re-solved: fem by the "
     "next of the cell buckets, then chebyshev at N = 48 and 96 (each cross-checked at N + 8); "
     "chebyshev by N doubled twice (at most 400), cross-checked at N + 8; the first solve "
-    "without a warning is reported, else the first solve's value stays flagged; off when the "
-    "user gives the resolution (--degree, --cells or --N): that resolution is what is asked"
+    "without a warning is reported; a fem re-solve whose only warnings, like the first solve's, "
+    "are the a-priori rounding estimate (ill-conditioned) is reported when its value agrees with "
+    "the first solve's to the accuracy target 1e-08 (relative; the agreement is recorded); else "
+    "the first solve's value stays flagged; off when the user gives the resolution (--degree, "
+    "--cells or --N): that resolution is what is asked"
 )
 #: Chebyshev degrees of the fem re-solve (the route's default and twice it)
 RESOLVE_CHEBYSHEV_N = (48, 96)
@@ -293,17 +304,22 @@ def _solve_on(route: str, resolution: int, ctx: Context, model: Any, state: Any,
 
 def least_stable_point(
     ctx: Context, model: Any, nu: float, H: float, e: float, label: bool, i: int | None = None
-) -> tuple[float, float, int, int, int, int, int]:
-    """(Re ω, Im ω, n or −1, flagged, first_flagged, route, resolution) of the
-    least-stable mode at one point.
+) -> tuple[float, float, int, int, int, int, int, float]:
+    """(Re ω, Im ω, n or −1, flagged, first_flagged, route, resolution, agreement) of
+    the least-stable mode at one point.
 
     flagged = 1 when the reported solve carries a warning (SLEPc stopped short,
     ill-conditioned, polish rejected) or failed ((NaN, NaN, −2): never a
     number). A first solve that is flagged (first_flagged = 1) is re-solved along
     :func:`resolve_ladder`; the first re-solve without a warning is reported, with
-    its route (code in :data:`RESOLVE_ROUTES`) and resolution (cells or N). If none
-    is clean, the first solve's value is reported, still flagged (route 0). The
-    value is compared with the analytical route like every other point.
+    its route (code in :data:`RESOLVE_ROUTES`) and resolution (cells or N). A fem
+    re-solve flagged only by the rounding estimate (:data:`ROUNDING_ONLY`), as the
+    first solve was, is reported (route "fem agreement") when the two values agree
+    to :data:`ACCURACY_TARGET`: that estimate is an a-priori bound eps·r/|ω|, and the
+    agreement of two pencils with independent rounding is the measured error.
+    ``agreement`` is that relative difference (NaN for every other route). If no
+    re-solve is clean, the first solve's value is reported, still flagged (route 0).
+    The value is compared with the analytical route like every other point.
 
     nev = 2: the least-stable mode may be a conjugate pair, and the solver's
     acceptance test is on the whole requested list."""
@@ -316,23 +332,33 @@ def least_stable_point(
     else:
         first = int(ctx.resolution()["N"])
 
-    def attempt(route: str, resolution: int) -> tuple[float, float, int, int] | None:
+    def attempt(route: str, resolution: int) -> tuple[tuple[float, float, int, int], bool] | None:
+        """((Re ω, |Im ω|, n, flagged), whether every warning is a rounding estimate)."""
         try:
             spec = _solve_on(route, resolution, ctx, model, state, label)
             m = spec.least_stable
         except (ConvergenceError, LookupError):
             return None
         n = -1 if m.n is None or (not label and route != ctx.method) else int(m.n)  # labels as asked
-        return (m.value.real, abs(m.value.imag), n, int(bool(spec.warnings)))
+        rounding = route == "fem" and all(str(w).startswith(ROUNDING_ONLY) for w in spec.warnings)
+        return (m.value.real, abs(m.value.imag), n, int(bool(spec.warnings))), rounding
 
+    nan = math.nan
     got = attempt(ctx.method, first)
-    if got is not None and not got[3]:
-        return (*got, 0, 0, first)
+    if got is not None and not got[0][3]:
+        return (*got[0], 0, 0, first, nan)
     for route, resolution in resolve_ladder(ctx, first):
         again = attempt(route, resolution)
-        if again is not None and not again[3]:
-            return (*again, 1, RESOLVE_ROUTES.index(route), resolution)
-    return (*(got or (math.nan, math.nan, -2, 1)), 1, 0, first)
+        if again is None:
+            continue
+        if not again[0][3]:
+            return (*again[0], 1, RESOLVE_ROUTES.index(route), resolution, nan)
+        if got is not None and got[1] and again[1]:  # both flagged by the rounding estimate only
+            a, b = complex(got[0][0], got[0][1]), complex(again[0][0], again[0][1])
+            agree = abs(a - b) / max(abs(b), 1e-300)
+            if agree <= ACCURACY_TARGET:
+                return (*again[0][:3], 0, 1, RESOLVE_ROUTES.index("fem agreement"), resolution, agree)
+    return (*(got[0] if got is not None else (nan, nan, -2, 1)), 1, 0, first, nan)
 
 
 def resolve_summary(d: dict[str, np.ndarray], ctx: Context) -> dict[str, Any] | None:
@@ -346,13 +372,13 @@ def resolve_summary(d: dict[str, np.ndarray], ctx: Context) -> dict[str, Any] | 
     res = np.asarray(d["resolve_resolution"], int)
     by: dict[str, int] = {}
     for r, n in zip(route[route > 0], res[route > 0]):
-        what = (
-            f"fem, {n} cells"
-            if RESOLVE_ROUTES[r] == "fem"
-            else f"chebyshev, N = {n} (cross-checked at N + {RESOLVE_CROSSCHECK})"
-        )
+        what = {
+            "fem": f"fem, {n} cells",
+            "chebyshev": f"chebyshev, N = {n} (cross-checked at N + {RESOLVE_CROSSCHECK})",
+            "fem agreement": f"fem, {n} cells agreeing with the first solve to {ACCURACY_TARGET:g}",
+        }[RESOLVE_ROUTES[r]]
         by[what] = by.get(what, 0) + 1
-    return {
+    out: dict[str, Any] = {
         "first_solve_flagged": int(first.sum()),
         "re_solved": int((route > 0).sum()),
         "re_solved_by": by,
@@ -360,6 +386,10 @@ def resolve_summary(d: dict[str, np.ndarray], ctx: Context) -> dict[str, Any] | 
         "enabled": not (ctx.degree or ctx.cells or ctx.N) and ctx.method != "analytic",
         "policy": RESOLVE_POLICY,
     }
+    agree = np.asarray(d.get("resolve_agreement", np.full(route.shape, np.nan)), float)
+    if np.isfinite(agree).any():  # the measured error of the points two meshes agree on
+        out["largest_agreement"] = float(np.nanmax(agree))
+    return out
 
 
 # ------------------------------------------------------------------- engine

@@ -157,7 +157,7 @@ class StabilityGrid(Request):
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
         shape = (len(self.nu), len(self.H))
-        r = np.asarray(results, dtype=float).reshape(shape + (7,))
+        r = np.asarray(results, dtype=float).reshape(shape + (8,))
         w, n = self._reference()
         return {
             "nu": np.asarray(self.nu),
@@ -169,6 +169,7 @@ class StabilityGrid(Request):
             "first_flagged": r[..., 4].astype(bool),
             "resolve_route": r[..., 5].astype(int),
             "resolve_resolution": r[..., 6].astype(int),
+            "resolve_agreement": r[..., 7],
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,
@@ -348,7 +349,7 @@ class NeutralCheck(Request):
     def solve_point(self, i: int, ctx: Context) -> Any:
         H = float(self._H()[i])
         if not np.isfinite(H):
-            return (math.nan, math.nan, -2, 1, 1, 0, 0)  # no neutral gap: no point to solve
+            return (math.nan, math.nan, -2, 1, 1, 0, 0, math.nan)  # no neutral gap: no point to solve
         return least_stable_point(ctx, model_of(self.model, self.params), float(self.nu[i]), H, self.e, True)
 
     def _ref(self) -> tuple[np.ndarray, np.ndarray]:
@@ -383,6 +384,7 @@ class NeutralCheck(Request):
             "first_flagged": r[:, 4].astype(bool),
             "resolve_route": r[:, 5].astype(int),
             "resolve_resolution": r[:, 6].astype(int),
+            "resolve_agreement": r[:, 7],
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,
