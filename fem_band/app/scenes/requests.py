@@ -27,6 +27,7 @@ import numpy as np
 from fem_band import __version__
 from fem_band.app.scenes.cache import ENGINE_VERSION
 from fem_band.app.scenes.engine import (
+    ACCURACY_TARGET,
     RESOLVE_POLICY,
     SCENE_TARGET,
     Context,
@@ -37,7 +38,7 @@ from fem_band.app.scenes.engine import (
     scene_solver,
 )
 from fem_band.core.errors import ConvergenceError
-from fem_band.spectra.fem.resolution import cells_for_mode
+from fem_band.spectra.fem.resolution import SCENE_DEGREE, cells_for_point
 
 _REF_MEMO: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -138,9 +139,11 @@ class StabilityGrid(Request):
         return _REF_MEMO[self]
 
     def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
-        """Per-point cells from the analytical least-stable mode number (:data:`CELLS_RULE`)."""
-        _, n = self._reference()
-        return tuple(cells_for_mode(int(k)) for k in n.ravel())
+        """Per-point cells from the analytical least-stable mode number and eigenvalue
+        (:data:`CELLS_RULE`: the wavelength and the accuracy the target asks of |ω|)."""
+        w, n = self._reference()
+        degree = int(ctx.degree or SCENE_DEGREE)
+        return tuple(cells_for_point(int(k), complex(z), ACCURACY_TARGET, degree) for k, z in zip(n.ravel(), w.ravel()))
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:  # method == analytic
         w, n = self._reference()

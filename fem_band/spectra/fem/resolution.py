@@ -7,7 +7,8 @@ Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
   a :class:`~fem_band.spectra.fem.eigen.StabilitySolver` without a fixed mesh):
   degree :data:`DEFAULT_DEGREE`, cells :func:`default_cells` (grown with H);
 * the scenes' growth-rate grids: degree :data:`SCENE_DEGREE`, per point the first
-  of :data:`CELL_BUCKETS` with ≥ 2 n cells (:func:`cells_for_mode`);
+  of :data:`CELL_BUCKETS` with ≥ 2 n cells whose predicted error meets the scene's
+  target relative to the point's |ω| (:func:`cells_for_point`);
 * the banded steady states and their stability: degree :data:`BANDED_DEGREE` on
   the mesh :data:`BANDED_MESH`;
 * perturbations varying along the flow (k_x ≠ 0, :mod:`fem_band.spectra.fem.kx`):
@@ -37,9 +38,19 @@ DEFAULT_DEGREE = 8
 DEFAULT_CELLS = 8
 #: scenes: the degree their cell buckets were measured at
 SCENE_DEGREE = 6
-#: scenes: meshes per grid point, the first with ≥ 2 n_analytic(point) cells
+#: scenes: meshes per grid point, the first with ≥ 2 n_analytic(point) cells whose
+#: predicted error meets the scene's target (:func:`cells_for_point`)
 CELL_BUCKETS = (20, 40, 80, 160)
-CELLS_RULE = "first of (20, 40, 80, 160) cells >= 2 n_analytic(point), degree 6"
+#: scenes: the absolute error of a mode-n eigenvalue on c cells at degree 6 is at most
+#: SCENE_ERROR_CONSTANT (n/c)^12 (measured over the phase diagrams of nine models in
+#: docs/methods-fem.md: at most 1.6e-6, median 6e-8)
+SCENE_ERROR_CONSTANT = 2e-6
+#: scenes: the predicted error must be this many times below the target
+SCENE_ERROR_MARGIN = 10.0
+CELLS_RULE = (
+    "first of (20, 40, 80, 160) cells c >= 2 n with 2e-6 (n/c)^12 <= |w| target / 10, "
+    "n and w the analytical least-stable mode number and eigenvalue of the point, degree 6"
+)
 #: banded steady states (and the stability of a banded state): degree 6 …
 BANDED_DEGREE = 6
 #: … on 24 cells graded towards both walls (:mod:`fem_band.banded.meshes`)
@@ -148,9 +159,32 @@ def resolvable_kx(cells: int, degree: int) -> float:
 
 
 def cells_for_mode(n: int) -> int:
-    """The scenes' mesh for a point whose least-stable mode number is n."""
+    """The scenes' mesh for a point whose least-stable mode number is n, by its
+    wavelength alone: the first bucket with ≥ 2 n cells."""
     for c in CELL_BUCKETS:
         if c >= 2 * n:
+            return c
+    return CELL_BUCKETS[-1]
+
+
+def scene_error(n: int, cells: int, degree: int = SCENE_DEGREE) -> float:
+    """The predicted absolute error of the mode-n eigenvalue on ``cells`` cells:
+    :data:`SCENE_ERROR_CONSTANT` (n/cells)^(2 degree) (measured at degree 6)."""
+    return SCENE_ERROR_CONSTANT * (max(int(n), 0) / int(cells)) ** (2 * int(degree))
+
+
+def cells_for_point(n: int, omega: complex, target: float, degree: int = SCENE_DEGREE) -> int:
+    """The scenes' mesh for a point whose least-stable mode is n with eigenvalue ω:
+    the first bucket of :func:`cells_for_mode` or above whose predicted error
+    (:func:`scene_error`) is :data:`SCENE_ERROR_MARGIN` times below ``target``·|ω|
+    (the scenes' target is relative); the largest bucket if none is.
+
+    The wavelength alone (2 n cells) left 1.28e-8 at B_d, ν = 0.4406, H = 242
+    (n = 10, |ω| = 1.3e-3, 20 cells): the absolute error of mode n is set by n/c,
+    and a slowly growing mode needs a smaller one."""
+    need = float(target) * abs(complex(omega)) / SCENE_ERROR_MARGIN
+    for c in CELL_BUCKETS:
+        if c >= 2 * n and scene_error(n, c, degree) <= need:
             return c
     return CELL_BUCKETS[-1]
 
@@ -215,7 +249,10 @@ __all__ = [
     "MAX_DOFS_LIMIT",
     "Resolution",
     "SCENE_DEGREE",
+    "SCENE_ERROR_CONSTANT",
+    "SCENE_ERROR_MARGIN",
     "cells_for_mode",
+    "cells_for_point",
     "check_degree",
     "check_size",
     "default_cells",
@@ -224,5 +261,6 @@ __all__ = [
     "max_dofs",
     "pencil_dofs",
     "resolvable_kx",
+    "scene_error",
     "uniform_resolution",
 ]

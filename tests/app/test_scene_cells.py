@@ -1,0 +1,50 @@
+"""The scenes' per-point cells meet the accuracy target at every point (issue 18 #2).
+
+``fem-band scene all`` exited 3 at its defaults because ``phase-Bd`` missed its
+target: at grid index (15, 30) (B_d, ν = 0.44065, H = 242; n = 10, ω = 1.27e-3,
+unflagged) the rule "first bucket with ≥ 2 n cells" chose 20 cells, 1.28e-8 off the
+analytical route. The cells now also follow the accuracy the relative target asks
+of the point's |ω| (resolution.cells_for_point, predicted error measured in
+docs/methods-fem.md); the point, solved alone with the scene's own settings, meets
+the target against the analytical route.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fem_band.app.scenes.cache import Cache
+from fem_band.app.scenes.engine import ACCURACY_TARGET, Context, compute, deviation
+from fem_band.app.scenes.requests import StabilityGrid
+from fem_band.spectra.fem.resolution import CELL_BUCKETS, cells_for_mode, cells_for_point, scene_error
+
+#: phase-Bd's default grid point (15, 30): ν = linspace(0.01, 0.9, 32)[15], H = linspace(2, 250, 32)[30]
+BD_POINT = ("Bd", float(np.linspace(0.01, 0.9, 32)[15]), 242.0)
+
+
+def test_cells_follow_the_wavelength_and_the_accuracy_asked_of_the_rate():
+    for n in (0, 1, 5, 10, 11, 20, 40, 79, 80, 500):
+        for w in (1.0, 1e-2, 1e-3, 1e-6):
+            c = cells_for_point(n, w, ACCURACY_TARGET)
+            assert c in CELL_BUCKETS and c >= cells_for_mode(n)  # never coarser than the wavelength rule
+            # the first bucket that meets the predicted error, unless none does
+            ok = [b for b in CELL_BUCKETS if b >= 2 * n and scene_error(n, b) <= ACCURACY_TARGET * w / 10]
+            assert c == (ok[0] if ok else CELL_BUCKETS[-1])
+    # a fast mode keeps the wavelength rule; a slow one of the same n gets more cells
+    assert cells_for_point(8, 5e-2, ACCURACY_TARGET) == 20
+    assert cells_for_point(8, 1e-3, ACCURACY_TARGET) == 40
+    assert cells_for_point(10, 1.27e-3, ACCURACY_TARGET) == 40  # the phase-Bd point below
+
+
+def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
+    pytest.importorskip("dolfinx")
+    model, nu, H = BD_POINT
+    req = StabilityGrid(model, 0.9, nu=(nu,), H=(H,))
+    ctx = Context(cache=Cache(enabled=False), progress=False)
+    d = compute(req, ctx)
+    assert d is not None
+    assert ctx.log[-1]["resolution"]["cells_histogram"] == {"40": 1}  # 20 before
+    assert not d["flagged"].any() and not d["first_flagged"].any()  # an ordinary point: no re-solve
+    acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
+    assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc
