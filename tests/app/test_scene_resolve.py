@@ -50,31 +50,42 @@ def test_the_ladder_is_the_resolution_policy_then_the_other_route():
     assert resolve_ladder(Context(method="chebyshev", N=48, cache=Cache(enabled=False)), 48) == []
 
 
-def _fake(clean: set[tuple[str, int]], calls: list[tuple[str, int]]):
-    """A stand-in for engine._solve_on: ω = −(1 + resolution/1000), flagged unless (route,
-    resolution) is in ``clean``; every call recorded."""
+STOPPED = "not converged: SLEPc stopped (reason -1) with 2 of the 10 requested pairs"
+ROUNDED = "ill-conditioned: polished w = 1e-05, but SLEPc's rounding estimate 1.8e-04 is so large"
+
+
+def _fake(clean: set[tuple[str, int]], calls: list[tuple[str, int]], warning: str = STOPPED):
+    """A stand-in for engine._solve_on: ω = −(1 + resolution/1000), flagged by ``warning``
+    unless (route, resolution) is in ``clean``; every call recorded."""
 
     def solve_on(route, resolution, ctx, model, state, label):
         calls.append((route, resolution))
         w = -(1.0 + resolution / 1000.0)
         mode = SimpleNamespace(value=complex(w, 0.0), n=1)
-        return SimpleNamespace(least_stable=mode, warnings=[] if (route, resolution) in clean else ["stopped short"])
+        return SimpleNamespace(least_stable=mode, warnings=[] if (route, resolution) in clean else [warning])
 
     return solve_on
 
 
+CHEB = [("chebyshev", 48), ("chebyshev", 96)]
+
+
 @pytest.mark.parametrize(
-    "clean, expect, tried",
+    "clean, warning, expect, tried",
     [
-        ({("fem", 20)}, (-1.02, 0, 0, 0, 20), [("fem", 20)]),  # clean first solve: nothing else runs
-        ({("fem", 40)}, (-1.04, 0, 1, 1, 40), [("fem", 20), ("fem", 40)]),
-        ({("chebyshev", 96)}, (-1.096, 0, 1, 2, 96), [("fem", 20), ("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]),
-        (set(), (-1.02, 1, 1, 0, 20), [("fem", 20), ("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]),
+        ({("fem", 20)}, STOPPED, (-1.02, 0, 0, 0, 20), [("fem", 20)]),  # clean first solve: nothing else runs
+        # a rounding flag: the next mesh is tried (here clean)
+        ({("fem", 40)}, ROUNDED, (-1.04, 0, 1, 1, 40), [("fem", 20), ("fem", 40)]),
+        # SLEPc stopped short: a finer mesh does not change that, straight to the other route
+        ({("fem", 40), ("chebyshev", 96)}, STOPPED, (-1.096, 0, 1, 2, 96), [("fem", 20), *CHEB]),
+        (set(), STOPPED, (-1.02, 1, 1, 0, 20), [("fem", 20), *CHEB]),
+        # rounding flags that disagree by 2e-2 between meshes: the whole ladder, still flagged
+        (set(), ROUNDED, (-1.02, 1, 1, 0, 20), [("fem", 20), ("fem", 40), *CHEB]),
     ],
 )
-def test_a_flagged_point_walks_the_ladder_and_reports_what_it_used(monkeypatch, clean, expect, tried):
+def test_a_flagged_point_walks_the_ladder_and_reports_what_it_used(monkeypatch, clean, warning, expect, tried):
     calls: list[tuple[str, int]] = []
-    monkeypatch.setattr(engine, "_solve_on", _fake(clean, calls))
+    monkeypatch.setattr(engine, "_solve_on", _fake(clean, calls, warning))
     ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
     re, im, n, flagged, first, route, res, agree = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, True, 0)
     assert (re, flagged, first, route, res) == pytest.approx(expect, abs=0, rel=1e-15)
@@ -182,7 +193,9 @@ def test_a_rounding_flag_is_cleared_only_by_two_meshes_that_agree(monkeypatch, f
         assert (re, flag, was, route, res) == (second[0], 0, 1, engine.RESOLVE_ROUTES.index("fem agreement"), 40)
         assert agree == pytest.approx(2e-9 / (1 + 2e-9), rel=1e-6) and calls == [("fem", 20), ("fem", 40)]
     else:
-        assert (re, flag, route) == (first[0], 1, 0) and math.isnan(agree) and len(calls) == 4
+        assert (re, flag, route) == (first[0], 1, 0) and math.isnan(agree)
+        fem40 = [("fem", 40)] if first[1] == ROUND else []  # no finer mesh after SLEPc stopped short
+        assert calls == [("fem", 20), *fem40, ("chebyshev", 48), ("chebyshev", 96)]
 
 
 #: fig5's grid point (31, 20) (model B^k, ν = 0.9, H = 162; measured on d10aa6d): every mesh

@@ -3,7 +3,8 @@
 Key numbers are checked against values computed here independently of the
 scene engine (closed forms evaluated afresh, the physics docs. quoted numbers, zero
 crossings counted from the stored eigenfunctions). Scenes render at the
-``coarse`` grid level; the full coarse ``all`` is marked slow.
+``coarse`` grid level; every registered scene renders once on tiny grids
+(``test_every_scene_renders_its_contract``, one test per scene).
 """
 
 from __future__ import annotations
@@ -275,19 +276,80 @@ def test_mpi_two_ranks_equal_serial(tmp_path, scene, exact):
             assert np.array_equal(x, y), k
 
 
-@needs_fem
-@pytest.mark.slow
-def test_all_scenes_render_coarse(tmp_path):
-    from fem_band.app.scenes.render import render_all
+#: tiny grids for the every-scene render (the coarse level with fewer points): what is
+#: checked is that each scene computes, draws and writes its contract, not its numbers
+#: (those are checked above, and the full grids by ``fem-band bench``'s scenes workload)
+TINY = {
+    "PHASE_SIZES": ((3, 4), (40, 40)),
+    "LINE_SIZES": (6, 100),
+    "CURVE_SIZES": 50,
+    "LH_SIZES": (6, 50),
+    "KX_SIZES": (1, 2, 2),
+    "LANDAU_POINTS": 3,
+    # phase diagrams from H = 10: at H = 2 the FEM's SLEPc runs to its iteration limit and
+    # the point walks the re-solve ladder (a minute on a loaded machine; tested in
+    # test_scene_resolve.py and by fig1 above)
+    "H_RANGE": (10.0, 250.0),
+}
 
-    recs = render_all(ctx_for(tmp_path), tmp_path / "out")
-    names = [r["scene"] for r in recs]
+
+@pytest.fixture(scope="module")
+def tiny_scenes(tmp_path_factory):
+    """A shared cache and output directory, and the coarse level shrunk to TINY."""
+    from fem_band.app.scenes import catalog, kx, landau, paper
+
+    mp = pytest.MonkeyPatch()
+    mp.setitem(catalog.PHASE_SIZES, "coarse", TINY["PHASE_SIZES"])
+    mp.setitem(catalog.LINE_SIZES, "coarse", TINY["LINE_SIZES"])
+    mp.setitem(catalog.CURVE_SIZES, "coarse", TINY["CURVE_SIZES"])
+    mp.setitem(paper.LH_SIZES, "coarse", TINY["LH_SIZES"])
+    mp.setitem(kx.SIZES, "coarse", TINY["KX_SIZES"])
+    mp.setitem(landau.POINTS, "coarse", TINY["LANDAU_POINTS"])
+    mp.setattr(catalog, "H_RANGE", TINY["H_RANGE"])
+    mp.setattr(paper, "H_RANGE", TINY["H_RANGE"])
+    root = tmp_path_factory.mktemp("tiny_scenes")
+    yield root
+    mp.undo()
+
+
+def _render_tiny(name: str, root: Path) -> dict:
+    out = root / "out"
+    if not (out / f"{name}.json").exists():
+        rec = render(name, ctx_for(root), out)
+        assert rec is not None
+        return rec
+    return json.loads((out / f"{name}.json").read_text())
+
+
+@needs_fem
+@pytest.mark.parametrize("name", scene_names())
+def test_every_scene_renders_its_contract(name, tiny_scenes):
+    """Each registered scene computes, draws and writes PNG, PDF, NPZ and a JSON record
+    that says what it computed: inputs, resolution, accuracy (points > 0 wherever an
+    eigen-solver grid was compared), key numbers, files."""
+    rec = _render_tiny(name, tiny_scenes)
+    out = tiny_scenes / "out"
+    assert rec["scene"] == name and rec["files"] == [f"{name}.{x}" for x in ("png", "pdf", "npz", "json")]
+    for ext in ("png", "pdf", "npz", "json"):
+        assert (out / f"{name}.{ext}").stat().st_size > 0
+    on_disk = json.loads((out / f"{name}.json").read_text())  # valid JSON (json_safe: no NaN)
+    assert on_disk["scene"] == name and on_disk["grid_level"] == "coarse"
+    for key in ("caption", "method", "resolution", "inputs", "accuracy", "key_numbers", "requests"):
+        assert key in on_disk, key
+    for acc in on_disk["accuracy"].values():
+        assert acc["points"] > 0
+
+
+@needs_fem
+def test_index_shows_every_scene_and_the_model_table(tiny_scenes):
+    from fem_band.app.scenes import catalog
+    from fem_band.app.scenes.render import model_table, write_index
+
+    names = scene_names()
     assert set(ALL_FIGS) <= set(names)
-    for n in names:
-        for ext in ("png", "pdf", "npz", "json"):
-            assert (tmp_path / "out" / f"{n}.{ext}").stat().st_size > 0
-    html = (tmp_path / "out" / "index.html").read_text()
-    assert all(f"{n}.png" in html for n in ALL_FIGS) and "0.31733" in html
-    for r in recs:
-        for acc in r["accuracy"].values():
-            assert acc["points"] > 0
+    records = [_render_tiny(n, tiny_scenes) for n in names]  # served by the tests above
+    ctx = ctx_for(tiny_scenes)
+    rows = model_table(ctx, catalog.TABLE_MODELS)
+    write_index(tiny_scenes / "out", records, rows or [], 0.0, ctx)
+    html = (tiny_scenes / "out" / "index.html").read_text()
+    assert all(f"{n}.png" in html for n in names) and "0.31733" in html

@@ -256,7 +256,9 @@ ROUNDING_ONLY = "ill-conditioned"
 #: What :func:`least_stable_point` does with a flagged point (recorded in the cache key).
 RESOLVE_POLICY = (
     "a point whose first solve is flagged (solver warning or failure) is re-solved: fem by the "
-    "next of the cell buckets, then chebyshev at N = 48 and 96 (each cross-checked at N + 8); "
+    "next of the cell buckets (only after a failure or a flag that is the rounding estimate alone: "
+    "SLEPc stopping short, a missed leader or a rejected polish recur on every mesh), then "
+    "chebyshev at N = 48 and 96 (each cross-checked at N + 8); "
     "chebyshev by N doubled twice (at most 400), cross-checked at N + 8; the first solve "
     "without a warning is reported; a fem re-solve whose only warnings, like the first solve's, "
     "are the a-priori rounding estimate (ill-conditioned) is reported when its value agrees with "
@@ -311,7 +313,11 @@ def least_stable_point(
     flagged = 1 when the reported solve carries a warning (SLEPc stopped short,
     ill-conditioned, polish rejected) or failed ((NaN, NaN, −2): never a
     number). A first solve that is flagged (first_flagged = 1) is re-solved along
-    :func:`resolve_ladder`; the first re-solve without a warning is reported, with
+    :func:`resolve_ladder` (its fem rung skipped when the first solve's warnings are
+    about which eigenvalues SLEPc found, not their rounding: in ``scene all`` at
+    the defaults on a9ce73a no such point was ever cleared by a finer mesh, all by
+    Chebyshev, and at H = 2 each such FEM solve runs SLEPc to its iteration
+    limit); the first re-solve without a warning is reported, with
     its route (code in :data:`RESOLVE_ROUTES`) and resolution (cells or N). A fem
     re-solve flagged only by the rounding estimate (:data:`ROUNDING_ONLY`), as the
     first solve was, is reported (route "fem agreement") when the two values agree
@@ -348,6 +354,8 @@ def least_stable_point(
     if got is not None and not got[0][3]:
         return (*got[0], 0, 0, first, nan)
     for route, resolution in resolve_ladder(ctx, first):
+        if route == "fem" and got is not None and not got[1]:
+            continue  # a finer mesh does not change what SLEPc found (see RESOLVE_POLICY)
         again = attempt(route, resolution)
         if again is None:
             continue
