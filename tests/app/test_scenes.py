@@ -290,6 +290,8 @@ TINY = {
     # the point walks the re-solve ladder (a minute on a loaded machine; tested in
     # test_scene_resolve.py and by fig1 above)
     "H_RANGE": (10.0, 250.0),
+    # k_x planes up to H = 50 (the k_x solves grow with H)
+    "KX_H_RANGE": (5.0, 50.0),
 }
 
 
@@ -307,6 +309,7 @@ def tiny_scenes(tmp_path_factory):
     mp.setitem(landau.POINTS, "coarse", TINY["LANDAU_POINTS"])
     mp.setattr(catalog, "H_RANGE", TINY["H_RANGE"])
     mp.setattr(paper, "H_RANGE", TINY["H_RANGE"])
+    mp.setattr(kx, "H_RANGE", TINY["KX_H_RANGE"])
     root = tmp_path_factory.mktemp("tiny_scenes")
     yield root
     mp.undo()
