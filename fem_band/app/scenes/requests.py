@@ -27,6 +27,7 @@ import numpy as np
 from fem_band import __version__
 from fem_band.app.scenes.cache import ENGINE_VERSION
 from fem_band.app.scenes.engine import (
+    ACCURACY_TARGET,
     RESOLVE_POLICY,
     SCENE_TARGET,
     Context,
@@ -38,7 +39,7 @@ from fem_band.app.scenes.engine import (
 )
 from fem_band.core.cache import Memo
 from fem_band.core.errors import ConvergenceError
-from fem_band.spectra.fem.resolution import cells_for_mode
+from fem_band.spectra.fem.resolution import SCENE_DEGREE, cells_for_point
 
 #: analytic reference arrays per request (bounded: fem_band.core.cache)
 _REF_MEMO: Memo[Any, tuple[np.ndarray, np.ndarray]] = Memo("scene-references")
@@ -141,9 +142,11 @@ class StabilityGrid(Request):
         return _REF_MEMO.get_or_make(self, make)
 
     def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
-        """Per-point cells from the analytical least-stable mode number (:data:`CELLS_RULE`)."""
-        _, n = self._reference()
-        return tuple(cells_for_mode(int(k)) for k in n.ravel())
+        """Per-point cells from the analytical least-stable mode number and eigenvalue
+        (:data:`CELLS_RULE`: the wavelength and the accuracy the target asks of |ω|)."""
+        w, n = self._reference()
+        degree = int(ctx.degree or SCENE_DEGREE)
+        return tuple(cells_for_point(int(k), complex(z), ACCURACY_TARGET, degree) for k, z in zip(n.ravel(), w.ravel()))
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:  # method == analytic
         w, n = self._reference()
@@ -160,7 +163,7 @@ class StabilityGrid(Request):
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
         shape = (len(self.nu), len(self.H))
-        r = np.asarray(results, dtype=float).reshape(shape + (7,))
+        r = np.asarray(results, dtype=float).reshape(shape + (8,))
         w, n = self._reference()
         return {
             "nu": np.asarray(self.nu),
@@ -172,6 +175,7 @@ class StabilityGrid(Request):
             "first_flagged": r[..., 4].astype(bool),
             "resolve_route": r[..., 5].astype(int),
             "resolve_resolution": r[..., 6].astype(int),
+            "resolve_agreement": r[..., 7],
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,
@@ -351,7 +355,7 @@ class NeutralCheck(Request):
     def solve_point(self, i: int, ctx: Context) -> Any:
         H = float(self._H()[i])
         if not np.isfinite(H):
-            return (math.nan, math.nan, -2, 1, 1, 0, 0)  # no neutral gap: no point to solve
+            return (math.nan, math.nan, -2, 1, 1, 0, 0, math.nan)  # no neutral gap: no point to solve
         return least_stable_point(ctx, model_of(self.model, self.params), float(self.nu[i]), H, self.e, True)
 
     def _ref(self) -> tuple[np.ndarray, np.ndarray]:
@@ -386,6 +390,7 @@ class NeutralCheck(Request):
             "first_flagged": r[:, 4].astype(bool),
             "resolve_route": r[:, 5].astype(int),
             "resolve_resolution": r[:, 6].astype(int),
+            "resolve_agreement": r[:, 7],
             "ref_growth": w.real,
             "ref_frequency": w.imag,
             "ref_mode": n,
