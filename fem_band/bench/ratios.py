@@ -65,7 +65,7 @@ class Ratio:
 
 
 #: workload name -> module (under fem_band.bench.workloads) providing ``measure``
-WORKLOADS: dict[str, str] = {}
+WORKLOADS: dict[str, str] = {"uniform": "uniform"}
 
 
 def measure(names: Iterable[str], quick: bool, repeats: int, log: Log) -> list[Ratio]:

@@ -122,10 +122,10 @@ def polish(
                 # never takes the border row as pivot (its dense fill made the LU
                 # O(n²)); x does not depend on this scale, only the multiplier
                 data[border] *= BORDER_SCALE
-                Kp = sp.csr_matrix((data, indices, indptr), shape=Ab.shape)
                 # the CSR arrays of Kp are the CSC arrays of Kpᵀ: factorise that
                 # without a conversion; trans="T" then solves with Kp itself
-                lu = spla.splu(Kp.T, permc_spec="NATURAL")
+                KpT = sp.csc_matrix((data, indices, indptr), shape=Ab.shape[::-1])
+                lu = spla.splu(KpT, permc_spec="NATURAL")
             else:
                 perm = None
                 lu = spla.splu((Ab - s * Bb).astype(dtype).T.tocsc())

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from fem_band.core.compat import PETSc, SLEPc, aij_from_scipy
 from fem_band.core.errors import ConvergenceError
@@ -172,7 +173,7 @@ class RealShiftSolver:
         self._v0: Any = None
 
     def _matrices(self, pencil: Pencil) -> tuple[Any, Any]:
-        Ab, Bb = pencil.A, pencil.B
+        Ab, Bb = pencil.A, self._b_of(pencil)
         key = (Ab.nnz, Bb.nnz, tuple(Ab.shape))
         if self._mats is not None and self._key == key:
             for P, M in zip(self._mats, (Ab, Bb)):
@@ -186,6 +187,16 @@ class RealShiftSolver:
         self._mats, self._key = (aij_from_scipy(Ab), aij_from_scipy(Bb)), key
         return self._mats
 
+    @staticmethod
+    def _b_of(pencil: Pencil) -> Any:
+        """B as SLEPc gets it: on A's sparsity (explicit zeros on the border) where
+        the pencil has B's values there (:attr:`~.pencil.Pencil.B_on_A`), so that
+        A − σB is an axpy of two value arrays of one pattern; B itself otherwise."""
+        if pencil.B_on_A is None:
+            return pencil.B
+        A = pencil.A
+        return sp.csr_matrix((pencil.B_on_A, A.indices, A.indptr), shape=A.shape)
+
     def solve(self, pencil: Pencil, nev: int, target: float, what: str) -> Eigs:
         """The ``nev`` + extra eigenpairs whose real part is nearest ``target``
         (SLEPc's TARGET_REAL); ``what`` names the problem in error messages."""
@@ -195,6 +206,12 @@ class RealShiftSolver:
                 self.prefix, SLEPc.EPS.Which.TARGET_REAL, self.settings.tol, self.settings.max_it
             )
         eps = self._eps
+        # one sparsity for A and B: the ST forms A − σB in place (no merged
+        # pattern per solve) and the LU keeps its symbolic analysis
+        same = pencil.B_on_A is not None
+        eps.getST().setMatStructure(
+            PETSc.Mat.Structure.SAME_NONZERO_PATTERN if same else PETSc.Mat.Structure.UNKNOWN_NONZERO_PATTERN
+        )
         eps.setOperators(A, B)  # values changed: SLEPc sets up (refactors) again
         nreq = nev + self.settings.extra
         eps.setDimensions(nreq, max(3 * nreq, nreq + 32))
