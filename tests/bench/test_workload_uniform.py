@@ -38,3 +38,16 @@ def test_dedalus_absent_is_a_stated_skip(monkeypatch: pytest.MonkeyPatch, tmp_pa
     monkeypatch.setenv("FEM_BAND_DEDALUS_VENV", str(tmp_path))
     got = U.dedalus_point("A", 0.5, 50.0, 1e-12, 1)
     assert math.isnan(got["seconds"]) and got["note"].startswith("skipped:")
+
+
+def test_dedalus_timeout_is_a_stated_skip(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A Dedalus process past its timeout raised out of the whole bench run (all its
+    ratios lost); now that peer is skipped, saying why."""
+    import subprocess
+
+    def slow(*a: object, **k: object) -> list[dict[str, object]]:
+        raise subprocess.TimeoutExpired("dedalus_peer.py", U.DEDALUS_TIMEOUT)
+
+    monkeypatch.setattr(M, "dedalus_records", slow)
+    got = U.dedalus_point("A", 0.5, 2000.0, 1e-12, 1)
+    assert math.isnan(got["seconds"]) and "exceeded" in got["note"]

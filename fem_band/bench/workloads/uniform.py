@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import statistics
+import subprocess
 import time
 from typing import Any
 
@@ -38,7 +39,9 @@ POINTS: list[tuple[str, float, float]] = [*M.POINTS, ("A", 0.5, 2000.0)]
 CHEB_NS = (16, 20, 24, 28, 32, 40, 48, 56, 64, 80, 96, 104, 112, 120, 128, 144, 160, 192, 224, 256, 320, 400)
 #: Dedalus N per point: the small gaps, and the large one (Chebyshev's N there and beyond)
 DEDALUS_NS = (16, 20, 24, 32, 48, 64)
-DEDALUS_NS_LARGE = (112, 128, 144, 160)
+DEDALUS_NS_LARGE = (112, 128)
+#: seconds the Dedalus process of one point may take (N 112-160 at H 2000 took > 15 min on a loaded machine)
+DEDALUS_TIMEOUT = 1800.0
 #: errors at or below this count as equal (rounding level of the 6 leading)
 ERROR_FLOOR = 1e-12
 GOAL_CHEBYSHEV = 0.5
@@ -114,7 +117,10 @@ def dedalus_point(m: str, nu: float, H: float, target: float, repeats: int) -> d
     """The cheapest Dedalus sweep (target 0.1 or the oracle) with err6 ≤ ``target``,
     else the most accurate one; a skip reason where the peer cannot run."""
     Ns = list(DEDALUS_NS_LARGE if H > 500 else DEDALUS_NS)
-    recs = M.dedalus_records(Ns, repeats, points=[(m, nu, H)])
+    try:
+        recs = M.dedalus_records(Ns, repeats, points=[(m, nu, H)], timeout=DEDALUS_TIMEOUT)
+    except subprocess.TimeoutExpired:  # a peer that does not finish is a stated skip, not a crash
+        recs = [{"method": "dedalus", "skipped": f"the Dedalus process exceeded {DEDALUS_TIMEOUT:g} s"}]
     skipped = [r["skipped"] for r in recs if "skipped" in r]
     sweeps = [
         r
