@@ -39,8 +39,8 @@ POINTS: list[tuple[str, float, float]] = [*M.POINTS, ("A", 0.5, 2000.0)]
 CHEB_NS = (16, 20, 24, 28, 32, 40, 48, 56, 64, 80, 96, 104, 112, 120, 128, 144, 160, 192, 224, 256, 320, 400)
 #: Dedalus N per point: the small gaps, and the large one (Chebyshev's N there and beyond)
 DEDALUS_NS = (16, 20, 24, 32, 48, 64)
-DEDALUS_NS_LARGE = (112, 128)
-#: seconds the Dedalus process of one point may take (N 112-160 at H 2000 took > 15 min on a loaded machine)
+DEDALUS_NS_LARGE = (112, 128, 144)
+#: seconds the Dedalus process of one point may take (N 112-160 at H 2000 took ~17 min on a loaded machine; 160 was no more accurate than 144)
 DEDALUS_TIMEOUT = 1800.0
 #: errors at or below this count as equal (rounding level of the 6 leading)
 ERROR_FLOOR = 1e-12
