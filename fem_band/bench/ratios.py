@@ -65,7 +65,13 @@ class Ratio:
 
 
 #: workload name -> module (under fem_band.bench.workloads) providing ``measure``
-WORKLOADS: dict[str, str] = {"kx": "kx", "dynamics": "dynamics", "branch": "branch", "scenes": "scenes"}
+WORKLOADS: dict[str, str] = {
+    "uniform": "uniform",
+    "kx": "kx",
+    "dynamics": "dynamics",
+    "branch": "branch",
+    "scenes": "scenes",
+}
 
 
 def measure(names: Iterable[str], quick: bool, repeats: int, log: Log) -> list[Ratio]:
