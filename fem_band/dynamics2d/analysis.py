@@ -179,6 +179,16 @@ def shift_between(H: Harmonics, xa: np.ndarray, xb: np.ndarray) -> tuple[float, 
     return s, float(mism.max() / max(np.abs(cb[:, 1:]).max(), 1e-300))
 
 
+def tracked_shift(H: Harmonics, t: np.ndarray, X: np.ndarray, t0: float) -> float:
+    """The x-shift of the state from t0 to the last frame, summed frame by frame
+    (:func:`shift_between` of consecutive states: each is known only modulo a wavelength of
+    the dominant harmonic, so the shift over a long interval is the sum of the short ones;
+    valid while the state moves less than half a wavelength between frames)."""
+    j = int(np.searchsorted(t, t0, side="right"))
+    states = [at_time(t, X, t0)] + [X[i] for i in range(j, t.size)]
+    return float(sum(shift_between(H, a, b)[0] for a, b in zip(states[:-1], states[1:])))
+
+
 def trend(t: np.ndarray, y: np.ndarray) -> float:
     """The factor by which y changes over t, by a least-squares fit of ln y (inf where y vanishes)."""
     if y.size < 3 or np.any(y <= 0):
@@ -274,7 +284,7 @@ def classify(
                 f"but its rate {float(rate):.3g} is above steady-tol: nearly steady, run longer",
             )
         if rel <= SHIFT_TOL and np.abs(H.coefficients(X[-1])[:, 1:]).max() > 1e-10:
-            speed = float(s / (t[-1] - t[i_a]))
+            speed = float(tracked_shift(H, t, X, float(t[i_a])) / (t[-1] - t[i_a]))
             why = f"{message}; travelling at speed {speed:.6g} (shift mismatch {rel:.2g})"
             return Verdict("travelling", True, speed, None, why)
     mins = rm.minima()
@@ -287,7 +297,7 @@ def classify(
             P = tau2 / 2.0
             s, rel = shift_between(H, at_time(t, X, t[-1] - tau2), X[-1])
             drift = abs(s) > 1e-6 * pb.Lx and np.abs(H.coefficients(X[-1])[:, 1:]).max() > 1e-10
-            moving = float(s / tau2) if drift else None
+            moving = float(tracked_shift(H, t, X, float(t[-1] - tau2)) / tau2) if drift else None
             where = f" in a frame moving at {moving:.6g}" if moving is not None else ""
             return Verdict(
                 "periodic",
@@ -344,6 +354,7 @@ __all__ = [
     "modal_amplitude2d",
     "perturbation_size2d",
     "shift_between",
+    "tracked_shift",
     "signature",
     "sustained",
     "trend",

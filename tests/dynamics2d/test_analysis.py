@@ -164,3 +164,15 @@ def test_swings_over_a_drifting_mean_are_a_transient(pb: FlowProblem2D) -> None:
     t = uneven(200.0, 1500, seed=3)
     v = classify(pb, t, series(pb, t, f), "t_end", "t reached t_end", 1e-6)
     assert v.final_state == "undetermined" and not v.complete, v.reason
+
+
+def test_travelling_wave_speed_beyond_half_a_wavelength(pb: FlowProblem2D) -> None:
+    """A wave that moves several wavelengths over the last third of the record (the shift of
+    one pair of states is known only modulo a wavelength): the speed from the phase tracked
+    frame by frame, not the aliased shift between the two ends over their time apart."""
+    k, c = 2 * np.pi / pb.Lx, 0.5  # over the last third (t 20 to 30) the wave moves 5 = 1.25 Lx
+    t = uneven(30.0, 240)  # < 0.2 per frame: far below half a wavelength (2)
+    X = series(pb, t, lambda x, y, s: 1e-2 * np.cos(k * (x - c * s)) * np.cos(np.pi * (y + 0.5)))
+    v = classify(pb, t, X, "t_end", "t reached t_end", 1e-6)
+    assert v.final_state == "travelling" and v.complete
+    assert v.speed == pytest.approx(c, rel=1e-9)
