@@ -489,6 +489,13 @@ def _dense_block(C: np.ndarray) -> sp.coo_matrix:
     return sp.coo_matrix((C.ravel(), (r.ravel(), c.ravel())), shape=C.shape)
 
 
+def _user_options(prefix: str) -> tuple[tuple[str, str], ...]:
+    """The PETSc options set under ``prefix`` (outside :func:`petsc_defaults`: the user's own):
+    a kept solver read them once, when made, and is remade when they change, so that an
+    option set between two solves wins as it did for a solver made per solve."""
+    return tuple(sorted((k, str(v)) for k, v in PETSc.Options().getAll().items() if k.startswith(prefix)))
+
+
 class SnesNewton:
     """Newton by PETSc SNES ``newtonls`` (back-tracking line search, LU by MUMPS, options
     prefix ``prefix``) on small serial systems of one size given by numpy callbacks,
@@ -512,6 +519,7 @@ class SnesNewton:
         self._jacobian: Callable[[np.ndarray], sp.csr_matrix] | None = None
         self._last = {"step": np.inf, "fnorm": np.inf}
         self._prev = np.zeros(0)
+        self._options: tuple[tuple[str, str], ...] = ()
 
     def _make(self, J0: sp.csr_matrix) -> None:
         n = J0.shape[0]
@@ -529,6 +537,7 @@ class SnesNewton:
         with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
             snes.setFromOptions()
         self._snes, self._mats, self.size = snes, [Jm, b], n
+        self._options = _user_options(self.prefix)
 
     def _fun(self, _snes: Any, xv: Any, fv: Any) -> None:
         assert self._residual is not None
@@ -567,7 +576,7 @@ class SnesNewton:
         """Newton from z0. Returns (z, iterations, SNES converged reason, {"step", "fnorm"}
         of the last iteration); the caller judges the reason (> 0: converged). A system of
         another size than the last gets new PETSc objects."""
-        if self._snes is None or z0.size != self.size:
+        if self._snes is None or z0.size != self.size or _user_options(self.prefix) != self._options:
             self.destroy()
             self._make(jacobian(z0))
         self._residual, self._jacobian = residual, jacobian
@@ -622,12 +631,14 @@ class SparseLU:
         self._ksp: Any = None
         self._A: Any = None
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+        self._options: tuple[tuple[str, str], ...] = ()
 
     def solve(self, M: sp.csr_matrix, rhs: np.ndarray) -> np.ndarray:
         M = M.tocsr()
         M.sort_indices()
         p = self._pattern
-        if self._ksp is None or p is None or not (np.array_equal(p[0], M.indptr) and np.array_equal(p[1], M.indices)):
+        same = p is not None and np.array_equal(p[0], M.indptr) and np.array_equal(p[1], M.indices)
+        if self._ksp is None or not same or _user_options(self.prefix) != self._options:
             self.destroy()
             self._A = aij_from_scipy(M)
             self._ksp = PETSc.KSP().create(PETSc.COMM_SELF)
@@ -636,6 +647,7 @@ class SparseLU:
             with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
                 self._ksp.setFromOptions()
             self._pattern = (M.indptr.copy(), M.indices.copy())
+            self._options = _user_options(self.prefix)
         else:
             self._A.zeroEntries()
             self._A.setValuesCSR(

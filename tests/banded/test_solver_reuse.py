@@ -75,3 +75,35 @@ def test_branch_verdict_tolerance_reaches_the_states():
     br = banded_branch(MODEL, NU, 40.0, E, stability=False, tol=1e-11)
     assert all(s.resolution.tol == 1e-11 and s.resolved is True for s in br.states)
     assert all(s.resolution.tol == 1e-9 for s in banded_branch(MODEL, NU, 40.0, E, stability=False).states)
+
+
+def test_kept_solvers_take_options_set_after_they_were_made():
+    """A PETSc option under the Newton or tangent prefix set between two solves is taken by
+    the second (the kept SNES/KSP is remade when the user's options under its prefix change),
+    as a solver made per solve took it."""
+    from fem_band.core.compat import PETSc
+
+    pb = problem(MODEL, E)
+    S = pb.steady
+    br = pb.branch_from_bifurcation(NU, 45.0, record=True, stability=False)
+    st = br.states[-1]
+    S.set_parameters(H=st.H, nu_bar=NU)
+    S.solve(st.z)
+    Z = np.concatenate([st.z, [st.H]])
+    t = np.zeros(Z.size)
+    t[-1] = 1.0
+    arc = Arclength("H", t, Z, 1.0)
+    S.tangent(Z, arc)
+    opts = PETSc.Options()
+    opts.setValue(f"{S.prefix}snes_linesearch_type", "basic")
+    opts.setValue("fem_band_tangent_ksp_type", "gmres")
+    try:
+        S.set_parameters(H=st.H, nu_bar=NU)
+        S.solve(st.z)
+        S.tangent(Z, arc)
+        assert S._newton[st.z.size]._snes.getLineSearch().getType() == "basic"
+        assert S._tangent_lu._ksp.getType() == "gmres"
+    finally:
+        opts.delValue(f"{S.prefix}snes_linesearch_type")
+        opts.delValue("fem_band_tangent_ksp_type")
+        S.release()
