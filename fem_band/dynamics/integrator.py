@@ -449,7 +449,7 @@ class Integrator:
                 monitor(t, rate)
 
         ts.setPostStep(poststep)
-        ts.solve(X)
+        solve_ts(ts, X, self.prefix)
         reason = int(ts.getConvergedReason())  # type: ignore[call-overload]
         steps = int(ts.getStepNumber())
         rejected = int(ts.getStepRejections())
@@ -485,6 +485,27 @@ class Integrator:
         elif why == "steady":
             msg = f"steady at t = {t_last:.6g}: |dX/dt|_inf = {last[3]:.3g} <= {s.steady_tol:g}"
         return last, why, msg, steps, rejected, fails, scheme
+
+
+#: PETSc's error code for a factorisation its build cannot make (PETSC_ERR_MISSING_FACTOR)
+MISSING_FACTOR = 92
+
+
+def solve_ts(ts: Any, X: Any, prefix: str) -> None:
+    """``ts.solve(X)``, a factor package the build lacks (the user's
+    ``-pc_factor_mat_solver_type`` under ``prefix``; PETSc finds out at the first
+    factorisation, inside the first step) an :class:`~fem_band.core.errors.InputError`
+    naming the option, every other PETSc error as it is."""
+    try:
+        ts.solve(X)
+    except PETSc.Error as exc:
+        if getattr(exc, "ierr", None) != MISSING_FACTOR:
+            raise
+        pkg = PETSc.Options(prefix).getString("pc_factor_mat_solver_type", "?")
+        raise InputError(
+            f"petsc = -{prefix}pc_factor_mat_solver_type = {pkg} is not a factor package of this PETSc build "
+            f"for this LU (PETSc error {MISSING_FACTOR}; e.g. mumps where built, petsc on one rank)"
+        ) from None
 
 
 def configure_ts(
@@ -554,8 +575,10 @@ __all__ = [
     "Integrator",
     "LIMIT_MARGIN",
     "MAX_REJECTIONS",
+    "MISSING_FACTOR",
     "ROWS",
     "Scheme",
     "Settings",
     "Trajectory",
+    "solve_ts",
 ]

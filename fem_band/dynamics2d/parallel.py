@@ -27,7 +27,15 @@ import numpy as np
 
 from fem_band.core.compat import MPI, PETSc, dolfinx, petsc_defaults
 from fem_band.core.errors import ConvergenceError
-from fem_band.dynamics.integrator import LIMIT_MARGIN, STEADY_FRACTION, Integrator, Settings, Trajectory, configure_ts
+from fem_band.dynamics.integrator import (
+    LIMIT_MARGIN,
+    STEADY_FRACTION,
+    Integrator,
+    Settings,
+    Trajectory,
+    configure_ts,
+    solve_ts,
+)
 from fem_band.dynamics2d.problem import FlowProblem2D
 
 fem = dolfinx.fem
@@ -161,7 +169,7 @@ class DistributedRun:
 
         ts.setPostStep(poststep)
         try:
-            ts.solve(X)
+            solve_ts(ts, X, self.prefix)
             reason = int(ts.getConvergedReason())  # type: ignore[call-overload]
             steps, rejected, fails = int(ts.getStepNumber()), int(ts.getStepRejections()), int(ts.getSNESFailures())
             scheme = str(ts.getType())

@@ -255,6 +255,14 @@ def test_unusable_ts_options_are_input_errors(key: str, value: Any, small_pb: Fl
         Integrator(small_pb, Settings(t_end=1.0), prefix=prefix).run(small_pb.uniform_vector())
 
 
+def test_unknown_factor_package_is_an_input_error(small_pb: FlowProblem) -> None:
+    """A -pc_factor_mat_solver_type this PETSc build lacks fails at the first factorisation,
+    inside the time stepping: an InputError naming the option (exit 2), not a PETSc traceback."""
+    prefix = options("t_badlu_", pc_factor_mat_solver_type="nosuchpkg")
+    with pytest.raises(InputError, match="pc_factor_mat_solver_type = nosuchpkg"):
+        Integrator(small_pb, Settings(t_end=1.0), prefix=prefix).run(small_pb.uniform_vector())
+
+
 def test_cli_unknown_ts_type_exit_2(tmp_path: Any) -> None:
     one_line(cli(*A, *SMALL, "--out", str(tmp_path / "o"), "--petsc", "-fem_band_dyn_ts_type foo"), 2, "petsc")
 
