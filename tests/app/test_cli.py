@@ -191,3 +191,22 @@ def test_unused_petsc_option_is_said_on_stderr_not_stdout() -> None:
 
     if hasattr(PETSc.Options(), "used"):  # petsc4py can tell which options were read
         assert out.stderr.strip() == "fem-band: warning: PETSc options set but not used: -fem_band_eps_tolx"
+
+
+def test_missing_factor_package_is_exit_2_one_line() -> None:
+    """A -pc_factor_mat_solver_type the PETSc build lacks, under a prefix whose solver has no
+    check of its own (here the Hopf expansion's q20 solve): exit 2 and one line naming the
+    option, not a PETSc traceback (exit 1)."""
+    pytest.importorskip("dolfinx")
+    env = {**ENV, "PETSC_OPTIONS": "-fem_band_landau_hopf_q20_pc_factor_mat_solver_type nosuchpkg"}
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "landau", "--model", "Ad", "--nu", "0.1", "--H", "9.4", "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and r.stdout == "", r.stderr
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "fem_band_landau_hopf_q20_pc_factor_mat_solver_type = nosuchpkg" in lines[0], lines[0]

@@ -134,7 +134,32 @@ def _run(argv: list[str] | None, extra: Sequence[ModuleType]) -> int:
         if isinstance(exc, ConvergenceError):
             sys.stderr.write(f"fem-band: not converged: {readable(exc)}\n")
             return 3
+        factor = _missing_factor(exc)
+        if factor:
+            sys.stderr.write(f"fem-band: error: {factor}\n")
+            return 2
         raise
+
+
+#: PETSc's error code for a factorisation its build cannot make (PETSC_ERR_MISSING_FACTOR)
+MISSING_FACTOR = 92
+
+
+def _missing_factor(exc: BaseException) -> str | None:
+    """The one line for a PETSc error 92 (a ``-…pc_factor_mat_solver_type`` this build has no
+    LU by: bad input, which PETSc finds only at the first factorisation, deep in a solve),
+    naming the options that set one; None for any other error."""
+    compat = sys.modules.get("fem_band.core.compat")
+    PETSc = getattr(compat, "PETSc", None)
+    if PETSc is None or not isinstance(exc, PETSc.Error) or getattr(exc, "ierr", None) != MISSING_FACTOR:
+        return None
+    opts = PETSc.Options().getAll()
+    named = [f"-{k} = {v}" for k, v in sorted(opts.items()) if k.endswith("pc_factor_mat_solver_type")]
+    what = ", ".join(named) if named else "-pc_factor_mat_solver_type"
+    return (
+        f"petsc = {what}: not a factor package of this PETSc build for this LU "
+        f"(PETSc error {MISSING_FACTOR}; e.g. mumps where built, petsc on one rank)"
+    )
 
 
 def _closed_pipe() -> int:
