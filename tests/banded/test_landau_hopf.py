@@ -138,6 +138,20 @@ def test_cli_json_of_a_travelling_mode() -> None:
     assert bad.returncode == 2 and "mode" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def test_cli_order_5_of_a_travelling_mode_is_incomplete_exit_3() -> None:
+    """`--order 5` at a travelling mode (c5 not computed): the JSON object with complete false
+    and the reason on stdout, and, as every incomplete result of the CLI, exit 3 with one line
+    on stderr (it was exit 0, so a script could not tell it from a complete result)."""
+    st, _ = _state(1e-2)
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    cmd = [sys.executable, "-m", "fem_band", "landau", "--model", MODEL, "--nu", str(NU), "--H", repr(st.H)]
+    p = subprocess.run([*cmd, "--order", "5", "--json"], capture_output=True, text=True, env=env, timeout=600)
+    d = json.loads(p.stdout)
+    assert d["complete"] is False and "order 5" in d["reason"]
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 3 and len(lines) == 1 and "order 5" in lines[0], p.stderr
+
+
 def test_travelling_asks_for_the_pair_at_a_secondary_hopf_point() -> None:
     """C, ν̄ = 0.70, H = 1.001 H_hopf (the C/D travelling window, docs/findings.md §1): mode 1's
     stationary root (≈ 0.34) grows faster than the pair, so landau() expands the stationary

@@ -79,13 +79,15 @@ def run(args: argparse.Namespace) -> int:
         degree=args.degree,
         travelling=args.travelling,
     )
+    complete = bool(getattr(res, "complete", True))
     if args.json:
         emit_json(res.as_dict())
-        return 0
+        return _incomplete(res) if not complete else 0
     from fem_band.banded.hopf import HopfResult
 
     if isinstance(res, HopfResult):
-        return _print_hopf(res)
+        code = _print_hopf(res)
+        return _incomplete(res) if not complete else code
     print(
         f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
         f"(H_{res.n} = {_fmt(res.H_n, '.8g')}; {res.cells} cells, degree {res.degree})"
@@ -107,6 +109,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"fold of the quintic branch: H = {_fmt(res.H_fold_predicted, '.8g')}")
     print(f"convention: {res.convention}")
     return 0
+
+
+def _incomplete(res: Any) -> int:
+    """Exit 3 with one stderr line for an incomplete result (the CLI's rule for every
+    incomplete result: the output says ``complete: false``, the status says so too)."""
+    import sys
+
+    sys.stderr.write(f"fem-band: not converged: landau incomplete: {getattr(res, 'reason', None) or 'incomplete'}\n")
+    return 3
 
 
 def _print_hopf(res: Any) -> int:
