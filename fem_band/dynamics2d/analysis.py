@@ -165,16 +165,18 @@ class ReturnMap:
         return out
 
 
-def shift_between(H: Harmonics, xa: np.ndarray, xb: np.ndarray) -> tuple[float, float]:
+def shift_between(H: Harmonics, xa: np.ndarray, xb: np.ndarray, s: float | None = None) -> tuple[float, float]:
     """(s, mismatch): the x-shift s with ν̂_m(b) ≈ ν̂_m(a) e^{−i k_m s} (from the dominant
-    harmonic's phase at its largest row) and the largest relative mismatch over all harmonics."""
+    harmonic's phase at its largest row, so modulo its wavelength; or the given ``s``) and the
+    largest relative mismatch over all harmonics at that shift."""
     ca, cb = H.coefficients(xa), H.coefficients(xb)
     k = H.k
-    power = np.sum(np.abs(cb[:, 1:]) ** 2, axis=0)
-    m = 1 + int(np.argmax(power)) if power.size else 1
-    row = int(np.argmax(np.abs(cb[:, m])))
-    dphi = np.angle(cb[row, m] / ca[row, m]) if ca[row, m] != 0 else 0.0
-    s = float(-dphi / k[m])
+    if s is None:
+        power = np.sum(np.abs(cb[:, 1:]) ** 2, axis=0)
+        m = 1 + int(np.argmax(power)) if power.size else 1
+        row = int(np.argmax(np.abs(cb[:, m])))
+        dphi = np.angle(cb[row, m] / ca[row, m]) if ca[row, m] != 0 else 0.0
+        s = float(-dphi / k[m])
     mism = np.abs(cb[:, 1:] - ca[:, 1:] * np.exp(-1j * k[None, 1:] * s))
     return s, float(mism.max() / max(np.abs(cb[:, 1:]).max(), 1e-300))
 
@@ -273,7 +275,10 @@ def classify(
     span = float(t[-1] - t[0])
     i_a = int(np.searchsorted(t, t[-1] - span / 3.0))
     if np.all(dist[tau <= span / 3.0] <= RETURN_TOL) and i_a < t.size - 1:
-        s, rel = shift_between(H, X[i_a], X[-1])
+        # the shift tracked frame by frame (one pair of states gives it only modulo the dominant
+        # harmonic's wavelength, which would turn the other harmonics), the mismatch at it
+        s = tracked_shift(H, t, X, float(t[i_a]))
+        _, rel = shift_between(H, X[i_a], X[-1], s)
         if rel <= SHIFT_TOL and abs(s) <= 1e-6 * pb.Lx:
             return Verdict(
                 "undetermined",
@@ -284,7 +289,7 @@ def classify(
                 f"but its rate {float(rate):.3g} is above steady-tol: nearly steady, run longer",
             )
         if rel <= SHIFT_TOL and np.abs(H.coefficients(X[-1])[:, 1:]).max() > 1e-10:
-            speed = float(tracked_shift(H, t, X, float(t[i_a])) / (t[-1] - t[i_a]))
+            speed = float(s / (t[-1] - t[i_a]))
             why = f"{message}; travelling at speed {speed:.6g} (shift mismatch {rel:.2g})"
             return Verdict("travelling", True, speed, None, why)
     mins = rm.minima()
@@ -295,9 +300,9 @@ def classify(
         tau2, d2 = rm.refine(max(2 * P1 - 0.1 * P1, 0.0), min(2 * P1 + 0.1 * P1, span))
         if d2 <= RETURN_TOL:
             P = tau2 / 2.0
-            s, rel = shift_between(H, at_time(t, X, t[-1] - tau2), X[-1])
+            s = tracked_shift(H, t, X, float(t[-1] - tau2))
             drift = abs(s) > 1e-6 * pb.Lx and np.abs(H.coefficients(X[-1])[:, 1:]).max() > 1e-10
-            moving = float(tracked_shift(H, t, X, float(t[-1] - tau2)) / tau2) if drift else None
+            moving = float(s / tau2) if drift else None
             where = f" in a frame moving at {moving:.6g}" if moving is not None else ""
             return Verdict(
                 "periodic",

@@ -176,3 +176,18 @@ def test_travelling_wave_speed_beyond_half_a_wavelength(pb: FlowProblem2D) -> No
     v = classify(pb, t, X, "t_end", "t reached t_end", 1e-6)
     assert v.final_state == "travelling" and v.complete
     assert v.speed == pytest.approx(c, rel=1e-9)
+
+
+def test_travelling_wave_whose_dominant_harmonic_is_not_the_first(pb: FlowProblem2D) -> None:
+    """Dominant harmonic m = 2 with a weaker m = 1 travelling with it: the shift over the last
+    third (1.3) is, from the m = 2 phase alone, known only modulo L_x/2 = 2 (read as −0.7), which
+    turns the m = 1 part by π; the mismatch must be taken at the tracked shift."""
+    k, c = 2 * np.pi / pb.Lx, 0.13
+    t = uneven(30.0, 240)
+
+    def f(x: np.ndarray, y: np.ndarray, s: float) -> np.ndarray:
+        return (1e-2 * np.cos(2 * k * (x - c * s)) + 3e-3 * np.cos(k * (x - c * s))) * np.cos(np.pi * (y + 0.5))
+
+    v = classify(pb, t, series(pb, t, f), "t_end", "t reached t_end", 1e-6)
+    assert v.final_state == "travelling" and v.complete
+    assert v.speed == pytest.approx(c, rel=1e-9)
