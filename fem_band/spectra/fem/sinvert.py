@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from fem_band.core.compat import PETSc, SLEPc, aij_from_scipy, petsc_defaults
+from fem_band.core.compat import PETSc, SLEPc, aij_from_scipy, direct_lu, petsc_defaults
 from fem_band.core.errors import ConvergenceError
 from fem_band.spectra.fem.complex_shift import decode, real_form
 from fem_band.spectra.fem.pencil import Pencil
@@ -68,8 +68,9 @@ class Eigs:
 
 def shift_invert_eps(prefix: str, which: Any, tol: float, max_it: int) -> Any:
     """A SLEPc EPS for a generalised non-Hermitian pencil: Krylov–Schur, shift-and-
-    invert with MUMPS LU, options prefix ``prefix`` (command-line options applied
-    last)."""
+    invert with the code's direct LU (:func:`~fem_band.core.compat.direct_lu`: MUMPS
+    where the build has it) under ``prefix`` + ``st_``, options prefix ``prefix``
+    (command-line options applied last, so a user's value wins)."""
     eps = SLEPc.EPS().create(PETSc.COMM_SELF)
     eps.setOptionsPrefix(prefix)
     eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
@@ -78,12 +79,8 @@ def shift_invert_eps(prefix: str, which: Any, tol: float, max_it: int) -> Any:
     eps.setTolerances(tol, max_it)
     st = eps.getST()
     st.setType(SLEPc.ST.Type.SINVERT)
-    ksp = st.getKSP()
-    ksp.setType(PETSc.KSP.Type.PREONLY)
-    pc = ksp.getPC()
-    pc.setType(PETSc.PC.Type.LU)
-    pc.setFactorSolverType("mumps")
-    eps.setFromOptions()
+    with petsc_defaults(prefix + "st_", direct_lu()):
+        eps.setFromOptions()
     return eps
 
 
