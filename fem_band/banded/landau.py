@@ -443,7 +443,7 @@ def landau(
     if order not in ORDERS:
         raise InputError(f"order = {order!r} is not one of: 3, 5")
     n = int(mode)
-    from fem_band.banded.hopf import HopfSolver, landau_hopf, travelling_root
+    from fem_band.banded.hopf import HopfSolver, hopf_solver_for, landau_hopf, travelling_root
 
     root = travelling_root(m, state, n, force=bool(travelling))
     if travelling and root is None:
@@ -454,7 +454,7 @@ def landau(
     if root is not None:  # a travelling pair carries mode n's slow dynamics: the Hopf normal form
         hs = solver if isinstance(solver, HopfSolver) else None
         if solver is not None and hs is None:
-            hs = HopfSolver(m, cells=solver.cells, degree=solver.degree)
+            hs = hopf_solver_for(m, solver.cells, solver.degree)  # cached and bounded, as every solver
         return landau_hopf(m, state, n, int(order), root, cells=cells, degree=degree, solver=hs)
     if solver is None:
         res = uniform_resolution(state.H, state.e, degree, cells)

@@ -200,3 +200,20 @@ def test_evolve_at_the_hopf_gap_decays_with_the_landau_constant() -> None:
     m = (t >= 10.0) & (t <= 60.0)
     slope = np.polyfit(t[m], 1.0 / A[m] ** 2, 1)[0]
     assert abs(slope / (-2.0 * r.a3.real) - 1.0) <= 0.12
+
+
+def test_a_stationary_solver_on_a_travelling_mode_uses_the_cached_hopf_solver() -> None:
+    """landau(solver=<a LandauSolver>) at a travelling mode expands with the Hopf solver
+    of the same mesh from the bounded cache (hopf_solver_for), not a new, never-released
+    one per call: two calls leave one cached solver and give the same a3."""
+    from fem_band.banded import hopf
+    from fem_band.banded.landau import solver_for
+
+    st, _ = _state(1e-2)
+    ls = solver_for(get_model(MODEL), 8, 6)
+    hopf._SOLVERS.clear()
+    r1 = landau(MODEL, NU, st.H, E, solver=ls)
+    r2 = landau(MODEL, NU, st.H, E, solver=ls)
+    assert isinstance(r1, HopfResult) and isinstance(r2, HopfResult)
+    assert len(hopf._SOLVERS) == 1 and r1.a3 == r2.a3
+    assert hopf_solver_for(get_model(MODEL), 8, 6) is next(iter(hopf._SOLVERS.values()))
