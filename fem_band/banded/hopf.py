@@ -434,16 +434,25 @@ def landau_hopf(
     freq = float(omega + c3.imag * r2) if amp is not None else None
     deviation = None
     nu_d = solver._nu_dofs
-    if amp is not None:
-        th = np.linspace(0.0, 2 * np.pi, PHASES, endpoint=False)
-        z = amp * np.exp(1j * th)[:, None]
-        dnu = 2 * np.real(z * ex.q1[nu_d]) + 2 * np.real(z**2 * ex.q20[nu_d]) + amp**2 * ex.q11[nu_d]
-        deviation = float(np.max(np.abs(dnu)))
-    H_n = hopf_gap(model, state.nu, state.e, n, state.H)
     notes = [
         f"mode {n} is travelling (eigenvalue {sigma:.6g} {omega:+.6g}i): Stuart-Landau (Hopf) normal form, "
         "complex amplitude"
     ]
+    if amp is not None:
+        th = np.linspace(0.0, 2 * np.pi, PHASES, endpoint=False)
+        z = amp * np.exp(1j * th)[:, None]
+        dnu = 2 * np.real(z * ex.q1[nu_d]) + 2 * np.real(z**2 * ex.q20[nu_d]) + amp**2 * ex.q11[nu_d]
+        lim = float(model.nu_limit)
+        nu_cycle = state.nu + dnu
+        if nu_cycle.min() > 0.0 and nu_cycle.max() < lim:
+            deviation = float(np.max(np.abs(dnu)))
+        else:  # as for the stationary equilibria: no state of the flow there
+            notes.append(
+                f"the limit cycle of the truncated equation at |A| = {amp:.6g} is not reported: its predicted "
+                f"density leaves (0, {lim:g}) (beyond the expansion's reach)"
+            )
+            amp = equilibrium = threshold = freq = None
+    H_n = hopf_gap(model, state.nu, state.e, n, state.H)
     if H_n is None:
         notes.append(f"its travelling pair does not cross Re = 0 within a factor 4 of H (no Hopf gap H_{n} nearby)")
     complete, reason = True, None

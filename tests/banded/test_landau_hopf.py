@@ -217,3 +217,14 @@ def test_a_stationary_solver_on_a_travelling_mode_uses_the_cached_hopf_solver() 
     assert isinstance(r1, HopfResult) and isinstance(r2, HopfResult)
     assert len(hopf._SOLVERS) == 1 and r1.a3 == r2.a3
     assert hopf_solver_for(get_model(MODEL), 8, 6) is next(iter(hopf._SOLVERS.values()))
+
+
+def test_a_cycle_whose_density_leaves_the_models_range_is_not_reported() -> None:
+    """Far from any Hopf gap (A, ν̄ 0.3, H 5, --travelling: σ ≈ −2) the truncated equation's
+    threshold cycle |A| ≈ 0.61 would put ν below 0 (max|ν − ν̄| ≈ 0.65 > ν̄): as for the
+    stationary equilibria, no state of the flow there — not reported, and said so."""
+    r = landau("A", 0.3, 5.0, E, travelling=True)
+    assert isinstance(r, HopfResult) and r.c.real < -1 and r.a3.real > 0
+    assert r.amplitude_threshold is None and r.amplitude_equilibrium is None
+    assert r.frequency_predicted is None and r.nu_deviation_predicted is None
+    assert "beyond the expansion's reach" in r.note
