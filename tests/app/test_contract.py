@@ -887,7 +887,7 @@ def test_interrupt_inside_a_petsc_callback_is_status_130(monkeypatch: Any, tmp_p
     real = steady.SteadySolver.jacobian
 
     def interrupted(self: Any, *args: Any, **kwargs: Any) -> Any:
-        if any(f.function == "jac" for f in inspect.stack()[1:3]):  # called back by SNES
+        if any(f.function == "_jac" for f in inspect.stack()[1:3]):  # called back by SNES (SnesNewton._jac)
             raise KeyboardInterrupt
         return real(self, *args, **kwargs)
 
