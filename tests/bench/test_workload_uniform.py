@@ -25,7 +25,7 @@ def test_sweep_starts_at_the_bench_point_and_moves_the_density() -> None:
 
 
 def test_chebyshev_peer_is_the_smallest_N_as_accurate(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A (0.5, 50): N = 16 gets the 6 leading wrong, N = 24 to ~3e-13 (docs/measurements.md §4)."""
+    """A (0.5, 50): N = 16 gets the 6 leading wrong, N = 24 to ~3e-13 (docs/measurements.md §14)."""
     monkeypatch.setattr(U, "CHEB_NS", (16, 24, 32))
     got = U.chebyshev_point("A", 0.5, 50.0, 1e-12, 1, lambda *a: None)
     assert got["N"] == 24 and got["err6"] <= 1e-12 and got["seconds"] > 0
