@@ -16,6 +16,8 @@ import os
 import signal
 import sys
 import threading
+from collections.abc import Callable
+from typing import Any
 
 INTERRUPTED = 130
 
@@ -48,11 +50,49 @@ def _after_the_end(signum: int, frame: object) -> None:
     os._exit(INTERRUPTED)
 
 
+def _held(init: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+    """``init`` (a step of a C extension module's initialisation) with SIGINT held:
+    blocked in the calling (main) thread, so an interrupt that arrives meanwhile
+    stays pending and is delivered when the step returns, where Python raises
+    KeyboardInterrupt in the importing code. Raised *inside* an extension's
+    initialisation (Cython modules run Python code there), it could not propagate:
+    Python printed "Exception ignored … KeyboardInterrupt" and Cython a warning
+    before the one line (seen in the Debian CI stage: an interrupt just after the
+    PETSc stack, while scipy/ufl/basix were being imported)."""
+
+    def step(loader: Any, arg: Any) -> Any:
+        if threading.current_thread() is not threading.main_thread():
+            return init(loader, arg)
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return init(loader, arg)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+    step.__wrapped__ = init  # type: ignore[attr-defined]
+    return step
+
+
+def hold_interrupts_in_extension_init() -> None:
+    """Every C extension module imported from now on initialises with SIGINT held
+    (:func:`_held` around ``ExtensionFileLoader.create_module``/``exec_module``).
+    Idempotent; it stays for the life of the process (it only defers an interrupt
+    by the milliseconds an extension takes to initialise)."""
+    from importlib.machinery import ExtensionFileLoader
+
+    for name in ("create_module", "exec_module"):
+        fn = getattr(ExtensionFileLoader, name)
+        if not hasattr(fn, "__wrapped__"):
+            setattr(ExtensionFileLoader, name, _held(fn))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``fem-band`` with ``argv`` (default ``sys.argv[1:]``); the exit status.
     The SIGINT handler in force before is put back at the end."""
     own_signals = threading.current_thread() is threading.main_thread()
     before = signal.signal(signal.SIGINT, _INTERRUPTS) if own_signals else None
+    if own_signals:
+        hold_interrupts_in_extension_init()
     try:
         from fem_band.core.progress import mark
 
@@ -100,4 +140,4 @@ def run(argv: list[str] | None = None) -> int:
     return status
 
 
-__all__ = ["main", "run"]
+__all__ = ["hold_interrupts_in_extension_init", "main", "run"]
