@@ -136,7 +136,15 @@ def run(argv: list[str] | None = None) -> int:
                 _to_devnull(stream)
             except (OSError, ValueError):
                 pass
-        signal.signal(signal.SIGINT, _after_the_end)
+        if status == INTERRUPTED:
+            # Decided: interrupted, line written. Python's own exit may still re-raise
+            # SIGINT at its very end (it does when a KeyboardInterrupt ever left a
+            # PyRun_* call, as one made inside an extension's import, even one this
+            # launcher caught): status -2 after the line. Held from here, that
+            # self-sent SIGINT stays pending and the status is 130.
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        else:
+            signal.signal(signal.SIGINT, _after_the_end)
     return status
 
 

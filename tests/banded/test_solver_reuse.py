@@ -95,15 +95,15 @@ def test_kept_solvers_take_options_set_after_they_were_made():
     arc = Arclength("H", t, Z, 1.0)
     S.tangent(Z, arc)
     opts = PETSc.Options()
-    opts.setValue(f"{S.prefix}snes_linesearch_type", "basic")
+    opts.setValue(f"{S.prefix}snes_max_it", 77)  # read back by getTolerances (every petsc4py)
     opts.setValue("fem_band_tangent_ksp_type", "gmres")
     try:
         S.set_parameters(H=st.H, nu_bar=NU)
         S.solve(st.z)
         S.tangent(Z, arc)
-        assert S._newton[st.z.size]._snes.getLineSearch().getType() == "basic"
+        assert S._newton[st.z.size]._snes.getTolerances()[3] == 77
         assert S._tangent_lu._ksp.getType() == "gmres"
     finally:
-        opts.delValue(f"{S.prefix}snes_linesearch_type")
+        opts.delValue(f"{S.prefix}snes_max_it")
         opts.delValue("fem_band_tangent_ksp_type")
         S.release()
