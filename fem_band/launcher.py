@@ -105,6 +105,13 @@ def main(argv: list[str] | None = None) -> int:
             status = _interrupted_line()
     except KeyboardInterrupt:
         status = _interrupted_line()
+    except Exception:
+        if not _INTERRUPTS.seen:
+            raise
+        # the interrupt came back as another error: petsc4py turns a KeyboardInterrupt
+        # raised in a Python callback (a residual evaluated by SNES's line search) into
+        # PETSc error 101, not always with the interrupt among its causes
+        status = _interrupted_line()
     finally:
         if own_signals:
             signal.signal(signal.SIGINT, before)

@@ -60,3 +60,32 @@ def test_an_interrupt_during_an_extensions_initialisation_is_delivered_after_it(
     lines = r.stdout.splitlines()
     assert lines[0] == "raised after the step, pending inside: [True]", (r.stdout, r.stderr)
     assert r.stderr == ""
+
+
+WRAPPED = r"""
+import signal, sys
+import fem_band.app.cli.main as cli
+from fem_band import launcher as L
+
+def run_cli(argv=None, extra=()):
+    # as petsc4py does with an interrupt inside a solver's Python callback: the
+    # KeyboardInterrupt comes back as another error, without the interrupt among its causes
+    try:
+        signal.raise_signal(signal.SIGINT)
+        for _ in range(100000):
+            pass
+    except KeyboardInterrupt:
+        raise RuntimeError("error code 101") from None
+    return 0
+
+cli.main = run_cli
+sys.exit(L.run([]))
+"""
+
+
+def test_an_interrupt_that_comes_back_as_another_error_is_status_130() -> None:
+    """Ctrl-C inside SNES's line search came out as PETSc error 101 with a traceback
+    (status 1): once the launcher has seen the interrupt, an error it turned into is
+    the interrupt — one line, status 130."""
+    r = subprocess.run([sys.executable, "-c", WRAPPED], capture_output=True, text=True, timeout=120)
+    assert (r.returncode, r.stderr) == (130, "fem-band: interrupted\n"), r.stderr
