@@ -53,7 +53,7 @@ import scipy.sparse as sp
 import ufl
 from scipy.optimize import brentq
 
-from fem_band.banded.landau import MATCH_TOL, LandauSolver, cells_for_landau_mode
+from fem_band.banded.landau import MATCH_TOL, LandauSolver, mode_resolution
 from fem_band.banded.steady import solve_sparse
 from fem_band.core.cache import Memo
 from fem_band.core.compat import dolfinx
@@ -64,7 +64,7 @@ from fem_band.physics.uniform import UniformState, accumulation_rate
 from fem_band.spectra.analytic import mode_eigenvalues
 from fem_band.spectra.fem.complex_shift import real_form
 from fem_band.spectra.fem.pencil import Pencil
-from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, uniform_resolution
+from fem_band.spectra.fem.resolution import DEFAULT_DEGREE
 from fem_band.spectra.fem.sinvert import SlepcSettings, solve_complex_shift
 
 fem = dolfinx.fem
@@ -419,9 +419,7 @@ def landau_hopf(
     unstable where Re c3 > 0 and σ < 0: ``amplitude_threshold``) and its frequency
     ω + Im c3 |A|². ``order`` 5 is reported incomplete (c5 is not computed)."""
     if solver is None:
-        res = uniform_resolution(state.H, state.e, degree, cells)
-        if cells is None:
-            res = uniform_resolution(state.H, state.e, res.degree, max(res.cells, cells_for_landau_mode(n, res.degree)))
+        res = mode_resolution(state, n, degree, cells)
         solver = hopf_solver_for(model, res.cells, res.degree)
     ex = solver.expand_hopf(state, n, root)
     lam, c3 = ex.lam, ex.c3

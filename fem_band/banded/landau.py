@@ -54,7 +54,7 @@ from fem_band.physics.uniform import UniformState, accumulation_rate, neutral_ga
 from fem_band.spectra.analytic import mode_eigenvalues
 from fem_band.spectra.fem.eigen import StabilitySolver
 from fem_band.spectra.fem.pencil import Pencil
-from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, uniform_resolution
+from fem_band.spectra.fem.resolution import DEFAULT_DEGREE, Resolution, uniform_resolution
 from fem_band.spectra.fem.sinvert import RealShiftSolver, SlepcSettings
 
 if TYPE_CHECKING:
@@ -417,6 +417,16 @@ def cells_for_landau_mode(n: int, degree: int) -> int:
     return int(math.ceil(NODES_PER_WAVELENGTH * n / (2.0 * degree)))
 
 
+def mode_resolution(state: UniformState, n: int, degree: int | None, cells: int | None) -> Resolution:
+    """The resolution of mode n's expansion at ``state``: the given degree and cells, else
+    the uniform-state rule, which resolves the leading modes, raised to what mode n needs
+    (:func:`cells_for_landau_mode`); shared by the stationary and the Hopf expansion."""
+    res = uniform_resolution(state.H, state.e, degree, cells)
+    if cells is None:
+        res = uniform_resolution(state.H, state.e, res.degree, max(res.cells, cells_for_landau_mode(n, res.degree)))
+    return res
+
+
 def landau(
     model: Model | str,
     nu: float,
@@ -457,9 +467,7 @@ def landau(
             hs = hopf_solver_for(m, solver.cells, solver.degree)  # cached and bounded, as every solver
         return landau_hopf(m, state, n, int(order), root, cells=cells, degree=degree, solver=hs)
     if solver is None:
-        res = uniform_resolution(state.H, state.e, degree, cells)
-        if cells is None:  # the uniform-state rule resolves the leading modes; mode n needs its own
-            res = uniform_resolution(state.H, state.e, res.degree, max(res.cells, cells_for_landau_mode(n, res.degree)))
+        res = mode_resolution(state, n, degree, cells)
         solver = solver_for(m, res.cells, res.degree)
     ex = solver.expand(state, n, order)
     g = ex.g
