@@ -7,21 +7,36 @@ adiabatic walls natural; an inadmissible trial state (ν ∉ (0, ν_lim), non-fi
 makes the residual NaN, so TS retries the step smaller.
 
 The residual is :func:`fem_band.physics.forms.residual` with its x-derivative
-slots filled by real derivatives: first = ∂x of (ν, u, v, T) and second = ∂x∂x of
-(u, v, T), cell by cell (∂x = e_θ·∇, exact on each flat cell). That form is
-strong in x: a continuous Q_p field's ∂x jumps across the edges x = const, so
-its cell-wise ∂x∂x misses a line measure there. The jumps are added as
-interior-edge terms, − ∫_E {c_k} [[∂x f_k n_x]] with c_k = ∂(integrand)/∂(f_k,xx)
-taken from the residual itself by ``ufl.diff`` (it is linear in the second
-slots; c_k = −(ζ+μ)w, −μz, −κs). With them the discrete operator is exactly the
-one obtained by integrating the x-fluxes by parts (tests/dynamics2d/test_geometry.py
-checks the identity to rounding for the Laplacian). The mixed ∂y∂x terms need no
-such completion on this mesh: its edges run along x or along y, and ∂x of a
-continuous field is continuous across the edges along x.
+slots filled by real derivatives: first = ∂x of (ν, u, v, T) (∂x = e_θ·∇, exact on
+each flat cell). That form is strong in x; its second x-derivatives appear only
+linearly, as c_k f_k,xx with f = (u, v, T) and c_k = ∂(integrand)/∂(f_k,xx) taken
+from the residual itself by ``ufl.diff`` (c_k = −(ζ+μ)w, −μz, −κs). A continuous
+Q_p field's ∂x jumps across the edges x = const, so a cell-wise f_xx would miss a
+line measure there; instead those terms are integrated by parts along the periodic
+x, ∫ c_k f_k,xx → −∫ ∂x(c_k) f_k,x (c_k is continuous: no edge terms). This is the
+operator the last version built from the cell-wise f_xx plus the interior-edge
+terms −∫_E {c_k}[[∂x f_k n_x]] (tests/dynamics2d/test_geometry.py checks that
+identity for the Laplacian): the same residual and Jacobian to rounding at an
+x-invariant state (measured 1e-16 relative), to the quadrature error elsewhere —
+without the interior-facet integrals, whose 2-cell blocks had doubled the
+Jacobian's pattern (1.13e6 → 4.9e5 nonzeros at N_x 8, uniform8, Q4) and half its
+assembly (docs/measurements.md §16). The mixed ∂y∂x terms need no such treatment
+on this mesh: its edges run along x or along y, and ∂x of a continuous field is
+continuous across the edges along x.
+
+Quadrature (:func:`cell_rule`): Gauss–Jacobi, exact to degree 3p+2 along y (the 1D
+flow's and the k_x solver's rule: an x-invariant state is integrated exactly as in
+1D) and 2p+1 along x. Linearised about an x-invariant base the x-integrands are
+polynomials of degree ≤ 2p (ν u_t w, ν T_t s), so that rule integrates the
+linear operator exactly: its eigenvalues are those of the 3p+2 rule to rounding
+(2p−1 changed the Jacobian at the base by 6e-4, measured); only nonlinear
+x-dependent states see the lower x rule (residual 1.1e-7 relative at N_x 8, Q4 for
+a resolved O(0.1) harmonic).
 
 Mass: the mass row is ∫ ν_t q − ν v q_y + ∂x(ν u) q; with q = 1 it is d/dt ∫ν
-(∂x(νu) is the exact cell-wise derivative of a continuous periodic product,
-integrated exactly by the 3p+2 Gauss rule), so ∫ν is conserved to rounding as in 1D.
+(∂x(νu) is the exact cell-wise derivative of a continuous periodic product, of
+degree 2p−2 in x and 2p−1 in y, integrated exactly by the rule above), so ∫ν is
+conserved to rounding as in 1D.
 """
 
 from __future__ import annotations
@@ -68,6 +83,58 @@ def check_size(nx: int, ny: int, degree: int) -> int:
     return n
 
 
+def reference_x_axis(strip: PeriodicStrip) -> int | None:
+    """The reference axis (0 or 1) of the quadrilateral that runs along x in every cell
+    (on all ranks), or None if the cells differ. Read from the geometry: reference axis 0
+    runs from a cell's vertex 0 to its vertex 1, and y is the 3D coordinate 0."""
+    from fem_band.core.compat import MPI
+
+    msh = strip.mesh
+    n = msh.topology.index_map(2).size_local
+    g = dolfinx.mesh.entities_to_geometry(msh, 2, np.arange(n, dtype=np.int32), False)
+    X = msh.geometry.x
+    d = X[g[:, 1]] - X[g[:, 0]]
+    along_y = np.abs(d[:, 0]) > 0.5 * np.linalg.norm(d, axis=1)
+    votes = (int(np.sum(~along_y)), int(np.sum(along_y)))
+    x0, x1 = (strip.comm.allreduce(v, op=MPI.SUM) for v in votes)
+    if x1 == 0:
+        return 0
+    if x0 == 0:
+        return 1
+    return None
+
+
+def cell_rule(strip: PeriodicStrip, qx: int, qy: int) -> dict[str, Any]:
+    """The cell quadrature: the tensor product of Gauss–Jacobi rules exact to degree ``qx``
+    along x and ``qy`` along y (UFL metadata of a custom rule). The cells' reference axes are
+    read from the mesh: the rule needs every cell to have the same one along x (the prism's
+    cells do, :class:`.geometry.PeriodicStrip`); otherwise the isotropic rule of degree
+    max(qx, qy)."""
+    import basix
+
+    def line(d: int) -> tuple[np.ndarray, np.ndarray]:
+        pts, wts = basix.make_quadrature(basix.CellType.interval, int(d), rule=basix.QuadratureType.gauss_jacobi)
+        return np.asarray(pts, dtype=float)[:, 0], np.asarray(wts, dtype=float)
+
+    axis = reference_x_axis(strip)
+    if axis is None or qx >= qy:
+        return {"quadrature_degree": max(qx, qy)}
+    (px, wx), (py, wy) = line(qx), line(qy)
+    a, b = (px, py) if axis == 0 else (py, px)
+    wa, wb = (wx, wy) if axis == 0 else (wy, wx)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    points = np.column_stack([A.ravel(), B.ravel()])
+    weights = np.outer(wa, wb).ravel()
+    return {"quadrature_rule": "custom", "quadrature_points": points, "quadrature_weights": weights}
+
+
+def with_rule(form: Any, rule: dict[str, Any]) -> Any:
+    """``form`` with every cell integral on the quadrature ``rule`` (UFL metadata)."""
+    return ufl.Form(
+        [itg.reconstruct(metadata=rule) if itg.integral_type() == "cell" else itg for itg in form.integrals()]
+    )
+
+
 @dataclass(frozen=True)
 class Snapshot2D(Snapshot):
     """Diagnostics of one 2D state; ``beta_d`` is the wall-averaged shear stress over the
@@ -92,6 +159,7 @@ class FlowProblem2D:
         degree: int = 4,
         comm: Any = None,
         quadrature_degree: int | None = None,
+        x_quadrature_degree: int | None = None,
     ):
         self.model = get_model(model)
         self.uniform = UniformState(self.model, nu_bar, H, e)
@@ -111,26 +179,27 @@ class FlowProblem2D:
         self.e = fem.Constant(msh, float(self.e_value))
         self.shift = fem.Constant(msh, 0.0)
         self.quadrature_degree = qd = int(quadrature_degree or 3 * self.degree + 2)
+        self.x_quadrature_degree = qx = min(qd, int(x_quadrature_degree or 2 * self.degree + 1))
         md = {"quadrature_degree": qd}
-        dx = ufl.dx(metadata=md)
-
         S = self.strip
+        rule = cell_rule(S, qx, qd)
+        dx = ufl.dx(metadata=rule)
+
         U, Ud = self.U, self.Udot
         nu, u, v, th = (U[i] for i in range(4))
         T = ufl.exp(th)
         rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
         W = ufl.TestFunction(self.V)
+        tests = [W[i] for i in range(4)]
         dU = ufl.TrialFunction(self.V)
         first = (S.dx(nu), S.dx(u), S.dx(v), S.dx(T))
         second = tuple(ufl.variable(S.dx(f)) for f in (first[1], first[2], first[3]))
-        slots = XDerivatives(first, (0, *second))
-        Fc = residual(self.model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, qd, x=slots)
+        Fc = residual(self.model, (nu, u, v, T), rates, tests, self.H, self.e, qd, x=XDerivatives(first, (0, *second)))
         integrand = sum(itg.integrand() for itg in Fc.integrals())
-        nx_ = S.n_x()
-        F = Fc
-        for var, g in zip(second, first[1:]):
-            c = ufl.diff(integrand, var)
-            F = F - ufl.avg(c) * (g("+") * nx_("+") + g("-") * nx_("-")) * S.dS_across_x(md)
+        # the x-fluxes' second derivatives integrated by parts along the periodic x (module docstring)
+        F0 = residual(self.model, (nu, u, v, T), rates, tests, self.H, self.e, qd, x=XDerivatives(first, (0, 0, 0, 0)))
+        flux = sum(S.dx(ufl.diff(integrand, var)) * g for var, g in zip(second, first[1:]))
+        F = with_rule(F0 - flux * ufl.dx, rule)
         J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
         co = transport(self.model, nu, T, self.H, self.e)
         ds = ufl.ds(metadata=md)

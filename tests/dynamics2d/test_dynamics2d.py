@@ -468,3 +468,37 @@ def test_decay_rate_of_the_h50_travelling_pair_meets_1e_4_from_the_projected_sta
     assert abs(g / w - 1) <= 1e-4
     assert abs(s["frequency_measured"] / s["frequency_linear"] - 1) <= 1e-5
     assert s["projection_cosine"] > 0.9999
+
+
+def test_the_banded_a_h50_long_wave_meets_1e_4_on_the_2d_operator() -> None:
+    """The banded A state (ν̄ 0.5, H 50, mode 1; the band relaxed to the discrete steady state by
+    the 1D flow on y = uniform8, Q4) and its unstable travelling long wave at k_x 0.004
+    (L_x = 1570.8): the 2D operator's eigenvalue nearest the k_x solver's mode (the projection of a
+    mode2d start; the measured rate of a run from it is that eigenvalue to the time stepper's share)
+    against the k_x solver on the same y nodes. Measured (docs/dynamics2d.md): growth 3.2e-6, 9.5e-7,
+    frequency 1.5e-5, 5.1e-7 relative at N_x 4, 6 (k h 1.57, 1.05). Q3 on these y nodes stops at a
+    3.7e-4 floor in the growth rate (the k_x solver's base T against the 2D e^θ: a y-discretisation
+    difference, 1.1e-5 at N_x 16 on uniform16); the last stop's 8.8e-4 was that floor."""
+    from fem_band.banded.api import banded_state
+    from fem_band.dynamics2d.initial import discrete_mode, kx_mode, kx_solver, mode_basis
+
+    st, _ = banded_state("A", 0.5, 50, mode=1, stability=False)
+    prof = st.profile()
+    p1 = FlowProblem("A", 0.5, 50, 0.9, mesh="uniform8", degree=4)
+    y = prof["y"]
+    x1 = p1.set_fields(p1.uniform_vector(), {"nu": (y, prof["nu"]), "u": (y, prof["u"]), "T": (y, prof["T"])})
+    x1[p1.nu_dofs()] += 0.5 - p1.mass(x1)
+    tr = Integrator(p1, Settings(t_end=1e7, tol=1e-8, steady_tol=1e-11)).run(x1)
+    assert tr.reason == "steady" and p1.snapshot(tr.x_end).beta_d == pytest.approx(0.26719856, rel=1e-7)
+    k, errs = 0.004, []
+    for nx in (4, 6):
+        pb = FlowProblem2D("A", 0.5, 50, 0.9, Lx=2 * math.pi / k, nx=nx, y_mesh="uniform8", degree=4)
+        xb = pb.from_profiles({n: p1.field(tr.x_end, i) for i, n in enumerate(("nu", "u", "v", "theta"))})
+        mode = kx_mode(pb, xb, k, 1, kx_solver(pb, xb))
+        w = complex(mode.value)
+        assert w.real == pytest.approx(9.887e-5, rel=1e-3) and w.imag == pytest.approx(1.8112e-3, rel=1e-3)
+        w2 = discrete_mode(pb, xb, mode, mode_basis(pb, xb, mode, k)).value
+        errs.append((abs(w2.real / w.real - 1), abs(w2.imag / w.imag - 1)))
+    for growth, frequency in errs:
+        assert growth <= 1e-4 and frequency <= 1e-4, errs
+    assert errs[1][0] < 0.5 * errs[0][0] and errs[1][1] < 0.1 * errs[0][1], errs  # falling with N_x
