@@ -477,8 +477,9 @@ def test_the_banded_a_h50_long_wave_meets_1e_4_on_the_2d_operator() -> None:
     mode2d start; the measured rate of a run from it is that eigenvalue to the time stepper's share)
     against the k_x solver on the same y nodes. Measured (docs/dynamics2d.md): growth 3.2e-6, 9.5e-7,
     frequency 1.5e-5, 5.1e-7 relative at N_x 4, 6 (k h 1.57, 1.05). Q3 on these y nodes stops at a
-    3.7e-4 floor in the growth rate (the k_x solver's base T against the 2D e^θ: a y-discretisation
-    difference, 1.1e-5 at N_x 16 on uniform16); the last stop's 8.8e-4 was that floor."""
+    3.7e-4 floor in the growth rate (a y-discretisation difference between the two problems: it falls
+    to 1.1e-5 on uniform16, and Q4's 1.1e-6 floor to 1e-9); the last stop's 8.8e-4 (Q3, N_x 4, the 2D
+    operator 5.4e-4) was mostly that floor."""
     from fem_band.banded.api import banded_state
     from fem_band.dynamics2d.initial import discrete_mode, kx_mode, kx_solver, mode_basis
 
