@@ -18,8 +18,9 @@ what :func:`fem_band.physics.forms.residual` takes as its y-derivative, and
 exact on each flat cell). The mesh is built from points and cells by
 ``dolfinx.mesh.create_mesh`` with keyword arguments (dolfinx 0.9 and 0.11 order
 the positional ones differently); under MPI rank 0 passes the cells and the
-mesh is partitioned with shared-facet ghosts (the residual has interior-facet
-terms, :mod:`.problem`).
+mesh is partitioned with shared-facet ghosts (what interior-facet integrals need;
+the residual of :mod:`.problem` has none since its x-fluxes are integrated by parts,
+:meth:`PeriodicStrip.dS_across_x` serves the geometry test's edge-term form).
 """
 
 from __future__ import annotations
