@@ -90,72 +90,7 @@ class WallRows:
         return data
 
 
-class FlowBase:
-    """What the 1D flow (:class:`FlowProblem`) and the 2D flow
-    (:class:`fem_band.dynamics2d.problem.FlowProblem2D`) share: the parameters (validated
-    before anything is built), the unknowns U, U̇ and the constants of the forms, the
-    admissibility rule and the assembly of the Jacobian into its fixed CSR pattern.
-    A subclass calls :meth:`_parameters`, then :meth:`_unknowns` on its mesh, and sets
-    ``sub``, ``size``, ``_J``, ``_Jcsr`` and ``_walls``."""
-
-    sub: list[Any]
-    size: int
-    _J: Any
-    _Jcsr: Any
-    _walls: WallRows
-
-    def _parameters(self, model: Model | str, nu_bar: float, H: float, e: float, degree: int) -> None:
-        self.model = get_model(model)
-        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
-        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
-        self.nu_lim = float(self.model.nu_limit)
-        self.degree = check_degree(degree)
-
-    def _unknowns(self, msh: Any) -> tuple[Any, Any, Any, Any, tuple[Any, ...], Any, Any]:
-        """The mixed space on ``msh``, U, U̇ and the constants H, e, shift; returns the UFL
-        (ν, u, v, T = e^θ), the rates (ν_t, u_t, v_t, T_t = e^θ θ_t), the test and the trial function."""
-        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
-        self.U = fem.Function(self.V, name="U")
-        self.Udot = fem.Function(self.V, name="Udot")
-        self.H = fem.Constant(msh, float(self.H_value))
-        self.e = fem.Constant(msh, float(self.e_value))
-        self.shift = fem.Constant(msh, 0.0)
-        U, Ud = self.U, self.Udot
-        nu, u, v, th = (U[i] for i in range(4))
-        T = ufl.exp(th)
-        rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
-        return nu, u, v, T, rates, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
-
-    def nu_dofs(self) -> np.ndarray:
-        return np.asarray(self.sub[0][1])
-
-    def admissible(self, x: np.ndarray) -> bool:
-        """Finite values and 0 < ν < ν_lim at every node."""
-        nu = x[self.sub[0][1]]
-        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
-
-    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
-        if x.shape != (self.size,):
-            raise InputError(f"{what}: {x.size} values, expected {self.size}")
-        if not self.admissible(x):
-            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
-
-    def _assembled(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
-        """dF/dU + shift·dF/dU̇ at (x, xdot), assembled into the fixed CSR matrix (wall rows as assembled)."""
-        self.U.x.array[:] = x
-        self.Udot.x.array[:] = xdot
-        self.shift.value = float(shift)  # type: ignore[assignment]
-        M = self._Jcsr
-        M.set_value(0.0)
-        fem.assemble_matrix(M, self._J)
-        return M
-
-    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
-        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
-        return self._walls.apply(self._assembled(x, xdot, shift).to_scipy())
-
-
-class FlowProblem(FlowBase):
+class FlowProblem:
     """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
 
     def __init__(
@@ -168,13 +103,29 @@ class FlowProblem(FlowBase):
         mesh: str = DEFAULT_MESH,
         degree: int = DEFAULT_DEGREE,
     ):
-        self._parameters(model, nu_bar, H, e, degree)
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
         self.mesh_name = mesh
         self.mesh, self.nodes = gap_mesh(mesh, self.degree)
-        nu, u, v, T, rates, W, dU = self._unknowns(self.mesh)
-        U, Ud = self.U, self.Udot
+        msh = self.mesh
+        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
+        self.U = fem.Function(self.V, name="U")
+        self.Udot = fem.Function(self.V, name="Udot")
+        self.H = fem.Constant(msh, float(self.H_value))
+        self.e = fem.Constant(msh, float(self.e_value))
+        self.shift = fem.Constant(msh, 0.0)
         self.quadrature_degree = 3 * self.degree + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
+
+        U, Ud = self.U, self.Udot
+        nu, u, v, th = (U[i] for i in range(4))
+        T = ufl.exp(th)
+        rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
+        W = ufl.TestFunction(self.V)
+        dU = ufl.TrialFunction(self.V)
         F = residual(self.model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, self.quadrature_degree)
         J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
         c = transport(self.model, nu, T, self.H, self.e)
@@ -210,6 +161,9 @@ class FlowProblem(FlowBase):
         self.mass_weights = w
 
     # ----------------------------------------------------------------- states
+    def nu_dofs(self) -> np.ndarray:
+        return self.sub[0][1]
+
     def field(self, x: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(ascending coordinates, values) of field i of the vector x."""
         o = self.order[i]
@@ -232,6 +186,11 @@ class FlowProblem(FlowBase):
             vals = np.interp(self.coords[i], np.asarray(y, float), np.asarray(f, float))
             out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
         return out
+
+    def admissible(self, x: np.ndarray) -> bool:
+        """Finite values and 0 < ν < ν_lim at every node."""
+        nu = x[self.sub[0][1]]
+        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
 
     def snapshot(self, x: np.ndarray) -> Snapshot:
         self.U.x.array[:] = x
@@ -265,10 +224,32 @@ class FlowProblem(FlowBase):
         F[self.wall_dofs] = x[self.wall_dofs] - self.wall_values
         return F.copy()
 
+    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
+        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        return self._walls.apply(M.to_scipy())
+
     def jacobian_values(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> np.ndarray:
         """The values of :meth:`jacobian` in the fixed CSR pattern :attr:`pattern` (indptr,
         indices), without building a scipy matrix: what the time stepper passes to PETSc."""
-        return self._walls.apply_data(self._assembled(x, xdot, shift).data[: self._nnz])
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        return self._walls.apply_data(M.data[: self._nnz])
+
+    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
+        if x.shape != (self.size,):
+            raise InputError(f"{what}: {x.size} values, expected {self.size}")
+        if not self.admissible(x):
+            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
 
     def T_of(self, x: np.ndarray) -> np.ndarray:
         return np.exp(x[self.sub[3][1]])
@@ -277,4 +258,4 @@ class FlowProblem(FlowBase):
         return np.asarray(self.model.f1(nu, self.e_value, NUMPY), dtype=float)
 
 
-__all__ = ["FIELDS", "FlowBase", "FlowProblem", "Snapshot", "scalar"]
+__all__ = ["FIELDS", "FlowProblem", "Snapshot", "scalar"]

@@ -51,11 +51,12 @@ from fem_band.banded.meshes import mesh_nodes
 from fem_band.core.compat import collapse, dolfinx
 from fem_band.core.errors import InputError
 from fem_band.core.progress import mark
-from fem_band.dynamics.problem import FlowBase, Snapshot, WallRows, scalar
-from fem_band.dynamics.spaces import check_degree
+from fem_band.dynamics.problem import Snapshot, WallRows, scalar
+from fem_band.dynamics.spaces import check_degree, mixed_space_element
 from fem_band.dynamics2d.geometry import PeriodicStrip
 from fem_band.physics.forms import XDerivatives, residual, transport
-from fem_band.physics.models import Model
+from fem_band.physics.models import Model, get_model
+from fem_band.physics.uniform import UniformState
 from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, max_dofs
 
 fem = dolfinx.fem
@@ -140,7 +141,7 @@ class Snapshot2D(Snapshot):
     wall-averaged pressure, ∮_walls μ u_y / ∮_walls p."""
 
 
-class FlowProblem2D(FlowBase):
+class FlowProblem2D:
     """The 2D flow of ``model`` at (ν̄, H, e) on an x-periodic strip of length L_x with
     ``nx`` cells along x and the y nodes of the 1D mesh called ``y_mesh`` (uniform<N>,
     wall<N>[-a], a file: :func:`fem_band.banded.meshes.mesh_nodes`)."""
@@ -160,14 +161,23 @@ class FlowProblem2D(FlowBase):
         quadrature_degree: int | None = None,
         x_quadrature_degree: int | None = None,
     ):
-        self._parameters(model, nu_bar, H, e, degree)
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
         self.y_mesh = y_mesh
         y_nodes = mesh_nodes(y_mesh)
         self.n_unknowns = check_size(nx, y_nodes.size - 1, self.degree)
         self.strip = PeriodicStrip(Lx, nx, y_nodes, comm)
         self.Lx = self.strip.Lx
-        self.mesh = self.strip.mesh
-        nu, u, v, T, rates, W, dU = self._unknowns(self.mesh)
+        msh = self.mesh = self.strip.mesh
+        self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
+        self.U = fem.Function(self.V, name="U")
+        self.Udot = fem.Function(self.V, name="Udot")
+        self.H = fem.Constant(msh, float(self.H_value))
+        self.e = fem.Constant(msh, float(self.e_value))
+        self.shift = fem.Constant(msh, 0.0)
         self.quadrature_degree = qd = int(quadrature_degree or 3 * self.degree + 2)
         self.x_quadrature_degree = qx = min(qd, int(x_quadrature_degree or 2 * self.degree + 1))
         md = {"quadrature_degree": qd}
@@ -176,7 +186,12 @@ class FlowProblem2D(FlowBase):
         dx = ufl.dx(metadata=rule)
 
         U, Ud = self.U, self.Udot
+        nu, u, v, th = (U[i] for i in range(4))
+        T = ufl.exp(th)
+        rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
+        W = ufl.TestFunction(self.V)
         tests = [W[i] for i in range(4)]
+        dU = ufl.TrialFunction(self.V)
         first = (S.dx(nu), S.dx(u), S.dx(v), S.dx(T))
         second = tuple(ufl.variable(S.dx(f)) for f in (first[1], first[2], first[3]))
         Fc = residual(self.model, (nu, u, v, T), rates, tests, self.H, self.e, qd, x=XDerivatives(first, (0, *second)))
@@ -211,6 +226,9 @@ class FlowProblem2D(FlowBase):
         self._walls = WallRows(self.wall_dofs)
 
     # ----------------------------------------------------------------- states
+    def nu_dofs(self) -> np.ndarray:
+        return self.sub[0][1]
+
     def uniform_vector(self) -> np.ndarray:
         """Uniform shear ν̄, u = y, v = 0, θ = ln T0: an exact discrete steady state."""
         x = np.zeros(self.size)
@@ -230,6 +248,16 @@ class FlowProblem2D(FlowBase):
             vals = np.interp(self.xy[i][1], np.asarray(y, float), np.asarray(f, float))
             out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
         return out
+
+    def admissible(self, x: np.ndarray) -> bool:
+        nu = x[self.sub[0][1]]
+        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
+
+    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
+        if x.shape != (self.size,):
+            raise InputError(f"{what}: {x.size} values, expected {self.size}")
+        if not self.admissible(x):
+            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
 
     def mass(self, x: np.ndarray) -> float:
         """∫ν over the strip divided by L_x (the gap-averaged density, ν̄ for uniform shear)."""
@@ -263,7 +291,13 @@ class FlowProblem2D(FlowBase):
     def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows."""
         mark("time-step")  # inside the TS callback (fem_band.core.progress: a test's Ctrl-C moment)
-        return super().jacobian(x, xdot, shift)
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        return self._walls.apply(M.to_scipy())
 
 
 __all__ = ["FlowProblem2D", "Snapshot2D", "check_size", "unknowns"]
