@@ -217,3 +217,19 @@ def test_missing_factor_package_is_exit_2_one_line() -> None:
     assert r.returncode == 2 and r.stdout == "", r.stderr
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert "fem_band_landau_hopf_q20_pc_factor_mat_solver_type = nosuchpkg" in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("command", ["evolve", "evolve2d"])
+def test_petsc_option_without_a_value_after_a_space_is_the_value(command: str) -> None:
+    """``--petsc -opt`` was read as the unknown option "-opt" (exit 2, "expected one
+    argument"); only ``--petsc=-opt`` worked. Both spellings give the same value, and a
+    negative number after another option is still that option's value."""
+    from fem_band.app.cli.main import build_parser
+
+    parser = build_parser()
+    base = [command, "--model", "A", "--nu", "0.5", "--H", "50", *(["--kx", "1"] if command == "evolve2d" else [])]
+    spaced = parser.parse_args([*base, "--petsc", "-fem_band_dyn_ts_monitor"])
+    joined = parser.parse_args([*base, "--petsc=-fem_band_dyn_ts_monitor"])
+    assert spaced.petsc == joined.petsc == "-fem_band_dyn_ts_monitor"
+    both = parser.parse_args([*base, "--petsc", "-a 1 -b", "--t-end", "2"])
+    assert both.petsc == "-a 1 -b" and both.t_end == 2.0

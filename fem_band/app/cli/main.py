@@ -41,6 +41,10 @@ COMMAND_MODULES: tuple[ModuleType, ...] = (
 NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
 
 
+#: the options whose value is a string of PETSc options (it may begin with "-")
+PETSC_FLAGS = ("--petsc",)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with usage errors as one line naming the parameter, status 2,
     and no abbreviated options (``branch --H 50`` is not ``--Hmax 50``)."""
@@ -52,6 +56,21 @@ class _Parser(argparse.ArgumentParser):
         # its negative-number pattern has no exponent. With this one they reach the
         # option's type, which names the allowed range (no option here looks like a number).
         self._negative_number_matcher = NEGATIVE_NUMBER
+
+    def parse_known_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:  # type: ignore[override]
+        # ``--petsc -opt`` (one PETSc option without a value) would be read as an unknown
+        # option "-opt" and leave --petsc without its argument: it is --petsc=-opt.
+        argv = list(sys.argv[1:] if args is None else args)
+        joined: list[str] = []
+        i = 0
+        while i < len(argv):
+            if argv[i] in PETSC_FLAGS and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+                joined.append(f"{argv[i]}={argv[i + 1]}")
+                i += 2
+            else:
+                joined.append(argv[i])
+                i += 1
+        return super().parse_known_args(joined, namespace)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"fem-band: error: {message}\n")
