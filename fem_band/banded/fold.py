@@ -28,7 +28,6 @@ that H at all.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,11 +36,10 @@ import ufl
 
 from fem_band.banded.adapt import Resolution, bisect_all, transfer
 from fem_band.banded.state import Fold
-from fem_band.banded.steady import SteadySolver, _dense_block, _same_model, snes_newton
+from fem_band.banded.steady import SteadySolver, _dense_block, _same_model, _Template, snes_newton
 from fem_band.core.cache import Memo
 from fem_band.core.compat import bind_form, dolfinx
 from fem_band.core.errors import ConvergenceError
-from fem_band.physics.models import Model
 
 if TYPE_CHECKING:
     from fem_band.banded.discretisation import Discretisation
@@ -53,17 +51,8 @@ fem = dolfinx.fem
 PREFIX = "fem_band_fold_snes_"
 
 
-@dataclass
-class _Template:
-    """The compiled second-derivative forms of one (model, degree) and the coefficients they were made with."""
-
-    model: Model
-    coefficients: list[Any]
-    constants: list[Any]
-    forms: dict[str, Any]
-
-
-#: compiled forms per (model name, degree, quadrature degree) (bounded: fem_band.core.cache)
+#: the compiled second-derivative forms per (model name, degree, quadrature degree), as the
+#: steady solver's :class:`~.steady._Template` (bounded: fem_band.core.cache)
 _TEMPLATES: Memo[tuple[str, int, int], _Template] = Memo("fold-templates")
 
 

@@ -99,7 +99,8 @@ class SolveInfo:
 
 @dataclass
 class _Template:
-    """Compiled forms of one (model, degree) and the coefficients/constants they were made with."""
+    """Compiled forms of one (model, degree) and the coefficients/constants they were made with
+    (the steady solver's, and the fold system's second derivatives: :mod:`.fold`)."""
 
     model: Model
     coefficients: list[Any]
