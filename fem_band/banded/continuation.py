@@ -98,7 +98,10 @@ class Continuation:
         accepted when ``reject(z, solver)`` does (z is then discarded). ``record``: keep
         every state (else only the one at the target). Every fold passed is located
         (:func:`~.fold.locate_fold`, with its stability when the states have theirs).
-        ``stability``: the states' stability solves (default: the problem's ``want_stability``)."""
+        ``stability``: the states' stability solves (default: the problem's ``want_stability``),
+        each recorded state's spectrum only the leading eigenvalue its verdict needs
+        (``problem.verdict_nev``), the state at the target alone (``record`` False) and a
+        fold's state with ``problem.spectrum_nev``."""
         pb, free = self.problem, self.free
         stability = pb.want_stability if stability is None else bool(stability)
         S = self.solver(disc)
@@ -196,6 +199,7 @@ class Continuation:
                     stability=stability,
                     resolution=verdict,
                     disc=disc,
+                    nev=pb.verdict_nev if record else pb.spectrum_nev,
                 )
                 states.append(st)
             if fold is not None:

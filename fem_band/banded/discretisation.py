@@ -17,6 +17,9 @@ from fem_band.banded.steady import SteadySolver
 from fem_band.physics.models import Model
 from fem_band.spectra.fem.eigen import StabilitySolver
 
+#: the components (index in the eigen-solver's mixed space, field) a base state fills; v = 0
+BASE_FIELDS = ((0, "nu"), (1, "u"), (3, "T"))
+
 
 class Discretisation:
     """One mesh of the gap (ascending ``nodes``) with its steady solver, evaluators and,
@@ -30,6 +33,7 @@ class Discretisation:
         self.evaluator = Evaluator(self.steady)
         self.gauss = _gauss_evaluator(self.steady)
         self._eig: StabilitySolver | None = None
+        self._base_nodes: list[tuple[np.ndarray, np.ndarray, str]] | None = None
 
     @property
     def cells(self) -> int:
@@ -39,7 +43,18 @@ class Discretisation:
     def eig(self) -> StabilitySolver:
         if self._eig is None:
             self._eig = StabilitySolver(self.model, degree=self.degree, mesh=self.mesh)
+            self._base_nodes = None
         return self._eig
+
+    def base_nodes(self) -> list[tuple[np.ndarray, np.ndarray, str]]:
+        """Where a steady state is interpolated into the eigen-solver's space as its base
+        state (:meth:`~.problem.BandedProblem.base_function`): (dofs, reference nodes,
+        field) of ν, u and T (:meth:`~.evaluate.Evaluator.nodes_of`), made once per
+        eigen-solver (the sub-spaces and their dof maps cost ~1.5 ms per state)."""
+        E = self.eig
+        if self._base_nodes is None:
+            self._base_nodes = [(*self.evaluator.nodes_of(E.V.sub(c)), name) for c, name in BASE_FIELDS]
+        return self._base_nodes
 
     def release(self) -> None:
         """Drop the eigen-solver and the steady solver's kept PETSc solvers (remade when
@@ -50,6 +65,7 @@ class Discretisation:
         if self._eig is not None:
             self._eig.release()
         self._eig = None
+        self._base_nodes = None
         self.steady.release()
 
 
@@ -57,4 +73,4 @@ class Discretisation:
 DISC_CACHE = 6
 
 
-__all__ = ["DISC_CACHE", "Discretisation"]
+__all__ = ["BASE_FIELDS", "DISC_CACHE", "Discretisation"]

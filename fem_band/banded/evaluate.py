@@ -154,9 +154,29 @@ class Evaluator:
     def on_space(self, z: np.ndarray, V: Any, name: str, H: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(dof indices, values) of field ``name`` interpolated into the (sub-)space V of
         the same mesh: the fields evaluated at V's nodes, cell by cell."""
-        dofs = _cell_dofs(V)[self.order]
-        pts = _basix_element(V).points[:, 0]
+        dofs, pts = self.nodes_of(V)
         return dofs.ravel(), self._at_cells(z, pts, H)[name].ravel()
+
+    def nodes_of(self, V: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Where :meth:`on_space` evaluates for the (sub-)space V of the same mesh: its
+        (cells in ascending y, dofs per cell) dof indices and its reference nodes."""
+        return _cell_dofs(V)[self.order], _basix_element(V).points[:, 0]
+
+    def on_nodes(
+        self, z: np.ndarray, targets: list[tuple[np.ndarray, np.ndarray, str]], H: float | None = None
+    ) -> list[np.ndarray]:
+        """The values :meth:`on_space` gives for several (dofs, nodes, field) of
+        :meth:`nodes_of`, the fields evaluated once per distinct set of nodes (the same
+        arrays as one :meth:`on_space` call each: ν into P_{p−1}, u and T into P_p cost
+        two evaluations instead of three)."""
+        done: dict[bytes, dict[str, np.ndarray]] = {}
+        out = []
+        for _, pts, name in targets:
+            key = pts.tobytes()
+            if key not in done:
+                done[key] = self._at_cells(z, pts, H)
+            out.append(done[key][name].ravel())
+        return out
 
     def _at_cells(self, z: np.ndarray, xi: np.ndarray, H: float | None) -> dict[str, np.ndarray]:
         H = self.S.H if H is None else float(H)

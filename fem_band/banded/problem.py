@@ -67,7 +67,16 @@ class BandedProblem:
     bisected) and re-solved until it passes or the mesh would exceed ``max_cells``; a
     continuation then goes on on the refined mesh. ``self.base`` is the base mesh's
     discretisation (``self.steady``, ``self.evaluator``, ``self.eig`` are its); branches
-    start on it; a state's own mesh is ``state.disc``."""
+    start on it; a state's own mesh is ``state.disc``.
+
+    Stability solves report :attr:`spectrum_nev` eigenvalues for a state asked for on its
+    own or at a fold, :attr:`verdict_nev` for the states of a recorded branch: their
+    verdict needs the leading eigenvalue alone (docs/measurements.md §16)."""
+
+    #: eigenvalues in the spectrum of a state asked for on its own, and of a fold's state
+    spectrum_nev = 4
+    #: eigenvalues in the spectrum of each state of a recorded branch (the verdict's one)
+    verdict_nev = 1
 
     def __init__(
         self,
@@ -304,10 +313,12 @@ class BandedProblem:
         stability: bool | None = None,
         resolution: Resolution | None = None,
         disc: Discretisation | None = None,
+        nev: int | None = None,
     ) -> BandedState:
         """Diagnostics, resolution verdict (``resolution``, or computed here when
         ``self.verify``) and, if asked, stability of a converged solver vector z on
-        ``disc`` (default: the base mesh's)."""
+        ``disc`` (default: the base mesh's), its spectrum of ``nev`` eigenvalues
+        (default :attr:`spectrum_nev`)."""
         disc = disc or self.base
         S, ev = disc.steady, disc.evaluator
         z = z[: S.N + S.NGLOBAL]
@@ -349,7 +360,7 @@ class BandedProblem:
         )
         if stability if stability is not None else self.want_stability:
             try:
-                st = self.with_stability(st)
+                st = self.with_stability(st, self.spectrum_nev if nev is None else nev)
             except ConvergenceError:
                 pass  # leading_eigenvalue/stable stay None: "not determined", never a guess
         return st
@@ -363,12 +374,12 @@ class BandedProblem:
 
         U = dolfinx.fem.Function(E.V)
         U.x.array[:] = 0.0
-        for c, name in ((0, "nu"), (1, "u"), (3, "T")):
-            dofs, vals = disc.evaluator.on_space(z, E.V.sub(c), name, H)
-            U.x.array[dofs] = vals
+        targets = disc.base_nodes()
+        for (dofs, _, _), vals in zip(targets, disc.evaluator.on_nodes(z, targets, H)):
+            U.x.array[dofs.ravel()] = vals
         return U
 
-    def with_stability(self, st: BandedState, nev: int = 4) -> BandedState:
+    def with_stability(self, st: BandedState, nev: int | None = None) -> BandedState:
         """The state with its leading eigenvalue, verdict and spectrum: the FEM eigen-solver
         about the banded base state on the state's own mesh, mass mode bordered out.
 
@@ -380,7 +391,7 @@ class BandedProblem:
         eigenvalue was missing, yet the state was called stable."""
         disc = st.disc or self.base
         disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
-        spec = disc.eig.solve(nev, vectors=False)
+        spec = disc.eig.solve(self.spectrum_nev if nev is None else nev, vectors=False)
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
