@@ -1,6 +1,8 @@
 """The fast paths of the steady solver change no number (issue 20): the fixed-pattern
 bordered Jacobian is the scipy block matrix of the same blocks, a kept SNES gives the
-iterates of a fresh one, and a branch without stability solves has the same states."""
+iterates of a fresh one, and a branch without stability solves has the same states; the
+stability fast paths (the verdict's one eigenvalue, the base state's interpolation) give
+the verdicts and values of the paths they replaced."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import scipy.sparse as sp
 
 pytest.importorskip("dolfinx")
 
-from fem_band.banded.api import banded_branch, problem  # noqa: E402
+from fem_band.banded.api import banded_branch, banded_state, problem  # noqa: E402
 from fem_band.banded.steady import Arclength, _BorderedLayout, snes_newton  # noqa: E402
 
 MODEL, NU, E = "A", 0.5, 0.9
@@ -107,3 +109,39 @@ def test_kept_solvers_take_options_set_after_they_were_made():
         opts.delValue(f"{S.prefix}snes_max_it")
         opts.delValue("fem_band_tangent_ksp_type")
         S.release()
+
+
+def test_branch_verdicts_from_the_leading_eigenvalue_are_those_of_four():
+    """A recorded branch's states ask the eigen-solver for their leading eigenvalue alone
+    (verdict_nev): the verdict and the leading eigenvalue are those of the four-eigenvalue
+    solve of the same state (to 1e-12 relative; measured 3.8e-14, 9e-18 absolute, on A to
+    H 125: a different Krylov space before the polish), and a state asked for on its own
+    keeps four."""
+    pb = problem(MODEL, E)
+    br = banded_branch(MODEL, NU, 45.0, E)
+    assert pb.verdict_nev == 1 and pb.spectrum_nev == 4
+    for st in br.states:
+        assert st.spectrum.requested == 1 and len(st.spectrum.modes) == 1
+        full = pb.with_stability(st, 4)
+        assert len(full.spectrum.modes) == 4 and full.stable is st.stable is True
+        assert abs(full.leading_eigenvalue - st.leading_eigenvalue) <= 1e-12 * abs(full.leading_eigenvalue)
+    one, _ = banded_state(MODEL, NU, 45.0, E)
+    assert one.spectrum.requested == 4 and one.stable is True
+
+
+def test_base_function_is_the_interpolation_field_by_field():
+    """The base state on the eigen-solver's space (one field evaluation per node set, nodes
+    kept per eigen-solver) is, bit for bit, ν, u and T each interpolated on its own
+    (Evaluator.on_space), v = 0; and again after the eigen-solver was released and remade."""
+    pb = problem(MODEL, E)
+    st = banded_branch(MODEL, NU, 45.0, E, stability=False).states[-1]
+    for _ in range(2):
+        disc = st.disc
+        U = pb.base_function(st.z, st.H, disc)
+        V = disc.eig.V
+        ref = np.zeros(U.x.array.size)
+        for c, name in ((0, "nu"), (1, "u"), (3, "T")):
+            dofs, vals = disc.evaluator.on_space(st.z, V.sub(c), name, st.H)
+            ref[dofs] = vals
+        assert np.array_equal(U.x.array, ref)
+        disc.release()
