@@ -1,8 +1,9 @@
 """One run from perturbed uniform shear to its final state: :func:`evolve`.
 
-Uniform spectrum (FEM eigen-solver on the time stepper's mesh: the eigenvector to
-start from and to project on; and at the resolution policy's mesh: the eigenvalue
-reported as the linear rate) → initial state → TS (:mod:`.integrator`), with the
+Uniform spectrum (FEM eigen-solver at the resolution policy's mesh: the labelled
+eigenvalues, the one excited reported as the linear rate; then the same modes of the
+time stepper's own linearisation, :mod:`.linearisation`: the eigenvector to start from
+and to project on) → initial state → TS (:mod:`.integrator`), with the
 diagnostics of every accepted step (:mod:`.analysis`) streamed into bounded
 records → for a steady end state, polish, stability and branch distance
 (:mod:`.outcome`) → :class:`Summary` (``as_dict()`` is the command line's JSON) →
@@ -26,8 +27,9 @@ import numpy as np
 from fem_band.core.compat import MPI, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import GrowthFit, LinearWindow, ModalProjector, dominant_mode
-from fem_band.dynamics.initial import at_most, initial_state, parse_init, save_state, uniform_spectrum
+from fem_band.dynamics.initial import at_most, initial_state, parse_init, save_state
 from fem_band.dynamics.integrator import EVOLVE, Integrator, Settings, Trajectory
+from fem_band.dynamics.linearisation import stepper_spectrum
 from fem_band.dynamics.outcome import Polished, Polisher
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, linear_resolution, mesh_from_nodes, resolved_spectrum
@@ -165,14 +167,21 @@ def evolve(
         check_amplitude(pb, amplitude)
     res = linear_resolution(pb.H_value, pb.e_value)  # size-guarded before any eigen-solve
     x0 = initial_state(pb, spec, amplitude, None) if spec.kind == "file" else None  # a bad file fails first
-    uspec = uniform_spectrum(pb, max(6, spec.mode + 3))
-    if not uspec.modes:
+    # the labelled spectrum at the resolution policy's mesh (the linear rate reported), then the
+    # same modes of the time stepper's own linearisation (the start, the projection, the guard)
+    rspec = resolved_spectrum(pb.uniform, max(6, spec.mode + 3), res, vectors=True)
+    if not rspec.modes:
         raise ConvergenceError("the eigen-solver found no eigenvalue of uniform shear")
+    wanted = {0}
+    if spec.kind == "mode":
+        k = next((i for i, m in enumerate(rspec.modes) if m.n == spec.mode), None)
+        if k is None:
+            initial_state(pb, spec, amplitude, rspec)  # the refusal, naming the modes found
+        wanted.add(int(k))  # type: ignore[arg-type]
+    uspec = stepper_spectrum(pb, rspec, wanted)
     if x0 is None:
         x0 = initial_state(pb, spec, amplitude, uspec)
     lead = _linear_mode(uspec, spec.kind, spec.mode)
-    # the linear rate reported: the same mode at the resolution policy's mesh
-    rspec = resolved_spectrum(pb.uniform, max(6, spec.mode + 3), res)
     same = [m for m in rspec.modes if m.n == lead.n and (m.value.imag == 0) == (lead.value.imag == 0)]
     ref = min(same, key=lambda m: abs(m.value - lead.value)) if same else None
     linear_rate = uspec.modes[0].value.real

@@ -207,9 +207,9 @@ def initial_state(pb: FlowProblem, spec: InitSpec, amplitude: float, spectrum: S
             found = sorted({m.n for m in (spectrum.modes if spectrum else []) if m.n is not None and m.n >= 1})
             raise InputError(
                 f"init = mode:{spec.mode}: no mode {spec.mode} among the leading eigenvalues of uniform shear "
-                f"on mesh {pb.mesh_name}, degree {pb.degree} (modes found: {', '.join(map(str, found)) or 'none'}; "
-                f"the others lie further down or are not resolved: use one of those, a finer --mesh or --degree, "
-                f"noise:SEED or file:PATH)"
+                f"(modes found: {', '.join(map(str, found)) or 'none'}; "
+                f"the others lie further down, beyond the accumulation point or are not resolved: use one of "
+                f"those, noise:SEED or file:PATH)"
             )
         return perturbation(pb, modes[0], amplitude, spec.sign)
     if spec.kind == "noise":

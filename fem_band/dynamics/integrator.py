@@ -62,6 +62,7 @@ import numpy as np
 
 from fem_band.core.compat import PETSc, aij_from_scipy, direct_lu, petsc_defaults
 from fem_band.core.errors import ConvergenceError, InputError
+from fem_band.dynamics.analysis import LINEAR_FACTOR
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.series import Thinned
 
@@ -109,6 +110,9 @@ class Scheme:
     bdf_order: int = 2
     lu: str | None = None
     step_increase_delay: int = 0
+    #: TS tolerance after the linear phase when the settings give none (never below ``tol``);
+    #: None: ``tol`` in every phase
+    tol_nonlinear: float | None = None
 
     def options(self) -> dict[str, Any]:
         """The KSP/PC/TSAdapt options of :func:`~fem_band.core.compat.petsc_defaults`."""
@@ -129,7 +133,7 @@ class Scheme:
 #: failed Newton solve (an inadmissible trial state, near ν_lim) the reduced step kept for 5
 #: steps (without: fail, grow, fail, …; B ν̄ 0.5 H 20 to the limit had 256 failed solves, with
 #: it 73). An :class:`Integrator` without a scheme keeps BDF2 and :func:`direct_lu` (the 2D runs).
-EVOLVE = Scheme(bdf_order=3, lu="petsc", step_increase_delay=5)
+EVOLVE = Scheme(bdf_order=3, lu="petsc", step_increase_delay=5, tol_nonlinear=3e-7)
 
 #: rows of scalars and states kept in memory (evenly thinned)
 ROWS = 8192
@@ -142,6 +146,10 @@ class Settings:
 
     t_end: float = 1e6
     tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ), relative to the perturbation below 1e-2
+    #: the same after the linear phase (the perturbation grown LINEAR_FACTOR times); None: ``tol``
+    tol_nonlinear: float | None = None
+    #: stop ("limit") when ν_max ≥ ν_lim (1 − limit_margin)
+    limit_margin: float = LIMIT_MARGIN
     steady_tol: float = 1e-9  #: ‖U̇‖∞ below which the state is steady
     dt0: float | None = None  #: first step (None: 1e-2/H)
     dt_max: float = 1e5
@@ -158,6 +166,14 @@ class Settings:
             raise InputError(f"t-end = {self.t_end} is outside the allowed range [{DT_MIN:g}, inf) (the least step)")
         if not ROUNDING_FLOOR <= self.tol < 1:  # below: TS's weighted error norm overflows (1e-300)
             raise InputError(f"tol = {self.tol} is outside the allowed range [{ROUNDING_FLOOR:g}, 1)")
+        if self.tol_nonlinear is not None and not ROUNDING_FLOOR <= self.tol_nonlinear < 1:
+            raise InputError(
+                f"tol-nonlinear = {self.tol_nonlinear} is outside the allowed range [{ROUNDING_FLOOR:g}, 1)"
+            )
+        if not (math.isfinite(self.limit_margin) and 0 < self.limit_margin <= COLLAPSE_MARGIN):
+            raise InputError(
+                f"limit-margin = {self.limit_margin} is outside the allowed range (0, {COLLAPSE_MARGIN:g}]"
+            )
         if self.dt0 is not None and not (math.isfinite(self.dt0) and self.dt0 >= DT_MIN):
             raise InputError(f"dt0 = {self.dt0} is outside the allowed range [{DT_MIN:g}, inf)")
         if int(self.max_steps) < 1:
@@ -253,9 +269,17 @@ class Integrator:
                     f"are the command's own (use {instead})"
                 )
 
-    def scale(self, D: float) -> float:
+    def tol_nonlinear(self) -> float:
+        """The TS tolerance after the linear phase: the settings' ``tol_nonlinear``, else the
+        scheme's (never below ``tol``), else ``tol``."""
+        s, own = self.settings, self.scheme.tol_nonlinear
+        if s.tol_nonlinear is not None:
+            return float(s.tol_nonlinear)
+        return float(s.tol) if own is None else max(float(s.tol), float(own))
+
+    def scale(self, D: float, tol: float | None = None) -> float:
         """The factor s of TS's tolerances tol·s at perturbation size D (module docstring)."""
-        tol = self.settings.tol
+        tol = self.settings.tol if tol is None else tol
         return float(min(1.0, max(D / PERTURBATION_SCALE, ROUNDING_FLOOR / tol)))
 
     def run(
@@ -388,11 +412,16 @@ class Integrator:
         user_tol: bool,
     ) -> tuple[tuple[float, np.ndarray, float, float], str, str, int, int, int, str]:
         pb, s = self.problem, self.settings
-        nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
+        nu_stop = pb.nu_lim * (1.0 - s.limit_margin)
         nu_vac = pb.nu_lim * LIMIT_MARGIN
+        # the linear phase (analysis.LinearWindow's) ends when max |ν − ν̄| first exceeds
+        # LINEAR_FACTOR times its start; after it the tolerance is tol_late
+        tol_late = self.tol_nonlinear()
+        size0 = float(np.max(np.abs(x0[nu_dofs] - pb.nu_bar))) if tol_late != s.tol else 0.0
         eps = float(np.finfo(float).eps)
         times: list[float] = []
         state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
+        state["tol"] = float(s.tol)
         state["last"] = (0.0, x0.copy(), 0.0, math.inf)
 
         def poststep(_ts: Any) -> None:
@@ -412,7 +441,7 @@ class Integrator:
             if numax >= nu_stop:
                 stop = "limit"
                 state["message"] = (
-                    f"nu_max reached nu_lim (1 - {LIMIT_MARGIN:g}) = {nu_stop:.10g} at t = {t:.6g}: the dense "
+                    f"nu_max reached nu_lim (1 - {s.limit_margin:g}) = {nu_stop:.10g} at t = {t:.6g}: the dense "
                     f"band crystallises; the constitutive model's range ends here"
                 )
             elif numin <= nu_vac:
@@ -443,7 +472,9 @@ class Integrator:
                 state["reason"] = stop
                 _ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
             elif not user_tol:
-                tol = float(s.tol) * self.scale(D)
+                if state["tol"] != tol_late and max(numax - pb.nu_bar, pb.nu_bar - numin) > LINEAR_FACTOR * size0:
+                    state["tol"] = tol_late
+                tol = state["tol"] * self.scale(D, state["tol"])
                 _ts.setTolerances(rtol=tol, atol=tol)
             if monitor is not None:
                 monitor(t, rate)

@@ -41,11 +41,11 @@ def linear_resolution(H: float, e: float) -> Resolution:
     return uniform_resolution(H, e)
 
 
-def resolved_spectrum(state: Any, nev: int, res: Resolution) -> Spectrum:
+def resolved_spectrum(state: Any, nev: int, res: Resolution, vectors: bool = False) -> Spectrum:
     """Leading eigenvalues of uniform shear at the resolution policy's mesh ``res``: the
     linear rates a run is compared with (the time stepper's own mesh is fixed, and under-
     resolves large gaps: 1.6e-4 relative at H = 1000 on wall24)."""
-    return fem_spectrum(state, nev, degree=res.degree, cells=res.cells)
+    return fem_spectrum(state, nev, degree=res.degree, cells=res.cells, vectors=vectors)
 
 
 def mesh_from_nodes(y: np.ndarray) -> Any:

@@ -301,8 +301,9 @@ def fem_run(
     mesh: str | None = None,
     tol: float | None = None,
 ) -> FemRun:
-    """``evolve`` at its defaults (or the mesh/tol given), without polish and branches; for
-    ``stop = "collapse"`` the collapse time is read from the run's rows (ν_max reaching
+    """``evolve`` at its defaults (or the mesh/tol given, in every phase), without polish and
+    branches; for ``stop = "collapse"`` evolve stops at ν_lim (1 − COLLAPSE) (``limit_margin``,
+    where the peer stops) and the collapse time is read from the run's rows (ν_max reaching
     ν_lim (1 − COLLAPSE), interpolated linearly between the two accepted steps around it)."""
     from fem_band.dynamics.api import evolve
     from fem_band.dynamics.integrator import Settings
@@ -311,7 +312,12 @@ def fem_run(
     if mesh is not None:
         kw["mesh"] = mesh
     if tol is not None or stop == "collapse":  # every row kept: the crossing needs the accepted steps
-        kw["settings"] = Settings(tol=tol if tol is not None else Settings().tol, rows=1 << 18)
+        st: dict[str, Any] = {"rows": 1 << 18}
+        if tol is not None:  # the same tolerance in every phase
+            st.update(tol=tol, tol_nonlinear=tol)
+        if stop == "collapse":  # evolve stops where the compared event is, as the peer does
+            st["limit_margin"] = COLLAPSE
+        kw["settings"] = Settings(**st)
     t0 = time.perf_counter()
     run = evolve(model, nu_bar, H, amplitude=amplitude, polish=False, branches=False, **kw)
     secs = time.perf_counter() - t0
