@@ -18,7 +18,7 @@ import shutil
 import signal
 import tempfile
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,7 @@ from fem_band.core.compat import MPI, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import GrowthFit, LinearWindow, ModalProjector, dominant_mode
 from fem_band.dynamics.initial import at_most, initial_state, parse_init, save_state
-from fem_band.dynamics.integrator import EVOLVE, Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import EVOLVE, TOL_PER_AMPLITUDE, Integrator, Settings, Trajectory
 from fem_band.dynamics.linearisation import stepper_spectrum
 from fem_band.dynamics.outcome import Polished, Polisher
 from fem_band.dynamics.problem import FlowProblem
@@ -38,6 +38,8 @@ from fem_band.spectra.result import Mode, Spectrum
 
 #: final states of a run that reached what it was asked for (or a physical end)
 COMPLETE_STATES = ("steady", "t_end", "limit", "vacuum")
+#: the largest linear-phase tolerance TOL_PER_AMPLITUDE × amplitude gives (a start of 1e-2 and more)
+MAX_AMPLITUDE_TOL = 1e-5
 #: columns the observer adds to each row of the trajectory
 EXTRA_COLUMNS = ("size", "z_real", "z_imag", "beta_d")
 
@@ -89,7 +91,8 @@ class Summary:
     rejected_steps: int
     snes_failures: int
     scheme: str
-    tol: float
+    tol: float  #: TS tolerance of the linear phase (relative to the perturbation)
+    tol_nonlinear: float  #: TS tolerance after it
     steady_tol: float
     mesh: str
     degree: int
@@ -167,6 +170,9 @@ def evolve(
         check_amplitude(pb, amplitude)
     res = linear_resolution(pb.H_value, pb.e_value)  # size-guarded before any eigen-solve
     x0 = initial_state(pb, spec, amplitude, None) if spec.kind == "file" else None  # a bad file fails first
+    if settings.tol_from_amplitude:  # the linear phase's tolerance from the start's size (TOL_PER_AMPLITUDE)
+        a0 = float(np.max(np.abs(x0[pb.nu_dofs()] - pb.nu_bar))) if x0 is not None else amplitude
+        settings = replace(settings, tol=max(settings.tol, min(TOL_PER_AMPLITUDE * a0, MAX_AMPLITUDE_TOL)))
     # the labelled spectrum at the resolution policy's mesh (the linear rate reported), then the
     # same modes of the time stepper's own linearisation (the start, the projection, the guard)
     rspec = resolved_spectrum(pb.uniform, max(6, spec.mode + 3), res, vectors=True)
@@ -278,6 +284,7 @@ def evolve(
         snes_failures=tr.snes_failures,
         scheme=tr.scheme,
         tol=settings.tol,
+        tol_nonlinear=integ.tol_nonlinear(),
         steady_tol=settings.steady_tol,
         mesh=pb.mesh_name,
         degree=pb.degree,

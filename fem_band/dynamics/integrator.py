@@ -79,6 +79,11 @@ DT_MIN = 1e-12
 MAX_REJECTIONS = 60
 #: perturbation size above which TS's tolerances are ``tol`` itself (below: tol·D/scale)
 PERTURBATION_SCALE = 1.0
+#: ``evolve``'s linear-phase tolerance from a start of amplitude a is max(tol, TOL_PER_AMPLITUDE·a)
+#: unless the user gives tol: the growth rate's error estimate has a nonlinear share first
+#: order in a (~ 2·LINEAR_FACTOR·a/min(ν̄, ν_lim − ν̄) relative), so from a large start the
+#: time stepper's share N·τ/window (analysis.STEP_FACTOR) stays a small fraction of it
+TOL_PER_AMPLITUDE = 1e-3
 #: smallest TS tolerance (rounding of O(1) states is ~1e-16)
 ROUNDING_FLOOR = 1e-14
 #: near unstable uniform shear, steady needs ‖U̇‖∞ ≤ STEADY_FRACTION · linear_rate · D
@@ -110,8 +115,7 @@ class Scheme:
     bdf_order: int = 2
     lu: str | None = None
     step_increase_delay: int = 0
-    #: TS tolerance after the linear phase when the settings give none (never below ``tol``);
-    #: None: ``tol`` in every phase
+    #: TS tolerance after the linear phase when the settings give none; None: ``tol`` in every phase
     tol_nonlinear: float | None = None
 
     def options(self) -> dict[str, Any]:
@@ -146,7 +150,11 @@ class Settings:
 
     t_end: float = 1e6
     tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ), relative to the perturbation below 1e-2
-    #: the same after the linear phase (the perturbation grown LINEAR_FACTOR times); None: ``tol``
+    #: ``evolve`` may raise ``tol`` to :data:`TOL_PER_AMPLITUDE` × the start's amplitude (a
+    #: ``tol`` given by the user is used as given: False)
+    tol_from_amplitude: bool = True
+    #: the same after the linear phase (the perturbation grown LINEAR_FACTOR times); None: the
+    #: scheme's, else ``tol``
     tol_nonlinear: float | None = None
     #: stop ("limit") when ν_max ≥ ν_lim (1 − limit_margin)
     limit_margin: float = LIMIT_MARGIN
@@ -271,11 +279,11 @@ class Integrator:
 
     def tol_nonlinear(self) -> float:
         """The TS tolerance after the linear phase: the settings' ``tol_nonlinear``, else the
-        scheme's (never below ``tol``), else ``tol``."""
+        scheme's, else ``tol``."""
         s, own = self.settings, self.scheme.tol_nonlinear
         if s.tol_nonlinear is not None:
             return float(s.tol_nonlinear)
-        return float(s.tol) if own is None else max(float(s.tol), float(own))
+        return float(s.tol) if own is None else float(own)
 
     def scale(self, D: float, tol: float | None = None) -> float:
         """The factor s of TS's tolerances tol·s at perturbation size D (module docstring)."""

@@ -28,9 +28,16 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--t-end", default=1e6, type=number("t-end", lo=0.0), help="final time (default 1e6)")
     p.add_argument(
         "--tol",
-        default=1e-8,
+        default=None,
         type=number("tol", lo=1e-14, hi=1.0, lo_open=False),  # lo: integrator.ROUNDING_FLOOR
-        help="TS atol = rtol, 1e-14 <= tol < 1 (default 1e-8)",
+        help="TS atol = rtol of the linear phase, relative to the perturbation, 1e-14 <= tol < 1 "
+        "(default max(1e-8, 1e-3 x amplitude), at most 1e-5)",
+    )
+    p.add_argument(
+        "--tol-nonlinear",
+        default=None,
+        type=number("tol-nonlinear", lo=1e-14, hi=1.0, lo_open=False),
+        help="the same after the linear phase (the perturbation grown 10 times), 1e-14 <= tol < 1 (default 3e-7)",
     )
     p.add_argument(
         "--steady-tol",
@@ -157,7 +164,14 @@ def _run_evolve(args: argparse.Namespace) -> int:
 
     tic = time.perf_counter()
     model = model_from_args(args)
-    settings = Settings(t_end=args.t_end, tol=args.tol, steady_tol=args.steady_tol, max_steps=args.max_steps)
+    given = {} if args.tol is None else {"tol": args.tol, "tol_from_amplitude": False}
+    settings = Settings(
+        t_end=args.t_end,
+        steady_tol=args.steady_tol,
+        max_steps=args.max_steps,
+        tol_nonlinear=args.tol_nonlinear,
+        **given,  # type: ignore[arg-type]
+    )
     out = args.out or f"evolve-{model.name}-nu{args.nu:g}-H{args.H:g}"
     # checked before computing, as band does; removed again if the run fails
     with output_dir(out, "out") as out_dir:
@@ -211,7 +225,10 @@ def _print_text(s: dict[str, Any], files: dict[str, str]) -> None:
     print(
         f"model {s['model']}  nu = {s['nu']:g}  H = {s['H']:g}  e = {s['e']:g}  init {s['init']} ({s['amplitude']:g})"
     )
-    print(f"{s['scheme']}, tol {s['tol']:g}: {s['steps']} steps, {s['rejected_steps']} rejected; {s['stop_message']}")
+    print(
+        f"{s['scheme']}, tol {s['tol']:g} / {s['tol_nonlinear']:g} (linear / nonlinear phase): {s['steps']} steps, "
+        f"{s['rejected_steps']} rejected; {s['stop_message']}"
+    )
     gm, ge = s["growth_rate_measured"], s["growth_rate_error"]
     measured = f"n/a ({s['growth_rate_why_none']})" if gm is None else f"{gm:.8g} +- {ge:.2g}"
     print(
