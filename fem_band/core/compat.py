@@ -77,6 +77,7 @@ __all__ = [
     "aij_from_scipy",
     "bind_form",
     "collapse",
+    "csr_values",
     "direct_lu",
     "dolfinx",
     "petsc_defaults",
@@ -155,6 +156,12 @@ def direct_lu() -> dict[str, str]:
     if PETSc.Sys.hasExternalPackage("mumps"):
         lu["pc_factor_mat_solver_type"] = "mumps"
     return lu
+
+
+def csr_values(M: Any) -> np.ndarray:
+    """The entry values of a ``dolfinx.la.MatrixCSR`` (``fem.create_matrix``), in its own CSR
+    pattern, as a view: the ``data`` property of dolfinx 0.9 and 0.11 (no PETSc matrix)."""
+    return np.asarray(M.data)
 
 
 def aij_from_scipy(M: Any) -> PETSc.Mat:

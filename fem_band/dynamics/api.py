@@ -202,7 +202,7 @@ def evolve(
         D = float(np.max(np.abs(x - xu)))
         tol = settings.tol * integ.scale(D)
         window.offer(t, z, size, tol * (1.0 + float(np.max(np.abs(x)))) / D if D > 0 else 0.0)
-        return size, z.real, z.imag, pb.snapshot(x).beta_d
+        return size, z.real, z.imag, pb.beta_d(x)
 
     tr = integ.run(x0, monitor, observe)
     if spec.kind == "mode":

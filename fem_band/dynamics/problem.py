@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import ufl
 
-from fem_band.core.compat import collapse, dolfinx
+from fem_band.core.compat import collapse, csr_values, dolfinx
 from fem_band.core.errors import InputError
 from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, check_degree, gap_mesh, mixed_space_element
 from fem_band.physics.forms import residual, transport
@@ -207,6 +207,12 @@ class FlowProblem:
             beta_d=float(stress / pressure),
         )
 
+    def beta_d(self, x: np.ndarray) -> float:
+        """∫μu_y / ∫p of x: :attr:`Snapshot.beta_d` alone (two functionals, not five numbers:
+        the time stepper's observer asks for it at every accepted step)."""
+        self.U.x.array[:] = x
+        return float(scalar(self._stress) / scalar(self._pressure))
+
     def mass(self, x: np.ndarray) -> float:
         """∫ν dy = w·x (w = ∫ q_j dy over the ν test functions; exact, ν lies in the space)."""
         return float(self.mass_weights @ x)
@@ -243,7 +249,7 @@ class FlowProblem:
         M = self._Jcsr
         M.set_value(0.0)
         fem.assemble_matrix(M, self._J)
-        return self._walls.apply_data(M.data[: self._nnz])
+        return self._walls.apply_data(csr_values(M)[: self._nnz])
 
     def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
         if x.shape != (self.size,):

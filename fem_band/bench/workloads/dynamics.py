@@ -33,9 +33,12 @@ Cases (the issue's dynamics rows), both at e = 0.9:
   Truth: a fine, tight FEM run (wall48, tol 1e-10), cross-checked by the peer at 2N with
   tight tolerances.
 
-Times: ``evolve(..., polish=False, branches=False)`` whole (its two eigen-solves, the
-stepping and its per-step diagnostics) against the peer whole (its eigen-solve and
-stepping). Steps of both sides are in the note.
+Times: ``evolve(..., polish=False, branches=False)`` whole (its eigen-solve, the stepping
+and its per-step diagnostics), at its defaults and at its cheapest settings meeting the
+target (``Case.fem_cheap``: mesh, degree, tol_nonlinear, from evolve's own convergence
+study, as the peer's cells and tolerances are from its), against the peer whole (its
+eigen-solve and stepping). Steps of both sides are in the note. For the collapse case
+evolve stops at ν_lim (1 − 1e-3) (``Settings.limit_margin``), where the peer stops.
 """
 
 from __future__ import annotations
@@ -300,6 +303,8 @@ def fem_run(
     stop: str,
     mesh: str | None = None,
     tol: float | None = None,
+    degree: int | None = None,
+    tol_nonlinear: float | None = None,
 ) -> FemRun:
     """``evolve`` at its defaults (or the mesh/tol given, in every phase), without polish and
     branches; for ``stop = "collapse"`` evolve stops at ν_lim (1 − COLLAPSE) (``limit_margin``,
@@ -311,10 +316,15 @@ def fem_run(
     kw: dict[str, Any] = {}
     if mesh is not None:
         kw["mesh"] = mesh
-    if tol is not None or stop == "collapse":  # every row kept: the crossing needs the accepted steps
-        st: dict[str, Any] = {"rows": 1 << 18}
-        if tol is not None:  # the same tolerance in every phase
-            st.update(tol=tol, tol_nonlinear=tol)
+    if degree is not None:
+        kw["degree"] = degree
+    st: dict[str, Any] = {}
+    if tol is not None:  # as given, the same tolerance in every phase
+        st.update(tol=tol, tol_from_amplitude=False, tol_nonlinear=tol)
+    if tol_nonlinear is not None:
+        st["tol_nonlinear"] = tol_nonlinear
+    if st or stop == "collapse":
+        st["rows"] = 1 << 18  # every row kept: the crossing needs the accepted steps
         if stop == "collapse":  # evolve stops where the compared event is, as the peer does
             st["limit_margin"] = COLLAPSE
         kw["settings"] = Settings(**st)
@@ -370,11 +380,31 @@ class Case:
     truth_cells: tuple[int, int]  #: the peer's fine pair (cross-check / truth)
     truth_rtol: float
     truth_atol: float
+    #: evolve's cheapest settings meeting ``target`` (mesh, degree, tol_nonlinear; None: the
+    #: default), from its convergence study in docs/measurements.md, as the peer's are from its
+    fem_cheap: tuple[str, int, float | None] = ("wall24", 6, None)
 
 
 CASES = (
-    Case("A-steady", "A", 0.5, 50.0, 1e-3, "steady", 1e-6, 100, 1e-4, 1e-7, (800, 1600), 1e-9, 1e-12),
-    Case("B-limit", "B", 0.5, 20.0, 1e-6, "collapse", 1e-4, 100, 1e-6, 1e-12, (800, 1600), 1e-10, 1e-13),
+    Case(
+        "A-steady", "A", 0.5, 50.0, 1e-3, "steady", 1e-6, 100, 1e-4, 1e-7, (800, 1600), 1e-9, 1e-12, ("wall8", 4, 1e-4)
+    ),
+    Case(
+        "B-limit",
+        "B",
+        0.5,
+        20.0,
+        1e-6,
+        "collapse",
+        1e-4,
+        100,
+        1e-6,
+        1e-12,
+        (800, 1600),
+        1e-10,
+        1e-13,
+        ("wall12", 4, None),
+    ),
 )
 
 
@@ -415,44 +445,60 @@ def _truth(c: Case, log: Log) -> tuple[float, str]:
 
 
 def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
-    """One Ratio per case: CPU seconds (process time: PETSc, MUMPS and BLAS single-threaded)
-    of ``evolve`` and of the peer, each run ``repeats`` times (best), and their relative
-    errors against the truth; the steps of each side in the note."""
+    """Two Ratios per case, evolve at its defaults and at its cheapest settings meeting the
+    target (``Case.fem_cheap``): CPU seconds (process time: PETSc, MUMPS and BLAS
+    single-threaded) of ``evolve`` and of the peer, each run ``repeats`` times, interleaved
+    (best), and their relative errors against the truth; the steps of each side in the note."""
     out: list[Ratio] = []
     for c in CASES:
         truth, how = _truth(c, log)
-        fem_t, peer_t = math.inf, math.inf
-        fem: FemRun | None = None
+        mesh, degree, tol_nl = c.fem_cheap
+        variants: dict[str, dict[str, Any]] = {
+            "defaults": {},
+            f"{mesh}, degree {degree}" + ("" if tol_nl is None else f", tol_nonlinear {tol_nl:g}"): {
+                "mesh": mesh,
+                "degree": degree,
+                "tol_nonlinear": tol_nl,
+            },
+        }
+        fem_t = dict.fromkeys(variants, math.inf)
+        fems: dict[str, FemRun] = {}
+        peer_t = math.inf
         peer: PeerRun | None = None
         for _ in range(max(1, repeats if not quick else 1)):
-            t0 = time.process_time()
-            fem = fem_run(c.model, c.nu, c.H, c.amplitude, stop=c.stop)
-            fem_t = min(fem_t, time.process_time() - t0)
+            for name, kw in variants.items():
+                t0 = time.process_time()
+                fems[name] = fem_run(c.model, c.nu, c.H, c.amplitude, stop=c.stop, **kw)
+                fem_t[name] = min(fem_t[name], time.process_time() - t0)
             t0 = time.process_time()
             peer = _peer(c, c.peer_cells, c.peer_rtol, c.peer_atol)
             peer_t = min(peer_t, time.process_time() - t0)
-        assert fem is not None and peer is not None
-        fem_err = abs(_value(c, fem) - truth) / abs(truth)
+        assert peer is not None
         peer_err = abs(_value(c, peer) - truth) / abs(truth)
         what = "beta_d of the end state" if c.stop == "steady" else f"t_c (nu_max = nu_lim (1 - {COLLAPSE:g}))"
-        note = (
-            f"{what}, relative; target {c.target:g}. evolve: {fem.steps} steps ({fem.scheme}, defaults, "
-            f"to '{fem.reason}' at t = {fem.t_final:.6g}), whole evolve(polish=False, branches=False); peer: "
-            f"{peer.steps} steps, {peer.jacobians} Jacobians, {peer.lu} LU, {peer.rhs_calls} f-calls "
-            f"({c.peer_cells} cells, rtol {c.peer_rtol:g}, atol {c.peer_atol:g}); CPU seconds (process time)"
-        )
-        r = Ratio(
-            workload=f"dynamics {c.name} ({c.model} nu {c.nu:g} H {c.H:g}, mode:1 {c.amplitude:g})",
-            fem_seconds=fem_t,
-            fem_error=fem_err,
-            peer="scipy BDF (order 1-5), finite volumes, exact banded Jacobian",
-            peer_seconds=peer_t,
-            peer_error=peer_err,
-            goal=1.0,
-            error_floor=c.target,
-            truth=how,
-            note=note,
-        )
-        log(f"bench: {r.workload}: evolve {fem_t:.2f} s ({fem.steps} steps), peer {peer_t:.2f} s ({peer.steps} steps)")
-        out.append(r)
+        for name, fem in fems.items():
+            fem_err = abs(_value(c, fem) - truth) / abs(truth)
+            note = (
+                f"{what}, relative; target {c.target:g}. evolve: {fem.steps} steps ({fem.scheme}, {name}, "
+                f"to '{fem.reason}' at t = {fem.t_final:.6g}), whole evolve(polish=False, branches=False); peer: "
+                f"{peer.steps} steps, {peer.jacobians} Jacobians, {peer.lu} LU, {peer.rhs_calls} f-calls "
+                f"({c.peer_cells} cells, rtol {c.peer_rtol:g}, atol {c.peer_atol:g}); CPU seconds (process time)"
+            )
+            r = Ratio(
+                workload=f"dynamics {c.name} ({c.model} nu {c.nu:g} H {c.H:g}, mode:1 {c.amplitude:g}; evolve {name})",
+                fem_seconds=fem_t[name],
+                fem_error=fem_err,
+                peer="scipy BDF (order 1-5), finite volumes, exact banded Jacobian",
+                peer_seconds=peer_t,
+                peer_error=peer_err,
+                goal=1.0,
+                error_floor=c.target,
+                truth=how,
+                note=note,
+            )
+            log(
+                f"bench: {r.workload}: evolve {fem_t[name]:.3f} s ({fem.steps} steps), "
+                f"peer {peer_t:.3f} s ({peer.steps} steps)"
+            )
+            out.append(r)
     return out
