@@ -33,7 +33,7 @@ from fem_band.spectra.result import Mode, Spectrum, kind_of
 #: inverse iteration stops at ‖(J0 + λM)x‖ ≤ RESIDUAL_TOL ‖|J0| |x| + |λ| |M| |x|‖
 RESIDUAL_TOL = 1e-11
 #: at most this many inverse iterations per mode
-MAX_ITERATIONS = 30
+MAX_ITERATIONS = 100
 #: the stepper's eigenvalue must lie within this share of the distance from the reference
 #: eigenvalue to the nearest other one
 NEAREST_SHARE = 0.1

@@ -1,0 +1,52 @@
+"""The time stepper's own linearisation (fem_band.dynamics.linearisation): its eigenpairs are
+the FEM eigen-solver's on the same mesh (SLEPc on the pencil of stability_forms, in T', a
+second route sharing only the residual form), and a mode it cannot confirm is refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fem_band.core.errors import InputError
+from fem_band.dynamics.initial import uniform_spectrum
+from fem_band.dynamics.linearisation import stepper_spectrum
+from fem_band.dynamics.problem import FlowProblem
+from fem_band.dynamics.spaces import linear_resolution, resolved_spectrum
+from fem_band.spectra.result import Mode, Spectrum
+
+
+def _reference(pb: FlowProblem) -> Spectrum:
+    return resolved_spectrum(pb.uniform, 6, linear_resolution(pb.H_value, pb.e_value), vectors=True)
+
+
+def test_eigenpairs_are_the_eigen_solvers_on_the_same_mesh() -> None:
+    """Model B, ν̄ 0.5, H 20 on wall8, degree 4 (stationary n = 1–4 and a travelling pair):
+    eigenvalues agree with SLEPc's on the same mesh to ≤ 1e-11 relative and eigenvectors
+    (normalised max |ν'| = 1, sign aligned) to ≤ 1e-10 of each field's size (measured 4e-14 and
+    9e-13); the labels are the reference's."""
+    pb = FlowProblem("B", 0.5, 20.0, 0.9, mesh="wall8", degree=4)
+    ss = stepper_spectrum(pb, _reference(pb))
+    us = uniform_spectrum(pb, 8)
+    assert len(ss.modes) == 6 and {m.kind for m in ss.modes} == {"stationary", "travelling"}
+    for m in ss.modes:
+        u = min((q for q in us.modes if q.n == m.n), key=lambda q: abs(q.value - m.value))
+        assert abs(m.value - u.value) <= 1e-11 * abs(u.value)
+        assert m.vector is not None and u.vector is not None
+        sign = np.sign(np.real(np.vdot(u.vector["nu"][1], m.vector["nu"][1])))
+        for k in ("nu", "u", "v", "T"):
+            ref = np.asarray(u.vector[k][1])
+            assert np.array_equal(m.vector[k][0], u.vector[k][0])
+            assert np.max(np.abs(sign * np.asarray(m.vector[k][1]) - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_a_mode_not_confirmed_is_refused() -> None:
+    """A reference eigenvalue a third of the way from mode 1's to mode 2's: the iteration finds
+    mode 1's eigenvalue 0.3 of the gap away, beyond NEAREST_SHARE (0.1): an InputError naming the
+    mesh, not another mode passed off as that one."""
+    pb = FlowProblem("A", 0.5, 50.0, 0.9, mesh="wall8", degree=4)
+    ref = _reference(pb)
+    m1, m2 = (next(m for m in ref.modes if m.n == n and m.kind == "stationary") for n in (1, 2))
+    fake = Spectrum("fem", [Mode(m1.value + 0.3 * (m2.value - m1.value), 1, "stationary"), m2], 2)
+    with pytest.raises(InputError, match=r"mesh = 'wall8' at degree = 4 does not resolve mode 1"):
+        stepper_spectrum(pb, fake, {0})
+    assert stepper_spectrum(pb, Spectrum("fem", [m1, m2], 2), {0}).modes[0].n == 1
