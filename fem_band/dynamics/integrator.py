@@ -23,7 +23,10 @@ uniform shear, not the state, is what the linear phase measures: at tolerances
 fixed relative to the O(1) state a 1e-6 perturbation is integrated to only ~1e-2
 relative accuracy (the measured growth rate was 1.9 % off); scaled, each step's
 local error is ≤ tol relative to the perturbation, and the steps in the linear
-phase are those of an O(1e-2) perturbation.
+phase are those of an O(1e-2) perturbation. ``tol`` serves the linear phase (the growth
+rate's window, until max |ν − ν̄| first exceeds analysis.LINEAR_FACTOR times its start);
+after it the tolerance is ``tol_nonlinear`` (:meth:`Integrator.tol_nonlinear`; ``evolve``'s
+scheme: 3e-7, what keeps a collapse time to 1e-4, docs/dynamics.md).
 
 Stops (``Trajectory.reason``):
 
