@@ -30,9 +30,18 @@ from typing import Any
 import numpy as np
 import ufl
 
+from fem_band.core.cache import Memo
 from fem_band.core.compat import collapse, csr_values, dolfinx
 from fem_band.core.errors import InputError
-from fem_band.dynamics.spaces import DEFAULT_DEGREE, DEFAULT_MESH, check_degree, gap_mesh, mixed_space_element
+from fem_band.dynamics.spaces import (
+    DEFAULT_DEGREE,
+    DEFAULT_MESH,
+    check_degree,
+    check_size,
+    mesh_from_nodes,
+    mesh_nodes,
+    mixed_space_element,
+)
 from fem_band.physics.forms import residual, transport
 from fem_band.physics.models import NUMPY, Model, get_model
 from fem_band.physics.uniform import UniformState
@@ -90,32 +99,25 @@ class WallRows:
         return data
 
 
-class FlowProblem:
-    """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
+class FlowForms:
+    """What a :class:`FlowProblem` compiles, per (model, mesh, degree): the mesh, the mixed
+    space, the Functions U and U̇, the constants H, e and the shift, the forms (residual,
+    Jacobian, diagnostics), the fields' dofs and coordinates, the wall rows, the Jacobian's
+    CSR pattern and the mass weights. Kept per process (:data:`_FORMS`, bounded), so that a
+    second run on the same mesh does not process the forms again; the problems sharing one
+    set bind their own H and e before every assembly (:meth:`FlowProblem.bind`)."""
 
-    def __init__(
-        self,
-        model: Model | str,
-        nu_bar: float,
-        H: float,
-        e: float = 0.9,
-        *,
-        mesh: str = DEFAULT_MESH,
-        degree: int = DEFAULT_DEGREE,
-    ):
-        self.model = get_model(model)
-        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
-        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
-        self.nu_lim = float(self.model.nu_limit)
-        self.degree = check_degree(degree)
-        self.mesh_name = mesh
-        self.mesh, self.nodes = gap_mesh(mesh, self.degree)
+    def __init__(self, model: Model, nodes: np.ndarray, degree: int):
+        self.model = model
+        self.degree = degree
+        self.mesh = mesh_from_nodes(nodes)
+        self.nodes = nodes
         msh = self.mesh
         self.V = fem.functionspace(msh, mixed_space_element(msh, self.degree))
         self.U = fem.Function(self.V, name="U")
         self.Udot = fem.Function(self.V, name="Udot")
-        self.H = fem.Constant(msh, float(self.H_value))
-        self.e = fem.Constant(msh, float(self.e_value))
+        self.H = fem.Constant(msh, 1.0)
+        self.e = fem.Constant(msh, 0.9)
         self.shift = fem.Constant(msh, 0.0)
         self.quadrature_degree = 3 * self.degree + 2
         dx = ufl.dx(metadata={"quadrature_degree": self.quadrature_degree})
@@ -126,9 +128,9 @@ class FlowProblem:
         rates = (Ud[0], Ud[1], Ud[2], T * Ud[3])
         W = ufl.TestFunction(self.V)
         dU = ufl.TrialFunction(self.V)
-        F = residual(self.model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, self.quadrature_degree)
+        F = residual(model, (nu, u, v, T), rates, [W[i] for i in range(4)], self.H, self.e, self.quadrature_degree)
         J = ufl.derivative(F, U, dU) + self.shift * ufl.derivative(F, Ud, dU)
-        c = transport(self.model, nu, T, self.H, self.e)
+        c = transport(model, nu, T, self.H, self.e)
         self._F = fem.form(F)
         self._J = fem.form(J)
         self._mass = fem.form(nu * dx)
@@ -155,10 +157,56 @@ class FlowProblem:
         nnz = int(self._Jcsr.indptr[self.size])
         self._nnz = nnz
         self.pattern = (self._Jcsr.indptr[: self.size + 1].copy(), self._Jcsr.indices[:nnz].copy())
-        self._F_array = np.zeros(self.size)
         w = np.zeros(self.size)
         fem.assemble_vector(w, self._mass_weights)
         self.mass_weights = w
+
+    def release(self) -> None:
+        """Nothing to destroy (no PETSc objects): for the memo table's eviction hook."""
+
+
+#: the compiled forms of the time stepper (fem_band.core.cache.BOUNDS["flow-forms"])
+_FORMS: Memo[tuple[Any, str, int], FlowForms] = Memo("flow-forms")
+
+
+class FlowProblem:
+    """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
+
+    def __init__(
+        self,
+        model: Model | str,
+        nu_bar: float,
+        H: float,
+        e: float = 0.9,
+        *,
+        mesh: str = DEFAULT_MESH,
+        degree: int = DEFAULT_DEGREE,
+    ):
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
+        self.mesh_name = mesh
+        self.mesh_name = mesh
+        nodes = mesh_nodes(mesh)  # the size guard at this degree on every call, cached or not
+        check_size(nodes.size - 1, self.degree, f"mesh = {mesh!r} ({nodes.size - 1} cells) at degree = {self.degree}")
+        c = _FORMS.get_or_make((self.model, mesh, self.degree), lambda: FlowForms(self.model, nodes, self.degree))
+        self.mesh, self.nodes, self.V, self.U, self.Udot = c.mesh, c.nodes, c.V, c.U, c.Udot
+        self.H, self.e, self.shift, self.quadrature_degree = c.H, c.e, c.shift, c.quadrature_degree
+        self._F, self._J, self._mass, self._mass_weights = c._F, c._J, c._mass, c._mass_weights
+        self._stress, self._pressure = c._stress, c._pressure
+        self.sub, self.coords, self.order = c.sub, c.coords, c.order
+        self.wall_dofs, self.wall_values, self.size = c.wall_dofs, c.wall_values, c.size
+        self._Jcsr, self._walls, self._nnz, self.pattern = c._Jcsr, c._walls, c._nnz, c.pattern
+        self.mass_weights = c.mass_weights
+        self._F_array = np.zeros(self.size)
+        self.bind()
+
+    def bind(self) -> None:
+        """This problem's H and e into the (possibly shared) constants of the forms."""
+        self.H.value = float(self.H_value)  # type: ignore[assignment]
+        self.e.value = float(self.e_value)  # type: ignore[assignment]
 
     # ----------------------------------------------------------------- states
     def nu_dofs(self) -> np.ndarray:
@@ -193,6 +241,7 @@ class FlowProblem:
         return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
 
     def snapshot(self, x: np.ndarray) -> Snapshot:
+        self.bind()
         self.U.x.array[:] = x
         nu = x[self.sub[0][1]]
         T = np.exp(x[self.sub[3][1]])
@@ -210,6 +259,7 @@ class FlowProblem:
     def beta_d(self, x: np.ndarray) -> float:
         """∫μu_y / ∫p of x: :attr:`Snapshot.beta_d` alone (two functionals, not five numbers:
         the time stepper's observer asks for it at every accepted step)."""
+        self.bind()
         self.U.x.array[:] = x
         return float(scalar(self._stress) / scalar(self._pressure))
 
@@ -222,6 +272,7 @@ class FlowProblem:
         """F(U, U̇) with the wall rows U_i − g_i; all-NaN for an inadmissible state."""
         if not self.admissible(x) or not np.all(np.isfinite(xdot)):
             return np.full(self.size, np.nan)
+        self.bind()
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
         F = self._F_array
@@ -232,6 +283,7 @@ class FlowProblem:
 
     def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
+        self.bind()
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
         self.shift.value = float(shift)  # type: ignore[assignment]
@@ -243,6 +295,7 @@ class FlowProblem:
     def jacobian_values(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> np.ndarray:
         """The values of :meth:`jacobian` in the fixed CSR pattern :attr:`pattern` (indptr,
         indices), without building a scipy matrix: what the time stepper passes to PETSc."""
+        self.bind()
         self.U.x.array[:] = x
         self.Udot.x.array[:] = xdot
         self.shift.value = float(shift)  # type: ignore[assignment]

@@ -66,10 +66,12 @@ __all__ = [
     "DEFAULT_MESH",
     "StabilitySolver",
     "check_degree",
+    "check_size",
     "field_element",
     "gap_mesh",
     "linear_resolution",
     "resolved_spectrum",
     "mesh_from_nodes",
+    "mesh_nodes",
     "mixed_space_element",
 ]

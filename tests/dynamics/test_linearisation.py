@@ -50,3 +50,28 @@ def test_a_mode_not_confirmed_is_refused() -> None:
     with pytest.raises(InputError, match=r"mesh = 'wall8' at degree = 4 does not resolve mode 1"):
         stepper_spectrum(pb, fake, {0})
     assert stepper_spectrum(pb, Spectrum("fem", [m1, m2], 2), {0}).modes[0].n == 1
+
+
+def test_problems_sharing_compiled_forms_keep_their_own_parameters() -> None:
+    """Two problems on one (model, mesh, degree) share the compiled forms (FlowForms, kept per
+    process) but not H and e: uniform shear is an exact steady state of each one's own residual
+    (its T0 depends on H) after the other has assembled, and a residual is bit for bit the same
+    before and after the other's use."""
+    from fem_band.core.cache import release_all
+
+    release_all()
+    pb1 = FlowProblem("A", 0.5, 50.0, 0.9, mesh="wall8", degree=4)
+    pb2 = FlowProblem("A", 0.5, 20.0, 0.8, mesh="wall8", degree=4)
+    assert pb1.U is pb2.U and pb1.H is pb2.H  # shared
+    x = pb1.uniform_vector()
+    x[pb1.nu_dofs()] += 1e-3 * np.cos(np.pi * (pb1.coords[0] + 0.5))
+    zero = np.zeros(pb1.size)
+    r1 = pb1.residual(x, zero)
+    for pb, other in ((pb1, pb2), (pb2, pb1)):
+        other.residual(other.uniform_vector(), zero)
+        other.jacobian_values(other.uniform_vector(), zero, 1.0)
+        assert np.max(np.abs(pb.residual(pb.uniform_vector(), zero))) <= 1e-13
+        assert np.max(np.abs(other.residual(pb.uniform_vector(), zero))) > 1e-6  # the other H is not steady
+    other_beta = pb2.beta_d(pb2.uniform_vector())
+    assert np.array_equal(pb1.residual(x, zero), r1)
+    assert pb1.beta_d(pb1.uniform_vector()) != other_beta
