@@ -53,6 +53,8 @@ import scipy.sparse as sp
 import ufl
 from scipy.optimize import brentq
 
+from fem_band.banded import harmonics
+from fem_band.banded.harmonics import Harmonics
 from fem_band.banded.landau import MATCH_TOL, LandauSolver, mode_resolution
 from fem_band.banded.steady import solve_sparse
 from fem_band.core.cache import Memo
@@ -147,6 +149,10 @@ class HopfExpansion:
     q11: np.ndarray
     p: np.ndarray
     checks: dict[str, float]
+    #: the second Landau coefficient (order 5), None at order 3
+    c5: complex | None = None
+    #: every correction q_jk (j + k ≤ order) and the coefficients g_m
+    harmonics: Harmonics | None = None
 
 
 class HopfSolver(LandauSolver):
@@ -245,29 +251,47 @@ class HopfSolver(LandauSolver):
         """:meth:`cos_coefficient` of complex field dofs (real and imaginary parts)."""
         return complex(self.cos_coefficient(np.real(q), n), self.cos_coefficient(np.imag(q), n))
 
-    def _shifted_solve(self, pencil: Pencil, mu: complex, rhs: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+    def _shifted_solve(
+        self,
+        pencil: Pencil,
+        mu: complex,
+        rhs: np.ndarray,
+        what: str,
+        border: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, float, float]:
         """x of the bordered, scaled (A − μB) x = rhs (μ, rhs complex; real form of twice
-        the size when μ is complex), and the mass multiplier relative to the forcing."""
+        the size when μ or rhs is complex), and the mass multiplier relative to the forcing;
+        with ``border`` = (col, row) also bordered by row·x = 0 with multiplier column col
+        (a resonant harmonic: B-orthogonal to the adjoint) and that multiplier likewise."""
         N = pencil.size
-        b = np.concatenate([rhs, [0.0]])
-        if mu.imag == 0.0 and not np.any(np.imag(b)):
+        extra = 0 if border is None else 1
+        b = np.concatenate([rhs, np.zeros(1 + extra)])
+        prefix = f"{self._prefix}landau_hopf_{what}_"
+        if border is None and mu.imag == 0.0 and not np.any(np.imag(b)):
             K = (pencil.A - mu.real * pencil.B).tocsr()
-            sol = solve_sparse(K, np.real(b), prefix=f"{self._prefix}landau_hopf_{what}_")
-            x = sol.astype(complex)
+            x = solve_sparse(K, np.real(b), prefix=prefix).astype(complex)
         else:
-            K, _ = real_form(pencil.A, pencil.B, mu)
-            sol = solve_sparse(
-                sp.csr_matrix(K), np.concatenate([np.real(b), np.imag(b)]), prefix=f"{self._prefix}landau_hopf_{what}_"
-            )
-            x = sol[:N] + 1j * sol[N:]
+            if border is None:
+                K, _ = real_form(pencil.A, pencil.B, mu)
+            else:
+                col, row = border
+                Kc = (pencil.A - mu * pencil.B).astype(complex)
+                M = sp.bmat([[Kc, sp.csr_matrix(col[:, None])], [sp.csr_matrix(row[None, :]), None]], format="csr")
+                K = sp.bmat([[M.real, -M.imag], [M.imag, M.real]], format="csr")
+            sol = solve_sparse(sp.csr_matrix(K), np.concatenate([np.real(b), np.imag(b)]), prefix=prefix)
+            x = sol[: N + extra] + 1j * sol[N + extra :]
         size = float(np.max(np.abs(rhs))) or 1.0
-        return x, float(abs(x[pencil.fields]) / size)
+        adjoint = float(abs(x[N]) / size) if border is not None else 0.0
+        return x, float(abs(x[pencil.fields]) / size), adjoint
 
     # ------------------------------------------------------------- expansion
-    def expand_hopf(self, state: UniformState, n: int, root: complex, q1: Any = None, p: Any = None) -> HopfExpansion:
-        """The expansion of mode n's travelling pair at ``state`` (module docstring).
-        ``q1``, ``p``: eigenvectors to use instead of SLEPc's (any complex scale; the
-        convention is applied here): the normalisation test passes rescaled ones."""
+    def expand_hopf(
+        self, state: UniformState, n: int, root: complex, q1: Any = None, p: Any = None, order: int = 3
+    ) -> HopfExpansion:
+        """The expansion of mode n's travelling pair at ``state`` to ``order`` (3 or 5;
+        module docstring and :mod:`fem_band.banded.harmonics`). ``q1``, ``p``: eigenvectors
+        to use instead of SLEPc's (any complex scale; the convention is applied here): the
+        normalisation test passes rescaled ones."""
         lam, r, adj, pencil = self.travelling_mode(state, n, root)
         r = r if q1 is None else np.asarray(q1, dtype=complex)
         adj = adj if p is None else np.asarray(p, dtype=complex)
@@ -276,31 +300,46 @@ class HopfSolver(LandauSolver):
         nf = pencil.fields
         Bs = pencil.B[:nf, :nf]
         x1, y1 = r / S, adj / R
-        norm = complex(y1 @ (Bs @ x1))
+        Bx1 = Bs @ x1
+        norm = complex(y1 @ Bx1)
         if norm == 0.0:
             raise ConvergenceError("the adjoint is B-orthogonal to the eigenvector (a degenerate mode)")
         self._Hf.x.array[:] = state.H
         checks: dict[str, float] = {"eigenvalue_vs_dispersion": float(abs(lam - root) / abs(root))}
-        sigma = lam.real
-        z1 = (r, lam * r)
-        z1c = (np.conj(r), np.conj(lam) * np.conj(r))
+        border = (np.concatenate([Bx1, [0.0]]), np.concatenate([Bs.T @ y1, [0.0]]))
 
         def scaled(F: np.ndarray) -> np.ndarray:
             return keep * R * F
 
-        R20 = 0.5 * self.multilinear(z1, z1)
-        x20, checks["q20_mass_multiplier"] = self._shifted_solve(pencil, 2 * lam, scaled(R20), "q20")
-        R11 = self.multilinear(z1, z1c)
-        checks["q11_imag"] = float(np.max(np.abs(np.imag(R11))) / max(np.max(np.abs(R11)), 1e-300))
-        x11, checks["q11_mass_multiplier"] = self._shifted_solve(
-            pencil, complex(2 * sigma), scaled(np.real(R11)), "q11"
-        )
-        q20, q11 = S * x20[:nf], np.real(S * x11[:nf])
-        z20 = (q20, 2 * lam * q20)
-        z11 = (q11.astype(complex), 2 * sigma * q11.astype(complex))
-        R21 = self.multilinear(z1, z11) + self.multilinear(z1c, z20) + 0.5 * self.multilinear(z1, z1, z1c)
-        c3 = complex(-(y1 @ scaled(R21)) / norm)
+        def taylor(m: int, Q: dict[int, np.ndarray], P: dict[int, np.ndarray]) -> np.ndarray:
+            # the stationary expansion's forcing R_m along the real path of one phase
+            for j in range(1, m):
+                self._Q[j].x.array[:] = Q[j]
+            for j in range(1, m + 1):
+                self._P[j].x.array[:] = P[j]
+            return np.asarray(fem.assemble_vector(self.forcing_form(m)).array.copy())
+
+        def project(F: np.ndarray) -> complex:
+            return complex(-(y1 @ scaled(F)) / norm)
+
+        def solve(mu: complex, F: np.ndarray, g: complex | None, tag: str) -> np.ndarray:
+            rhs = scaled(F) + (0.0 if g is None else g * Bx1)
+            x, checks[f"{tag}_mass_multiplier"], adjm = self._shifted_solve(
+                pencil, mu, rhs, tag, border if g is not None else None
+            )
+            q = S * x[:nf]
+            if g is not None:
+                checks[f"{tag}_adjoint_multiplier"] = adjm
+            checks[f"{tag}_mass"] = float(abs(self._mass_vec @ q) / max(np.max(np.abs(q)), 1e-300))
+            return q
+
+        hx = harmonics.expand(lam, r, int(order), taylor, project, solve)
+        for m, v in hx.parity.items():
+            checks[f"order{m}_parity"] = v
         # dλ/dH by first-order perturbation of the eigenvalue (the stationary form, linear in q1)
+        for j in self._Q:
+            self._Q[j].x.array[:] = 0.0
+            self._P[j].x.array[:] = 0.0
         self._dU0.x.array[:] = 0.0
         self._dU0.x.array[self.eig.layout.dofs[3]] = -2.0 * state.T0 / state.H
         dL = np.zeros(nf, dtype=complex)
@@ -311,9 +350,8 @@ class HopfSolver(LandauSolver):
         lam_H = complex(-(adj @ dL) / norm)
         for arr in (self._Q[1], self._P[1]):
             arr.x.array[:] = 0.0
-        checks["q20_mass"] = float(abs(self._mass_vec @ q20) / max(np.max(np.abs(q20)), 1e-300))
-        checks["q11_mass"] = float(abs(self._mass_vec @ q11) / max(np.max(np.abs(q11)), 1e-300))
-        return HopfExpansion(lam, c3, lam_H, r, q20, q11, adj, checks)
+        c5 = hx.g.get(5)
+        return HopfExpansion(lam, hx.g[3], lam_H, r, hx.q[(2, 0)], np.real(hx.q[(1, 1)]), adj, checks, c5, hx)
 
 
 @dataclass
