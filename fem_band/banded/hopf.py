@@ -1,45 +1,39 @@
 """Landau (Stuart–Landau) coefficients of a travelling mode of uniform shear: the
-normal form of a Hopf bifurcation, from the one residual (docs/landau.md, "Travelling
-modes").
+normal form of a Hopf bifurcation to order 5, from the one residual (docs/landau.md,
+"Travelling modes").
 
 Where the slow dynamics of mode n is a complex pair λ, λ̄ (λ = σ + iω, ω > 0) the state
 near uniform shear U0 is expanded at the given point (the Stuart–Watson expansion; at
 σ = 0 the centre-manifold reduction of the Hopf point) as
 
-    U = U0 + (A q1 + c.c.) + (A² q20 + c.c.) + |A|² q11 + O(|A|³),
-    dA/dt = λ A + c3 |A|² A + O(|A|⁵),
+    U = U0 + Σ_{j+k≥1} A^j Ā^k q_jk,   q_kj = conj(q_jk),  q_10 = q1,
+    dA/dt = λ A + c3 |A|² A + c5 |A|⁴ A + O(|A|⁷),
 
 with A complex. Put into the residual F(U, U_t; W) of
-:func:`fem_band.physics.forms.residual` and collected by harmonics (Z = (U, U_t) the
-residual's joint argument, z1 = (q1, λ q1) the eigen-direction, D^k F its k-th Fréchet
-derivative at (U0, 0)):
-
-    A¹:    (A − λ B) q1 = 0,
-    A²:    (A − 2λ B) q20 = ½ D²F[z1, z1],
-    |A|²:  (A − 2σ B) q11 = D²F[z1, z̄1],
-    A²Ā:   (A − (2λ + λ̄) B) q21 = c3 B q1 + D²F[z1, z11] + D²F[z̄1, z20] + ½ D³F[z1, z1, z̄1],
-
-z20 = (q20, 2λ q20), z11 = (q11, 2σ q11); A = −∂F/∂U, B = ∂F/∂U_t (the stability
-pencil). The third line's solvability (q21 B-orthogonal to the left eigenvector p of λ,
-p^T (A − λB) = 0) gives
-
-    c3 = −p^T R21 / p^T B q1,
-
-the standard normal-form coefficient (Kuznetsov's c1 for x' = f(x) with B = I). D²F and
-D³F with real directions are ``ufl.derivative`` of the one residual in two or three
-scalar amplitude variables (DG0 Functions, replaced by 0 after), compiled once; complex
-directions by multilinearity (real and imaginary parts). The complex shifted solves are
-the real form of twice the size of the bordered, scaled real pencil
-(:func:`fem_band.spectra.fem.complex_shift.real_form`), by PETSc LU. The eigenvectors
+:func:`fem_band.physics.forms.residual` and collected by harmonics A^j Ā^k, each
+correction solves (A − (jλ + kλ̄) B) q_jk = δ_{j−k,1} c_{j+k} B q1 + R_jk, with A = −∂F/∂U,
+B = ∂F/∂U_t (the stability pencil) and R_jk the A^j Ā^k coefficient of F along the known
+part of the expansion: :mod:`fem_band.banded.harmonics` gets it from the stationary
+expansion's forcing (:meth:`~fem_band.banded.landau.LandauSolver.forcing_form`, the
+m-th ``ufl.derivative`` of the one residual along a real amplitude path) on 2m + 1
+phases and a discrete Fourier transform. The resonant harmonics (j − k = 1: q21, q32)
+give c3 and c5 by solvability, c_m = −p^T R_jk / p^T B q1 with p the left eigenvector of λ
+(p^T (A − λB) = 0), and are taken B-orthogonal to p (the near-identity normal form); c3
+is Kuznetsov's c1 for x' = f(x) (B = I). Every correction is massless (the pencil's mass
+border). The complex shifted solves are the real form of twice the size of the
+bordered, scaled real pencil (:func:`fem_band.spectra.fem.complex_shift.real_form`;
+bordered once more by p^T B q = 0 for the resonant ones), by PETSc LU. The eigenvectors
 are SLEPc's at a complex shift next to the dispersion relation's root
 (:func:`fem_band.spectra.fem.sinvert.solve_complex_shift`), the left one on the
-transposed pencil.
+transposed pencil. :meth:`HopfSolver.multilinear` (D²F, D³F by ``ufl.derivative`` in
+two or three amplitude variables) evaluates Kuznetsov's formula
+c3 = −p^T [D²F[z1, z11] + D²F[z̄1, z20] + ½ D³F[z1, z1, z̄1]] / p^T B q1 directly, the
+check of the harmonic route (tests).
 
 Convention: q1's density part has cos(nπ(y + ½)) coefficient ν̄/2 (real), so that
 ν = ν̄ (1 + |A| cos(θ) cos(nπ(y + ½))) + O(|A|²) with A = |A| e^{iθ}: |A| is the relative
 amplitude of the density oscillation, as A is the relative band amplitude of the
-stationary expansion.
-"""
+stationary expansion."""
 
 from __future__ import annotations
 
@@ -55,7 +49,7 @@ from scipy.optimize import brentq
 
 from fem_band.banded import harmonics
 from fem_band.banded.harmonics import Harmonics
-from fem_band.banded.landau import MATCH_TOL, LandauSolver, mode_resolution
+from fem_band.banded.landau import MATCH_TOL, LandauSolver, _equilibria, mode_resolution, quintic_fold
 from fem_band.banded.steady import solve_sparse
 from fem_band.core.cache import Memo
 from fem_band.core.compat import dolfinx
@@ -78,12 +72,16 @@ SHIFT_OFFSET = 1e-3
 PHASES = 256
 
 CONVENTION = (
-    "travelling mode: A is the complex amplitude of U = U0 + (A q1 + c.c.) + (A^2 q20 + c.c.) + |A|^2 q11 + ..., "
-    "q1 the eigenfunction of the eigenvalue c = sigma + i omega (omega > 0) whose density part has "
-    "cos(n pi (y + 1/2)) coefficient nu_bar/2 (nu = nu_bar (1 + |A| cos(theta) cos(n pi (y + 1/2))) + O(|A|^2), "
-    "A = |A| e^{i theta}); dA/dt = c A + a3 |A|^2 A (a3 = c3, the first Landau coefficient; b = a4 = 0 by the "
-    "phase symmetry of the normal form: not computed); the limit cycle has |A|^2 = -sigma/Re a3 and frequency "
-    "omega + Im a3 |A|^2 (rates and frequencies in units of the shear rate)"
+    "travelling mode: A is the complex amplitude of U = U0 + sum_{j+k>=1} A^j conj(A)^k q_jk "
+    "(q_kj = conj(q_jk), q_10 = q1), q1 the eigenfunction of the eigenvalue c = sigma + i omega (omega > 0) whose "
+    "density part has cos(n pi (y + 1/2)) coefficient nu_bar/2 (nu = nu_bar (1 + |A| cos(theta) cos(n pi (y + 1/2))) "
+    "+ O(|A|^2), A = |A| e^{i theta}); every correction q_jk (j + k >= 2) carries no mass (integral of nu_jk = 0) and "
+    "solves (A - (j c + k conj(c)) B) q_jk = forcing, the resonant ones (j - k = 1: q21, q32) B-orthogonal to the "
+    "adjoint eigenfunction (near-identity normal form: A is the adjoint projection of U - U0); "
+    "dA/dt = c A + a3 |A|^2 A + a5 |A|^4 A (a3 = c3, a5 = c5 the first and second Landau coefficients; "
+    "b = a4 = 0 by the phase symmetry of the normal form: not computed); the limit cycles have |A| = r with "
+    "sigma + Re a3 r^2 + Re a5 r^4 = 0 and frequency omega + Im a3 r^2 + Im a5 r^4 (rates and frequencies in units "
+    "of the shear rate)"
 )
 
 
@@ -369,15 +367,21 @@ class HopfResult:
     c: complex
     c_H: complex
     a3: complex
+    #: the second Landau coefficient c5 (order 5), None at order 3
+    a5: complex | None
     kind: str
     amplitude_branch: float | None
     amplitude_equilibrium: float | None
     amplitude_threshold: float | None
     frequency_predicted: float | None
     nu_deviation_predicted: float | None
+    #: order 5: the gap of the cycle branch's fold (Re a3, Re a5 of opposite signs), else None
+    H_fold_predicted: float | None
     cells: int
     degree: int
     checks: dict[str, float] = field(default_factory=dict)
+    #: every limit cycle r > 0 of the truncated radial equation: A (= r), stable, physical
+    equilibria: list[dict[str, Any]] = field(default_factory=list)
     note: str | None = None
     complete: bool = True
     reason: str | None = None
@@ -389,14 +393,6 @@ class HopfResult:
 
     @property
     def a4(self) -> None:
-        return None
-
-    @property
-    def a5(self) -> None:
-        return None
-
-    @property
-    def H_fold_predicted(self) -> None:
         return None
 
     def as_dict(self) -> dict[str, Any]:
@@ -419,7 +415,7 @@ class HopfResult:
             "b": None,
             "a3": cx(self.a3),
             "a4": None,
-            "a5": None,
+            "a5": cx(self.a5),
             "kind": self.kind,
             "amplitude_branch": self.amplitude_branch,
             "amplitude_equilibrium": self.amplitude_equilibrium,
@@ -427,8 +423,8 @@ class HopfResult:
             "frequency_linear": float(self.c.imag),
             "frequency_predicted": self.frequency_predicted,
             "nu_deviation_predicted": self.nu_deviation_predicted,
-            "H_fold_predicted": None,
-            "equilibria": [],
+            "H_fold_predicted": self.H_fold_predicted,
+            "equilibria": self.equilibria,
             "note": self.note,
             "convention": self.convention,
             "resolution": {"cells": self.cells, "degree": self.degree},
@@ -452,49 +448,76 @@ def landau_hopf(
     solver: HopfSolver | None = None,
 ) -> HopfResult:
     """The Stuart–Landau equation of mode n's travelling pair at ``state`` (the root of
-    the dispersion relation ``root``) and its predictions: the limit cycle
-    |A|² = −σ/Re c3 where σ Re c3 < 0 (stable where Re c3 < 0: ``amplitude_equilibrium``;
-    unstable where Re c3 > 0 and σ < 0: ``amplitude_threshold``) and its frequency
-    ω + Im c3 |A|². ``order`` 5 is reported incomplete (c5 is not computed)."""
+    the dispersion relation ``root``) to ``order`` (3: c3; 5: also c5) and its
+    predictions: the limit cycles |A| = r > 0 of the radial equation
+    dr/dt = σ r + Re a3 r³ (+ Re a5 r⁵) (stable ones: ``amplitude_equilibrium``, the
+    smallest; the smallest unstable one where σ < 0: ``amplitude_threshold``), the
+    frequency ω + Im a3 r² (+ Im a5 r⁴) of the branch's cycle, max|ν − ν̄| over that cycle
+    (every q_jk up to ``order``) and, at order 5, the fold of the cycle branch where
+    Re a3 and Re a5 have opposite signs (:func:`~fem_band.banded.landau.quintic_fold`)."""
     if solver is None:
         res = mode_resolution(state, n, degree, cells)
         solver = hopf_solver_for(model, res.cells, res.degree)
-    ex = solver.expand_hopf(state, n, root)
-    lam, c3 = ex.lam, ex.c3
+    ex = solver.expand_hopf(state, n, root, order=int(order))
+    assert ex.harmonics is not None
+    hx = ex.harmonics
+    lam, c3, c5 = ex.lam, ex.c3, ex.c5
     sigma, omega = lam.real, lam.imag
     kind = "supercritical" if c3.real < 0 else "subcritical"
-    r2 = -sigma / c3.real if c3.real != 0.0 else math.nan
-    amp = math.sqrt(r2) if r2 > 0 else None
-    equilibrium = amp if (amp is not None and c3.real < 0) else None
-    threshold = amp if (amp is not None and c3.real > 0) else None
-    freq = float(omega + c3.imag * r2) if amp is not None else None
-    deviation = None
+    radial = {1: sigma, 3: c3.real, 5: 0.0 if c5 is None else c5.real}
     nu_d = solver._nu_dofs
+    lim = float(model.nu_limit)
+    th = np.linspace(0.0, 2 * np.pi, PHASES, endpoint=False)
+    paths = [hx.path(float(t), int(order)) for t in th]
+
+    def dnu(r: float) -> np.ndarray:
+        """ν − ν̄ over the cycle of amplitude r (rows: phases)."""
+        return np.array([sum(r**mm * Q[mm][nu_d] for mm in Q) for Q in paths])
+
+    def physical(r: float) -> bool:
+        nu_cycle = state.nu + dnu(r)
+        return bool(nu_cycle.min() > 0.0 and nu_cycle.max() < lim)
+
+    cycles = [(r, st) for r, st in _equilibria(radial, int(order)) if r > 0]
+    listed = [{"A": r, "stable": st, "physical": physical(r)} for r, st in cycles]
     notes = [
         f"mode {n} is travelling (eigenvalue {sigma:.6g} {omega:+.6g}i): Stuart-Landau (Hopf) normal form, "
         "complex amplitude"
     ]
+    dropped = [d["A"] for d in listed if not d["physical"]]
+    if dropped:  # as for the stationary equilibria: no state of the flow there
+        notes.append(
+            "the limit cycle of the truncated equation at |A| = "
+            + ", ".join(f"{r:.6g}" for r in dropped)
+            + f" is not reported: its predicted density leaves (0, {lim:g}) (beyond the expansion's reach)"
+        )
+    ok = [(d["A"], d["stable"]) for d in listed if d["physical"]]
+    amp = ok[0][0] if ok else None
+    stable = [r for r, st in ok if st]
+    unstable = [r for r, st in ok if not st]
+    equilibrium = stable[0] if stable else None
+    threshold = unstable[0] if (unstable and sigma < 0) else None
+    freq, deviation = None, None
     if amp is not None:
-        th = np.linspace(0.0, 2 * np.pi, PHASES, endpoint=False)
-        z = amp * np.exp(1j * th)[:, None]
-        dnu = 2 * np.real(z * ex.q1[nu_d]) + 2 * np.real(z**2 * ex.q20[nu_d]) + amp**2 * ex.q11[nu_d]
-        lim = float(model.nu_limit)
-        nu_cycle = state.nu + dnu
-        if nu_cycle.min() > 0.0 and nu_cycle.max() < lim:
-            deviation = float(np.max(np.abs(dnu)))
-        else:  # as for the stationary equilibria: no state of the flow there
-            notes.append(
-                f"the limit cycle of the truncated equation at |A| = {amp:.6g} is not reported: its predicted "
-                f"density leaves (0, {lim:g}) (beyond the expansion's reach)"
-            )
-            amp = equilibrium = threshold = freq = None
+        freq = float(omega + c3.imag * amp**2 + (0.0 if c5 is None else c5.imag * amp**4))
+        deviation = float(np.max(np.abs(dnu(amp))))
     H_n = hopf_gap(model, state.nu, state.e, n, state.H)
     if H_n is None:
         notes.append(f"its travelling pair does not cross Re = 0 within a factor 4 of H (no Hopf gap H_{n} nearby)")
-    complete, reason = True, None
-    if order >= 5:
-        complete = False
-        reason = "order 5 of a travelling mode (c5 |A|^4 A) is not computed: a3 = c3 only"
+    H_fold = None
+    if c5 is not None:
+        H_fold, why = quintic_fold(
+            sigma,
+            ex.lam_H.real,
+            c3.real,
+            c5.real,
+            state.H,
+            physical,
+            lambda H_f, _: _pair_rate(model, state.nu, H_f, state.e, n),
+            lim,
+        )
+        if why:
+            notes.append(why)
     return HopfResult(
         model=model.name,
         nu=state.nu,
@@ -506,18 +529,19 @@ def landau_hopf(
         c=lam,
         c_H=ex.lam_H,
         a3=c3,
+        a5=c5,
         kind=kind,
         amplitude_branch=amp,
         amplitude_equilibrium=equilibrium,
         amplitude_threshold=threshold,
         frequency_predicted=freq,
         nu_deviation_predicted=deviation,
+        H_fold_predicted=H_fold,
         cells=solver.cells,
         degree=solver.degree,
         checks=ex.checks,
+        equilibria=listed,
         note="; ".join(notes),
-        complete=complete,
-        reason=reason,
     )
 
 

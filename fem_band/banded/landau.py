@@ -37,6 +37,7 @@ of F composed with the path by UFL's chain rule, no hand-written expansion.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -427,6 +428,45 @@ def mode_resolution(state: UniformState, n: int, degree: int | None, cells: int 
     return res
 
 
+def quintic_fold(
+    c: float,
+    c_H: float,
+    a3: float,
+    a5: float,
+    H: float,
+    physical: Callable[[float], bool],
+    rate_at: Callable[[float, float], float],
+    lim: float,
+) -> tuple[float | None, str | None]:
+    """The gap of the fold that the quintic dA/dt = c A + a3 A³ + a5 A⁵ implies (c the
+    growth rate, real; for a travelling mode the real parts and A = |A|): where a3 and a5
+    have opposite signs the branch c = −a3 A² − a5 A⁴ turns at A² = −a3/(2 a5),
+    c_fold = a3²/(4 a5), mapped to the gap by the local dc/dH. With the reason (a note)
+    where it is not reported: its predicted density leaves (0, ν_lim) (``physical``
+    false at A_fold), the linear c(H) puts it at no gap, or c(H) is not linear over
+    [H, H_fold] to :data:`FOLD_LINEAR_TOL` (``rate_at(H_fold, c_fold)``: the eigenvalue
+    there, from the dispersion relation). Shared by the stationary and the Hopf expansion."""
+    if a5 == 0.0 or not -a3 / (2 * a5) > 0:
+        return None, None
+    c_fold = a3**2 / (4.0 * a5)
+    A_fold = math.sqrt(-a3 / (2 * a5))
+    H_fold = float(H + (c_fold - c) / c_H)
+    if not physical(A_fold):  # as for the equilibria: no state of the flow there
+        return None, (
+            f"the quintic's fold at A = {A_fold:.6g} (H = {H_fold:.6g}) is not reported: its predicted "
+            f"density leaves (0, {lim:g}) (beyond the expansion's reach)"
+        )
+    if H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
+        return None, None
+    c_at = rate_at(H_fold, c_fold)
+    if abs(c_at - c_fold) > FOLD_LINEAR_TOL * abs(c_fold - c):
+        return None, (
+            f"the quintic's fold (c = {c_fold:.6g}, H = {H_fold:.6g} by the local dc/dH) is not reported: "
+            f"the eigenvalue there is {c_at:.6g}, so c(H) is not linear over [H, H_fold]"
+        )
+    return H_fold, None
+
+
 def landau(
     model: Model | str,
     nu: float,
@@ -525,28 +565,16 @@ def landau(
     H_fold = None
     a4 = g.get(4) if order >= 5 else None
     a5 = g.get(5) if order >= 5 else None
-    if order >= 5 and symmetric and a5 is not None and a5 != 0.0 and -a3 / (2 * a5) > 0:
-        c_fold = a3**2 / (4.0 * a5)
-        A_fold = math.sqrt(-a3 / (2 * a5))
-        H_fold = float(state.H + (c_fold - c) / ex.c_H)
-        if not _physical(density(A_fold)):  # as for the equilibria: no state of the flow there
-            notes.append(
-                f"the quintic's fold at A = {A_fold:.6g} (H = {H_fold:.6g}) is not reported: its predicted "
-                f"density leaves (0, {lim:g}) (beyond the expansion's reach)"
-            )
-            H_fold = None
-        elif H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
-            H_fold = None
-        else:  # the local dc/dH must still describe c there (c(H) of uniform shear in closed form)
-            w_f = np.asarray(mode_eigenvalues(m, state.nu, H_fold, state.e, n))
+    if order >= 5 and symmetric and a5 is not None:
+
+        def rate_at(H_f: float, c_fold: float) -> float:  # c(H) of uniform shear in closed form
+            w_f = np.asarray(mode_eigenvalues(m, state.nu, H_f, state.e, n))
             real = [float(x.real) for x in w_f if abs(x.imag) <= 1e-9 * max(1.0, abs(x))]
-            c_at = min(real, key=lambda x: abs(x - c_fold)) if real else math.inf
-            if abs(c_at - c_fold) > FOLD_LINEAR_TOL * abs(c_fold - c):
-                notes.append(
-                    f"the quintic's fold (c = {c_fold:.6g}, H = {H_fold:.6g} by the local dc/dH) is not reported: "
-                    f"the eigenvalue there is {c_at:.6g}, so c(H) is not linear over [H, H_fold]"
-                )
-                H_fold = None
+            return min(real, key=lambda x: abs(x - c_fold)) if real else math.inf
+
+        H_fold, why = quintic_fold(c, ex.c_H, a3, a5, state.H, lambda A: _physical(density(A)), rate_at, lim)
+        if why:
+            notes.append(why)
     return LandauResult(
         model=m.name,
         nu=state.nu,
@@ -589,4 +617,4 @@ def solver_for(model: Model, cells: int, degree: int) -> LandauSolver:
     )
 
 
-__all__ = ["CONVENTION", "ORDERS", "Expansion", "LandauResult", "LandauSolver", "landau", "solver_for"]
+__all__ = ["CONVENTION", "ORDERS", "Expansion", "LandauResult", "LandauSolver", "landau", "quintic_fold", "solver_for"]

@@ -1,8 +1,10 @@
 """The Stuart–Landau (Hopf) coefficients of a travelling mode (fem_band.banded.hopf)
 against independent truth: the dispersion relation of uniform shear (eigenvalue and its
 H-derivative), degree and mesh refinement, invariance under the eigenvectors' complex
-scale, and the JSON/CLI contract (docs/landau.md, "Travelling modes"). The comparison
-with the nonlinear dynamics (`evolve`) is in docs/landau.md with its numbers (minutes)."""
+scale, Kuznetsov's multilinear c3, and the JSON/CLI contract (docs/landau.md,
+"Travelling modes"); the closed-form check of the order-5 algebra is
+tests/banded/test_harmonics.py. Against the nonlinear dynamics (`evolve`): the decay at
+the Hopf gap and one saturated cycle here, the ε-scaling with its numbers in docs/landau.md."""
 
 from __future__ import annotations
 
@@ -54,25 +56,61 @@ def test_hopf_gap_is_where_the_pair_crosses() -> None:
 def test_eigenvalue_and_its_H_derivative_match_the_dispersion_relation() -> None:
     """λ (SLEPc, complex shift) is the dispersion relation's root to 1e-12 relative, and
     dλ/dH (first-order perturbation with the left eigenvector, ufl.derivative in H) its
-    centred difference (δH = 1e-4 H, error ~1e-9) to 1e-7 relative."""
+    centred difference (δH = 1e-4 H, error ~1e-9) to 1e-7 relative. Every correction to
+    order 5 is massless and its solve consistent: mass multipliers and ∫ν_jk ≤ 1e-12 of the
+    forcing (measured ≤ 2e-14), the adjoint multipliers of the resonant q21, q32 (the
+    forcing has no adjoint component once c3, c5 are set) ≤ 1e-10 (measured 5e-12), and
+    R_m has no harmonic of the wrong parity (the phase path is right) to 1e-14."""
     st, root = _state(1e-3)
-    ex = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root)
+    ex = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root, order=5)
     assert abs(ex.lam - _pair(st.H)) <= 1e-12 * abs(ex.lam)
     d = 1e-4 * st.H
     fd = (_pair(st.H + d) - _pair(st.H - d)) / (2 * d)
     assert abs(ex.lam_H - fd) <= 1e-7 * abs(fd)
-    for key in ("q20_mass_multiplier", "q11_mass_multiplier", "q20_mass", "q11_mass", "q11_imag"):
-        assert ex.checks[key] <= 1e-12, key
+    tags = ["q20", "q11", "q30", "q21", "q40", "q31", "q22", "q50", "q41", "q32"]
+    for t in tags:
+        for key in (f"{t}_mass_multiplier", f"{t}_mass"):
+            assert ex.checks[key] <= 1e-12, key
+    for t in ("q21", "q32"):
+        assert ex.checks[f"{t}_adjoint_multiplier"] <= 1e-10, t
+    for m in range(2, 6):
+        assert ex.checks[f"order{m}_parity"] <= 1e-14, m
 
 
-def test_c3_does_not_depend_on_the_eigenvectors_complex_scale() -> None:
-    """q1 × (−3.7 + 2.1i) and p × 1e4 e^{0.7i}: the convention fixes q1's scale and phase,
-    and c3 is a ratio in p: the same c3 and dλ/dH to 1e-12."""
+def test_harmonic_route_gives_kuznetsovs_c3() -> None:
+    """c3 of the harmonic route (the stationary forcing on 7 phase paths, DFT) equals
+    Kuznetsov's formula −p^T [D²F[z1, z11] + D²F[z̄1, z20] + ½ D³F[z1, z1, z̄1]] / p^T B q1
+    evaluated with the multilinear forms D²F, D³F (``ufl.derivative`` in two or three
+    amplitude variables, a separate UFL composition) to 1e-12 (measured 3.5e-16)."""
     st, root = _state(1e-3)
     s = hopf_solver_for(st.model, 8, 8)
     ex = s.expand_hopf(st, 1, root)
-    ex2 = s.expand_hopf(st, 1, root, q1=ex.q1 * (-3.7 + 2.1j), p=ex.p * 1e4 * np.exp(0.7j))
+    lam, q1 = ex.lam, ex.q1
+    z1, z1c = (q1, lam * q1), (np.conj(q1), np.conj(lam * q1))
+    q11 = ex.q11.astype(complex)
+    R21 = (
+        s.multilinear(z1, (q11, 2 * lam.real * q11))
+        + s.multilinear(z1c, (ex.q20, 2 * lam * ex.q20))
+        + 0.5 * s.multilinear(z1, z1, z1c)
+    )
+    pen = s.eig.pencil()
+    R, S, nf = pen.row_scale, pen.col_scale, pen.fields
+    y1 = ex.p / R
+    c3 = -(y1 @ (pen.pattern.keep * R * R21)) / (y1 @ (pen.B[:nf, :nf] @ (q1 / S)))
+    assert abs(c3 - ex.c3) <= 1e-12 * abs(ex.c3)
+
+
+def test_c3_and_c5_do_not_depend_on_the_eigenvectors_complex_scale() -> None:
+    """q1 × (−3.7 + 2.1i) and p × 1e4 e^{0.7i}: the convention fixes q1's scale and phase,
+    and c3, c5 are ratios in p (the resonant corrections' orthogonality to p is scale
+    free): the same c3, c5 and dλ/dH to 1e-12."""
+    st, root = _state(1e-3)
+    s = hopf_solver_for(st.model, 8, 8)
+    ex = s.expand_hopf(st, 1, root, order=5)
+    ex2 = s.expand_hopf(st, 1, root, q1=ex.q1 * (-3.7 + 2.1j), p=ex.p * 1e4 * np.exp(0.7j), order=5)
+    assert ex.c5 is not None and ex2.c5 is not None
     assert abs(ex2.c3 - ex.c3) <= 1e-12 * abs(ex.c3)
+    assert abs(ex2.c5 - ex.c5) <= 1e-12 * abs(ex.c5)
     assert abs(ex2.lam_H - ex.lam_H) <= 1e-12 * abs(ex.lam_H)
     assert np.max(np.abs(ex2.q1 - ex.q1)) <= 1e-12 * np.max(np.abs(ex.q1))
 
@@ -89,10 +127,30 @@ def test_c3_converges_under_degree_and_mesh_refinement() -> None:
     assert abs(c16 - ref) <= 1e-10 * abs(ref)
 
 
+def test_c5_converges_under_mesh_refinement_at_the_rate_h8() -> None:
+    """Degree 4 on 8, 16, 32 cells against 8 cells at degree 8 (itself within 1e-13 of
+    degree 7): the relative error of c5 falls like h^(2p) = h^8 (measured 2.76e-7, 9.0e-10,
+    2.87e-12: ratios 307, 314; 2^8 = 256), asserted: each ratio in [230, 400], and the
+    finest error below 1e-11."""
+    st, root = _state(1e-3)
+    ref = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root, order=5).c5
+    assert ref is not None
+    errs = []
+    for cells in (8, 16, 32):
+        c5 = hopf_solver_for(st.model, cells, 4).expand_hopf(st, 1, root, order=5).c5
+        assert c5 is not None
+        errs.append(abs(c5 - ref) / abs(ref))
+    for a, b in zip(errs, errs[1:]):
+        assert 230.0 <= a / b <= 400.0, errs
+    assert errs[-1] < 1e-11
+
+
 def test_landau_of_a_travelling_mode_predicts_the_limit_cycle() -> None:
     """landau() at H = H_hopf (1 + 1e-2) gives the Hopf normal form, not a refusal:
     supercritical (Re c3 < 0), |A|² = −σ/Re c3 and ω + Im c3 |A|² from its own
-    coefficients; order 5 is incomplete with the reason."""
+    coefficients; at order 5 (complete) the cycle solves σ + Re a3 r² + Re a5 r⁴ = 0 (to
+    1e-13), its frequency is ω + Im a3 r² + Im a5 r⁴, a3 is order 3's, and with Re a3,
+    Re a5 both negative there is no fold (H_fold_predicted null)."""
     st, _ = _state(1e-2)
     r = landau(MODEL, NU, st.H, E)
     assert isinstance(r, HopfResult) and r.kind == "supercritical"
@@ -105,10 +163,21 @@ def test_landau_of_a_travelling_mode_predicts_the_limit_cycle() -> None:
     # max|ν − ν̄| of the cycle: ν̄ A at first order (the convention), plus O(A²)
     assert r.nu_deviation_predicted is not None and abs(r.nu_deviation_predicted / (NU * A) - 1) < 3 * A
     d = r.as_dict()
-    assert d["travelling"] is True and d["complete"] is True and d["b"] is None
+    assert d["travelling"] is True and d["complete"] is True and d["b"] is None and d["a5"] is None
     r5 = landau(MODEL, NU, st.H, E, order=5)
-    assert isinstance(r5, HopfResult) and r5.complete is False and r5.reason and "order 5" in r5.reason
-    assert r5.a3 == r.a3
+    assert isinstance(r5, HopfResult) and r5.complete is True and r5.a5 is not None
+    assert abs(r5.a3 - r.a3) <= 1e-13 * abs(r.a3) and r5.a5.real < 0
+    A5 = r5.amplitude_equilibrium
+    assert A5 is not None and r5.amplitude_branch == A5 and r5.amplitude_threshold is None
+    assert abs(r5.c.real + r5.a3.real * A5**2 + r5.a5.real * A5**4) <= 1e-13 * r5.c.real
+    assert r5.frequency_predicted is not None
+    assert abs(r5.frequency_predicted - (r5.c.imag + r5.a3.imag * A5**2 + r5.a5.imag * A5**4)) <= 1e-14
+    assert r5.H_fold_predicted is None
+    d5 = r5.as_dict()
+    assert d5["complete"] is True and "reason" not in d5
+    assert d5["a5"] == {"real": r5.a5.real, "imag": r5.a5.imag}
+    assert [e["stable"] for e in d5["equilibria"]] == [True] and d5["equilibria"][0]["A"] == A5
+    assert "a5 |A|^4 A" in d5["convention"] and "B-orthogonal to the adjoint" in d5["convention"]
 
 
 def test_subcritical_side_gives_no_cycle_below_the_hopf_gap() -> None:
@@ -138,18 +207,21 @@ def test_cli_json_of_a_travelling_mode() -> None:
     assert bad.returncode == 2 and "mode" in bad.stderr and "Traceback" not in bad.stderr
 
 
-def test_cli_order_5_of_a_travelling_mode_is_incomplete_exit_3() -> None:
-    """`--order 5` at a travelling mode (c5 not computed): the JSON object with complete false
-    and the reason on stdout, and, as every incomplete result of the CLI, exit 3 with one line
-    on stderr (it was exit 0, so a script could not tell it from a complete result)."""
+def test_cli_order_5_of_a_travelling_mode() -> None:
+    """`--order 5` at a travelling mode: one JSON object, complete, exit 0, a5 as
+    {real, imag} equal to the API's to 1e-12; the text output names a5 and the fold line."""
     st, _ = _state(1e-2)
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     cmd = [sys.executable, "-m", "fem_band", "landau", "--model", MODEL, "--nu", str(NU), "--H", repr(st.H)]
     p = subprocess.run([*cmd, "--order", "5", "--json"], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
-    assert d["complete"] is False and "order 5" in d["reason"]
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 3 and len(lines) == 1 and "order 5" in lines[0], p.stderr
+    api = landau(MODEL, NU, st.H, E, order=5)
+    assert isinstance(api, HopfResult) and api.a5 is not None
+    assert d["complete"] is True and d["order"] == 5
+    assert abs(complex(d["a5"]["real"], d["a5"]["imag"]) - api.a5) <= 1e-12 * abs(api.a5)
+    t = subprocess.run([*cmd, "--order", "5"], capture_output=True, text=True, env=env, timeout=600)
+    assert t.returncode == 0 and "a5 = " in t.stdout and "fold of the quintic cycle branch" in t.stdout
 
 
 def test_travelling_asks_for_the_pair_at_a_secondary_hopf_point() -> None:

@@ -126,9 +126,12 @@ def _print_hopf(res: Any) -> int:
         f"model {res.model}  nu = {res.nu:g}  H = {res.H:g}  e = {res.e:g}  mode {res.n}  order {res.order}  "
         f"(Hopf gap H_{res.n} = {_fmt(res.H_n, '.10g')}; {res.cells} cells, degree {res.degree})"
     )
-    print("travelling mode: Stuart-Landau (Hopf) normal form dA/dt = c A + a3 |A|^2 A (A complex)")
+    five = " + a5 |A|^4 A" if res.a5 is not None else ""
+    print(f"travelling mode: Stuart-Landau (Hopf) normal form dA/dt = c A + a3 |A|^2 A{five} (A complex)")
     print(f"  c  = {res.c.real:.10e} {res.c.imag:+.10e}i   (dc/dH = {res.c_H.real:.6e} {res.c_H.imag:+.6e}i)")
     print(f"  a3 = {res.a3.real:.10e} {res.a3.imag:+.10e}i")
+    if res.a5 is not None:
+        print(f"  a5 = {res.a5.real:.10e} {res.a5.imag:+.10e}i")
     print(f"bifurcation: {res.kind} (sign of Re a3)")
     if not res.complete:
         print(f"incomplete: {res.reason}")
@@ -137,6 +140,8 @@ def _print_hopf(res: Any) -> int:
     print(f"limit cycle |A| (unstable, threshold): {_fmt(res.amplitude_threshold)}")
     print(f"frequency of the limit cycle: {_fmt(res.frequency_predicted, '.10e')} (linear {res.c.imag:.10e})")
     print(f"max |nu - nu_bar| over the predicted cycle: {_fmt(res.nu_deviation_predicted)}")
+    if res.a5 is not None:
+        print(f"fold of the quintic cycle branch: H = {_fmt(res.H_fold_predicted, '.8g')}")
     print(f"convention: {res.convention}")
     return 0
 
