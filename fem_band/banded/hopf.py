@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 import ufl
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from fem_band.banded import harmonics
 from fem_band.banded.harmonics import Harmonics
@@ -436,6 +436,22 @@ class HopfResult:
         return out
 
 
+def _cycle_max(hx: Harmonics, r: float, order: int, nu_d: np.ndarray, th: np.ndarray, sampled: np.ndarray) -> float:
+    """max over y (the density nodes) and the phase of |ν − ν̄| of the cycle of amplitude r:
+    the best of the :data:`PHASES` samples ``sampled``, refined by a bounded scalar search
+    over the phase between its neighbours (the sampled maximum alone is low by up to
+    1 − cos(π/PHASES) ≈ 7.5e-5 relative, the size of the order-5 error near onset)."""
+    k = int(np.argmax(np.max(np.abs(sampled), axis=1)))
+    step = float(th[1] - th[0])
+
+    def neg(t: float) -> float:
+        Q = hx.path(t, order)
+        return -float(np.max(np.abs(sum(r**m * Q[m][nu_d] for m in Q))))
+
+    best = minimize_scalar(neg, bounds=(th[k] - step, th[k] + step), method="bounded", options={"xatol": 1e-12})
+    return max(float(-best.fun), float(np.max(np.abs(sampled[k]))))
+
+
 def landau_hopf(
     model: Model,
     state: UniformState,
@@ -500,7 +516,7 @@ def landau_hopf(
     freq, deviation = None, None
     if amp is not None:
         freq = float(omega + c3.imag * amp**2 + (0.0 if c5 is None else c5.imag * amp**4))
-        deviation = float(np.max(np.abs(dnu(amp))))
+        deviation = _cycle_max(hx, amp, int(order), nu_d, th, dnu(amp))
     H_n = hopf_gap(model, state.nu, state.e, n, state.H)
     if H_n is None:
         notes.append(f"its travelling pair does not cross Re = 0 within a factor 4 of H (no Hopf gap H_{n} nearby)")

@@ -300,3 +300,53 @@ def test_a_cycle_whose_density_leaves_the_models_range_is_not_reported() -> None
     assert r.amplitude_threshold is None and r.amplitude_equilibrium is None
     assert r.frequency_predicted is None and r.nu_deviation_predicted is None
     assert "beyond the expansion's reach" in r.note
+
+
+def test_evolve_saturates_on_the_order_5_cycle() -> None:
+    """The saturated cycle of the nonlinear dynamics (fem_band.dynamics, its own mesh
+    wall24 and degree 6, PETSc TS, tol 1e-7) at H = 1.2 H_hopf (σ = 5.64e-3): started on
+    the order-3 prediction (uniform shear + the cycle of order 3's expansion at its |A|,
+    which knows nothing of c5), after t = 450 (the start forgotten to e^{−6}, the
+    amplitude relaxing at ≈ 1.4e-2) the largest max|ν − ν̄| per period over t ∈ [450, 550]
+    is order 5's nu_deviation_predicted to 1.5e-3 relative (measured +9.4e-4, 7660 steps,
+    11 s of CPU; run to t = 700: +9.9e-4, at tol 1e-9 +9.7e-4) while order 3's is 9.6 % high (asserted in [9 %, 10 %]):
+    the quintic removes 99 % of the cubic's error here. The ε-scaling (order 3 ∝ ε, order 5
+    ∝ ε², runs of minutes) is in docs/landau.md."""
+    import tempfile
+
+    from fem_band.dynamics.api import evolve
+    from fem_band.dynamics.integrator import Settings
+
+    st, root = _state(0.2)
+    r3 = landau(MODEL, NU, st.H, E)
+    r5 = landau(MODEL, NU, st.H, E, order=5)
+    assert isinstance(r3, HopfResult) and isinstance(r5, HopfResult)
+    assert r3.amplitude_equilibrium is not None and r3.nu_deviation_predicted is not None
+    assert r5.nu_deviation_predicted is not None and r5.frequency_predicted is not None
+    s = hopf_solver_for(st.model, 8, 8)
+    ex = s.expand_hopf(st, 1, root)
+    assert ex.harmonics is not None
+    Q = ex.harmonics.path(0.0, 3)
+    U = s.eig.U0.x.array + sum(r3.amplitude_equilibrium**m * Q[m] for m in Q)
+    lay = s.eig.layout
+    prof: dict[str, np.ndarray] = {}
+    for name, i in (("nu", 0), ("u", 1), ("v", 2), ("T", 3)):
+        d, y = np.asarray(lay.dofs[i]), np.asarray(lay.coords[i])
+        o = np.argsort(y)
+        prof["y_" + name], prof[name] = y[o], U[d][o]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "start.npz")
+        np.savez(path, **prof)  # type: ignore[arg-type]
+        run = evolve(
+            MODEL, NU, st.H, E, init="file:" + path, amplitude=1.0,
+            settings=Settings(t_end=550.0, tol=1e-7, rows=100_000, frames=2), polish=False, branches=False,
+        )  # fmt: skip
+    rows = run.trajectory.rows
+    t, size = rows[:, 0], rows[:, 4]
+    period = 2 * np.pi / r5.frequency_predicted
+    peaks = [size[(t >= a) & (t < a + period)].max() for a in np.arange(450.0, 550.0 - period, period)]
+    measured = float(np.max(peaks))
+    err3 = r3.nu_deviation_predicted / measured - 1
+    err5 = r5.nu_deviation_predicted / measured - 1
+    assert 0.09 <= err3 <= 0.10, err3
+    assert abs(err5) <= 1.5e-3, err5
