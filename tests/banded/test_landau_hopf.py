@@ -350,3 +350,17 @@ def test_evolve_saturates_on_the_order_5_cycle() -> None:
     err5 = r5.nu_deviation_predicted / measured - 1
     assert 0.09 <= err3 <= 0.10, err3
     assert abs(err5) <= 1.5e-3, err5
+
+
+def test_a_travelling_quintic_fold_goes_through_the_stationary_rules() -> None:
+    """A, ν̄ 0.3, H 5, --travelling, order 5 (σ ≈ −2, Re a3 ≈ 5.5 > 0 > Re a5 ≈ −107): the
+    cycle branch of the quintic turns at σ_f = (Re a3)²/(4 Re a5) ≈ −0.070, which Re dλ/dH
+    maps to H ≈ 8.18; there the pair's Re λ (dispersion relation) is ≈ −0.905, not σ_f, so
+    the fold is not reported (the stationary rule shared through landau.quintic_fold) and
+    the note says why with σ_f; no cycle exists (σ + Re a3 r² + Re a5 r⁴ < 0 for all r)."""
+    r = landau("A", 0.3, 5.0, E, travelling=True, order=5)
+    assert isinstance(r, HopfResult) and r.a5 is not None
+    assert r.c.real < -1 and r.a3.real > 0 > r.a5.real
+    assert r.H_fold_predicted is None and r.equilibria == [] and r.amplitude_branch is None
+    c_f = r.a3.real**2 / (4 * r.a5.real)
+    assert r.note is not None and "not linear over" in r.note and f"c = {c_f:.6g}" in r.note
