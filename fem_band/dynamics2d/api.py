@@ -34,6 +34,7 @@ from fem_band.dynamics2d.initial import (
     noise2d,
     parse_init2d,
     strip_growth_rate,
+    y_only_direction,
 )
 from fem_band.dynamics2d.problem import FlowProblem2D, check_size
 
@@ -82,13 +83,15 @@ def evolve2d(
     amplitude: float = 1e-3,
     phase: float = 0.0,
     project: bool = True,
+    y_mode: float = 0.0,
     settings: Settings | None = None,
     monitor: Callable[[float, float], None] | None = None,
     comm: Any = None,
 ) -> Run2D:
     """Evolve the base state of ``model`` at (ν̄, H, e) plus the perturbation ``init`` on
     the x-periodic strip of length ``Lx``; ``phase`` shifts a mode2d perturbation by
-    ``phase``/k_x in x. Inputs are checked (InputError) before anything is built.
+    ``phase``/k_x in x; ``y_mode`` > 0 adds the base's leading x-invariant (k_x = 0) mode
+    with max |ν'| = ``y_mode`` (the y-only competitor of a k_x mode). Inputs are checked (InputError) before anything is built.
     ``comm`` with more than one rank: the time stepping runs on the distributed mesh
     (:mod:`.parallel`); initial data and diagnostics on the serial twin."""
     if not (math.isfinite(Lx) and LX_RANGE[0] <= Lx <= LX_RANGE[1]):
@@ -98,6 +101,8 @@ def evolve2d(
         )
     if not (math.isfinite(amplitude) and amplitude > 0):
         raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, inf)")
+    if not (math.isfinite(y_mode) and y_mode >= 0):
+        raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, inf)")
     spec = parse_init2d(init)
     check_base(base)
     if spec.kind == "mode2d" and abs(kx_multiple(spec.kx, Lx)) > int(nx) // 2:
@@ -115,10 +120,11 @@ def evolve2d(
     settings = settings or Settings()
     tic = time.perf_counter()
     pb = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
-    if amplitude >= min(pb.nu_bar, pb.nu_lim - pb.nu_bar):
-        raise InputError(
-            f"amplitude = {amplitude} is outside the allowed range (0, {min(pb.nu_bar, pb.nu_lim - pb.nu_bar):g})"
-        )
+    room = min(pb.nu_bar, pb.nu_lim - pb.nu_bar)
+    if amplitude >= room:
+        raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, {room:g})")
+    if y_mode >= room:
+        raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, {room:g})")
     p1 = line_problem(pb)
     x_base = base_state(pb, p1, base)
     mode, basis, dm = None, None, None
@@ -137,6 +143,10 @@ def evolve2d(
         x0 = noise2d(pb, x_base, amplitude, spec.seed)
     else:
         x0 = x_base.copy()
+    ymode, y_n = None, None
+    if y_mode > 0:
+        ymode, d_y, y_n = y_only_direction(pb, x_base, E)
+        x0 = x0 + y_mode * d_y
     x0[pb.wall_dofs] = pb.wall_values
     build = time.perf_counter() - tic
     tic = time.perf_counter()
@@ -186,6 +196,9 @@ def evolve2d(
         "frequency_discrete": None if dm is None else dm.value.imag,
         "projection_cosine": None if dm is None else dm.cosine,
         "growth_rate_linear_strip": linear_rate,
+        "y_mode": y_mode,
+        "y_mode_growth_rate": None if ymode is None else float(ymode.value.real),
+        "y_mode_n": y_n,
         "mass_error": float(tr.info.get("mass_error", np.max(np.abs(tr.mass - mass0)) / abs(mass0))),
         "nu_min": snap.nu_min,
         "nu_max": snap.nu_max,

@@ -238,6 +238,39 @@ def discrete_mode(
     return DiscreteMode(lam, (v.real.copy(), v.imag.copy()), cosine, it, res)
 
 
+def zero_crossings(y: np.ndarray, f: np.ndarray) -> int:
+    """Sign changes of a real profile along y (values below 1e-6 of its largest ignored)."""
+    g = np.asarray(f)[np.argsort(y)]
+    s = np.sign(g[np.abs(g) > 1e-6 * np.abs(g).max()])
+    return int(np.sum(s[1:] != s[:-1]))
+
+
+def y_only_direction(pb: FlowProblem2D, x_base: np.ndarray, E: KxSolver) -> tuple[Mode, np.ndarray, int]:
+    """The leading x-invariant (k_x = 0) eigenmode of the base as a 2D direction: (its mode,
+    the real vector normalised to max |ν'| = 1, its mode number n = zero crossings of ν̂).
+
+    An eigenvector of a real eigenvalue is real up to a phase: it is turned by the phase of
+    its largest ν entry and its real part taken; the sign is that of the 1D convention
+    (:func:`fem_band.spectra.result.orientation`: a non-negative cos(nπ(y + ½)) coefficient
+    of ν̂), so ``y_mode`` names the same member of a pair as ``evolve --init mode:n``."""
+    from fem_band.spectra.result import orientation
+
+    mode = kx_mode(pb, x_base, 0.0, 1, E)
+    if abs(mode.value.imag) > 1e-12 * max(1.0, abs(mode.value)):
+        raise InputError(
+            f"y_mode: the leading k_x = 0 mode of the base is travelling ({mode.value:.6g}); "
+            "the allowed case is a real (stationary) leading mode"
+        )
+    Br, Bi = mode_basis(pb, x_base, mode, 0.0)
+    g = Br + 1j * Bi
+    nu = pb.nu_dofs()
+    g = g * np.exp(-1j * np.angle(g[nu][np.argmax(np.abs(g[nu]))]))
+    d = g.real / np.abs(g.real[nu]).max()
+    ys, fs = profile(pb, d, 0)
+    n = zero_crossings(ys, fs)
+    return mode, d * orientation(ys, fs, max(n, 1)), n
+
+
 def noise2d(pb: FlowProblem2D, x_base: np.ndarray, amplitude: float, seed: int) -> np.ndarray:
     rng = np.random.default_rng(int(seed))
     d = np.zeros(pb.size)
@@ -262,4 +295,6 @@ __all__ = [
     "parse_init2d",
     "profile",
     "strip_growth_rate",
+    "y_only_direction",
+    "zero_crossings",
 ]

@@ -468,3 +468,31 @@ def test_decay_rate_of_the_h50_travelling_pair_meets_1e_4_from_the_projected_sta
     assert abs(g / w - 1) <= 1e-4
     assert abs(s["frequency_measured"] / s["frequency_linear"] - 1) <= 1e-5
     assert s["projection_cosine"] > 0.9999
+
+
+def test_y_mode_adds_the_1d_leading_mode_extended_in_x() -> None:
+    """``y_mode``: the base's leading k_x = 0 mode (the k_x solver at k = 0) added to the start
+    is the 1D evolve's mode-1 perturbation (the 1D eigen-solver of the time-stepping problem,
+    another code path) extended constantly in x, sign convention included; uniform A ν 0.5
+    H 50 (mode 1 leads, 3.38e-4), y = uniform8, Q4. No time stepping beyond one step."""
+    p1 = FlowProblem("A", 0.5, 50, 0.9, mesh="uniform8", degree=4)
+    mode = uniform_spectrum(p1, 4).modes[0]
+    assert mode.n == 1
+    a = 1e-3
+    x1 = perturbation(p1, mode, a)
+    r = evolve2d(
+        "A", 0.5, 50, Lx=2.0, nx=3, y_mesh="uniform8", degree=4, init="none", y_mode=a,
+        settings=Settings(t_end=1e-3, max_steps=1),
+    )  # fmt: skip
+    pb, x0 = r.problem, r.trajectory.X[0]
+    assert r.summary["y_mode_n"] == 1 and r.summary["y_mode_growth_rate"] == pytest.approx(mode.value.real, rel=1e-8)
+    for name, i in (("nu", 0), ("u", 1), ("v", 2)):
+        xs, ys = pb.xy[i]
+        y1, f1 = p1.field(x1, i)
+        want = np.interp(ys, y1, f1 - p1.field(p1.uniform_vector(), i)[1])
+        got = x0[pb.sub[i][1]] - r.x_base[pb.sub[i][1]]
+        scale = np.abs(want).max() if name != "v" else a
+        # the same discrete eigenvector from two eigen-solvers: agreement to their tolerances
+        assert np.abs(got - want).max() <= 1e-7 * scale, name
+    with pytest.raises(InputError, match="y_mode"):
+        evolve2d("A", 0.5, 50, Lx=2.0, nx=3, y_mesh="uniform4", degree=3, y_mode=-1.0)
