@@ -105,6 +105,7 @@ ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
     "analytic": (),
     "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
     "landau": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/landau.py"),
+    "dynamics2d": ("dynamics2d", "dynamics", "spectra/fem", "spectra/result.py", "app/scenes/dynamics2d.py"),
 }
 _COMMON_SOURCES = (
     "spectra/analytic.py",

@@ -44,6 +44,11 @@ class MPIComm:
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
 
+    @property
+    def mpi(self) -> Any:
+        """The mpi4py communicator itself (for solvers that run on the distributed mesh)."""
+        return self._c
+
     def bcast(self, obj: Any, root: int = 0) -> Any:
         return self._c.bcast(obj, root=root)
 

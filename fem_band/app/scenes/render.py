@@ -22,6 +22,7 @@ from fem_band.app.output import writable_dir
 from fem_band.app.scenes import banded as _banded  # noqa: F401  (registers fig11, bands-A..D)
 from fem_band.app.scenes import catalog
 from fem_band.app.scenes import dynamics as _dynamics  # noqa: F401  (registers dynamics-A, dynamics-selection)
+from fem_band.app.scenes import dynamics2d as _dynamics2d  # noqa: F401  (registers dynamics2d-*)
 from fem_band.app.scenes import kx as _kx  # noqa: F401  (registers kx-uniform-A, kx-uniform-dilute, kx-bands-A)
 from fem_band.app.scenes import landau as _landau  # noqa: F401  (registers landau-map)
 from fem_band.app.scenes import paper as _paper  # noqa: F401  (registers two-lobe, loose-hess, phase-*)
