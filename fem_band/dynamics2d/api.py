@@ -91,7 +91,8 @@ def evolve2d(
     """Evolve the base state of ``model`` at (ν̄, H, e) plus the perturbation ``init`` on
     the x-periodic strip of length ``Lx``; ``phase`` shifts a mode2d perturbation by
     ``phase``/k_x in x; ``y_mode`` > 0 adds the base's leading x-invariant (k_x = 0) mode
-    with max |ν'| = ``y_mode`` (the y-only competitor of a k_x mode). Inputs are checked (InputError) before anything is built.
+    with max |ν'| = ``y_mode`` (the y-only competitor of a k_x mode). Inputs are checked
+    (InputError) before anything is built.
     ``comm`` with more than one rank: the time stepping runs on the distributed mesh
     (:mod:`.parallel`); initial data and diagnostics on the serial twin."""
     if not (math.isfinite(Lx) and LX_RANGE[0] <= Lx <= LX_RANGE[1]):

@@ -292,15 +292,28 @@ TINY = {
     "H_RANGE": (10.0, 250.0),
     # k_x planes up to H = 50 (the k_x solves grow with H)
     "KX_H_RANGE": (5.0, 50.0),
+    # the 2D-flow scenes: (resolution fields, k_x scan) of N_x 3 strips and short runs; the
+    # bands scene needs y uniform8 (on uniform6, Q3 the 1D evolve stops at uniform shear)
+    "DYNAMICS2D": {
+        "dynamics2d-bands-A": ((3, "uniform8", 3, 200.0, 1e-5, 4), (1e-3, 2e-2, 5)),
+        "dynamics2d-uniform-A150": ((3, "uniform3", 3, 40.0, 1e-6, 2), (0.1, 3.0, 3)),
+        "dynamics2d-dilute": ((3, "uniform3", 3, 100.0, 1e-6, 2), (0.01, 1.0, 3)),
+    },
 }
 
 
 @pytest.fixture(scope="module")
 def tiny_scenes(tmp_path_factory):
     """A shared cache and output directory, and the coarse level shrunk to TINY."""
+    from dataclasses import replace
+
     from fem_band.app.scenes import catalog, kx, landau, paper
+    from fem_band.app.scenes import dynamics2d as d2
 
     mp = pytest.MonkeyPatch()
+    for name, (res, scan) in TINY["DYNAMICS2D"].items():
+        mp.setitem(d2.RESOLUTIONS[name], "coarse", d2.Resolution(*res))
+        mp.setitem(d2.CASES, name, replace(d2.CASES[name], scan=scan))
     mp.setitem(catalog.PHASE_SIZES, "coarse", TINY["PHASE_SIZES"])
     mp.setitem(catalog.LINE_SIZES, "coarse", TINY["LINE_SIZES"])
     mp.setitem(catalog.CURVE_SIZES, "coarse", TINY["CURVE_SIZES"])
@@ -341,6 +354,32 @@ def test_every_scene_renders_its_contract(name, tiny_scenes):
         assert key in on_disk, key
     for acc in on_disk["accuracy"].values():
         assert acc["points"] > 0
+
+
+@needs_fem
+def test_dilute_2d_scene_rate_mass_note_and_cache(tiny_scenes) -> None:
+    """dynamics2d-dilute on its tiny strip (N_x 3, y uniform3, Q3, t ≤ 100): the linear rate it
+    reports is the k_x solver's, solved here; on N_x 3 (k h = 2.1) the measured one is off by
+    several 1e-2 and the scene says so; mass to rounding; the short run is 'undetermined' with
+    a note (not an error); a second render is served from the cache with the same numbers."""
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra.fem.kx import KxSettings, KxSolver
+
+    k = _render_tiny("dynamics2d-dilute", tiny_scenes)["key_numbers"]
+    S = KxSolver("A", degree=3, cells=3, settings=KxSettings(artefact_tol=math.inf))
+    S.set_uniform(UniformState("A", 0.05, 20.0, 0.9))
+    ref = S.solve(0.3, 2).modes[0].value
+    assert ref.real > 0 and k["growth_rate_linear"] == pytest.approx(ref.real, rel=1e-9)
+    assert 1e-2 < k["growth_rate_relative_error"] < 0.2 and k["checks"]["linear_rate_within_tol"] is False
+    assert any("linear phase not resolved" in n for n in k["notes"])
+    assert any(n.startswith("start: the interpolated k_x mode") for n in k["notes"])
+    assert k["mass_error"] <= 1e-12 and k["checks"]["mass_to_rounding"] is True
+    assert k["final_state"] == "undetermined" and k["complete"] is False
+    assert any(n.startswith("end state undetermined") for n in k["notes"])
+    h0 = STATS["hits"]
+    again = render("dynamics2d-dilute", ctx_for(tiny_scenes), tiny_scenes / "again")
+    assert again is not None and again["cache"]["hits"] == 1 and STATS["hits"] == h0 + 1
+    assert json.loads(json.dumps(again["key_numbers"])) == json.loads(json.dumps(k))
 
 
 @needs_fem

@@ -51,6 +51,9 @@ class Case:
     amplitude: float
     y_mode: float = 0.0  #: amplitude of the leading k_x = 0 mode added (the y-only competitor)
     scan: tuple[float, float, int] = (1e-3, 3.0, 12)  #: log k_x grid of the k_x solver's scan
+    #: start from the 2D operator's eigenvector nearest the k_x mode (initial.discrete_mode);
+    #: False: from the interpolated k_x mode (said in the notes)
+    project: bool = True
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,9 @@ class Resolution:
 CASES: dict[str, Case] = {
     "dynamics2d-bands-A": Case(0.5, 50.0, "band", None, 1e-2, scan=(1e-3, 2e-2, 12)),
     "dynamics2d-uniform-A150": Case(0.5, 150.0, "uniform", 1.0, 1e-3, y_mode=1e-3, scan=(1e-2, 3.0, 12)),
-    "dynamics2d-dilute": Case(0.05, 20.0, "uniform", 0.3, 1e-3, scan=(1e-2, 1.0, 10)),
+    # the projection's inverse iteration stalls at residual 2e-11 to 5e-11 (> 1e-11) here on every
+    # strip tried (N_x 6, 8 × uniform6, 8, Q3, Q4; measured): the interpolated mode is the start
+    "dynamics2d-dilute": Case(0.05, 20.0, "uniform", 0.3, 1e-3, scan=(1e-2, 1.0, 10), project=False),
 }
 
 #: per scene and grid level; "default" is what `fem-band scene NAME` runs (minutes, serial)
@@ -175,7 +180,7 @@ def run_case(name: str, ctx: Any) -> dict[str, dict[str, np.ndarray]] | None:
 
     case, res = CASES[name], RESOLUTIONS[name][ctx.level]
     with tempfile.TemporaryDirectory(prefix="fem_band_scene2d_") as tmp:
-        base, base_info = (band_base(case.nu, case.H, res, Path(tmp)) if case.base == "band" else ("uniform", {}))
+        base, base_info = band_base(case.nu, case.H, res, Path(tmp)) if case.base == "band" else ("uniform", {})
         scan = kx_scan(case, res, base)
         kx = case.kx if case.kx is not None else peak_kx(scan)
         opts = PETSc.Options(PREFIX)
@@ -196,6 +201,7 @@ def run_case(name: str, ctx: Any) -> dict[str, dict[str, np.ndarray]] | None:
                 init=f"mode2d:{kx!r}",
                 amplitude=case.amplitude,
                 y_mode=case.y_mode,
+                project=case.project,
                 settings=Settings(t_end=res.t_end, tol=res.tol, max_steps=res.max_steps),
                 comm=getattr(ctx.comm, "mpi", None),
             )
@@ -250,7 +256,7 @@ def _cached_compute(name: str):
         flat = ctx.cache.load(name, "A", key) if ctx.root else None
         if ctx.comm.bcast(flat is not None, root=0):
             STATS["hits"] += 1 if ctx.root else 0
-            return _unflatten(flat) if ctx.root else None
+            return _unflatten(flat) if flat is not None else None
         data = run_case(name, ctx)
         if ctx.root:
             assert data is not None
@@ -288,6 +294,12 @@ def key_numbers(name: str):
             f"resolution: N_x {res.nx} (harmonics m <= {res.nx // 2} on the cell-edge grid; k h = {kh:.3g} for "
             f"the mode), y {res.y_mesh}, Q{res.degree}, BDF{res.bdf_order}, tol {res.tol:g}, t <= {res.t_end:g}"
         )
+        if not CASES[name].project:
+            notes.append(
+                "start: the interpolated k_x mode, not the 2D operator's eigenvector (its inverse iteration "
+                "stalls above the 1e-11 residual here): the linear phase mixes in the other eigenvectors "
+                "of the same Bloch wavenumber, and the measured rate includes their decay"
+            )
         if rel is None:
             notes.append(f"no linear growth rate measured: {s['growth_rate_why_none']}")
         elif rel > LINEAR_TOL:
@@ -333,7 +345,10 @@ def key_numbers(name: str):
             "degree": s["degree"],
             "y_mesh": s["y_mesh"],
             "ranks": s["ranks"],
-            "harmonics_final": {"x_mean_minus_nu_bar": float(end[0]), **{f"m{m}": float(v) for m, v in enumerate(end) if m}},
+            "harmonics_final": {
+                "x_mean_minus_nu_bar": float(end[0]),
+                **{f"m{m}": float(v) for m, v in enumerate(end) if m},
+            },
             "checks": {
                 "linear_rate_within_tol": None if rel is None else bool(rel <= LINEAR_TOL),
                 "linear_tol": LINEAR_TOL,
@@ -421,9 +436,7 @@ CAPTIONS = {
 
 def _register() -> None:
     for name in CASES:
-        register_custom(
-            name, CAPTIONS[name], _cached_compute(name), plot(name), key_numbers(name), size=(11.0, 9.0)
-        )
+        register_custom(name, CAPTIONS[name], _cached_compute(name), plot(name), key_numbers(name), size=(11.0, 9.0))
 
 
 _register()
