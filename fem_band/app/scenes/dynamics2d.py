@@ -37,6 +37,9 @@ E = 0.9
 LINEAR_TOL = 2e-2
 #: mass error that counts as "to rounding" (BDF2); BDF4 drifts to ~1e-11 (docs/dynamics2d.md)
 MASS_TOL = 1e-12
+#: the highest x-harmonic the strip carries, relative to the largest, above which the run is
+#: said not to resolve x (a smooth state's harmonics fall off fast; ≥ 0.1 at the cut-off: not)
+X_RESOLVED = 0.1
 
 
 @dataclass(frozen=True)
@@ -91,7 +94,7 @@ RESOLUTIONS: dict[str, dict[str, Resolution]] = {
     },
     "dynamics2d-dilute": {
         "coarse": Resolution(4, "uniform4", 3, 2000.0),
-        "default": Resolution(6, "uniform6", 3, 3000.0),
+        "default": Resolution(6, "uniform6", 3, 6000.0),
         "fine": Resolution(8, "uniform8", 4, 6000.0),
     },
 }
@@ -309,6 +312,13 @@ def key_numbers(name: str):
                 f"mass error {s['mass_error']:.2g} above rounding ({MASS_TOL:g})"
                 + (f": BDF{res.bdf_order}'s known drift (docs/dynamics2d.md)" if res.bdf_order > 2 else "")
             )
+        top = harm[:, -1].max() / max(harm[:, 1:].max(), 1e-300) if harm.shape[1] > 2 else None
+        if top is not None and top > X_RESOLVED:
+            notes.append(
+                f"not resolved along x: the highest harmonic the strip carries (m = {harm.shape[1] - 1}) "
+                f"reaches {top:.2g} of the largest one (more cells along x needed)"
+            )
+        notes.append("one resolution: neither N_x nor the y mesh refined (a finding needs both)")
         if not s["complete"]:
             notes.append(f"end state undetermined at t = {s['t_final']:.6g}: {s['reason']}")
         end = harm[-1]
@@ -356,6 +366,7 @@ def key_numbers(name: str):
                 "outcome_class": s["final_state"],
             },
             "notes": notes,
+            "highest_harmonic_relative": top,
         }
         if s.get("base_state"):
             out["base_state"] = s["base_state"]
