@@ -89,7 +89,7 @@ RESOLUTIONS: dict[str, dict[str, Resolution]] = {
     },
     "dynamics2d-uniform-A150": {
         "coarse": Resolution(4, "uniform4", 3, 800.0, tol=1e-6),
-        "default": Resolution(6, "uniform6", 3, 1500.0, tol=1e-6),
+        "default": Resolution(6, "uniform6", 3, 5000.0, tol=1e-6),
         "fine": Resolution(8, "uniform8", 4, 6000.0, tol=1e-7),
     },
     "dynamics2d-dilute": {
