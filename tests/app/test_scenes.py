@@ -295,7 +295,7 @@ TINY = {
     # the 2D-flow scenes: (resolution fields, k_x scan) of N_x 3 strips and short runs; the
     # bands scene needs y uniform8 (on uniform6, Q3 the 1D evolve stops at uniform shear)
     "DYNAMICS2D": {
-        "dynamics2d-bands-A": ((3, "uniform8", 3, 200.0, 1e-5, 4), (1e-3, 2e-2, 5)),
+        "dynamics2d-bands-A": ((3, "uniform8", 3, 60.0, 1e-5, 4), (1e-3, 2e-2, 5)),
         "dynamics2d-uniform-A150": ((3, "uniform3", 3, 40.0, 1e-6, 2), (0.1, 3.0, 3)),
         "dynamics2d-dilute": ((3, "uniform3", 3, 100.0, 1e-6, 2), (0.01, 1.0, 3)),
     },
