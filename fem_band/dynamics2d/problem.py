@@ -20,7 +20,7 @@ identity for the Laplacian): the same residual and Jacobian to rounding at an
 x-invariant state (measured 1e-16 relative), to the quadrature error elsewhere —
 without the interior-facet integrals, whose 2-cell blocks had doubled the
 Jacobian's pattern (1.13e6 → 4.9e5 nonzeros at N_x 8, uniform8, Q4) and half its
-assembly (docs/measurements.md §16). The mixed ∂y∂x terms need no such treatment
+assembly (docs/measurements.md §18). The mixed ∂y∂x terms need no such treatment
 on this mesh: its edges run along x or along y, and ∂x of a continuous field is
 continuous across the edges along x.
 
