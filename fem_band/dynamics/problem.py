@@ -169,7 +169,64 @@ class FlowForms:
 _FORMS: Memo[tuple[Any, str, int], FlowForms] = Memo("flow-forms")
 
 
-class FlowProblem:
+class FlowStates:
+    """What the 1D flow (:class:`FlowProblem`) and the 2D flow
+    (:class:`fem_band.dynamics2d.problem.FlowProblem2D`) share: the parameters, validated
+    before anything is built (:meth:`_parameters`), the admissibility rule and the assembly of
+    dF/dU + shift·dF/dU̇ into the fixed CSR matrix. A subclass sets ``sub``, ``size``, ``U``,
+    ``Udot``, ``shift``, ``_J``, ``_Jcsr`` and ``_walls``; :meth:`bind` puts its parameters
+    into the forms' constants before an assembly (nothing to do where they are its own)."""
+
+    sub: list[Any]
+    size: int
+    U: Any
+    Udot: Any
+    shift: Any
+    _J: Any
+    _Jcsr: Any
+    _walls: WallRows
+
+    def _parameters(self, model: Model | str, nu_bar: float, H: float, e: float, degree: int) -> None:
+        self.model = get_model(model)
+        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
+        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
+        self.nu_lim = float(self.model.nu_limit)
+        self.degree = check_degree(degree)
+
+    def bind(self) -> None:
+        """This problem's parameters into the constants of its forms (none to bind here)."""
+
+    def nu_dofs(self) -> np.ndarray:
+        return np.asarray(self.sub[0][1])
+
+    def admissible(self, x: np.ndarray) -> bool:
+        """Finite values and 0 < ν < ν_lim at every node."""
+        nu = x[self.sub[0][1]]
+        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
+
+    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
+        if x.shape != (self.size,):
+            raise InputError(f"{what}: {x.size} values, expected {self.size}")
+        if not self.admissible(x):
+            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
+
+    def _assembled(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
+        """dF/dU + shift·dF/dU̇ at (x, xdot) in the fixed CSR matrix (wall rows as assembled)."""
+        self.bind()
+        self.U.x.array[:] = x
+        self.Udot.x.array[:] = xdot
+        self.shift.value = float(shift)  # type: ignore[assignment]
+        M = self._Jcsr
+        M.set_value(0.0)
+        fem.assemble_matrix(M, self._J)
+        return M
+
+    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
+        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
+        return self._walls.apply(self._assembled(x, xdot, shift).to_scipy())
+
+
+class FlowProblem(FlowStates):
     """The flow of ``model`` at (ν̄, H, e) on one mesh and degree: forms, wall rows, diagnostics."""
 
     def __init__(
@@ -182,11 +239,7 @@ class FlowProblem:
         mesh: str = DEFAULT_MESH,
         degree: int = DEFAULT_DEGREE,
     ):
-        self.model = get_model(model)
-        self.uniform = UniformState(self.model, nu_bar, H, e)  # validates ν̄, H, e
-        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
-        self.nu_lim = float(self.model.nu_limit)
-        self.degree = check_degree(degree)
+        self._parameters(model, nu_bar, H, e, degree)
         self.mesh_name = mesh
         self.mesh_name = mesh
         nodes = mesh_nodes(mesh)  # the size guard at this degree on every call, cached or not
@@ -209,9 +262,6 @@ class FlowProblem:
         self.e.value = float(self.e_value)  # type: ignore[assignment]
 
     # ----------------------------------------------------------------- states
-    def nu_dofs(self) -> np.ndarray:
-        return self.sub[0][1]
-
     def field(self, x: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(ascending coordinates, values) of field i of the vector x."""
         o = self.order[i]
@@ -234,11 +284,6 @@ class FlowProblem:
             vals = np.interp(self.coords[i], np.asarray(y, float), np.asarray(f, float))
             out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
         return out
-
-    def admissible(self, x: np.ndarray) -> bool:
-        """Finite values and 0 < ν < ν_lim at every node."""
-        nu = x[self.sub[0][1]]
-        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
 
     def snapshot(self, x: np.ndarray) -> Snapshot:
         self.bind()
@@ -281,34 +326,10 @@ class FlowProblem:
         F[self.wall_dofs] = x[self.wall_dofs] - self.wall_values
         return F.copy()
 
-    def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
-        """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows (fixed pattern)."""
-        self.bind()
-        self.U.x.array[:] = x
-        self.Udot.x.array[:] = xdot
-        self.shift.value = float(shift)  # type: ignore[assignment]
-        M = self._Jcsr
-        M.set_value(0.0)
-        fem.assemble_matrix(M, self._J)
-        return self._walls.apply(M.to_scipy())
-
     def jacobian_values(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> np.ndarray:
         """The values of :meth:`jacobian` in the fixed CSR pattern :attr:`pattern` (indptr,
         indices), without building a scipy matrix: what the time stepper passes to PETSc."""
-        self.bind()
-        self.U.x.array[:] = x
-        self.Udot.x.array[:] = xdot
-        self.shift.value = float(shift)  # type: ignore[assignment]
-        M = self._Jcsr
-        M.set_value(0.0)
-        fem.assemble_matrix(M, self._J)
-        return self._walls.apply_data(csr_values(M)[: self._nnz])
-
-    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
-        if x.shape != (self.size,):
-            raise InputError(f"{what}: {x.size} values, expected {self.size}")
-        if not self.admissible(x):
-            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
+        return self._walls.apply_data(csr_values(self._assembled(x, xdot, shift))[: self._nnz])
 
     def T_of(self, x: np.ndarray) -> np.ndarray:
         return np.exp(x[self.sub[3][1]])
@@ -317,4 +338,4 @@ class FlowProblem:
         return np.asarray(self.model.f1(nu, self.e_value, NUMPY), dtype=float)
 
 
-__all__ = ["FIELDS", "FlowProblem", "Snapshot", "scalar"]
+__all__ = ["FIELDS", "FlowProblem", "FlowStates", "Snapshot", "scalar"]

@@ -51,12 +51,11 @@ from fem_band.banded.meshes import mesh_nodes
 from fem_band.core.compat import collapse, dolfinx
 from fem_band.core.errors import InputError
 from fem_band.core.progress import mark
-from fem_band.dynamics.problem import Snapshot, WallRows, scalar
+from fem_band.dynamics.problem import FlowStates, Snapshot, WallRows, scalar
 from fem_band.dynamics.spaces import check_degree, mixed_space_element
 from fem_band.dynamics2d.geometry import PeriodicStrip
 from fem_band.physics.forms import XDerivatives, residual, transport
-from fem_band.physics.models import Model, get_model
-from fem_band.physics.uniform import UniformState
+from fem_band.physics.models import Model
 from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, max_dofs
 
 fem = dolfinx.fem
@@ -141,7 +140,7 @@ class Snapshot2D(Snapshot):
     wall-averaged pressure, ∮_walls μ u_y / ∮_walls p."""
 
 
-class FlowProblem2D:
+class FlowProblem2D(FlowStates):
     """The 2D flow of ``model`` at (ν̄, H, e) on an x-periodic strip of length L_x with
     ``nx`` cells along x and the y nodes of the 1D mesh called ``y_mesh`` (uniform<N>,
     wall<N>[-a], a file: :func:`fem_band.banded.meshes.mesh_nodes`)."""
@@ -161,11 +160,7 @@ class FlowProblem2D:
         quadrature_degree: int | None = None,
         x_quadrature_degree: int | None = None,
     ):
-        self.model = get_model(model)
-        self.uniform = UniformState(self.model, nu_bar, H, e)
-        self.nu_bar, self.H_value, self.e_value = self.uniform.nu, self.uniform.H, self.uniform.e
-        self.nu_lim = float(self.model.nu_limit)
-        self.degree = check_degree(degree)
+        self._parameters(model, nu_bar, H, e, degree)
         self.y_mesh = y_mesh
         y_nodes = mesh_nodes(y_mesh)
         self.n_unknowns = check_size(nx, y_nodes.size - 1, self.degree)
@@ -226,9 +221,6 @@ class FlowProblem2D:
         self._walls = WallRows(self.wall_dofs)
 
     # ----------------------------------------------------------------- states
-    def nu_dofs(self) -> np.ndarray:
-        return self.sub[0][1]
-
     def uniform_vector(self) -> np.ndarray:
         """Uniform shear ν̄, u = y, v = 0, θ = ln T0: an exact discrete steady state."""
         x = np.zeros(self.size)
@@ -248,16 +240,6 @@ class FlowProblem2D:
             vals = np.interp(self.xy[i][1], np.asarray(y, float), np.asarray(f, float))
             out[self.sub[i][1]] = np.log(vals) if name == "T" else vals
         return out
-
-    def admissible(self, x: np.ndarray) -> bool:
-        nu = x[self.sub[0][1]]
-        return bool(np.all(np.isfinite(x)) and np.all(nu > 0.0) and np.all(nu < self.nu_lim))
-
-    def check_state(self, x: np.ndarray, what: str = "initial state") -> None:
-        if x.shape != (self.size,):
-            raise InputError(f"{what}: {x.size} values, expected {self.size}")
-        if not self.admissible(x):
-            raise InputError(f"{what}: needs finite values and 0 < nu < {self.nu_lim:g} at every node")
 
     def mass(self, x: np.ndarray) -> float:
         """∫ν over the strip divided by L_x (the gap-averaged density, ν̄ for uniform shear)."""
@@ -291,13 +273,7 @@ class FlowProblem2D:
     def jacobian(self, x: np.ndarray, xdot: np.ndarray, shift: float) -> Any:
         """dF/dU + shift·dF/dU̇ as scipy CSR, wall rows replaced by identity rows."""
         mark("time-step")  # inside the TS callback (fem_band.core.progress: a test's Ctrl-C moment)
-        self.U.x.array[:] = x
-        self.Udot.x.array[:] = xdot
-        self.shift.value = float(shift)  # type: ignore[assignment]
-        M = self._Jcsr
-        M.set_value(0.0)
-        fem.assemble_matrix(M, self._J)
-        return self._walls.apply(M.to_scipy())
+        return super().jacobian(x, xdot, shift)
 
 
 __all__ = ["FlowProblem2D", "Snapshot2D", "check_size", "unknowns"]
