@@ -14,7 +14,8 @@ is factorised once (scipy's sparse LU) and iterated to a residual
 product: X̂ lies near the null space of J0 + λM, so ‖J0 X̂‖ itself is small). It is the same
 mode when its eigenvalue lies nearer the reference's than :data:`NEAREST_SHARE` of the distance to any other reference
 eigenvalue, and its density part matches the reference's (correlation ≥ :data:`SHAPE_MATCH`,
-where the reference has vectors); otherwise an error says which check failed (an
+where the reference has vectors; the temperature part for a pure temperature mode, whose
+density part is rounding); otherwise an error says which check failed (an
 :class:`~fem_band.core.errors.InputError` naming the mesh and degree; no other method is tried).
 
 Why: building the FEM eigen-solver on the stepper's mesh (UFL processing of the pencil's and
@@ -111,6 +112,17 @@ def _correlation(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarr
     return float(abs(np.vdot(fa, gb)) / (na * nb)) if na > 0 and nb > 0 else 0.0
 
 
+def _shape_field(vector: dict[str, tuple[np.ndarray, np.ndarray]]) -> str | None:
+    """The field whose profiles identify a reference mode: ν', unless it is rounding
+    (below :data:`NOISE` of the largest field, a pure temperature mode n = 0, whose ν' the
+    eigen-solver normalises to 1 all the same): then T'; None when both vanish."""
+    big = {k: float(np.abs(np.asarray(vector[k][1])).max()) for k in ("nu", "T") if k in vector}
+    top = max(float(np.abs(np.asarray(f)).max()) for _, f in vector.values())
+    if big.get("nu", 0.0) > NOISE * top:
+        return "nu"
+    return "T" if big.get("T", 0.0) > 0 else None
+
+
 def stepper_spectrum(pb: FlowProblem, reference: Spectrum, only: set[int] | None = None) -> Spectrum:
     """The stepper's eigenpairs of the reference's modes (those of index in ``only``; None: all),
     labelled as there (module docstring). A mode the checks do not confirm is an
@@ -131,12 +143,14 @@ def stepper_spectrum(pb: FlowProblem, reference: Spectrum, only: set[int] | None
                 f"{gap:.3g} to the next one of the reference's {m.value:.6g} (use a finer --mesh or --degree)"
             )
         vec = lin.fields(x)
-        if m.vector is not None and np.abs(m.vector["nu"][1]).max() > 0:
-            c = _correlation(vec["nu"], m.vector["nu"])
+        part = _shape_field(m.vector) if m.vector is not None else None
+        if m.vector is not None and part is not None:
+            c = _correlation(vec[part], m.vector[part])
             if c < SHAPE_MATCH:
+                what = "density" if part == "nu" else "temperature"
                 raise InputError(
                     f"mesh = {pb.mesh_name!r} at degree = {pb.degree} does not resolve mode {m.n} of uniform "
-                    f"shear: the time stepper's eigenvector near {m.value:.6g} has a density profile correlating "
+                    f"shear: the time stepper's eigenvector near {m.value:.6g} has a {what} profile correlating "
                     f"{c:.4f} < {SHAPE_MATCH} with the reference's (use a finer --mesh or --degree)"
                 )
         modes.append(Mode(lam, m.n, kind_of(lam), vec))

@@ -75,3 +75,21 @@ def test_problems_sharing_compiled_forms_keep_their_own_parameters() -> None:
     other_beta = pb2.beta_d(pb2.uniform_vector())
     assert np.array_equal(pb1.residual(x, zero), r1)
     assert pb1.beta_d(pb1.uniform_vector()) != other_beta
+
+
+def test_a_pure_temperature_mode_is_identified_by_its_temperature_profile() -> None:
+    """A ν̄ 0.5, H 2 on wall8, degree 4: uniform shear's leading mode is n = 0, a pure
+    temperature mode (the reference's ν' is rounding, 2e-14 of its T' after the eigen-solver's
+    max |ν'| = 1 normalisation). Its density profiles correlated only 0.12, so the leader was
+    refused ("does not resolve mode 0") and ``evolve`` of stable uniform shear with it: it is
+    confirmed by its T' profile and its eigenvalue is SLEPc's on the same mesh to ≤ 1e-9 relative
+    (measured 6.0e-11: the inverse iteration stops at a residual of 1e-11 of the rounding scale,
+    which for this mode's large T' is looser than for the density modes above)."""
+    pb = FlowProblem("A", 0.5, 2.0, 0.9, mesh="wall8", degree=4)
+    ref = _reference(pb)
+    assert ref.modes[0].n == 0
+    ss = stepper_spectrum(pb, ref, {0})
+    lead = ss.modes[0]
+    assert lead.n == 0
+    u = min((q for q in uniform_spectrum(pb, 4).modes if q.n == 0), key=lambda q: abs(q.value - lead.value))
+    assert abs(lead.value - u.value) <= 1e-9 * abs(u.value)
