@@ -66,6 +66,7 @@ class Polisher:
 
     def _averages(self, x: np.ndarray) -> tuple[float, float]:
         pb = self.pb
+        pb.bind()  # the compiled forms may be shared with another problem (FlowForms)
         pb.U.x.array[:] = x
         return scalar(pb._pressure), scalar(pb._stress)
 

@@ -93,3 +93,23 @@ def test_a_pure_temperature_mode_is_identified_by_its_temperature_profile() -> N
     assert lead.n == 0
     u = min((q for q in uniform_spectrum(pb, 4).modes if q.n == 0), key=lambda q: abs(q.value - lead.value))
     assert abs(lead.value - u.value) <= 1e-9 * abs(u.value)
+
+
+def test_the_polishers_averages_use_their_own_problems_parameters() -> None:
+    """The polisher's start (P = ∫p, S = ∫μu_y of the final state, outcome.Polisher) assembles
+    the shared forms too: after another problem on the same (model, mesh, degree) at another
+    e and H has assembled, its averages are bit for bit those computed right after its own
+    residual (they were the other problem's: the constants were not bound)."""
+    from fem_band.core.cache import release_all
+    from fem_band.dynamics.outcome import Polisher
+
+    release_all()
+    pb1 = FlowProblem("A", 0.5, 50.0, 0.9, mesh="wall8", degree=4)
+    pb2 = FlowProblem("A", 0.5, 20.0, 0.5, mesh="wall8", degree=4)
+    x = pb1.uniform_vector()
+    x[pb1.nu_dofs()] += 1e-3 * np.cos(np.pi * (pb1.coords[0] + 0.5))
+    pol = Polisher(pb1)
+    pb1.residual(x, np.zeros(pb1.size))
+    own = pol._averages(x)
+    pb2.residual(pb2.uniform_vector(), np.zeros(pb2.size))
+    assert pol._averages(x) == own
