@@ -445,7 +445,9 @@ def quintic_fold(
     where it is not reported: its predicted density leaves (0, ν_lim) (``physical``
     false at A_fold), the linear c(H) puts it at no gap, or c(H) is not linear over
     [H, H_fold] to :data:`FOLD_LINEAR_TOL` (``rate_at(H_fold, c_fold)``: the eigenvalue
-    there, from the dispersion relation). Shared by the stationary and the Hopf expansion."""
+    there, from the dispersion relation; not finite where the mode has none, e.g. the Hopf
+    pair's NaN where it is no pair: not reported either). Shared by the stationary and the
+    Hopf expansion."""
     if a5 == 0.0 or not -a3 / (2 * a5) > 0:
         return None, None
     c_fold = a3**2 / (4.0 * a5)
@@ -459,7 +461,12 @@ def quintic_fold(
     if H_fold <= 0.0:  # the linear c(H) extrapolated beyond any gap: no fold near onset
         return None, None
     c_at = rate_at(H_fold, c_fold)
-    if abs(c_at - c_fold) > FOLD_LINEAR_TOL * abs(c_fold - c):
+    if not math.isfinite(c_at):  # e.g. a travelling pair that is no pair at H_fold (NaN)
+        return None, (
+            f"the quintic's fold (c = {c_fold:.6g}, H = {H_fold:.6g} by the local dc/dH) is not reported: "
+            f"the mode has no such eigenvalue there, so c(H) is not linear over [H, H_fold]"
+        )
+    if not abs(c_at - c_fold) <= FOLD_LINEAR_TOL * abs(c_fold - c):
         return None, (
             f"the quintic's fold (c = {c_fold:.6g}, H = {H_fold:.6g} by the local dc/dH) is not reported: "
             f"the eigenvalue there is {c_at:.6g}, so c(H) is not linear over [H, H_fold]"

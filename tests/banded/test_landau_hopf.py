@@ -364,3 +364,18 @@ def test_a_travelling_quintic_fold_goes_through_the_stationary_rules() -> None:
     assert r.H_fold_predicted is None and r.equilibria == [] and r.amplitude_branch is None
     c_f = r.a3.real**2 / (4 * r.a5.real)
     assert r.note is not None and "not linear over" in r.note and f"c = {c_f:.6g}" in r.note
+
+
+def test_a_quintic_fold_where_the_mode_has_no_eigenvalue_is_not_reported() -> None:
+    """landau.quintic_fold with σ = −0.01, dσ/dH = 1e-3, Re a3 = 1, Re a5 = −1 at H = 500: the
+    quintic turns at A² = 1/2, σ_f = −1/4, mapped to H = 500 + (−0.25 + 0.01)/1e-3 = 260.
+    The Hopf expansion's rate there (hopf._pair_rate) is NaN where mode n has no travelling
+    pair: c(H) is then not known to be linear and the fold is not reported (NaN compared
+    false, so it was reported, H = 260), with the reason; a linear c(H) still reports it."""
+    from fem_band.banded.landau import quintic_fold
+
+    args = (-0.01, 1e-3, 1.0, -1.0, 500.0, lambda A: True)
+    H_f, why = quintic_fold(*args, lambda H, c: float("nan"), 0.6)
+    assert H_f is None and why is not None and "not reported" in why
+    H_f, why = quintic_fold(*args, lambda H, c: -0.01 + 1e-3 * (H - 500.0), 0.6)
+    assert H_f == pytest.approx(260.0, rel=1e-13) and why is None
