@@ -60,9 +60,10 @@ def test_bad_input_gives_one_line_and_exit_2(argv: tuple[str, ...], needle: str)
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr and r.stdout == ""
 
 
-@pytest.mark.parametrize("order", ["2", "4", "7"])
+@pytest.mark.parametrize("order", ["2", "4", "7", "x", "4.5", "nan"])
 def test_order_refusal_states_the_allowed_values_not_a_range(order: str) -> None:
-    """4 lies in [3, 5] but is refused: the message must name the two allowed values."""
+    """4 lies in [3, 5] but is refused: the message must name the two allowed values; so
+    must it for a value that is no integer (it said "in the allowed range (-inf, inf)")."""
     r = run(*POINT, "--order", order)
     assert r.returncode == 2 and f"order = {order} is not one of: 3, 5" in r.stderr, r.stderr
     assert "[3, 5]" not in r.stderr and len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""

@@ -49,8 +49,10 @@ def add_parser(sub: Any) -> None:
 def _order(text: str) -> int:
     """argparse type of ``--order``: 3 or 5 only (4 is no order of the expansion, so a
     range [3, 5] would misstate what is allowed)."""
-    parse = number("order", integer=True)
-    k = parse(text)
+    try:
+        k = number("order", integer=True)(text)
+    except argparse.ArgumentTypeError:  # its message would state the range (-inf, inf)
+        k = None
     if k not in ORDERS:
         raise argparse.ArgumentTypeError(f"order = {text} is not one of: 3, 5")
     return int(k)
