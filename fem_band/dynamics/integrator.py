@@ -25,7 +25,8 @@ relative accuracy (the measured growth rate was 1.9 % off); scaled, each step's
 local error is ≤ tol relative to the perturbation, and the steps in the linear
 phase are those of an O(1e-2) perturbation. ``tol`` serves the linear phase (the growth
 rate's window, until max |ν − ν̄| first exceeds analysis.LINEAR_FACTOR times its start);
-after it the tolerance is ``tol_nonlinear`` (:meth:`Integrator.tol_nonlinear`; ``evolve``'s
+after it (from the start where 10× its start's max |ν − ν̄| is beyond max(ν̄, ν_lim − ν̄):
+no linear phase) the tolerance is ``tol_nonlinear`` (:meth:`Integrator.tol_nonlinear`; ``evolve``'s
 scheme: 3e-7, what keeps a collapse time to 1e-4, docs/dynamics.md).
 
 Stops (``Trajectory.reason``):
@@ -432,7 +433,10 @@ class Integrator:
         eps = float(np.finfo(float).eps)
         times: list[float] = []
         state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
-        state["tol"] = float(s.tol)
+        # a start that cannot grow LINEAR_FACTOR times inside (0, ν_lim) (a large amplitude, a
+        # file's state) has no linear phase to end: tol_late from the first step's control on
+        reach = max(pb.nu_bar, pb.nu_lim - pb.nu_bar)
+        state["tol"] = float(s.tol) if LINEAR_FACTOR * size0 < reach else tol_late
         state["last"] = (0.0, x0.copy(), 0.0, math.inf)
 
         def poststep(_ts: Any) -> None:

@@ -95,3 +95,17 @@ def test_cli_tol_given_is_used_as_given(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["tol"] == 1e-8 and out["tol_nonlinear"] == 1e-6
+
+
+def test_a_start_that_cannot_grow_tenfold_runs_at_the_nonlinear_tolerance() -> None:
+    """A ν̄ 0.5, H 50 from 0.06 × mode 1: 10 × 0.06 = 0.6 exceeds max(ν̄, ν_lim − ν̄) = 0.5,
+    so max |ν − ν̄| can never pass 10× its start and there is no linear phase to end; the
+    run is nonlinear from its first step and steps at tol_nonlinear (reported in the
+    summary), so runs at tol_nonlinear 1e-4 and 1e-9 take different steps (they were bit for
+    bit the same: the linear phase's 1e-5 was used to the end, tol_nonlinear never)."""
+    runs = [
+        evolve("A", 0.5, 50.0, 0.9, amplitude=0.06, settings=Settings(t_end=50.0, tol_nonlinear=tn), **SMALL)
+        for tn in (1e-4, 1e-9)
+    ]
+    assert runs[0].summary.tol == 1e-5 and runs[1].summary.tol_nonlinear == 1e-9
+    assert runs[0].summary.steps < runs[1].summary.steps
