@@ -52,7 +52,7 @@ BOUNDS: dict[str, tuple[int, int]] = {
     "scene-digests": (16, 0),  # app.scenes.engine.route_digest: one per route
     "scene-references": (32, 0),  # app.scenes.requests: analytic reference arrays per request
     "bench-fem": (14, 1),  # bench.stress: one model's solvers (per cells) at a time
-    "flow-forms": (2, 1),  # dynamics.problem: the time stepper's compiled forms per (model, mesh, degree)
+    "flow-forms": (2, 1),  # dynamics.problem: the time stepper's compiled forms per (model, mesh nodes, degree)
 }
 assert sum(n * meshes for n, meshes in BOUNDS.values()) <= MESH_BUDGET, "memo tables exceed MESH_BUDGET"
 

@@ -100,7 +100,7 @@ class WallRows:
 
 
 class FlowForms:
-    """What a :class:`FlowProblem` compiles, per (model, mesh, degree): the mesh, the mixed
+    """What a :class:`FlowProblem` compiles, per (model, mesh nodes, degree): the mesh, the mixed
     space, the Functions U and U̇, the constants H, e and the shift, the forms (residual,
     Jacobian, diagnostics), the fields' dofs and coordinates, the wall rows, the Jacobian's
     CSR pattern and the mass weights. Kept per process (:data:`_FORMS`, bounded), so that a
@@ -166,7 +166,7 @@ class FlowForms:
 
 
 #: the compiled forms of the time stepper (fem_band.core.cache.BOUNDS["flow-forms"])
-_FORMS: Memo[tuple[Any, str, int], FlowForms] = Memo("flow-forms")
+_FORMS: Memo[tuple[Any, bytes, int], FlowForms] = Memo("flow-forms")
 
 
 class FlowProblem:
@@ -188,10 +188,11 @@ class FlowProblem:
         self.nu_lim = float(self.model.nu_limit)
         self.degree = check_degree(degree)
         self.mesh_name = mesh
-        self.mesh_name = mesh
         nodes = mesh_nodes(mesh)  # the size guard at this degree on every call, cached or not
         check_size(nodes.size - 1, self.degree, f"mesh = {mesh!r} ({nodes.size - 1} cells) at degree = {self.degree}")
-        c = _FORMS.get_or_make((self.model, mesh, self.degree), lambda: FlowForms(self.model, nodes, self.degree))
+        # keyed by the nodes, not the name: a mesh file rewritten in the same process is another mesh
+        key = (self.model, nodes.tobytes(), self.degree)
+        c = _FORMS.get_or_make(key, lambda: FlowForms(self.model, nodes, self.degree))
         self.mesh, self.nodes, self.V, self.U, self.Udot = c.mesh, c.nodes, c.V, c.U, c.Udot
         self.H, self.e, self.shift, self.quadrature_degree = c.H, c.e, c.shift, c.quadrature_degree
         self._F, self._J, self._mass, self._mass_weights = c._F, c._J, c._mass, c._mass_weights

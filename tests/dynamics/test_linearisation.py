@@ -4,6 +4,8 @@ second route sharing only the residual form), and a mode it cannot confirm is re
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -113,3 +115,20 @@ def test_the_polishers_averages_use_their_own_problems_parameters() -> None:
     own = pol._averages(x)
     pb2.residual(pb2.uniform_vector(), np.zeros(pb2.size))
     assert pol._averages(x) == own
+
+
+def test_a_mesh_file_rewritten_in_the_process_is_another_mesh(tmp_path, monkeypatch) -> None:
+    """The compiled forms are kept per (model, mesh nodes, degree): a mesh file of the same
+    name rewritten with other nodes (same cell count) gives a problem on the new nodes (by
+    name, the first file's forms and nodes were reused: a silent run on the old mesh)."""
+    from fem_band.banded import meshes
+
+    monkeypatch.setattr(meshes, "MESH_DIR", tmp_path)
+    a = np.linspace(-0.5, 0.5, 9)
+    b = 0.5 * np.sin(np.pi * a)  # the same 8 cells, clustered at the walls
+    (tmp_path / "mine.json").write_text(json.dumps({"nodes": a.tolist()}))
+    pa = FlowProblem("A", 0.5, 20.0, 0.9, mesh="mine", degree=4)
+    (tmp_path / "mine.json").write_text(json.dumps({"nodes": b.tolist()}))
+    pb = FlowProblem("A", 0.5, 20.0, 0.9, mesh="mine", degree=4)
+    assert np.array_equal(pa.nodes, a) and np.allclose(pb.nodes, b, rtol=0, atol=1e-15)
+    assert not np.allclose(pa.coords[0], pb.coords[0])
