@@ -4,6 +4,8 @@ second route sharing only the residual form), and a mode it cannot confirm is re
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -75,3 +77,58 @@ def test_problems_sharing_compiled_forms_keep_their_own_parameters() -> None:
     other_beta = pb2.beta_d(pb2.uniform_vector())
     assert np.array_equal(pb1.residual(x, zero), r1)
     assert pb1.beta_d(pb1.uniform_vector()) != other_beta
+
+
+def test_a_pure_temperature_mode_is_identified_by_its_temperature_profile() -> None:
+    """A ν̄ 0.5, H 2 on wall8, degree 4: uniform shear's leading mode is n = 0, a pure
+    temperature mode (the reference's ν' is rounding, 2e-14 of its T' after the eigen-solver's
+    max |ν'| = 1 normalisation). Its density profiles correlated only 0.12, so the leader was
+    refused ("does not resolve mode 0") and ``evolve`` of stable uniform shear with it: it is
+    confirmed by its T' profile and its eigenvalue is SLEPc's on the same mesh to ≤ 1e-9 relative
+    (measured 6.0e-11: the inverse iteration stops at a residual of 1e-11 of the rounding scale,
+    which for this mode's large T' is looser than for the density modes above)."""
+    pb = FlowProblem("A", 0.5, 2.0, 0.9, mesh="wall8", degree=4)
+    ref = _reference(pb)
+    assert ref.modes[0].n == 0
+    ss = stepper_spectrum(pb, ref, {0})
+    lead = ss.modes[0]
+    assert lead.n == 0
+    u = min((q for q in uniform_spectrum(pb, 4).modes if q.n == 0), key=lambda q: abs(q.value - lead.value))
+    assert abs(lead.value - u.value) <= 1e-9 * abs(u.value)
+
+
+def test_the_polishers_averages_use_their_own_problems_parameters() -> None:
+    """The polisher's start (P = ∫p, S = ∫μu_y of the final state, outcome.Polisher) assembles
+    the shared forms too: after another problem on the same (model, mesh, degree) at another
+    e and H has assembled, its averages are bit for bit those computed right after its own
+    residual (they were the other problem's: the constants were not bound)."""
+    from fem_band.core.cache import release_all
+    from fem_band.dynamics.outcome import Polisher
+
+    release_all()
+    pb1 = FlowProblem("A", 0.5, 50.0, 0.9, mesh="wall8", degree=4)
+    pb2 = FlowProblem("A", 0.5, 20.0, 0.5, mesh="wall8", degree=4)
+    x = pb1.uniform_vector()
+    x[pb1.nu_dofs()] += 1e-3 * np.cos(np.pi * (pb1.coords[0] + 0.5))
+    pol = Polisher(pb1)
+    pb1.residual(x, np.zeros(pb1.size))
+    own = pol._averages(x)
+    pb2.residual(pb2.uniform_vector(), np.zeros(pb2.size))
+    assert pol._averages(x) == own
+
+
+def test_a_mesh_file_rewritten_in_the_process_is_another_mesh(tmp_path, monkeypatch) -> None:
+    """The compiled forms are kept per (model, mesh nodes, degree): a mesh file of the same
+    name rewritten with other nodes (same cell count) gives a problem on the new nodes (by
+    name, the first file's forms and nodes were reused: a silent run on the old mesh)."""
+    from fem_band.banded import meshes
+
+    monkeypatch.setattr(meshes, "MESH_DIR", tmp_path)
+    a = np.linspace(-0.5, 0.5, 9)
+    b = 0.5 * np.sin(np.pi * a)  # the same 8 cells, clustered at the walls
+    (tmp_path / "mine.json").write_text(json.dumps({"nodes": a.tolist()}))
+    pa = FlowProblem("A", 0.5, 20.0, 0.9, mesh="mine", degree=4)
+    (tmp_path / "mine.json").write_text(json.dumps({"nodes": b.tolist()}))
+    pb = FlowProblem("A", 0.5, 20.0, 0.9, mesh="mine", degree=4)
+    assert np.array_equal(pa.nodes, a) and np.allclose(pb.nodes, b, rtol=0, atol=1e-15)
+    assert not np.allclose(pa.coords[0], pb.coords[0])
