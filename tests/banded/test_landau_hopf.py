@@ -130,8 +130,10 @@ def test_c3_converges_under_degree_and_mesh_refinement() -> None:
 def test_c5_converges_under_mesh_refinement_at_the_rate_h8() -> None:
     """Degree 4 on 8, 16, 32 cells against 8 cells at degree 8 (itself within 1e-13 of
     degree 7): the relative error of c5 falls like h^(2p) = h^8 (measured 2.76e-7, 9.0e-10,
-    2.87e-12: ratios 307, 314; 2^8 = 256), asserted: each ratio in [230, 400], and the
-    finest error below 1e-11."""
+    2.87e-12: ratios 307, 314; 2^8 = 256). The 32-cell error is at the rounding floor of
+    these solves (dolfinx 0.9 / Debian's MUMPS gave 7.2e-12 there, ratio 125), so the rate
+    is asserted between 8 and 16 cells (ratio in [230, 400]) and the finest error is
+    asserted below 1e-11 (converged to that floor)."""
     st, root = _state(1e-3)
     ref = hopf_solver_for(st.model, 8, 8).expand_hopf(st, 1, root, order=5).c5
     assert ref is not None
@@ -140,9 +142,8 @@ def test_c5_converges_under_mesh_refinement_at_the_rate_h8() -> None:
         c5 = hopf_solver_for(st.model, cells, 4).expand_hopf(st, 1, root, order=5).c5
         assert c5 is not None
         errs.append(abs(c5 - ref) / abs(ref))
-    for a, b in zip(errs, errs[1:]):
-        assert 230.0 <= a / b <= 400.0, errs
-    assert errs[-1] < 1e-11
+    assert 230.0 <= errs[0] / errs[1] <= 400.0, errs
+    assert errs[1] > 1e-10 and errs[-1] < 1e-11, errs
 
 
 def test_landau_of_a_travelling_mode_predicts_the_limit_cycle() -> None:
