@@ -18,6 +18,7 @@ import importlib.util
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from typing import Any
@@ -68,6 +69,12 @@ finally:
 mark("petsc-ready")
 
 DOLFINX_VERSION: tuple[int, int] = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])  # type: ignore[assignment]
+
+# UFL of dolfinx 0.9 (Debian) warns "Applying str() to a metadata value of type ndarray"
+# when a form carries a custom quadrature rule (the 2D strip's x-rule, dynamics2d/problem.py):
+# it only builds the form's signature (the JIT cache key) from str(points), and our rules
+# differ in their number of points, so the str is a safe key. Newer UFL does not warn.
+warnings.filterwarnings("ignore", message=r"Applying str\(\) to a metadata value of type ndarray", category=UserWarning)
 
 __all__ = [
     "DOLFINX_VERSION",
