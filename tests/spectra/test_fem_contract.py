@@ -103,10 +103,27 @@ def test_too_large_problems_are_refused_before_assembly(args: tuple[str, ...]) -
 def test_json_output_is_one_object_with_no_petsc_message() -> None:
     """Cd, ν = 0.2, H = 300, e = 0.9 (a travelling leader: only the complex-shift
     EPS runs): the MUMPS option the code sets was reported unused on stdout after
-    the JSON object. Now stdout is exactly one JSON object."""
+    the JSON object. Now stdout is exactly one JSON object. On 70 cells (the earlier
+    default there), where the mode-number scan runs and sends the search to the
+    complex shift; the tail rule's coarser mesh finds the same leader by a real shift."""
     pytest.importorskip("dolfinx")
     r = _cli(
-        "eig", "--model", "Cd", "--nu", "0.2", "--H", "300", "--e", "0.9", "--method", "fem", "--nev", "4", "--json"
+        "eig",
+        "--model",
+        "Cd",
+        "--nu",
+        "0.2",
+        "--H",
+        "300",
+        "--e",
+        "0.9",
+        "--method",
+        "fem",
+        "--nev",
+        "4",
+        "--cells",
+        "70",
+        "--json",
     )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)  # raises on anything after the object
@@ -205,9 +222,37 @@ def test_a_reused_solver_resolves_each_state_as_the_cli_does(
     solver = StabilitySolver(model)
     solver.spectrum(UniformState(model, nu, 20.0, e), 1)  # reused: another mesh before
     got = solver.spectrum(state, nev)
-    assert got.complete and got.info["cells"] == R.default_cells(H, e)
+    tried = got.info["refinement"]["cells_tried"]
+    assert got.complete and tried[0] == R.start_cells(H, e) and got.info["cells"] == tried[-1]
+    assert got.info["refinement"]["tail"] <= R.TAIL_TARGET
     if H < 1e3:  # the CLI's numbers exactly (the large gap: its cells, to save a solve)
         assert np.array_equal(got.values, spectrum(state, nev).values)
     ref = analytic.spectrum(state, nev).values
     for w in got.values:
         assert np.min(np.abs(ref - w)) <= 1e-9 * abs(w) + 1e-12 * got.info["rate_scale"]
+
+
+@pytest.mark.parametrize(
+    "model, nu, e, H",
+    [("D", 0.7, 0.9, 30.0), ("B", 0.709, 0.5, 30.0), ("D", 0.7, 0.5, 30.0)],
+)
+def test_the_default_meets_its_target_for_every_reported_mode(model: str, nu: float, e: float, H: float) -> None:
+    """The uniform default claims 1e-10 for each of the 6 leading. The a-priori rule
+    max(8, ⌈0.35 s⌉) gave the 6th mode 1.86e-10, 1.39e-10 and 1.02e-10 off at these
+    points (8, 10, 10 cells; docs/measurements.md §14); the tail rule refines until
+    the reported modes are resolved. Truth: route 1 (the dispersion relation), each
+    of its 6 leading eigenvalues found among the FEM's to 1e-10 relative, and each
+    FEM eigenvalue among route 1's."""
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+    from fem_band.spectra.fem import spectrum
+
+    state = UniformState(model, nu, H, e)
+    got = spectrum(state, 6)
+    ref = analytic.spectrum(state, 6).values
+    assert got.complete and len(got.values) == len(ref) == 6
+    for r in ref:
+        assert np.min(np.abs(got.values - r)) <= 1e-10 * abs(r)
+    for w in got.values:
+        assert np.min(np.abs(ref - w)) <= 1e-10 * abs(w)

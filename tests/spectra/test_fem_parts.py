@@ -30,6 +30,21 @@ def test_resolution_policy_rules() -> None:
         R.uniform_resolution(1e6, 0.9)
 
 
+def test_the_uniform_state_tail_rule() -> None:
+    """Degree 8: the first mesh max(9, ⌈0.1 s⌉), then refined while the largest tail of
+    the reported modes exceeds 5e-6, predicted from the tail's decay ∝ cells^-6.5, at
+    least one cell more; other degrees keep the a-priori default and are not refined."""
+    s = 300.0 * (1 - 0.9**2) ** 0.25
+    assert R.start_cells(300.0, 0.9) == int(np.ceil(0.1 * s)) == 20
+    assert R.start_cells(1.0, 0.9) == 9
+    assert R.start_cells(300.0, 0.9, 6) == R.default_cells(300.0, 0.9, 6)
+    assert R.refined_cells(10, [1e-7, R.TAIL_TARGET]) is None
+    assert R.refined_cells(10, []) is None
+    assert R.refined_cells(10, [1e-7, 1.01 * R.TAIL_TARGET]) == 11
+    assert R.refined_cells(6, [9.4e-4, 1e-6]) == int(np.ceil(6 * (9.4e-4 / 5e-6) ** (1 / 6.5))) == 14
+    assert R.refined_cells(10, [1.0], 6) is None
+
+
 def test_the_other_layers_take_their_resolution_from_the_policy() -> None:
     from fem_band.app.scenes import engine
     from fem_band.banded import meshes

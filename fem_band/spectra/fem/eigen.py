@@ -26,6 +26,7 @@ and measurements: docs/methods-fem.md.
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -47,9 +48,13 @@ from fem_band.spectra.fem.polish import POLISHED_SHARE, PolishSettings, Rayleigh
 from fem_band.spectra.fem.resolution import (
     DEFAULT_CELLS,
     DEFAULT_DEGREE,
+    TAIL_REFINEMENTS,
     check_degree,
     check_size,
     default_cells,
+    refined_cells,
+    start_cells,
+    tail_rule,
     uniform_resolution,
 )
 from fem_band.spectra.fem.scan import ScanResult, projection_for
@@ -217,8 +222,13 @@ class StabilitySolver:
 
     # ------------------------------------------------------------ base states
     def _resolve(self, state: UniformState) -> None:
-        """An adaptive solver's discretisation for ``state`` (made or reused)."""
-        cells = uniform_resolution(state.H, state.e, self.degree).cells
+        """An adaptive solver's first discretisation for ``state`` (:func:`~.resolution.start_cells`)."""
+        cells = start_cells(state.H, state.e, self.degree)
+        check_size(cells, self.degree, f"H = {state.H:g} (e = {state.e:g}) needs {cells} cells at degree {self.degree}")
+        self._use_cells(cells)
+
+    def _use_cells(self, cells: int) -> None:
+        """Make the discretisation on ``cells`` cells current (made or reused)."""
         disc = self._discs.get(cells)
         if disc is None:
             disc = Discretisation(self.model, interval_mesh(cells), self.degree, self.settings, self.prefix)
@@ -255,9 +265,21 @@ class StabilitySolver:
 
     # ------------------------------------------------------------------- solve
     def spectrum(self, state: UniformState, nev: int = 6, **kw: Any) -> Spectrum:
-        """Leading eigenvalues of the uniform state ``state`` (forms are reused)."""
+        """Leading eigenvalues of the uniform state ``state`` (forms are reused). An
+        adaptive solver refines its mesh until the reported modes are resolved
+        (:func:`resolved_spectrum`), as ``fem-band eig`` does."""
         self.set_uniform(state)
-        return self.solve(nev, **kw)
+        if not self.adaptive:
+            return self.solve(nev, **kw)
+
+        def solve_at(cells: int) -> Spectrum:
+            if cells != self.cells:
+                self._use_cells(cells)
+                self.disc.base.set_uniform(state)
+                self._rates_of(self.disc.base)
+            return self.solve(nev, **kw)
+
+        return resolved_spectrum(state, self.degree, solve_at, self.cells)
 
     def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True) -> Spectrum:
         """The ``nev`` leading eigenvalues (largest real part first) of the current base state."""
@@ -277,7 +299,8 @@ class StabilitySolver:
         try:
             while True:
                 eigs = self._eigs(pencil, nev, shift, what)
-                flags = list(disc.shapes.artefacts(np.array([x for _, x in eigs.pairs]).T, pencil.col_scale))
+                tails = disc.shapes.tails(np.array([x for _, x in eigs.pairs]).T, pencil.col_scale)
+                flags = list(tails > s.checks.artefact_tol)
                 resolved = [w.real for (w, _), bad in zip(eigs.pairs, flags) if not bad]
                 if not resolved:
                     break
@@ -290,15 +313,18 @@ class StabilitySolver:
             raise
         # 4. resolved modes, cut at the accumulation point
         kept: list[tuple[complex, np.ndarray]] = []
+        kept_tails: list[float] = []
         dropped = 0
-        for (w, x), bad in zip(eigs.pairs, flags):
+        for (w, x), bad, t in zip(eigs.pairs, flags, tails):
             if len(kept) == nev + 2:
                 break
             if bad:
                 dropped += 1
                 continue
             kept.append((w, x))  # pairs come sorted, largest real part first
+            kept_tails.append(float(t))
         modes = [Mode(w, None, kind_of(w)) for w, _ in kept]
+        tail_of = {id(x): t for (_, x), t in zip(kept, kept_tails)}  # by eigenvector: the polish makes new Modes
         unresolved = [w for (w, _), bad in zip(eigs.pairs, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
         vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
@@ -330,6 +356,7 @@ class StabilitySolver:
             )
             for m in cut
         ]
+        mode_tails = [tail_of[id(vecs[id(m)])] for m in cut]  # the resolution indicator of each reported mode
         holes = count_holes(modes, unresolved, self.accumulation)
         # 7. the a-posteriori checks
         warnings += self._checks(eigs, scan, probe, modes, acc, cond, polish)
@@ -357,6 +384,7 @@ class StabilitySolver:
                 "polish_change": max((c for c, _ in polished), default=0.0),
                 "polish_spread": max((d for _, d in polished), default=0.0),
                 "eps_type": eigs.eps_type,
+                "tails": mode_tails,
             },
         )
 
@@ -435,14 +463,42 @@ class StabilitySolver:
             pass
 
 
+def resolved_spectrum(state: UniformState, degree: int, solve_at: Callable[[int], Spectrum], first: int) -> Spectrum:
+    """The uniform-state rule: the spectrum on ``first`` cells, then on the meshes
+    :func:`~.resolution.refined_cells` predicts from the eigenvector tails of the
+    reported modes, until their largest tail is at most
+    :data:`~.resolution.TAIL_TARGET` (at most :data:`~.resolution.TAIL_REFINEMENTS`
+    times; each mesh refused beyond the size guard). ``info["refinement"]`` records
+    the cells tried and the largest tail."""
+    cells, tried = int(first), [int(first)]
+    sp = solve_at(cells)
+    for _ in range(TAIL_REFINEMENTS):
+        nxt = refined_cells(cells, sp.info["tails"], degree)
+        if nxt is None:
+            break
+        check_size(nxt, degree, f"H = {state.H:g} (e = {state.e:g}) needs {nxt} cells at degree {degree}")
+        cells = nxt
+        tried.append(cells)
+        sp = solve_at(cells)
+    sp.info["refinement"] = {"cells_tried": tried, "tail": max(sp.info["tails"], default=0.0)}
+    return sp
+
+
 def spectrum(
     state: UniformState, nev: int = 6, *, degree: int | None = None, cells: int | None = None, vectors: bool = False
 ) -> Spectrum:
-    """One-shot FEM spectrum of a uniform state at the resolution of
-    :func:`~.resolution.uniform_resolution` (the defaults where None). Solvers are
-    cached per (model, degree, cells) (:func:`solver_for`)."""
+    """One-shot FEM spectrum of a uniform state: on ``cells`` cells when given, else by
+    the uniform-state rule (:func:`resolved_spectrum`; :func:`~.resolution.default_cells`
+    off degree 8). Solvers are cached per (model, degree, cells) (:func:`solver_for`)."""
     res = uniform_resolution(state.H, state.e, degree, cells)
-    return solver_for(state.model, degree=res.degree, cells=res.cells).spectrum(state, nev, vectors=vectors)
+    if cells is not None or not tail_rule(res.degree):
+        return solver_for(state.model, degree=res.degree, cells=res.cells).spectrum(state, nev, vectors=vectors)
+    p = res.degree
+    first = start_cells(state.H, state.e, p)
+    check_size(first, p, f"H = {state.H:g} (e = {state.e:g}) needs {first} cells at degree {p}")
+    return resolved_spectrum(
+        state, p, lambda c: solver_for(state.model, degree=p, cells=c).spectrum(state, nev, vectors=vectors), first
+    )
 
 
 #: the solvers of :func:`solver_for` (bounded, evicted ones released: fem_band.core.cache)

@@ -89,31 +89,41 @@ class ModeShapes:
         wts, basis = self._basis
         return dominant_mode_number(y, wts, wf, self.nmax, basis)
 
-    def artefacts(self, X: np.ndarray, col_scale: np.ndarray) -> np.ndarray:
-        """Per eigenvector (columns of X): True when it is not resolved at this mesh
-        and degree, i.e. some field's part beyond one degree lower (the cell-local
-        interpolation residual) exceeds ``artefact_tol`` of that field."""
-        tol = self.artefact_tol
+    def tails(self, X: np.ndarray, col_scale: np.ndarray) -> np.ndarray:
+        """Per eigenvector (columns of X): the largest, over its fields and their real
+        and imaginary parts, of the part beyond one degree lower (the cell-local
+        interpolation residual) relative to that part: the decay of the highest-degree
+        coefficients, which predicts how well the mesh resolves the mode (fields that
+        are rounding noise are not judged; 0 where none is)."""
         X = np.atleast_2d(X.T).T
-        if tol == np.inf:  # the check switched off (a caller that wants the discrete pairs as they are)
-            return np.zeros(X.shape[1], dtype=bool)
         Xs = X / col_scale[:, None]
         sizes = np.array([np.linalg.norm(Xs[d], axis=0) for d in self.layout.dofs])  # (4, m)
         big = sizes.max(axis=0)
-        bad = np.zeros(X.shape[1], dtype=bool)
+        worst = np.zeros(X.shape[1])
         for c, R in enumerate(self._tail):
             if R is None:
                 continue
             cell_dofs = self.layout.cell_dofs[c]
             judged = sizes[c] > NOISE * big
+            whole = NOISE * np.sqrt((np.abs(X[self.layout.dofs[c]]) ** 2).sum(axis=0))
             for part in (X.real, X.imag):
                 F = part[cell_dofs]  # (cells, d + 1, m)
                 res = np.einsum("ab,cbm->cam", R, F)
                 rn = np.sqrt((res**2).sum(axis=(0, 1)))
                 fn = np.sqrt((F**2).sum(axis=(0, 1)))
-                own = fn > NOISE * np.sqrt((np.abs(X[self.layout.dofs[c]]) ** 2).sum(axis=0))
-                bad |= judged & own & (rn > tol * fn)
-        return bad
+                own = judged & (fn > whole)
+                ratio = np.divide(rn, fn, out=np.zeros_like(rn), where=own)
+                worst = np.maximum(worst, ratio)
+        return worst
+
+    def artefacts(self, X: np.ndarray, col_scale: np.ndarray) -> np.ndarray:
+        """Per eigenvector (columns of X): True when it is not resolved at this mesh
+        and degree, i.e. some field's part beyond one degree lower (:meth:`tails`)
+        exceeds ``artefact_tol`` of that field."""
+        X = np.atleast_2d(X.T).T
+        if self.artefact_tol == np.inf:  # the check switched off (a caller that wants the discrete pairs as they are)
+            return np.zeros(X.shape[1], dtype=bool)
+        return np.asarray(self.tails(X, col_scale) > self.artefact_tol)
 
 
 __all__ = ["LABEL_BASIS_ENTRIES", "ModeShapes"]

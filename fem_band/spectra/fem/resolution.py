@@ -109,6 +109,54 @@ def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int
     return int(cells if p >= 6 else math.ceil(cells * 6 / p))
 
 
+#: uniform-state spectrum at degree 8: the largest tail (:meth:`~.labels.ModeShapes.tails`)
+#: of the reported modes accepted; above it the mesh is refined (measured over the
+#: phase diagrams of 13 models against route 1 in docs/methods-fem.md: every complete
+#: solve with its largest tail at most 5e-6 had all reported modes within 8.2e-12)
+TAIL_TARGET = 5e-6
+#: how the tail falls with the cells at degree 8: ∝ cells^-TAIL_DECAY (measured 6.7-6.8;
+#: the part beyond degree p − 1 of the P_{p−1} density field goes as h^{p−1})
+TAIL_DECAY = 6.5
+#: the first mesh of the uniform-state rule at degree 8: max(TAIL_START_CELLS, ⌈TAIL_START_SCALE s⌉)
+TAIL_START_CELLS = 9
+TAIL_START_SCALE = 0.1
+#: refinements of one uniform state at most (each predicted from the tail of the last)
+TAIL_REFINEMENTS = 8
+
+
+def tail_rule(degree: int) -> bool:
+    """Whether the uniform-state spectrum at ``degree`` follows the a-posteriori tail
+    rule (:func:`start_cells`, :func:`refined_cells`): degree 8, where it was measured;
+    other degrees keep the a-priori :func:`default_cells`."""
+    return int(degree) == DEFAULT_DEGREE
+
+
+def start_cells(H: float, e: float, degree: int = DEFAULT_DEGREE) -> int:
+    """The first mesh of a uniform-state spectrum: at degree 8 max(9, ⌈0.1 s⌉) with
+    s = H (1 − e²)^{1/4} (the cheapest start measured: most states need one solve, and
+    below ~12 cells a solve costs about the same whatever the cells);
+    :func:`default_cells` at any other degree."""
+    if not tail_rule(degree):
+        return default_cells(H, e, degree)
+    scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
+    return int(max(TAIL_START_CELLS, math.ceil(TAIL_START_SCALE * scale)))
+
+
+def refined_cells(cells: int, tails: list[float], degree: int = DEFAULT_DEGREE) -> int | None:
+    """The next mesh of a uniform-state spectrum solved on ``cells`` cells whose reported
+    modes have the eigenvector tails ``tails``; None when the largest is at most
+    :data:`TAIL_TARGET` (resolved), when nothing was reported, or off the tail rule's
+    degree. The next cells are predicted from the tail's decay ∝ cells^-TAIL_DECAY, at
+    least one more."""
+    if not tail_rule(degree) or not tails:
+        return None
+    worst = max(float(t) for t in tails)
+    if worst <= TAIL_TARGET:
+        return None
+    c = int(cells)
+    return int(max(c + 1, math.ceil(c * (worst / TAIL_TARGET) ** (1.0 / TAIL_DECAY))))
+
+
 def uniform_resolution(H: float, e: float, degree: int | None = None, cells: int | None = None) -> Resolution:
     """The resolution of a uniform-state spectrum: the given degree and cells, the
     defaults where None; refused (InputError) beyond the size guard."""
@@ -251,6 +299,11 @@ __all__ = [
     "SCENE_DEGREE",
     "SCENE_ERROR_CONSTANT",
     "SCENE_ERROR_MARGIN",
+    "TAIL_DECAY",
+    "TAIL_REFINEMENTS",
+    "TAIL_START_CELLS",
+    "TAIL_START_SCALE",
+    "TAIL_TARGET",
     "cells_for_mode",
     "cells_for_point",
     "check_degree",
@@ -261,6 +314,9 @@ __all__ = [
     "max_dofs",
     "pencil_dofs",
     "resolvable_kx",
+    "refined_cells",
     "scene_error",
+    "start_cells",
+    "tail_rule",
     "uniform_resolution",
 ]
