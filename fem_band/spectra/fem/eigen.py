@@ -272,17 +272,23 @@ class StabilitySolver:
         if not self.adaptive:
             return self.solve(nev, **kw)
 
-        def solve_at(cells: int) -> Spectrum:
+        def solve_at(cells: int, trial: bool) -> Spectrum:
             if cells != self.cells:
                 self._use_cells(cells)
                 self.disc.base.set_uniform(state)
                 self._rates_of(self.disc.base)
-            return self.solve(nev, **kw)
+            return self.solve(nev, trial=trial, **kw)
 
         return resolved_spectrum(state, self.degree, solve_at, self.cells)
 
-    def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True) -> Spectrum:
-        """The ``nev`` leading eigenvalues (largest real part first) of the current base state."""
+    def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True, trial: bool = False) -> Spectrum:
+        """The ``nev`` leading eigenvalues (largest real part first) of the current base state.
+
+        ``trial``: a mesh of the uniform-state rule that may be refined; when its
+        reported modes' tails call for a finer mesh (:func:`~.resolution.refined_cells`)
+        the solve stops before the polish, labels and checks, and returns no modes,
+        only ``info["tails"]`` and ``info["trial"] = True`` (the finer mesh's solve
+        does them)."""
         if int(nev) < 1:
             raise InputError(f"nev = {nev} is outside the allowed range nev >= 1")
         nev = int(nev)
@@ -328,6 +334,10 @@ class StabilitySolver:
         unresolved = [w for (w, _), bad in zip(eigs.pairs, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
         vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
+        if trial:
+            cut_tails = [tail_of[id(vecs[id(m)])] for m in cut]
+            if refined_cells(self.cells, cut_tails, self.degree) is not None:
+                return Spectrum("fem", [], nev, info={"cells": self.cells, "tails": cut_tails, "trial": True})
         # 5. the polish
         warnings: list[str] = []
         cond = pencil.rounding
@@ -463,23 +473,26 @@ class StabilitySolver:
             pass
 
 
-def resolved_spectrum(state: UniformState, degree: int, solve_at: Callable[[int], Spectrum], first: int) -> Spectrum:
+def resolved_spectrum(
+    state: UniformState, degree: int, solve_at: Callable[[int, bool], Spectrum], first: int
+) -> Spectrum:
     """The uniform-state rule: the spectrum on ``first`` cells, then on the meshes
     :func:`~.resolution.refined_cells` predicts from the eigenvector tails of the
     reported modes, until their largest tail is at most
     :data:`~.resolution.TAIL_TARGET` (at most :data:`~.resolution.TAIL_REFINEMENTS`
-    times; each mesh refused beyond the size guard). ``info["refinement"]`` records
-    the cells tried and the largest tail."""
+    times; each mesh refused beyond the size guard). ``solve_at(cells, trial)``: a
+    trial solve that needs refinement stops before the polish (``solve``'s
+    ``trial``). ``info["refinement"]`` records the cells tried and the largest tail."""
     cells, tried = int(first), [int(first)]
-    sp = solve_at(cells)
-    for _ in range(TAIL_REFINEMENTS):
+    sp = solve_at(cells, True)
+    for k in range(TAIL_REFINEMENTS):
         nxt = refined_cells(cells, sp.info["tails"], degree)
         if nxt is None:
             break
         check_size(nxt, degree, f"H = {state.H:g} (e = {state.e:g}) needs {nxt} cells at degree {degree}")
         cells = nxt
         tried.append(cells)
-        sp = solve_at(cells)
+        sp = solve_at(cells, k + 1 < TAIL_REFINEMENTS)  # the last one allowed is solved in full
     sp.info["refinement"] = {"cells_tried": tried, "tail": max(sp.info["tails"], default=0.0)}
     return sp
 
@@ -497,7 +510,10 @@ def spectrum(
     first = start_cells(state.H, state.e, p)
     check_size(first, p, f"H = {state.H:g} (e = {state.e:g}) needs {first} cells at degree {p}")
     return resolved_spectrum(
-        state, p, lambda c: solver_for(state.model, degree=p, cells=c).spectrum(state, nev, vectors=vectors), first
+        state,
+        p,
+        lambda c, trial: solver_for(state.model, degree=p, cells=c).spectrum(state, nev, vectors=vectors, trial=trial),
+        first,
     )
 
 
