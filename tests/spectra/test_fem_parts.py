@@ -31,12 +31,15 @@ def test_resolution_policy_rules() -> None:
 
 
 def test_the_uniform_state_tail_rule() -> None:
-    """Degree 8: the first mesh max(9, ⌈0.1 s⌉), then refined while the largest tail of
-    the reported modes exceeds 5e-6, predicted from the tail's decay ∝ cells^-6.5, at
-    least one cell more; other degrees keep the a-priori default and are not refined."""
+    """Degree 8: the first mesh max(9, ⌈0.1 s⌉) up to s = 250, ⌈12.5 + 0.05 s⌉ beyond,
+    then refined while the largest tail of the reported modes exceeds 5e-6, predicted
+    from the tail's decay ∝ cells^-6.5, at least one cell more; other degrees keep the
+    a-priori default and are not refined."""
     s = 300.0 * (1 - 0.9**2) ** 0.25
     assert R.start_cells(300.0, 0.9) == int(np.ceil(0.1 * s)) == 20
     assert R.start_cells(1.0, 0.9) == 9
+    s2 = 2000.0 * (1 - 0.9**2) ** 0.25
+    assert R.start_cells(2000.0, 0.9) == int(np.ceil(12.5 + 0.05 * s2)) == 79
     assert R.start_cells(300.0, 0.9, 6) == R.default_cells(300.0, 0.9, 6)
     assert R.refined_cells(10, [1e-7, R.TAIL_TARGET]) is None
     assert R.refined_cells(10, []) is None

@@ -117,9 +117,12 @@ TAIL_TARGET = 5e-6
 #: how the tail falls with the cells at degree 8: ∝ cells^-TAIL_DECAY (measured 6.7-6.8;
 #: the part beyond degree p − 1 of the P_{p−1} density field goes as h^{p−1})
 TAIL_DECAY = 6.5
-#: the first mesh of the uniform-state rule at degree 8: max(TAIL_START_CELLS, ⌈TAIL_START_SCALE s⌉)
+#: the first mesh of the uniform-state rule at degree 8: max(TAIL_START_CELLS,
+#: ⌈min(TAIL_START_SCALE s, TAIL_START_LARGE[0] + TAIL_START_LARGE[1] s)⌉), i.e. 0.1 s up
+#: to s = 250 and 0.05 s more per unit of s beyond (the need per unit s falls at large gaps)
 TAIL_START_CELLS = 9
 TAIL_START_SCALE = 0.1
+TAIL_START_LARGE = (12.5, 0.05)
 #: refinements of one uniform state at most (each predicted from the tail of the last)
 TAIL_REFINEMENTS = 8
 
@@ -133,13 +136,15 @@ def tail_rule(degree: int) -> bool:
 
 def start_cells(H: float, e: float, degree: int = DEFAULT_DEGREE) -> int:
     """The first mesh of a uniform-state spectrum: at degree 8 max(9, ⌈0.1 s⌉) with
-    s = H (1 − e²)^{1/4} (the cheapest start measured: most states need one solve, and
-    below ~12 cells a solve costs about the same whatever the cells);
+    s = H (1 − e²)^{1/4} up to s = 250, 12.5 + 0.05 s beyond (the cheapest starts
+    measured: most states need one solve, below ~12 cells a solve costs about the same
+    whatever the cells, and at large gaps the need per unit s is mostly below 0.1);
     :func:`default_cells` at any other degree."""
     if not tail_rule(degree):
         return default_cells(H, e, degree)
     scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
-    return int(max(TAIL_START_CELLS, math.ceil(TAIL_START_SCALE * scale)))
+    a, b = TAIL_START_LARGE
+    return int(max(TAIL_START_CELLS, math.ceil(min(TAIL_START_SCALE * scale, a + b * scale))))
 
 
 def refined_cells(cells: int, tails: list[float], degree: int = DEFAULT_DEGREE) -> int | None:
@@ -302,6 +307,7 @@ __all__ = [
     "TAIL_DECAY",
     "TAIL_REFINEMENTS",
     "TAIL_START_CELLS",
+    "TAIL_START_LARGE",
     "TAIL_START_SCALE",
     "TAIL_TARGET",
     "cells_for_mode",
