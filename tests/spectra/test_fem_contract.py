@@ -234,13 +234,15 @@ def test_a_reused_solver_resolves_each_state_as_the_cli_does(
 
 @pytest.mark.parametrize(
     "model, nu, e, H",
-    [("D", 0.7, 0.9, 30.0), ("B", 0.709, 0.5, 30.0), ("D", 0.7, 0.5, 30.0)],
+    [("D", 0.7, 0.9, 30.0), ("B", 0.709, 0.5, 30.0), ("D", 0.7, 0.5, 30.0), ("D", 0.705, 0.9, 1000.0)],
 )
 def test_the_default_meets_its_target_for_every_reported_mode(model: str, nu: float, e: float, H: float) -> None:
     """The uniform default claims 1e-10 for each of the 6 leading. The a-priori rule
     max(8, ⌈0.35 s⌉) gave the 6th mode 1.86e-10, 1.39e-10 and 1.02e-10 off at these
     points (8, 10, 10 cells; docs/measurements.md §14); the tail rule refines until
-    the reported modes are resolved. Truth: route 1 (the dispersion relation), each
+    the reported modes are resolved. At H = 1000 its first mesh (46 cells, the need
+    ~0.4 s = 260) resolved no pair at all: refined from the dropped pairs' tails
+    (nothing was reported before). Truth: route 1 (the dispersion relation), each
     of its 6 leading eigenvalues found among the FEM's to 1e-10 relative, and each
     FEM eigenvalue among route 1's."""
     pytest.importorskip("dolfinx")

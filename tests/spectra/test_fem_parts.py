@@ -48,6 +48,15 @@ def test_the_uniform_state_tail_rule() -> None:
     assert R.refined_cells(10, [1.0], 6) is None
 
 
+def test_the_tail_rule_judges_the_dropped_pairs_when_nothing_is_reported() -> None:
+    pytest.importorskip("dolfinx")
+    from fem_band.spectra.fem.eigen import resolution_indicator
+
+    assert resolution_indicator([1e-7, 2e-6], 0.3) == [1e-7, 2e-6]
+    assert resolution_indicator([], 0.3) == [0.3]
+    assert resolution_indicator([], None) == []
+
+
 def test_the_other_layers_take_their_resolution_from_the_policy() -> None:
     from fem_band.app.scenes import engine
     from fem_band.banded import meshes

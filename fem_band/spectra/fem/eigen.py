@@ -334,10 +334,13 @@ class StabilitySolver:
         unresolved = [w for (w, _), bad in zip(eigs.pairs, flags) if bad]
         cut, acc = cut_at_accumulation(modes, nev, self.accumulation, unresolved)
         vecs = {id(m): x for m, (_, x) in zip(modes, kept)}  # cut returns the same objects
+        # nothing resolved to report: the best-resolved dropped pair stands for the mesh
+        unresolved_tail = float(min(tails)) if not cut and len(tails) else None
         if trial:
             cut_tails = [tail_of[id(vecs[id(m)])] for m in cut]
-            if refined_cells(self.cells, cut_tails, self.degree) is not None:
-                return Spectrum("fem", [], nev, info={"cells": self.cells, "tails": cut_tails, "trial": True})
+            if refined_cells(self.cells, resolution_indicator(cut_tails, unresolved_tail), self.degree) is not None:
+                info = {"cells": self.cells, "tails": cut_tails, "unresolved_tail": unresolved_tail, "trial": True}
+                return Spectrum("fem", [], nev, info=info)
         # 5. the polish
         warnings: list[str] = []
         cond = pencil.rounding
@@ -395,6 +398,7 @@ class StabilitySolver:
                 "polish_spread": max((d for _, d in polished), default=0.0),
                 "eps_type": eigs.eps_type,
                 "tails": mode_tails,
+                "unresolved_tail": unresolved_tail,
             },
         )
 
@@ -473,6 +477,16 @@ class StabilitySolver:
             pass
 
 
+def resolution_indicator(tails: list[float], unresolved_tail: float | None) -> list[float]:
+    """The tails the tail rule judges: those of the reported modes; where none was
+    reported because every pair SLEPc found was dropped as unresolved (a first mesh far
+    below the need), the smallest tail among those pairs (measured: D, ν = 0.705,
+    e = 0.9, H = 2000 on 79 cells reported nothing; it needs ~520)."""
+    if tails:
+        return list(tails)
+    return [] if unresolved_tail is None else [float(unresolved_tail)]
+
+
 def resolved_spectrum(
     state: UniformState, degree: int, solve_at: Callable[[int, bool], Spectrum], first: int
 ) -> Spectrum:
@@ -486,7 +500,7 @@ def resolved_spectrum(
     cells, tried = int(first), [int(first)]
     sp = solve_at(cells, True)
     for k in range(TAIL_REFINEMENTS):
-        nxt = refined_cells(cells, sp.info["tails"], degree)
+        nxt = refined_cells(cells, resolution_indicator(sp.info["tails"], sp.info.get("unresolved_tail")), degree)
         if nxt is None:
             break
         check_size(nxt, degree, f"H = {state.H:g} (e = {state.e:g}) needs {nxt} cells at degree {degree}")
@@ -550,6 +564,8 @@ __all__ = [
     "ShiftSettings",
     "SlepcSettings",
     "StabilitySolver",
+    "resolution_indicator",
+    "resolved_spectrum",
     "default_cells",
     "field_element",
     "interval_mesh",
