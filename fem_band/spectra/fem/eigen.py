@@ -153,9 +153,10 @@ class StabilitySolver:
     """Linear stability of base states of one model.
 
     ``cells`` or ``mesh`` given: that one mesh at ``degree`` for every base state.
-    Neither: each uniform state gets the resolution ``fem-band eig`` gives it
-    (:func:`~.resolution.uniform_resolution`; the last
-    :data:`KEEP_DISCRETISATIONS` are kept), starting from :data:`DEFAULT_CELLS`."""
+    Neither: :meth:`spectrum` gives each uniform state the resolution ``fem-band eig``
+    gives it (the tail rule, :func:`resolved_spectrum`; the last
+    :data:`KEEP_DISCRETISATIONS` discretisations are kept), starting from
+    :data:`DEFAULT_CELLS` before the first state."""
 
     def __init__(
         self,

@@ -5,7 +5,11 @@ Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
 
 * the uniform-state spectrum (``fem-band eig``, :func:`fem_band.spectra.fem.spectrum`,
   a :class:`~fem_band.spectra.fem.eigen.StabilitySolver` without a fixed mesh):
-  degree :data:`DEFAULT_DEGREE`, cells :func:`default_cells` (grown with H);
+  degree :data:`DEFAULT_DEGREE`, cells by the a-posteriori tail rule (first mesh
+  :func:`start_cells`, refined by :func:`refined_cells` until the eigenvector tails
+  of the reported modes are at most :data:`TAIL_TARGET`); the a-priori
+  :func:`default_cells` (grown with H) at other degrees and for the k_x route,
+  ``evolve`` and the Landau expansion;
 * the scenes' growth-rate grids: degree :data:`SCENE_DEGREE`, per point the first
   of :data:`CELL_BUCKETS` with ≥ 2 n cells whose predicted error meets the scene's
   target relative to the point's |ω| (:func:`cells_for_point`);
