@@ -5,7 +5,11 @@ Uses (the measurements behind each rule are in ``docs/methods-fem.md``):
 
 * the uniform-state spectrum (``fem-band eig``, :func:`fem_band.spectra.fem.spectrum`,
   a :class:`~fem_band.spectra.fem.eigen.StabilitySolver` without a fixed mesh):
-  degree :data:`DEFAULT_DEGREE`, cells :func:`default_cells` (grown with H);
+  degree :data:`DEFAULT_DEGREE`, cells by the a-posteriori tail rule (first mesh
+  :func:`start_cells`, refined by :func:`refined_cells` until the eigenvector tails
+  of the reported modes are at most :data:`TAIL_TARGET`); the a-priori
+  :func:`default_cells` (grown with H) at other degrees and for the k_x route,
+  ``evolve`` and the Landau expansion;
 * the scenes' growth-rate grids: degree :data:`SCENE_DEGREE`, per point the first
   of :data:`CELL_BUCKETS` with ≥ 2 n cells whose predicted error meets the scene's
   target relative to the point's |ω| (:func:`cells_for_point`);
@@ -107,6 +111,59 @@ def default_cells(H: float, e: float = 0.9, degree: int = DEFAULT_DEGREE) -> int
         return int(max(DEFAULT_CELLS, math.ceil(0.35 * scale)))
     cells = max(20, math.ceil(scale / 2.0))
     return int(cells if p >= 6 else math.ceil(cells * 6 / p))
+
+
+#: uniform-state spectrum at degree 8: the largest tail (:meth:`~.labels.ModeShapes.tails`)
+#: of the reported modes accepted; above it the mesh is refined (measured over the
+#: phase diagrams of 13 models against route 1 in docs/methods-fem.md: every complete
+#: solve with its largest tail at most 5e-6 had all reported modes within 8.2e-12)
+TAIL_TARGET = 5e-6
+#: how the tail falls with the cells at degree 8: ∝ cells^-TAIL_DECAY (measured 6.7-6.8;
+#: the part beyond degree p − 1 of the P_{p−1} density field goes as h^{p−1})
+TAIL_DECAY = 6.5
+#: the first mesh of the uniform-state rule at degree 8: max(TAIL_START_CELLS,
+#: ⌈min(TAIL_START_SCALE s, TAIL_START_LARGE[0] + TAIL_START_LARGE[1] s)⌉), i.e. 0.1 s up
+#: to s = 250 and 0.05 s more per unit of s beyond (the need per unit s falls at large gaps)
+TAIL_START_CELLS = 9
+TAIL_START_SCALE = 0.1
+TAIL_START_LARGE = (12.5, 0.05)
+#: refinements of one uniform state at most (each predicted from the tail of the last)
+TAIL_REFINEMENTS = 8
+
+
+def tail_rule(degree: int) -> bool:
+    """Whether the uniform-state spectrum at ``degree`` follows the a-posteriori tail
+    rule (:func:`start_cells`, :func:`refined_cells`): degree 8, where it was measured;
+    other degrees keep the a-priori :func:`default_cells`."""
+    return int(degree) == DEFAULT_DEGREE
+
+
+def start_cells(H: float, e: float, degree: int = DEFAULT_DEGREE) -> int:
+    """The first mesh of a uniform-state spectrum: at degree 8 max(9, ⌈0.1 s⌉) with
+    s = H (1 − e²)^{1/4} up to s = 250, 12.5 + 0.05 s beyond (the cheapest starts
+    measured: most states need one solve, below ~12 cells a solve costs about the same
+    whatever the cells, and at large gaps the need per unit s is mostly below 0.1);
+    :func:`default_cells` at any other degree."""
+    if not tail_rule(degree):
+        return default_cells(H, e, degree)
+    scale = float(H) * max(1.0 - float(e) ** 2, 0.0) ** 0.25
+    a, b = TAIL_START_LARGE
+    return int(max(TAIL_START_CELLS, math.ceil(min(TAIL_START_SCALE * scale, a + b * scale))))
+
+
+def refined_cells(cells: int, tails: list[float], degree: int = DEFAULT_DEGREE) -> int | None:
+    """The next mesh of a uniform-state spectrum solved on ``cells`` cells whose reported
+    modes have the eigenvector tails ``tails``; None when the largest is at most
+    :data:`TAIL_TARGET` (resolved), when nothing was reported, or off the tail rule's
+    degree. The next cells are predicted from the tail's decay ∝ cells^-TAIL_DECAY, at
+    least one more."""
+    if not tail_rule(degree) or not tails:
+        return None
+    worst = max(float(t) for t in tails)
+    if worst <= TAIL_TARGET:
+        return None
+    c = int(cells)
+    return int(max(c + 1, math.ceil(c * (worst / TAIL_TARGET) ** (1.0 / TAIL_DECAY))))
 
 
 def uniform_resolution(H: float, e: float, degree: int | None = None, cells: int | None = None) -> Resolution:
@@ -251,6 +308,12 @@ __all__ = [
     "SCENE_DEGREE",
     "SCENE_ERROR_CONSTANT",
     "SCENE_ERROR_MARGIN",
+    "TAIL_DECAY",
+    "TAIL_REFINEMENTS",
+    "TAIL_START_CELLS",
+    "TAIL_START_LARGE",
+    "TAIL_START_SCALE",
+    "TAIL_TARGET",
     "cells_for_mode",
     "cells_for_point",
     "check_degree",
@@ -261,6 +324,9 @@ __all__ = [
     "max_dofs",
     "pencil_dofs",
     "resolvable_kx",
+    "refined_cells",
     "scene_error",
+    "start_cells",
+    "tail_rule",
     "uniform_resolution",
 ]
