@@ -54,6 +54,7 @@ from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.physics.models import Model, get_model
 from fem_band.physics.uniform import UniformState, beta_d, neutral_gap
 from fem_band.spectra.fem.eigen import StabilitySolver
+from fem_band.spectra.fem.polish import leading_sign_stable
 from fem_band.spectra.result import orientation
 
 
@@ -388,14 +389,16 @@ class BandedProblem:
         listed value is not known to lead, so ``stable`` is None (undetermined; the
         spectrum, with its holes and warnings, is kept). Measured: model A0, ν̄ = 0.05,
         at the fold H = 298.66 the list had one hole above −0.0109 and the fold's zero
-        eigenvalue was missing, yet the state was called stable."""
+        eigenvalue was missing, yet the state was called stable. A list whose only flag
+        is the polish's rounding one has its verdict where the sign is beyond that
+        rounding (:func:`fem_band.spectra.fem.polish.leading_sign_stable`)."""
         disc = st.disc or self.base
         disc.eig.set_base(self.base_function(st.z, st.H, disc), st.H, self.e)
         spec = disc.eig.solve(self.spectrum_nev if nev is None else nev, vectors=False)
         if not spec.modes:
             raise ConvergenceError(f"no eigenvalue converged for the banded state at H = {st.H:g}")
         lead = spec.modes[0].value
-        stable = bool(lead.real < 0) if spec.complete else None
+        stable = leading_sign_stable(spec)
         return replace(st, spectrum=spec, leading_eigenvalue=complex(lead), stable=stable)
 
     # ------------------------------------------------------------------ branches

@@ -6,6 +6,8 @@ the verdicts and values of the paths they replaced."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -145,3 +147,44 @@ def test_base_function_is_the_interpolation_field_by_field():
             ref[dofs] = vals
         assert np.array_equal(U.x.array, ref)
         disc.release()
+
+
+def test_a_state_flagged_only_for_rounding_has_its_verdict() -> None:
+    """Model A's band at H 200 (ν̄ 0.5): its leader −1.04e-4 is flagged only by the
+    polish's rounding estimate ("may be off by ~1e-8 (relative)"); the sign is beyond
+    SLEPc's a-priori rounding eps·r (4.6e-7) 223 times, so the state is stable, not
+    undetermined (it was None, as 59 of the 105 states of the whole branch)."""
+    from fem_band.physics.models import get_model
+    from fem_band.spectra.fem.polish import ROUNDING_FLAG
+
+    st, _ = banded_state(get_model(MODEL), NU, 200.0)
+    spec = st.spectrum
+    assert spec is not None and not spec.complete and spec.holes == 0
+    assert spec.warnings and all(w.startswith(ROUNDING_FLAG) for w in spec.warnings), spec.warnings
+    assert st.leading_eigenvalue is not None and st.leading_eigenvalue.real < -1e-5
+    assert abs(st.leading_eigenvalue.real) > 100 * spec.info["rounding"]  # measured 223 times
+    assert st.stable is True
+
+
+def test_the_rounding_rule_gives_no_verdict_where_the_list_or_the_sign_is_in_doubt() -> None:
+    """The rule's refusals, on spectra made by hand: another warning, a hole, too few
+    eigenvalues, or a growth rate within the rounding estimate leave ``stable`` None."""
+    from fem_band.spectra.fem.polish import ROUNDING_FLAG, leading_sign_stable
+    from fem_band.spectra.result import Mode, Spectrum
+
+    flag = f"{ROUNDING_FLAG}-1.0e-04, but SLEPc's rounding estimate 1e-4 is so large ..."
+
+    def spec(w: complex, **kw: Any) -> Spectrum:
+        base: dict[str, Any] = {"warnings": [flag], "info": {"rounding": 1e-8}}
+        base.update(kw)
+        return Spectrum("fem", [Mode(w, None, "stationary"), Mode(-1.0, None, "stationary")], 2, **base)
+
+    assert leading_sign_stable(spec(-1e-4)) is True
+    assert leading_sign_stable(spec(+1e-4)) is False
+    assert leading_sign_stable(spec(-1e-4, warnings=[flag, "missed: a leader above the list"])) is None
+    assert leading_sign_stable(spec(-1e-4, holes=1)) is None
+    assert leading_sign_stable(spec(-1e-9)) is None  # within the rounding estimate
+    assert leading_sign_stable(spec(-1e-4, info={})) is None  # no estimate: no verdict
+    short = Spectrum("fem", [Mode(-1e-4, None, "stationary")], 2, warnings=[flag], info={"rounding": 1e-8})
+    assert leading_sign_stable(short) is None
+    assert leading_sign_stable(spec(-1e-4, warnings=[])) is True  # complete: the sign

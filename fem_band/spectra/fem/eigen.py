@@ -400,6 +400,7 @@ class StabilitySolver:
                 "eps_type": eigs.eps_type,
                 "tails": mode_tails,
                 "unresolved_tail": unresolved_tail,
+                "rounding": cond,
             },
         )
 

@@ -37,6 +37,9 @@ BORDER_SCALE = 1e-12
 #: docs/methods-fem.md): a polished value whose estimate times this exceeds
 #: ``cond_tol`` is flagged "ill-conditioned" even when its last step is still (not moving).
 POLISHED_SHARE = 1e-4
+#: the start of the one polish warning that is about a value's last digits only (its
+#: rounding estimate is large), not about whether it is an eigenvalue or which one leads
+ROUNDING_FLAG = "ill-conditioned: polished w = "
 
 
 def bilinear_value(form: Any, X: Any, Y: Any, x: np.ndarray, y: np.ndarray) -> complex:
@@ -231,7 +234,7 @@ def polish_modes(
             # relative to |w|; at a neutral point, relative to a millionth of the
             # distance to the next eigenvalue
             warnings.append(
-                f"ill-conditioned: polished w = {value:.6e}, but SLEPc's rounding "
+                f"{ROUNDING_FLAG}{value:.6e}, but SLEPc's rounding "
                 f"estimate {cond / max(abs(w), 1e-300):.1e} is so large that the polished value may "
                 f"be off by ~{POLISHED_SHARE * cond / max(abs(w), 1e-300):.1e} (relative)"
             )
@@ -244,10 +247,33 @@ def polish_modes(
     return out, stats, warnings
 
 
+def leading_sign_stable(spec: Any) -> bool | None:
+    """Whether the leading eigenvalue of a FEM spectrum has a negative real part, where
+    that is known: a complete spectrum, or one whose only warnings are the rounding flag
+    (:data:`ROUNDING_FLAG`: the polished values' last digits are in doubt, not which
+    eigenvalues lead; no hole, nothing missing) with |Re ω| above SLEPc's a-priori
+    rounding estimate eps·r itself (the polished error is measured at ~1e-4 of it). Else
+    None. Why: a banded state of model A beyond H ≈ 160 (leader −1.6e-4, flagged "may be
+    off by 1.4e-8 relative") had no verdict, 59 of the 105 states of the whole branch."""
+    if not spec.modes:
+        return None
+    re = spec.modes[0].value.real
+    if spec.complete:
+        return bool(re < 0)
+    found = spec.converged >= spec.requested or spec.accumulation is not None
+    only_rounding = bool(spec.warnings) and all(str(w).startswith(ROUNDING_FLAG) for w in spec.warnings)
+    rounding = spec.info.get("rounding")
+    if found and spec.holes == 0 and only_rounding and rounding is not None and abs(re) > rounding:
+        return bool(re < 0)
+    return None
+
+
 __all__ = [
     "bilinear_value",
+    "leading_sign_stable",
     "BORDER_SCALE",
     "POLISHED_SHARE",
+    "ROUNDING_FLAG",
     "PolishSettings",
     "RayleighQuotient",
     "polish",
