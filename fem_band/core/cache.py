@@ -39,7 +39,8 @@ MESH_BUDGET = 100
 #: sum is seen at once and checked against MESH_BUDGET when a table is made.
 BOUNDS: dict[str, tuple[int, int]] = {
     "uniform-solvers": (16, 1),  # spectra.fem.eigen.solver_for (a fixed-mesh solver: one mesh)
-    "kx-solvers": (16, 1),  # spectra.fem.kx.solver_for
+    "kx-solvers": (14, 1),  # spectra.fem.kx.solver_for
+    "kx-templates": (2, 1),  # spectra.fem.kx: compiled forms, bound to the first mesh's coefficients
     # banded.api.problem: each keeps up to banded.discretisation.DISC_CACHE + 2 discretisations
     # (the least recently used, the base, the one kept), each with its own mesh
     "banded-problems": (4, 8),

@@ -63,7 +63,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from fem_band.core.cache import BOUNDS, Memo
-from fem_band.core.compat import SLEPc, dolfinx
+from fem_band.core.compat import MPI, SLEPc, bind_form, dolfinx
 from fem_band.core.errors import ConvergenceError, InputError, check_range
 from fem_band.physics.forms import stability_forms_kx
 from fem_band.physics.models import Model, get_model
@@ -97,6 +97,46 @@ def standard_projections(P: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...] | 
         return None
     Ci = scipy.linalg.solve_triangular(C, np.eye(C.shape[0]), lower=True, check_finite=False)
     return tuple(Ci @ Pi @ Ci.T for Pi in P[:3])
+
+
+@dataclass(frozen=True)
+class _Template:
+    """The k_x forms of one (model, degree) compiled once, with the coefficients
+    (U0, X, Y) and constants (H, e) they were made with: the four bilinear forms
+    (a0, a1, a2, b), their functionals f(X, Y) (the polish's quotient) and the
+    mass row ∫ν' (the k = 0 border)."""
+
+    model: Model
+    coefficients: tuple[Any, ...]
+    constants: tuple[Any, ...]
+    forms: tuple[Any, ...]
+    functionals: tuple[Any, ...]
+    r: Any
+
+
+def _template(model: Model, base: BaseSpace, X: Any, Y: Any) -> _Template:
+    """Derive (``ufl.derivative``, :func:`stability_forms_kx`) and compile the k_x forms
+    about ``base``'s U0. Why: deriving and compiling took ~0.7 s per mesh (UFL
+    derivative expansion and signatures; the JIT cache hit only spares the C
+    compiler), paid once per column of a (k, H) map whose gaps need different
+    cells; binding a compiled form to a new mesh (``create_form``) takes
+    milliseconds, and its kernels are the same, so the matrices are too."""
+    import ufl
+
+    comm = MPI.COMM_SELF
+    forms = stability_forms_kx(model, base.U0, base.H, base.e, base.quadrature_degree)
+    return _Template(
+        model,
+        (base.U0, X, Y),
+        (base.H, base.e),
+        tuple(fem.compile_form(comm, f) for f in forms),
+        tuple(fem.compile_form(comm, ufl.action(ufl.action(f, X), Y)) for f in forms),
+        fem.compile_form(comm, ufl.TestFunction(base.V)[0] * ufl.dx),
+    )
+
+
+#: compiled k_x forms per (model, degree, quadrature degree): the first mesh's coefficients
+_TEMPLATES: Memo[tuple[Any, int, int], _Template] = Memo("kx-templates")
 
 
 def _finite(w: np.ndarray) -> np.ndarray:
@@ -170,15 +210,19 @@ class KxSolver:
         self.prefix = prefix
         self.V, self.U0, self.H, self.e = self.base.V, self.base.U0, self.base.H, self.base.e
         self.layout = self.base.layout
-        forms = stability_forms_kx(self.model, self.U0, self.H, self.e, self.base.quadrature_degree)
-        self._forms = [fem.form(f) for f in forms]
-        import ufl
-
         # the same forms as functionals f(X, Y) of two Functions, for the quotient of _polish
         self._X, self._Y = fem.Function(self.V), fem.Function(self.V)
-        self._functionals = [fem.form(ufl.action(ufl.action(f, self._X), self._Y)) for f in forms]
-
-        self._r = fem.form(ufl.TestFunction(self.V)[0] * ufl.dx)
+        # compiled once per (model, degree) and bound to this mesh (:func:`_template`)
+        tpl = _TEMPLATES.get_or_make(
+            (self.model, self.degree, self.base.quadrature_degree),
+            lambda: _template(self.model, self.base, self._X, self._Y),
+            valid=lambda t: t.model is self.model or t.model == self.model,
+        )
+        cmap = dict(zip(tpl.coefficients, (self.U0, self._X, self._Y)))
+        kmap = dict(zip(tpl.constants, (self.H, self.e)))
+        self._forms = [bind_form(c, [self.V, self.V], mesh, cmap, kmap) for c in tpl.forms]
+        self._functionals = [bind_form(c, [], mesh, cmap, kmap) for c in tpl.functionals]
+        self._r = bind_form(tpl.r, [self.V], mesh, cmap, kmap)
         self._dirichlet = self.layout.dirichlet
         self.shapes = ModeShapes(self.layout, max(4, self.cells * self.degree // 2), self.settings.artefact_tol)
         self.projection = projection_for(self.layout, self.layout.size)
@@ -306,7 +350,9 @@ class KxSolver:
         unresolved = [w for (w, _), bad in zip(found, flags) if bad]
         K, B2 = self._bordered(L.real.tocsr(), B) if k == 0.0 else (None, None)
         ops = self._polish_operators(K, B2, L, B) if resolved and self.settings.polish_steps > 0 else None
-        polished = [self._polish(ops, k, w, x) for w, x in resolved[: nev + 2]]
+        listed = resolved[: nev + 2]
+        which = self._to_polish(listed, nev)
+        polished = [self._polish(ops, k, w, x) if p else (w, x) for (w, x), p in zip(listed, which)]
         modes = [Mode(w, None, kind_of(w), self._fields(x) if vectors else None) for w, x in polished]
         modes, acc = cut_at_accumulation(sort_modes(modes), nev, self.accumulation, unresolved)
         holes = count_holes(modes, unresolved, self.accumulation)
@@ -527,6 +573,27 @@ class KxSolver:
         Ap = L[perm][:, perm].astype(complex).tocsc()
         Bp = B[perm][:, perm].astype(complex).tocsc()
         return Ap, Bp, Bp.T.tocsc(), perm
+
+    def _to_polish(self, listed: list[tuple[complex, np.ndarray]], nev: int) -> list[bool]:
+        """Which of the listed pairs (largest real part first) :meth:`solve` polishes:
+        the ``nev`` it reports, and a later one only where a polish could change what
+        is reported. A polish moves a value by at most ``polish_jump`` relative (else
+        it is rejected), so a pair below the nev-th can enter the reported list, or
+        cross the accumulation point (the cut of ``cut_at_accumulation``), only from
+        within twice that of the nev-th value or of ω∞. Why: the reported values are
+        the ones polished before (bit for bit); the rest were polished (a SuperLU
+        factorisation and eight form evaluations each) and then dropped — two of
+        three polishes of a map's nev = 1 point."""
+        jump = 2 * self.settings.polish_jump
+        if len(listed) <= nev:
+            return [True] * len(listed)
+        edges = [listed[nev - 1][0]]
+        if self.accumulation is not None and np.isfinite(self.accumulation):
+            edges.append(complex(self.accumulation))
+        return [
+            i < nev or any(abs(w.real - e.real) <= jump * max(abs(w), abs(e)) + 1e-6 * abs(e) for e in edges)
+            for i, (w, _) in enumerate(listed)
+        ]
 
     def _polish(
         self,
