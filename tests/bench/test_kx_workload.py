@@ -24,3 +24,9 @@ def test_rel_error_is_against_the_nearest_truth() -> None:
     assert kx.rel_error(np.array([1.0 - 2.0j, -3.0]), truth) == 0.0
     assert kx.rel_error(np.array([], dtype=complex), truth) == float("inf")
     assert abs(kx.rel_error(np.array([-3.0 + 3e-9]), truth) - 1e-9) < 1e-15
+
+
+def test_cpu_median_returns_the_result_and_cpu_seconds() -> None:
+    calls: list[int] = []
+    seconds, out = kx.cpu_median(lambda: calls.append(1) or len(calls), 3)
+    assert out == 3 and len(calls) == 3 and seconds >= 0.0

@@ -7,7 +7,8 @@ Two kinds of ratio (goal 1 each, issue #20):
   uniform state at one k. Each route at its *cheapest resolution that meets*
   :data:`TARGET` (relative error of all six against the truth), chosen from a
   ladder (FEM cells :data:`FEM_CELLS` at degree 8, Chebyshev N :data:`CHEB_N`)
-  before the timing; then timed per point, median of ``repeats``: FEM
+  before the timing; then timed per point in CPU seconds of this process
+  (:func:`cpu_median`, the workload's one timer), median of ``repeats``: FEM
   ``KxSolver.spectrum`` (set the base state, assemble the four matrices, locate,
   solve, polish; the solver and its compiled forms made once, as in a sweep),
   Chebyshev ``chebyshev_kx.spectrum`` at that N (build, dense solve, polish; no
@@ -29,11 +30,13 @@ Two kinds of ratio (goal 1 each, issue #20):
   ``mpirun -n 2`` of the same map (a subprocess, columns dealt round-robin,
   gathered on rank 0) must give the serial numbers bit for bit: its verdict and
   time are in the notes; a map that differs is reported as an error of inf. Both
-  FEM maps run in fresh processes (:func:`_map_run`; the time is the map's own,
-  interpreter start and imports excluded).
+  FEM maps run in fresh processes (:func:`_map_run`; the time is the map's own
+  CPU seconds, interpreter start and imports excluded; the mpirun note gives
+  its wall seconds); the peer's map is CPU seconds of the bench's process.
 
 ``python -m fem_band.bench.workloads.kx --map NK NH --out FILE`` computes the FEM
-map over the ranks of COMM_WORLD and writes it (rank 0) with its wall time.
+map over the ranks of COMM_WORLD and writes it (rank 0) with rank 0's CPU seconds and the
+wall seconds of the map.
 """
 
 from __future__ import annotations
@@ -87,13 +90,34 @@ def rel_error(values: np.ndarray, truth: np.ndarray) -> float:
     return float(max(np.min(np.abs(truth - v)) / abs(v) for v in values))
 
 
-def _median_time(f: Any, repeats: int) -> tuple[float, Any]:
+def cpu_median(f: Any, repeats: int = 1) -> tuple[float, Any]:
+    """(median CPU seconds of this process over ``repeats`` calls of ``f``, the last
+    result): the one timer of this workload (points, the map's peer, the map
+    process). CPU, not wall, time: on a shared machine the wall clock shows the
+    load as well as the work (each process runs one thread)."""
     ts, out = [], None
     for _ in range(max(1, repeats)):
-        t = time.perf_counter()
+        t = time.process_time()
         out = f()
-        ts.append(time.perf_counter() - t)
+        ts.append(time.process_time() - t)
     return float(np.median(ts)), out
+
+
+def _ratio(name: str, fem: tuple[float, float], peer: tuple[str, float, float], truth: str, note: str) -> Ratio:
+    """A Ratio of this workload: fem (seconds, error), peer (name, seconds, error),
+    goal 1 and the error floor TARGET."""
+    return Ratio(
+        workload=name,
+        fem_seconds=fem[0],
+        fem_error=fem[1],
+        peer=peer[0],
+        peer_seconds=peer[1],
+        peer_error=peer[2],
+        goal=1.0,
+        error_floor=TARGET,
+        truth=truth,
+        note=note,
+    )
 
 
 # ------------------------------------------------------------------ points
@@ -134,26 +158,21 @@ def point_ratio(model: str, nu: float, H: float, k: float, quick: bool, repeats:
     cells, _ = _cheapest(FEM_CELLS, lambda c: _fem_point(st, k, c), truth)
     N, _ = _cheapest(CHEB_N, lambda n: _cheb_point(st, k, n), truth)
     _fem_point(st, k, cells)  # warm: solver and forms exist, as in a sweep
-    tf, vf = _median_time(lambda: _fem_point(st, k, cells), repeats)
-    tc, vc = _median_time(lambda: _cheb_point(st, k, N), repeats)
+    tf, vf = cpu_median(lambda: _fem_point(st, k, cells), repeats)
+    tc, vc = cpu_median(lambda: _cheb_point(st, k, N), repeats)
     ef, ec = rel_error(vf, truth), rel_error(vc, truth)
     name = f"kx point {model} ν {nu:g} H {H:g} k {k:g}"
     log(f"bench: {name}: FEM {cells} cells {tf:.3f} s ({ef:.1e}), Chebyshev N {N} {tc:.3f} s ({ec:.1e})")
     truth_note = f"Chebyshev k_x N {TRUTH_N} (ten leaders); FEM at {CHECK_CELLS} cells agrees to {check:.1e}"
     if not check <= TARGET:
         truth_note += f" — NOT within the target {TARGET:.0e}: the truth is in doubt"
-    return Ratio(
-        workload=name,
-        fem_seconds=tf,
-        fem_error=ef,
-        peer=f"Chebyshev k_x N {N}",
-        peer_seconds=tc,
-        peer_error=ec,
-        goal=1.0,
-        error_floor=TARGET,
-        truth=truth_note,
-        note=f"six leaders, each route at its cheapest resolution meeting {TARGET:.0e} (FEM degree 8, {cells} cells); "
-        f"median of {max(1, repeats)}",
+    return _ratio(
+        name,
+        (tf, ef),
+        (f"Chebyshev k_x N {N}", tc, ec),
+        truth_note,
+        f"six leaders, each route at its cheapest resolution meeting {TARGET:.0e} (FEM degree 8, {cells} cells); "
+        f"CPU seconds, median of {max(1, repeats)}",
     )
 
 
@@ -213,16 +232,16 @@ def _mpirun() -> str | None:
     return which("mpirun")
 
 
-def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | None, float, str]:
+def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | None, float, float, str]:
     """The FEM map by a fresh ``python -m fem_band.bench.workloads.kx --map`` process
-    (``ranks`` > 1: under ``mpirun -n ranks``): the map, the seconds it reports for the
-    map itself (interpreter start and imports excluded; meshes, forms and solves
-    included), and why not."""
+    (``ranks`` > 1: under ``mpirun -n ranks``): the map, the CPU seconds (rank 0's)
+    and wall seconds it reports for the map itself (interpreter start and imports
+    excluded; meshes, forms and solves included), and why not."""
     pre: list[str] = []
     if ranks > 1:
         mpirun = _mpirun()
         if mpirun is None:
-            return None, float("nan"), "no mpirun found"
+            return None, float("nan"), float("nan"), "no mpirun found"
         pre = [mpirun, "-n", str(ranks)]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "map.npy"
@@ -232,9 +251,14 @@ def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | Non
         r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
         if r.returncode != 0 or not out.exists():
             tail = (r.stderr.strip().splitlines() or ["no output"])[-1]
-            return None, float("nan"), f"{' '.join(pre) or 'serial'} failed (status {r.returncode}: {tail})"
-        seconds = float(json.loads(r.stdout.strip().splitlines()[-1])["seconds"])
-        return np.load(out), seconds, ""
+            return (
+                None,
+                float("nan"),
+                float("nan"),
+                f"{' '.join(pre) or 'serial'} failed (status {r.returncode}: {tail})",
+            )
+        rep = json.loads(r.stdout.strip().splitlines()[-1])
+        return np.load(out), float(rep["seconds"]), float(rep["wall"]), ""
 
 
 def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
@@ -251,7 +275,7 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     # serial and mpirun -n 2 each in a fresh process: the same command, so the same history
     # (in the bench's own process, after the point workloads, the serial map differed
     # from mpirun's by 3.3e-15 on 2026-12-21: see docs/kx.md)
-    W0, tf, why0 = _map_run(n, n, 1, log)
+    W0, tf, _, why0 = _map_run(n, n, 1, log)
     if W0 is None:
         raise RuntimeError(f"bench kx: the serial FEM map did not run: {why0}")
     W = W0
@@ -290,22 +314,24 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     stride = 1 if quick else PEER_STRIDE
     cols = list(range(0, n, stride))
     log(f"bench: kx map, Chebyshev N {N} on {len(cols)} of {n} columns")
-    t = time.perf_counter()
     C = np.full_like(W, np.nan)
-    for j in cols:
-        C[j] = _column(Hs[j], ks, "chebyshev", N=N)
-    tc = (time.perf_counter() - t) * n / len(cols)
+
+    def peer_map() -> None:
+        for j in cols:
+            C[j] = _column(Hs[j], ks, "chebyshev", N=N)
+
+    tc = cpu_median(peer_map)[0] * n / len(cols)
     ec = _worst([err(C, cols), ec_sample]) if stride > 1 else err(C)
     fails = int(np.count_nonzero(~np.isfinite(W))), int(np.count_nonzero(~np.isfinite(C[cols])))
-    M2, t2, why = _map_run(n, n, 2, log)
+    M2, _, t2, why = _map_run(n, n, 2, log)
     same = M2 is not None and M2.shape == W.shape and M2.tobytes() == W.tobytes()
     if M2 is None:
         mpi_note = f"mpirun -n 2: not run ({why})"
     elif same:
-        mpi_note = f"mpirun -n 2: bit-identical to the serial map ({t2:.1f} s)"
+        mpi_note = f"mpirun -n 2: bit-identical to the serial map ({t2:.1f} s wall)"
     else:
         diff = float(np.nanmax(np.abs(M2 - W))) if M2.shape == W.shape else float("nan")
-        mpi_note = f"mpirun -n 2: DIFFERS from the serial map (max |Δω| {diff:.1e}; {t2:.1f} s)"
+        mpi_note = f"mpirun -n 2: DIFFERS from the serial map (max |Δω| {diff:.1e}; {t2:.1f} s wall)"
     name = f"kx map {n}x{n} A ν 0.5 (k ≤ 3, H 5–150)"
     truth_note = (
         f"leader at {len(sample)} grid points vs Chebyshev k_x N {TRUTH_N}; "
@@ -314,34 +340,24 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     scaled = "" if stride == 1 else f"; peer timed on {len(cols)} of {n} H columns and scaled by {n / len(cols):g}"
     fem_err = ef if (same or M2 is None) else float("inf")
     log(f"bench: {name}: FEM {tf:.1f} s ({ef:.1e}), Chebyshev N {N} {tc:.1f} s ({ec:.1e}); {mpi_note}")
+    verdict = "met" if tf <= MAP_GOAL_SECONDS and n == 64 else "not met" if n == 64 else "quick map: not judged"
     return [
-        Ratio(
-            workload=name,
-            fem_seconds=tf,
-            fem_error=fem_err,
-            peer=f"Chebyshev k_x N {N} map",
-            peer_seconds=tc,
-            peer_error=ec,
-            goal=1.0,
-            error_floor=TARGET,
-            truth=truth_note,
-            note=f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; "
-            f"FEM serial (a fresh process, its map's own seconds) through dispatch.kx_column (k_x policy cells, one assembly per H, every cost "
-            f"included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: "
-            f"{'met' if tf <= MAP_GOAL_SECONDS and n == 64 else 'not met' if n == 64 else 'quick map: not judged'}; "
+        _ratio(
+            name,
+            (tf, fem_err),
+            (f"Chebyshev k_x N {N} map", tc, ec),
+            truth_note,
+            f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; CPU seconds; FEM serial (a fresh "
+            f"process, its map's own CPU seconds) through dispatch.kx_column (k_x policy cells, one assembly per H, "
+            f"every cost included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: {verdict}; "
             f"{mpi_note}",
         ),
-        Ratio(
-            workload=f"{name} vs the 60 s goal",
-            fem_seconds=tf * (64 * 64) / (n * n),
-            fem_error=fem_err,
-            peer="the issue's goal: 64 x 64 in 60 s serial",
-            peer_seconds=MAP_GOAL_SECONDS,
-            peer_error=float("inf"),
-            goal=1.0,
-            error_floor=TARGET,
-            truth=truth_note,
-            note=("measured at 64 x 64" if n == 64 else f"quick: the {n} x {n} map's time scaled by 4096/{n * n}")
+        _ratio(
+            f"{name} vs the 60 s goal",
+            (tf * (64 * 64) / (n * n), fem_err),
+            ("the issue's goal: 64 x 64 in 60 s serial", MAP_GOAL_SECONDS, float("inf")),
+            truth_note,
+            ("measured at 64 x 64" if n == 64 else f"quick: the {n} x {n} map's time scaled by 4096/{n * n}")
             + f"; {mpi_note}",
         ),
     ]
@@ -366,11 +382,11 @@ def _main(argv: list[str]) -> int:
     import fem_band.spectra.fem.kx  # noqa: F401  (the FEM stack's imports, outside the timing)
 
     comm = MPI.COMM_WORLD
-    t = time.perf_counter()
-    W = fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None)
+    wall = time.perf_counter()
+    cpu, W = cpu_median(lambda: fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None))
     if comm.rank == 0 and W is not None:
         np.save(a.out, W)
-        print(json.dumps({"seconds": time.perf_counter() - t, "ranks": comm.size}))
+        print(json.dumps({"seconds": cpu, "wall": time.perf_counter() - wall, "ranks": comm.size}))
     return 0
 
 
