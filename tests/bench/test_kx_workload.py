@@ -30,3 +30,11 @@ def test_cpu_median_returns_the_result_and_cpu_seconds() -> None:
     calls: list[int] = []
     seconds, out = kx.cpu_median(lambda: calls.append(1) or len(calls), 3)
     assert out == 3 and len(calls) == 3 and seconds >= 0.0
+
+
+def test_map_cells_scale_the_kx_policy() -> None:
+    from fem_band.spectra.fem.resolution import kx_cells
+
+    assert kx.map_cells(150.0, 1.0) == kx_cells(150.0, kx.E, 3.0) == 35
+    assert kx.map_cells(150.0, 0.5) == 18
+    assert kx.map_cells(5.0, 0.5) == kx.MAP_MIN_CELLS

@@ -20,8 +20,10 @@ Two kinds of ratio (goal 1 each, issue #20):
   (:func:`map_grid`: k = 0, logarithmic from 1e-4 to 0.1, linear to 3; H from 5
   to 150), 64 × 64 (quick: 8 × 8). FEM through the batched dispatcher entry
   :func:`fem_band.spectra.dispatch.kx_column` (one solver, one assembly per H,
-  the k_x policy's cells for k ≤ 3), every cost included (meshes, compiled forms
-  from the JIT cache, assembly); the peer the same dispatcher entry with
+  :func:`map_cells`: a scale of the k_x policy's cells for k ≤ 3, the smallest of
+  :data:`MAP_CELL_SCALES` meeting :data:`TARGET` on the sample, as for the peer's
+  N), every cost included (meshes, compiled forms from the JIT cache, assembly);
+  the peer the same dispatcher entry with
   method chebyshev at the smallest N of :data:`MAP_N` that meets :data:`TARGET`
   on the sample. Accuracy: the leader at :data:`MAP_SAMPLE` points of the grid
   against Chebyshev N = :data:`TRUTH_N`. The full map's peer is timed on every
@@ -70,7 +72,24 @@ CHEB_N = (24, 32, 40, 48, 56, 64, 80, 96, 112, 128)
 MAP_N = (32, 40, 48, 56, 64, 80, 96)
 PEER_STRIDE = 8
 #: the map's accuracy sample: (k index, H index) as fractions of the grid
-MAP_SAMPLE = ((0, 0), (1, 0), (0.5, 0.5), (1, 1), (0, 1), (0.25, 1), (0.75, 0.25), (0.1, 0.6))
+MAP_SAMPLE = (
+    (0, 0),
+    (1, 0),
+    (0.5, 0.5),
+    (1, 1),
+    (0, 1),
+    (0.25, 1),
+    (0.75, 0.25),
+    (0.1, 0.6),
+    (0.4, 0.4),
+    (1, 0.4),
+    (0.6, 0.8),
+    (1, 0.7),
+)
+#: the FEM map's cells per gap: scale × the k_x policy's cells for k ≤ 3 (at least
+#: MAP_MIN_CELLS), the smallest scale meeting TARGET on the sample (as the peer's N)
+MAP_CELL_SCALES = (0.5, 0.6, 0.7, 0.85, 1.0)
+MAP_MIN_CELLS = 8
 #: the issue's absolute goal for the 64 × 64 map, serial, seconds
 MAP_GOAL_SECONDS = 60.0
 
@@ -197,12 +216,20 @@ def _column(H: float, ks: np.ndarray, method: str, **res: Any) -> np.ndarray:
     return w.real + 1j * np.abs(w.imag)
 
 
-def fem_map(n_k: int, n_H: int, comm: Any = None) -> np.ndarray | None:
-    """The FEM map (rows H, columns k), columns dealt round-robin over ``comm``'s
-    ranks and gathered on rank 0 (None on the others)."""
+def map_cells(H: float, scale: float) -> int:
+    """The FEM map's cells at gap H (degree 8): ``scale`` × the k_x policy's cells
+    for the map's largest k (3), at least :data:`MAP_MIN_CELLS`."""
+    from fem_band.spectra.fem.resolution import kx_cells
+
+    return max(MAP_MIN_CELLS, int(np.ceil(scale * kx_cells(float(H), E, 3.0))))
+
+
+def fem_map(n_k: int, n_H: int, comm: Any = None, scale: float = 1.0) -> np.ndarray | None:
+    """The FEM map (rows H, columns k) at :func:`map_cells` (``scale``), columns dealt
+    round-robin over ``comm``'s ranks and gathered on rank 0 (None on the others)."""
     ks, Hs = map_grid(n_k, n_H)
     rank, size = (0, 1) if comm is None else (comm.rank, comm.size)
-    mine = [(i, _column(H, ks, "fem")) for i, H in enumerate(Hs) if i % size == rank]
+    mine = [(i, _column(H, ks, "fem", cells=map_cells(H, scale))) for i, H in enumerate(Hs) if i % size == rank]
     parts = [mine] if comm is None else comm.gather(mine, root=0)
     if rank != 0:
         return None
@@ -232,7 +259,7 @@ def _mpirun() -> str | None:
     return which("mpirun")
 
 
-def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | None, float, float, str]:
+def _map_run(n_k: int, n_H: int, ranks: int, log: Log, scale: float) -> tuple[np.ndarray | None, float, float, str]:
     """The FEM map by a fresh ``python -m fem_band.bench.workloads.kx --map`` process
     (``ranks`` > 1: under ``mpirun -n ranks``): the map, the CPU seconds (rank 0's)
     and wall seconds it reports for the map itself (interpreter start and imports
@@ -246,7 +273,7 @@ def _map_run(n_k: int, n_H: int, ranks: int, log: Log) -> tuple[np.ndarray | Non
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "map.npy"
         cmd = [*pre, sys.executable, "-m", "fem_band.bench.workloads.kx"]
-        cmd += ["--map", str(n_k), str(n_H), "--out", str(out)]
+        cmd += ["--map", str(n_k), str(n_H), "--cell-scale", repr(scale), "--out", str(out)]
         log(f"bench: kx map {n_k} x {n_H}, FEM, {ranks} rank(s) (subprocess)")
         r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
         if r.returncode != 0 or not out.exists():
@@ -272,10 +299,27 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     for i, j in sample:
         w = chebyshev_kx.spectrum(_state("A", 0.5, float(Hs[j])), float(ks[i]), 2, N=TRUTH_N).values[0]
         truth[i, j] = complex(w.real, abs(w.imag))
+
     # serial and mpirun -n 2 each in a fresh process: the same command, so the same history
     # (in the bench's own process, after the point workloads, the serial map differed
     # from mpirun's by 3.3e-15 on 2026-12-21: see docs/kx.md)
-    W0, tf, _, why0 = _map_run(n, n, 1, log)
+    # the FEM's cells: the smallest scale of the k_x policy meeting TARGET on the sample
+    def fem_sample(scale: float) -> float:
+        return _worst(
+            [
+                abs(_column(Hs[j], np.array([ks[i]]), "fem", cells=map_cells(Hs[j], scale))[0] - truth[i, j])
+                / abs(truth[i, j])
+                for i, j in sample
+            ]
+        )
+
+    scale = MAP_CELL_SCALES[-1]
+    for cand in MAP_CELL_SCALES:
+        if fem_sample(cand) <= TARGET:
+            scale = cand
+            break
+    log(f"bench: kx map, FEM cells {scale:g} x the k_x policy's (at least {MAP_MIN_CELLS})")
+    W0, tf, _, why0 = _map_run(n, n, 1, log, scale)
     if W0 is None:
         raise RuntimeError(f"bench kx: the serial FEM map did not run: {why0}")
     W = W0
@@ -323,7 +367,7 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
     tc = cpu_median(peer_map)[0] * n / len(cols)
     ec = _worst([err(C, cols), ec_sample]) if stride > 1 else err(C)
     fails = int(np.count_nonzero(~np.isfinite(W))), int(np.count_nonzero(~np.isfinite(C[cols])))
-    M2, _, t2, why = _map_run(n, n, 2, log)
+    M2, _, t2, why = _map_run(n, n, 2, log, scale)
     same = M2 is not None and M2.shape == W.shape and M2.tobytes() == W.tobytes()
     if M2 is None:
         mpi_note = f"mpirun -n 2: not run ({why})"
@@ -348,8 +392,9 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             (f"Chebyshev k_x N {N} map", tc, ec),
             truth_note,
             f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; CPU seconds; FEM serial (a fresh "
-            f"process, its map's own CPU seconds) through dispatch.kx_column (k_x policy cells, one assembly per H, "
-            f"every cost included){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: {verdict}; "
+            f"process, its map's own CPU seconds) through dispatch.kx_column (one assembly per H, "
+            f"every cost included; cells {scale:g} x the k_x policy's, at least {MAP_MIN_CELLS}, the smallest of "
+            f"{MAP_CELL_SCALES} meeting {TARGET:.0e} on the sample){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: {verdict}; "
             f"{mpi_note}",
         ),
         _ratio(
@@ -377,13 +422,14 @@ def _main(argv: list[str]) -> int:
 
     p = argparse.ArgumentParser(prog="python -m fem_band.bench.workloads.kx")
     p.add_argument("--map", nargs=2, type=int, required=True, metavar=("NK", "NH"))
+    p.add_argument("--cell-scale", type=float, default=1.0, help="FEM cells: this x the k_x policy's (map_cells)")
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
     import fem_band.spectra.fem.kx  # noqa: F401  (the FEM stack's imports, outside the timing)
 
     comm = MPI.COMM_WORLD
     wall = time.perf_counter()
-    cpu, W = cpu_median(lambda: fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None))
+    cpu, W = cpu_median(lambda: fem_map(a.map[0], a.map[1], comm if comm.size > 1 else None, a.cell_scale))
     if comm.rank == 0 and W is not None:
         np.save(a.out, W)
         print(json.dumps({"seconds": cpu, "wall": time.perf_counter() - wall, "ranks": comm.size}))
