@@ -22,7 +22,7 @@ Two kinds of ratio (goal 1 each, issue #20):
   :func:`fem_band.spectra.dispatch.kx_column` (one solver, one assembly per H,
   :func:`map_cells`: a scale of the k_x policy's cells for k ≤ 3, the smallest of
   :data:`MAP_CELL_SCALES` meeting :data:`TARGET` on the sample, as for the peer's
-  N, and agreeing with the policy's cells to :data:`TARGET` on the whole k columns
+  N, and agreeing with the policy's cells to :data:`AGREE` on the whole k columns
   of the sample's gaps), every cost included (meshes, compiled forms from the JIT cache, assembly);
   the peer the same dispatcher entry with
   method chebyshev at the smallest N of :data:`MAP_N` that meets :data:`TARGET`
@@ -89,8 +89,10 @@ MAP_SAMPLE = (
 )
 #: the FEM map's cells per gap: scale × the k_x policy's cells for k ≤ 3 (at least
 #: MAP_MIN_CELLS), the smallest scale meeting TARGET on the sample (as the peer's N)
-#: whose whole k columns at the sample's gaps agree with the policy's to TARGET
+#: whose whole k columns at the sample's gaps agree with the policy's to AGREE
 MAP_CELL_SCALES = (0.5, 0.6, 0.7, 0.85, 1.0)
+#: ... and agreeing with the policy's cells to this on the whole k columns of the sample's gaps
+AGREE = TARGET / 10
 MAP_MIN_CELLS = 8
 #: the issue's absolute goal for the 64 × 64 map, serial, seconds
 MAP_GOAL_SECONDS = 60.0
@@ -316,15 +318,16 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         )
 
     # ... and whose whole k columns at the sample's gaps agree with the policy's (scale 1)
-    # to TARGET: the sample alone let 0.5 through on 2026-12-21 (8 x 8: 4.3e-11 on the
-    # sample, 1.5e-9 at H 67.1, k 2.52 with 8 cells, off the sample)
+    # to AGREE: the sample alone let 0.5 through on 2026-12-21 (8 x 8: 4.3e-11 on the
+    # sample, 1.5e-9 at H 67.1, k 2.52 with 8 cells, off the sample); agreement to TARGET
+    # itself let 0.6 through with 1.0e-10 there (10 cells)
     gaps = sorted({j for _, j in sample})
     policy = {j: _column(Hs[j], ks, "fem", cells=map_cells(Hs[j], 1.0)) for j in gaps}
 
     def columns_agree(scale: float) -> bool:
         for j in gaps:
             w = _column(Hs[j], ks, "fem", cells=map_cells(Hs[j], scale))
-            if not np.all(np.isfinite(w)) or _worst(list(np.abs(w - policy[j]) / np.abs(policy[j]))) > TARGET:
+            if not np.all(np.isfinite(w)) or _worst(list(np.abs(w - policy[j]) / np.abs(policy[j]))) > AGREE:
                 return False
         return True
 
@@ -409,7 +412,7 @@ def map_ratios(quick: bool, repeats: int, log: Log) -> list[Ratio]:
             f"points without an answer: FEM {fails[0]}, Chebyshev {fails[1]}; CPU seconds; FEM serial (a fresh "
             f"process, its map's own CPU seconds) through dispatch.kx_column (one assembly per H, "
             f"every cost included; cells {scale:g} x the k_x policy's, at least {MAP_MIN_CELLS}, the smallest of "
-            f"{MAP_CELL_SCALES} meeting {TARGET:.0e} on the sample and agreeing with the policy's cells to it on "
+            f"{MAP_CELL_SCALES} meeting {TARGET:.0e} on the sample and agreeing with the policy's cells to {AGREE:.0e} on "
             f"the sample gaps' whole columns){scaled}; absolute goal {MAP_GOAL_SECONDS:g} s for 64 x 64 serial: {verdict}; "
             f"{mpi_note}",
         ),
