@@ -105,7 +105,8 @@ ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
     "analytic": (),
     "banded": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/banded.py"),
     "landau": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/landau.py"),
-    "dynamics2d": ("dynamics2d", "dynamics", "spectra/fem", "spectra/result.py", "app/scenes/dynamics2d.py"),
+    # banded: the y nodes (banded.meshes) and the 1D evolve's polish onto the band (banded.api)
+    "dynamics2d": ("dynamics2d", "dynamics", "banded", "spectra/fem", "spectra/result.py", "app/scenes/dynamics2d.py"),
 }
 _COMMON_SOURCES = (
     "spectra/analytic.py",
