@@ -78,3 +78,25 @@ def test_the_dynamics2d_digest_covers_every_module_its_run_imports() -> None:
             if m not in covered:
                 missing.add(rel)
     assert not missing, f"modules the dynamics2d scenes run but route_digest does not cover: {sorted(missing)}"
+
+
+def test_a_users_petsc_option_is_part_of_the_scene_key() -> None:
+    """The scene sets ts_bdf_order only where the user has not (a user's value wins): a run
+    under -fem_band_dyn2d_ts_bdf_order 2 must not be cached under the key of the scene's own
+    BDF4 (a later plain run would be served the BDF2 result). Options of other prefixes
+    and none at all give the plain key."""
+    from fem_band.app.scenes.cache import key_of
+    from fem_band.core.compat import PETSc
+    from fem_band.dynamics2d.api import PREFIX
+
+    name = "dynamics2d-bands-A"
+    opts = PETSc.Options()
+    assert not opts.hasName(PREFIX + "ts_bdf_order")
+    plain = key_of(d2.cache_inputs(name, "coarse"))
+    opts.setValue(PREFIX + "ts_bdf_order", 2)
+    try:
+        mine = key_of(d2.cache_inputs(name, "coarse"))
+        assert d2.user_options() == {PREFIX + "ts_bdf_order": "2"}
+    finally:
+        opts.delValue(PREFIX + "ts_bdf_order")
+    assert mine != plain and key_of(d2.cache_inputs(name, "coarse")) == plain

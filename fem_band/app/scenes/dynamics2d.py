@@ -239,23 +239,40 @@ def run_case(name: str, ctx: Any) -> dict[str, dict[str, np.ndarray]] | None:
     }
 
 
+def user_options() -> dict[str, str]:
+    """The PETSc options set by the user (command line, ``--petsc``, PETSC_OPTIONS) for the
+    code's own objects (prefix ``fem_band_``): they change the run (``ts_bdf_order``, the
+    tolerances, the linear solver; a user's value wins over the scene's), so they are part
+    of its cache key. The code's own defaults are never left in the database
+    (:func:`fem_band.core.compat.petsc_defaults`), so the key is stable between runs."""
+    from fem_band.core.compat import PETSc
+
+    opts = PETSc.Options().getAll()
+    return {k: str(v) for k, v in sorted(opts.items()) if k.startswith("fem_band_")}
+
+
+def cache_inputs(name: str, level: str) -> dict[str, Any]:
+    """Everything one scene's result depends on: its key in the scene cache."""
+    from fem_band import __version__
+    from fem_band.app.scenes.engine import route_digest
+
+    return {
+        "scene": name,
+        "version": __version__,
+        "source": route_digest("dynamics2d"),
+        "e": E,
+        "case": asdict(CASES[name]),
+        "resolution": asdict(RESOLUTIONS[name][level]),
+        "petsc_options": user_options(),
+        "ranks": 1,  # the result does not depend on the ranks (docs/dynamics2d.md)
+    }
+
+
 def _cached_compute(name: str):
     def compute(ctx: Any) -> dict[str, Any] | None:
-        from fem_band import __version__
         from fem_band.app.scenes.cache import STATS, key_of
-        from fem_band.app.scenes.engine import route_digest
 
-        case, res = CASES[name], RESOLUTIONS[name][ctx.level]
-        inputs = {
-            "scene": name,
-            "version": __version__,
-            "source": route_digest("dynamics2d"),
-            "e": E,
-            "case": asdict(case),
-            "resolution": asdict(res),
-            "ranks": 1,  # the result does not depend on the ranks (docs/dynamics2d.md)
-        }
-        key = key_of(inputs)
+        key = key_of(cache_inputs(name, ctx.level))
         flat = ctx.cache.load(name, "A", key) if ctx.root else None
         if ctx.comm.bcast(flat is not None, root=0):
             STATS["hits"] += 1 if ctx.root else 0
@@ -295,7 +312,7 @@ def key_numbers(name: str):
         kh = s["kx"] * s["Lx"] / res.nx
         notes.append(
             f"resolution: N_x {res.nx} (harmonics m <= {res.nx // 2} on the cell-edge grid; k h = {kh:.3g} for "
-            f"the mode), y {res.y_mesh}, Q{res.degree}, BDF{res.bdf_order}, tol {res.tol:g}, t <= {res.t_end:g}"
+            f"the mode), y {res.y_mesh}, Q{res.degree}, {s['scheme']} (the run's), tol {res.tol:g}, t <= {res.t_end:g}"
         )
         if not CASES[name].project:
             notes.append(
@@ -310,7 +327,11 @@ def key_numbers(name: str):
         if s["mass_error"] > MASS_TOL:
             notes.append(
                 f"mass error {s['mass_error']:.2g} above rounding ({MASS_TOL:g})"
-                + (f": BDF{res.bdf_order}'s known drift (docs/dynamics2d.md)" if res.bdf_order > 2 else "")
+                + (
+                    f": {s['scheme']}'s known drift (docs/dynamics2d.md)"
+                    if s["scheme"] in ("bdf3", "bdf4", "bdf5", "bdf6")
+                    else ""
+                )
             )
         top = harm[:, -1].max() / max(harm[:, 1:].max(), 1e-300) if harm.shape[1] > 2 else None
         if top is not None and top > X_RESOLVED:
@@ -452,4 +473,15 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["CASES", "RESOLUTIONS", "Case", "Resolution", "band_base", "kx_scan", "peak_kx", "run_case"]
+__all__ = [
+    "CASES",
+    "RESOLUTIONS",
+    "Case",
+    "Resolution",
+    "band_base",
+    "cache_inputs",
+    "kx_scan",
+    "peak_kx",
+    "run_case",
+    "user_options",
+]
