@@ -245,6 +245,11 @@ def zero_crossings(y: np.ndarray, f: np.ndarray) -> int:
     return int(np.sum(s[1:] != s[:-1]))
 
 
+#: least max |ν'| / max |X'| of the k_x = 0 mode that ``y_mode`` adds (a density mode: ~1 at
+#: uniform A ν 0.5 H 50 and 150; a thermal mode: ~1e-15)
+Y_MODE_DENSITY_SHARE = 1e-6
+
+
 def y_only_direction(pb: FlowProblem2D, x_base: np.ndarray, E: KxSolver) -> tuple[Mode, np.ndarray, int]:
     """The leading x-invariant (k_x = 0) eigenmode of the base as a 2D direction: (its mode,
     the real vector normalised to max |ν'| = 1, its mode number n = zero crossings of ν̂).
@@ -264,6 +269,16 @@ def y_only_direction(pb: FlowProblem2D, x_base: np.ndarray, E: KxSolver) -> tupl
     Br, Bi = mode_basis(pb, x_base, mode, 0.0)
     g = Br + 1j * Bi
     nu = pb.nu_dofs()
+    # normalised to max |ν'| = 1, a mode without a density part would be rounding noise blown up
+    # (y-stable bases: the leading k_x = 0 mode of dilute uniform A, ν 0.05 H 20, is a thermal one,
+    # |ν'| 4e-15 of |θ'|, whose "unit" direction put θ' ~ 1e14 into the start; measured)
+    share = float(np.abs(g[nu]).max() / max(np.abs(g).max(), 1e-300))
+    if share < Y_MODE_DENSITY_SHARE:
+        raise InputError(
+            f"y_mode: the leading k_x = 0 mode of the base ({mode.value.real:.6g}) has no density part "
+            f"(max |nu'| is {share:.2g} of its largest field); the allowed case is a leading mode with "
+            f"max |nu'| >= {Y_MODE_DENSITY_SHARE:g} of it"
+        )
     g = g * np.exp(-1j * np.angle(g[nu][np.argmax(np.abs(g[nu]))]))
     d = g.real / np.abs(g.real[nu]).max()
     ys, fs = profile(pb, d, 0)

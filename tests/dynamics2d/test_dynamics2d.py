@@ -531,3 +531,15 @@ def test_the_banded_a_h50_long_wave_meets_1e_4_on_the_2d_operator() -> None:
     for growth, frequency in errs:
         assert growth <= 1e-4 and frequency <= 1e-4, errs
     assert errs[1][0] < 0.5 * errs[0][0] and errs[1][1] < 0.1 * errs[0][1], errs  # falling with N_x
+
+
+def test_y_mode_refuses_a_leading_mode_without_a_density_part() -> None:
+    """Dilute uniform A (ν 0.05, H 20) is y-stable and its leading k_x = 0 mode (−0.326) is
+    thermal: max |ν'| ~ 4e-15 of max |θ'|. Normalised to max |ν'| = 1 it was rounding noise
+    blown up to θ' ~ 1e14, and the run failed as if it had not converged (exit 3) instead of
+    naming the input; y_mode now refuses it (InputError, exit 2), before any time step."""
+    with pytest.raises(InputError, match="y_mode: the leading k_x = 0 mode .* has no density part"):
+        evolve2d(
+            "A", 0.05, 20, Lx=20.94, nx=3, y_mesh="uniform4", degree=3, init="none", y_mode=1e-3,
+            settings=Settings(t_end=1e-3, max_steps=1),
+        )  # fmt: skip
