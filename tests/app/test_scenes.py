@@ -375,6 +375,7 @@ def test_dilute_2d_scene_rate_mass_note_and_cache(tiny_scenes) -> None:
     assert any(n.startswith("start: the interpolated k_x mode") for n in k["notes"])
     assert k["mass_error"] <= 1e-12 and k["checks"]["mass_to_rounding"] is True
     assert k["final_state"] == "undetermined" and k["complete"] is False
+    assert k["checks"]["outcome_determined"] is False and "outcome_class" not in k["checks"]
     assert any(n.startswith("end state undetermined") for n in k["notes"])
     h0 = STATS["hits"]
     again = render("dynamics2d-dilute", ctx_for(tiny_scenes), tiny_scenes / "again")

@@ -384,7 +384,8 @@ def key_numbers(name: str):
                 "linear_rate_within_tol": None if rel is None else bool(rel <= LINEAR_TOL),
                 "linear_tol": LINEAR_TOL,
                 "mass_to_rounding": bool(s["mass_error"] <= MASS_TOL),
-                "outcome_class": s["final_state"],
+                # the class itself is "final_state"; what can fail is whether it was determined
+                "outcome_determined": bool(s["complete"]),
             },
             "notes": notes,
             "highest_harmonic_relative": top,
