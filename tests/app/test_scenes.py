@@ -380,6 +380,11 @@ def test_dilute_2d_scene_rate_mass_note_and_cache(tiny_scenes) -> None:
     h0 = STATS["hits"]
     again = render("dynamics2d-dilute", ctx_for(tiny_scenes), tiny_scenes / "again")
     assert again is not None and again["cache"]["hits"] == 1 and STATS["hits"] == h0 + 1
+    assert not any("not used" in n for n in again["key_numbers"]["notes"])
+    # --degree/--cells choose the engine's eigen-solver, not this scene's run: said, not silently dropped
+    asked = Context(method="fem", level="coarse", cache=Cache(tiny_scenes / "cache"), progress=False, degree=2)
+    k2 = render("dynamics2d-dilute", asked, tiny_scenes / "asked")["key_numbers"]
+    assert any(n.startswith("--degree 2 not used") for n in k2["notes"]) and k2["degree"] == k["degree"]
     assert json.loads(json.dumps(again["key_numbers"])) == json.loads(json.dumps(k))
 
 

@@ -340,6 +340,17 @@ def key_numbers(name: str):
                 f"reaches {top:.2g} of the largest one (more cells along x needed)"
             )
         notes.append("one resolution: neither N_x nor the y mesh refined (a finding needs both)")
+        ignored = [
+            f"--{k} {v}"
+            for k, v in (("method", None if ctx.method == "fem" else ctx.method), ("degree", ctx.degree))
+            + (("cells", ctx.cells), ("N", ctx.N))
+            if v
+        ]
+        if ignored:  # the engine's eigen-solver options: this scene's strip, degree and solver are its own
+            notes.append(
+                f"{', '.join(ignored)} not used: this scene runs the FEM on the strip and degree of its grid "
+                "level (--resolution coarse|default|fine)"
+            )
         if not s["complete"]:
             notes.append(f"end state undetermined at t = {s['t_final']:.6g}: {s['reason']}")
         end = harm[-1]
