@@ -543,3 +543,57 @@ def test_y_mode_refuses_a_leading_mode_without_a_density_part() -> None:
             "A", 0.05, 20, Lx=20.94, nx=3, y_mesh="uniform4", degree=3, init="none", y_mode=1e-3,
             settings=Settings(t_end=1e-3, max_steps=1),
         )  # fmt: skip
+
+
+def test_the_x_fluxes_by_parts_are_the_strong_form_with_its_edge_jumps() -> None:
+    """The residual integrates c_k f_k,xx by parts along the periodic x (module docstring of
+    problem.py). A second route sharing only physics.forms.residual: the strong-x form with the
+    cell-wise f_xx plus the line measure of f_x's jumps on the edges x = const,
+    −∫_E {c_k}[[∂x f_k n_x]] (the distributional f_xx). At a nonlinear x-dependent state (every
+    field modulated, O(0.05)) with the full 3p+2 rule along x too they agree to quadrature
+    rounding (measured 3.7e-12 relative; a dropped or mis-signed term is O(1e-2) or more); the
+    default 2p+1 rule along x changes the residual by its quadrature error (measured 3.1e-6)
+    and keeps the mass rows' sum d/dt ∫ν to rounding (measured 3e-18)."""
+    import ufl
+
+    from fem_band.core.compat import dolfinx
+    from fem_band.physics.forms import XDerivatives, residual
+
+    p, kw = 3, {"Lx": 3.0, "nx": 6, "y_mesh": "uniform4", "degree": 3}
+    full = FlowProblem2D("A", 0.5, 50, 0.9, **kw, x_quadrature_degree=3 * p + 2)
+    default = FlowProblem2D("A", 0.5, 50, 0.9, **kw)
+    k = 2 * math.pi / full.Lx
+    x = full.uniform_vector()
+    for i, a in ((0, 0.05), (1, 0.03), (2, 0.02), (3, 0.04)):
+        xs, ys = full.xy[i]
+        x[full.sub[i][1]] += a * np.cos(k * xs + 0.3 * i) * np.cos(math.pi * ys)
+    x[full.wall_dofs] = full.wall_values
+    xdot = 1e-3 * np.sin(np.arange(x.size))
+    F = full.residual(x, xdot)
+    S, qd = full.strip, 3 * p + 2
+    U, Ud = full.U, full.Udot
+    nu, u, v, th = (U[i] for i in range(4))
+    T = ufl.exp(th)
+    W = ufl.TestFunction(full.V)
+    first = (S.dx(nu), S.dx(u), S.dx(v), S.dx(T))
+    second = tuple(ufl.variable(S.dx(f)) for f in first[1:])
+    strong = residual(
+        full.model, (nu, u, v, T), (Ud[0], Ud[1], Ud[2], T * Ud[3]), [W[i] for i in range(4)],
+        full.H, full.e, qd, x=XDerivatives(first, (0, *second)),
+    )  # fmt: skip
+    integrand = sum(itg.integrand() for itg in strong.integrals())
+    nx = S.n_x()
+    jumps = sum(
+        -ufl.avg(ufl.diff(integrand, s)) * (S.dx(f)("+") * nx("+") + S.dx(f)("-") * nx("-"))
+        for s, f in zip(second, (u, v, T))
+    )
+    U.x.array[:], Ud.x.array[:] = x, xdot
+    G = dolfinx.fem.assemble_vector(dolfinx.fem.form(strong + jumps * S.dS_across_x({"quadrature_degree": qd})))
+    G = G.array.copy()
+    G[full.wall_dofs] = F[full.wall_dofs]
+    scale = np.abs(F).max()
+    assert np.abs(F - G).max() <= 1e-10 * scale
+    Fd = default.residual(x, xdot)
+    assert 0 < np.abs(Fd - F).max() <= 1e-5 * scale
+    m = default.nu_dofs()
+    assert abs(Fd[m].sum() - default.mass(xdot) * default.Lx) <= 1e-15
