@@ -389,6 +389,24 @@ def test_dilute_2d_scene_rate_mass_note_and_cache(tiny_scenes) -> None:
 
 
 @needs_fem
+def test_bands_2d_scene_checks_its_base_is_the_band(tiny_scenes, monkeypatch) -> None:
+    """dynamics2d-bands-A makes its base by the 1D relaxation; its β_d against the polished band's
+    was reported but held to nothing. Now a check (and a note when it fails): the tiny strip's
+    base is the band (y uniform8, Q3: within BASE_TOL); with the tolerance at 0 the same cached
+    run says it is not."""
+    from fem_band.app.scenes import dynamics2d as d2
+
+    k = _render_tiny("dynamics2d-bands-A", tiny_scenes)["key_numbers"]
+    assert k["base_state"]["beta_d_relative_difference"] <= d2.BASE_TOL and k["checks"]["base_is_the_band"] is True
+    assert not any(n.startswith("base:") for n in k["notes"])
+    monkeypatch.setattr(d2, "BASE_TOL", 0.0)
+    k0 = render("dynamics2d-bands-A", ctx_for(tiny_scenes), tiny_scenes / "strict")["key_numbers"]
+    assert k0["checks"]["base_is_the_band"] is False and any(n.startswith("base: beta_d") for n in k0["notes"])
+    u = _render_tiny("dynamics2d-dilute", tiny_scenes)["key_numbers"]
+    assert u["checks"]["base_is_the_band"] is None
+
+
+@needs_fem
 def test_index_shows_every_scene_and_the_model_table(tiny_scenes):
     from fem_band.app.scenes import catalog
     from fem_band.app.scenes.render import model_table, write_index

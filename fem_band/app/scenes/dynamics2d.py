@@ -40,6 +40,9 @@ MASS_TOL = 1e-12
 #: the highest x-harmonic the strip carries, relative to the largest, above which the run is
 #: said not to resolve x (a smooth state's harmonics fall off fast; ≥ 0.1 at the cut-off: not)
 X_RESOLVED = 0.1
+#: relative β_d difference between the relaxed banded base and the polished band above which
+#: the base is said not to be the band (measured 1.2e-6 at the default level)
+BASE_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -340,6 +343,18 @@ def key_numbers(name: str):
                 f"reaches {top:.2g} of the largest one (more cells along x needed)"
             )
         notes.append("one resolution: neither N_x nor the y mesh refined (a finding needs both)")
+        b = s.get("base_state") or {}
+        base_ok = None
+        if b:
+            rel_b = b.get("beta_d_relative_difference")
+            base_ok = rel_b is not None and rel_b <= BASE_TOL
+            if rel_b is None:
+                notes.append("base: the band's polish did not run, so the relaxed base is not compared with the band")
+            elif not base_ok:
+                notes.append(
+                    f"base: beta_d {b['beta_d']:.8g} of the relaxed base is {rel_b:.2g} off the polished band's "
+                    f"{b['beta_d_band']:.8g} (more than {BASE_TOL:g})"
+                )
         ignored = [
             f"--{k} {v}"
             for k, v in (("method", None if ctx.method == "fem" else ctx.method), ("degree", ctx.degree))
@@ -395,6 +410,7 @@ def key_numbers(name: str):
                 "linear_rate_within_tol": None if rel is None else bool(rel <= LINEAR_TOL),
                 "linear_tol": LINEAR_TOL,
                 "mass_to_rounding": bool(s["mass_error"] <= MASS_TOL),
+                "base_is_the_band": base_ok,  # None: a uniform base
                 # the class itself is "final_state"; what can fail is whether it was determined
                 "outcome_determined": bool(s["complete"]),
             },
