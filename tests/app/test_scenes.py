@@ -375,11 +375,35 @@ def test_dilute_2d_scene_rate_mass_note_and_cache(tiny_scenes) -> None:
     assert any(n.startswith("start: the interpolated k_x mode") for n in k["notes"])
     assert k["mass_error"] <= 1e-12 and k["checks"]["mass_to_rounding"] is True
     assert k["final_state"] == "undetermined" and k["complete"] is False
+    assert k["checks"]["outcome_determined"] is False and "outcome_class" not in k["checks"]
     assert any(n.startswith("end state undetermined") for n in k["notes"])
     h0 = STATS["hits"]
     again = render("dynamics2d-dilute", ctx_for(tiny_scenes), tiny_scenes / "again")
     assert again is not None and again["cache"]["hits"] == 1 and STATS["hits"] == h0 + 1
+    assert not any("not used" in n for n in again["key_numbers"]["notes"])
+    # --degree/--cells choose the engine's eigen-solver, not this scene's run: said, not silently dropped
+    asked = Context(method="fem", level="coarse", cache=Cache(tiny_scenes / "cache"), progress=False, degree=2)
+    k2 = render("dynamics2d-dilute", asked, tiny_scenes / "asked")["key_numbers"]
+    assert any(n.startswith("--degree 2 not used") for n in k2["notes"]) and k2["degree"] == k["degree"]
     assert json.loads(json.dumps(again["key_numbers"])) == json.loads(json.dumps(k))
+
+
+@needs_fem
+def test_bands_2d_scene_checks_its_base_is_the_band(tiny_scenes, monkeypatch) -> None:
+    """dynamics2d-bands-A makes its base by the 1D relaxation; its β_d against the polished band's
+    was reported but held to nothing. Now a check (and a note when it fails): the tiny strip's
+    base is the band (y uniform8, Q3: within BASE_TOL); with the tolerance at 0 the same cached
+    run says it is not."""
+    from fem_band.app.scenes import dynamics2d as d2
+
+    k = _render_tiny("dynamics2d-bands-A", tiny_scenes)["key_numbers"]
+    assert k["base_state"]["beta_d_relative_difference"] <= d2.BASE_TOL and k["checks"]["base_is_the_band"] is True
+    assert not any(n.startswith("base:") for n in k["notes"])
+    monkeypatch.setattr(d2, "BASE_TOL", 0.0)
+    k0 = render("dynamics2d-bands-A", ctx_for(tiny_scenes), tiny_scenes / "strict")["key_numbers"]
+    assert k0["checks"]["base_is_the_band"] is False and any(n.startswith("base: beta_d") for n in k0["notes"])
+    u = _render_tiny("dynamics2d-dilute", tiny_scenes)["key_numbers"]
+    assert u["checks"]["base_is_the_band"] is None
 
 
 @needs_fem

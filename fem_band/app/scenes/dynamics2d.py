@@ -40,6 +40,9 @@ MASS_TOL = 1e-12
 #: the highest x-harmonic the strip carries, relative to the largest, above which the run is
 #: said not to resolve x (a smooth state's harmonics fall off fast; ≥ 0.1 at the cut-off: not)
 X_RESOLVED = 0.1
+#: relative β_d difference between the relaxed banded base and the polished band above which
+#: the base is said not to be the band (measured 1.2e-6 at the default level)
+BASE_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -239,23 +242,40 @@ def run_case(name: str, ctx: Any) -> dict[str, dict[str, np.ndarray]] | None:
     }
 
 
+def user_options() -> dict[str, str]:
+    """The PETSc options set by the user (command line, ``--petsc``, PETSC_OPTIONS) for the
+    code's own objects (prefix ``fem_band_``): they change the run (``ts_bdf_order``, the
+    tolerances, the linear solver; a user's value wins over the scene's), so they are part
+    of its cache key. The code's own defaults are never left in the database
+    (:func:`fem_band.core.compat.petsc_defaults`), so the key is stable between runs."""
+    from fem_band.core.compat import PETSc
+
+    opts = PETSc.Options().getAll()
+    return {k: str(v) for k, v in sorted(opts.items()) if k.startswith("fem_band_")}
+
+
+def cache_inputs(name: str, level: str) -> dict[str, Any]:
+    """Everything one scene's result depends on: its key in the scene cache."""
+    from fem_band import __version__
+    from fem_band.app.scenes.engine import route_digest
+
+    return {
+        "scene": name,
+        "version": __version__,
+        "source": route_digest("dynamics2d"),
+        "e": E,
+        "case": asdict(CASES[name]),
+        "resolution": asdict(RESOLUTIONS[name][level]),
+        "petsc_options": user_options(),
+        "ranks": 1,  # the result does not depend on the ranks (docs/dynamics2d.md)
+    }
+
+
 def _cached_compute(name: str):
     def compute(ctx: Any) -> dict[str, Any] | None:
-        from fem_band import __version__
         from fem_band.app.scenes.cache import STATS, key_of
-        from fem_band.app.scenes.engine import route_digest
 
-        case, res = CASES[name], RESOLUTIONS[name][ctx.level]
-        inputs = {
-            "scene": name,
-            "version": __version__,
-            "source": route_digest("dynamics2d"),
-            "e": E,
-            "case": asdict(case),
-            "resolution": asdict(res),
-            "ranks": 1,  # the result does not depend on the ranks (docs/dynamics2d.md)
-        }
-        key = key_of(inputs)
+        key = key_of(cache_inputs(name, ctx.level))
         flat = ctx.cache.load(name, "A", key) if ctx.root else None
         if ctx.comm.bcast(flat is not None, root=0):
             STATS["hits"] += 1 if ctx.root else 0
@@ -295,7 +315,7 @@ def key_numbers(name: str):
         kh = s["kx"] * s["Lx"] / res.nx
         notes.append(
             f"resolution: N_x {res.nx} (harmonics m <= {res.nx // 2} on the cell-edge grid; k h = {kh:.3g} for "
-            f"the mode), y {res.y_mesh}, Q{res.degree}, BDF{res.bdf_order}, tol {res.tol:g}, t <= {res.t_end:g}"
+            f"the mode), y {res.y_mesh}, Q{res.degree}, {s['scheme']} (the run's), tol {res.tol:g}, t <= {res.t_end:g}"
         )
         if not CASES[name].project:
             notes.append(
@@ -310,7 +330,11 @@ def key_numbers(name: str):
         if s["mass_error"] > MASS_TOL:
             notes.append(
                 f"mass error {s['mass_error']:.2g} above rounding ({MASS_TOL:g})"
-                + (f": BDF{res.bdf_order}'s known drift (docs/dynamics2d.md)" if res.bdf_order > 2 else "")
+                + (
+                    f": {s['scheme']}'s known drift (docs/dynamics2d.md)"
+                    if s["scheme"] in ("bdf3", "bdf4", "bdf5", "bdf6")
+                    else ""
+                )
             )
         top = harm[:, -1].max() / max(harm[:, 1:].max(), 1e-300) if harm.shape[1] > 2 else None
         if top is not None and top > X_RESOLVED:
@@ -319,6 +343,29 @@ def key_numbers(name: str):
                 f"reaches {top:.2g} of the largest one (more cells along x needed)"
             )
         notes.append("one resolution: neither N_x nor the y mesh refined (a finding needs both)")
+        b = s.get("base_state") or {}
+        base_ok = None
+        if b:
+            rel_b = b.get("beta_d_relative_difference")
+            base_ok = rel_b is not None and rel_b <= BASE_TOL
+            if rel_b is None:
+                notes.append("base: the band's polish did not run, so the relaxed base is not compared with the band")
+            elif not base_ok:
+                notes.append(
+                    f"base: beta_d {b['beta_d']:.8g} of the relaxed base is {rel_b:.2g} off the polished band's "
+                    f"{b['beta_d_band']:.8g} (more than {BASE_TOL:g})"
+                )
+        ignored = [
+            f"--{k} {v}"
+            for k, v in (("method", None if ctx.method == "fem" else ctx.method), ("degree", ctx.degree))
+            + (("cells", ctx.cells), ("N", ctx.N))
+            if v
+        ]
+        if ignored:  # the engine's eigen-solver options: this scene's strip, degree and solver are its own
+            notes.append(
+                f"{', '.join(ignored)} not used: this scene runs the FEM on the strip and degree of its grid "
+                "level (--resolution coarse|default|fine)"
+            )
         if not s["complete"]:
             notes.append(f"end state undetermined at t = {s['t_final']:.6g}: {s['reason']}")
         end = harm[-1]
@@ -363,7 +410,9 @@ def key_numbers(name: str):
                 "linear_rate_within_tol": None if rel is None else bool(rel <= LINEAR_TOL),
                 "linear_tol": LINEAR_TOL,
                 "mass_to_rounding": bool(s["mass_error"] <= MASS_TOL),
-                "outcome_class": s["final_state"],
+                "base_is_the_band": base_ok,  # None: a uniform base
+                # the class itself is "final_state"; what can fail is whether it was determined
+                "outcome_determined": bool(s["complete"]),
             },
             "notes": notes,
             "highest_harmonic_relative": top,
@@ -452,4 +501,15 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["CASES", "RESOLUTIONS", "Case", "Resolution", "band_base", "kx_scan", "peak_kx", "run_case"]
+__all__ = [
+    "CASES",
+    "RESOLUTIONS",
+    "Case",
+    "Resolution",
+    "band_base",
+    "cache_inputs",
+    "kx_scan",
+    "peak_kx",
+    "run_case",
+    "user_options",
+]
