@@ -107,11 +107,15 @@ ROUTE_SOURCES: dict[str, tuple[str, ...]] = {
     "landau": ("banded", "spectra/fem", "spectra/result.py", "app/scenes/landau.py"),
     # banded: the y nodes (banded.meshes) and the 1D evolve's polish onto the band (banded.api)
     "dynamics2d": ("dynamics2d", "dynamics", "banded", "spectra/fem", "spectra/result.py", "app/scenes/dynamics2d.py"),
+    # the k_x scenes: the column of uniform states (spectra) and the banded states' scan (banded.kx)
+    "kx": ("banded", "app/scenes/kx.py"),
 }
+#: every route: the whole of spectra/ (the engine's check of a point's resolution goes
+#: through spectra.dispatch, which imports every route, so a change anywhere there may
+#: change a cached point), the physics, the core, this engine and the package's root
 _COMMON_SOURCES = (
-    "spectra/analytic.py",
-    "spectra/quartic.py",
-    "spectra/asymptotic.py",
+    "__init__.py",
+    "spectra",
     "physics",
     "core",
     "app/scenes/engine.py",

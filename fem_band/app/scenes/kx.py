@@ -71,8 +71,10 @@ def _cached(ctx: Any, quantity: str, inputs: dict[str, Any], make: Any) -> dict[
     """``make()`` (collective) through the scene cache; the arrays on rank 0."""
     from fem_band import __version__
     from fem_band.app.scenes.cache import STATS, key_of
+    from fem_band.app.scenes.engine import route_digest
 
-    key = key_of({"quantity": quantity, "version": __version__, **inputs})
+    # the source digest: a change of the k_x code recomputes the scene (the version alone did not)
+    key = key_of({"quantity": quantity, "version": __version__, "route_source": route_digest("kx"), **inputs})
     hit = ctx.cache.load(quantity, "A", key) if ctx.root else None
     if ctx.comm.bcast(hit is not None, root=0):
         STATS["hits"] += 1 if ctx.root else 0
