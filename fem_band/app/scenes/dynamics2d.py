@@ -92,10 +92,12 @@ RESOLUTIONS: dict[str, dict[str, Resolution]] = {
         "default": Resolution(6, "uniform6", 3, 5000.0, tol=1e-6),
         "fine": Resolution(8, "uniform8", 4, 6000.0, tol=1e-7),
     },
+    # N_x 6, uniform6, Q3 (the first default) put the cluster's peak 13 % and its wall β_d 1.9 %
+    # high; N_x 12, uniform8, Q4 is within 2 % and 2e-6 of N_x 20 (docs/dynamics2d.md, refinement)
     "dynamics2d-dilute": {
         "coarse": Resolution(4, "uniform4", 3, 2000.0),
-        "default": Resolution(6, "uniform6", 3, 6000.0),
-        "fine": Resolution(8, "uniform8", 4, 6000.0),
+        "default": Resolution(12, "uniform8", 4, 6000.0),
+        "fine": Resolution(20, "uniform8", 4, 6000.0),
     },
 }
 
