@@ -23,7 +23,8 @@ at τ = P and 2P; a drift per period is reported as a speed: periodic in a movin
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -237,6 +238,30 @@ def at_time(t: np.ndarray, Y: np.ndarray, tq: float) -> np.ndarray:
         a = (tq - t[j - 1]) / (t[j] - t[j - 1])
         return np.asarray((1 - a) * Y[j - 1] + a * Y[j])
     return np.asarray(CubicSpline(t[lo:hi], Y[lo:hi], axis=0)(tq))
+
+
+#: growth rate above which an x-invariant steady end state is unstable (rounding of the k_x
+#: solver's leading eigenvalue is ~1e-14 at these gaps)
+UNSTABLE_END_RATE = 1e-12
+
+
+def unstable_steady(verdict: Verdict, end_rate: float) -> Verdict:
+    """The verdict of a steady x-invariant stop given the largest growth rate of the end state
+    over the strip's harmonics (k_x solver about it): unchanged where that is ≤
+    :data:`UNSTABLE_END_RATE`; otherwise the state is steady but no attractor — the time stepper
+    stopped on a state it cannot leave at its step size — so the run is not complete, and says so
+    (not a silent "steady")."""
+    if not (end_rate > UNSTABLE_END_RATE):  # a NaN rate (nothing solved) is no verdict either
+        if math.isfinite(end_rate):
+            return verdict
+        why = f"{verdict.reason}; the end state's linear stability is unknown (no eigenvalue found)"
+        return replace(verdict, complete=False, reason=why)
+    why = (
+        f"{verdict.reason}; but the end state is linearly unstable (growth rate {end_rate:.3g} at a harmonic "
+        "the strip carries): the time stepper's steps damped it, so this is no final state (rerun with "
+        "a step cap, e.g. -fem_band_dyn2d_ts_adapt_dt_max)"
+    )
+    return replace(verdict, complete=False, reason=why)
 
 
 def classify(

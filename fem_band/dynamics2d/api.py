@@ -21,7 +21,7 @@ import numpy as np
 from fem_band.core.errors import InputError
 from fem_band.dynamics.analysis import fit_growth
 from fem_band.dynamics.integrator import Integrator, Settings, Trajectory
-from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d
+from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d, unstable_steady
 from fem_band.dynamics2d.initial import (
     base_state,
     check_base,
@@ -165,6 +165,13 @@ def evolve2d(
         z = modal_amplitude2d(pb, tr.X, x_base, *basis)
         growth = fit_growth(tr.frames_t, z, perturbation_size2d(pb, tr.X, x_base))
     verdict = classify(pb, tr.frames_t, tr.X, tr.reason, tr.message, float(tr.rate[-1]))
+    end_rate = None
+    if verdict.final_state == "steady" and verdict.x_invariant:
+        # the steady stop trusts the time stepper, whose large steps can damp a growing oscillatory
+        # harmonic that sits at rounding (BDF2 at |ω|Δt of 2-80: measured, docs/dynamics2d.md); an
+        # x-invariant end state is checked by the k_x solver about it at every carried harmonic
+        end_rate = strip_growth_rate(pb, tr.x_end)
+        verdict = unstable_steady(verdict, end_rate)
     snap = pb.snapshot(tr.x_end)
     bd = [pb.snapshot(x).beta_d for x in tr.X]
     mass0 = tr.mass[0]
@@ -197,6 +204,7 @@ def evolve2d(
         "frequency_discrete": None if dm is None else dm.value.imag,
         "projection_cosine": None if dm is None else dm.cosine,
         "growth_rate_linear_strip": linear_rate,
+        "end_state_growth_rate": end_rate,
         "y_mode": y_mode,
         "y_mode_growth_rate": None if ymode is None else float(ymode.value.real),
         "y_mode_n": y_n,

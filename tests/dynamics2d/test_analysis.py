@@ -140,6 +140,8 @@ def test_a_real_run_to_a_steady_x_invariant_band() -> None:
     )  # fmt: skip
     s = r.summary
     assert s["final_state"] == "steady" and s["complete"] and s["x_invariant"] is True, s["reason"]
+    # the end state checked by the k_x solver about it: stable at every harmonic the strip carries
+    assert s["end_state_growth_rate"] is not None and s["end_state_growth_rate"] < 0.0
     assert s["nu_max"] - s["nu_min"] > 0.1  # banded, not uniform
     p1 = line_problem(r.problem)
     names = ("nu", "u", "v", "theta")
@@ -191,3 +193,21 @@ def test_travelling_wave_whose_dominant_harmonic_is_not_the_first(pb: FlowProble
     v = classify(pb, t, series(pb, t, f), "t_end", "t reached t_end", 1e-6)
     assert v.final_state == "travelling" and v.complete
     assert v.speed == pytest.approx(c, rel=1e-9)
+
+
+def test_a_steady_stop_on_an_unstable_x_invariant_state_is_not_complete() -> None:
+    """Uniform A H 150 run on reached the n = 2 band (dense core), steady to the time stepper
+    whose steps (24-1000) damped that state's growing k_x = 2 harmonic (0.0168 + 0.084i by the
+    k_x solver about it): a steady stop whose end state grows at a carried harmonic is steady
+    but no final state (complete false, the reason says why); a stable one is unchanged; an
+    unknown rate (NaN) is no verdict either."""
+    from fem_band.dynamics2d.analysis import UNSTABLE_END_RATE, Verdict, unstable_steady
+
+    v = Verdict("steady", True, None, None, "steady at t = 2e4; x-invariant", True)
+    bad = unstable_steady(v, 0.01679)
+    assert bad.final_state == "steady" and not bad.complete and "linearly unstable" in bad.reason
+    assert "ts_adapt_dt_max" in bad.reason
+    assert unstable_steady(v, -8.3e-4) == v
+    assert unstable_steady(v, UNSTABLE_END_RATE / 2) == v  # rounding of a neutral rate
+    nan = unstable_steady(v, float("nan"))
+    assert not nan.complete and "unknown" in nan.reason
