@@ -71,7 +71,7 @@ import scipy.sparse as sp
 import ufl
 
 from fem_band.core.cache import Memo
-from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, direct_lu, dolfinx, petsc_defaults, set_line_search
+from fem_band.core.compat import PETSc, aij_from_scipy, bind_form, direct_lu, dolfinx, line_search, petsc_defaults
 from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.core.progress import mark
 from fem_band.physics.forms import steady_reduced_residual
@@ -530,12 +530,12 @@ class SnesNewton:
         snes = PETSc.SNES().create(PETSc.COMM_SELF)
         snes.setOptionsPrefix(self.prefix)
         snes.setType("newtonls")
-        set_line_search(snes, "bt")
+        searched = line_search(snes, "bt")
         snes.setFunction(self._fun, b)
         snes.setJacobian(self._jac, Jm)
         snes.setConvergenceTest(self._converged)
         snes.setTolerances(max_it=self.max_it)
-        with petsc_defaults(self.prefix, direct_lu()):  # MUMPS LU (PETSc's own LU where no MUMPS)
+        with petsc_defaults(self.prefix, {**direct_lu(), **searched}):  # MUMPS LU (PETSc's own LU where no MUMPS)
             snes.setFromOptions()
         self._snes, self._mats, self.size = snes, [Jm, b], n
         self._options = _user_options(self.prefix)

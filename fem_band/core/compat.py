@@ -88,7 +88,7 @@ __all__ = [
     "direct_lu",
     "dolfinx",
     "petsc_defaults",
-    "set_line_search",
+    "line_search",
     "shared_facet_partitioner",
     "unused_options",
 ]
@@ -117,19 +117,20 @@ def shared_facet_partitioner() -> Any:
     return make(mode) if DOLFINX_VERSION < (0, 10) else make(mode, 2)
 
 
-def set_line_search(snes: PETSc.SNES, kind: str) -> None:
-    """Choose the SNES line search (call before ``snes.setFromOptions()``).
+def line_search(snes: PETSc.SNES, kind: str) -> dict[str, str]:
+    """Choose the SNES line search; returns the options to add to the
+    :func:`petsc_defaults` block around ``snes.setFromOptions()``.
 
-    petsc4py >= 3.23 (the wheel) has ``SNES.getLineSearch``; Debian 13's 3.22
-    does not, so there the choice goes through the options database under the
-    SNES's prefix (a value the user set there wins).
-    """
+    petsc4py >= 3.23 (the wheel) has ``SNES.getLineSearch``: the type is set on the
+    object (a user's ``-<prefix>snes_linesearch_type`` still wins at setFromOptions)
+    and nothing is returned. Debian 13's 3.22 has none, so there the choice is the
+    option ``snes_linesearch_type`` under the SNES's prefix, set for the block only:
+    set for good (as before) it stayed in the database, looked user-set and entered
+    the 2D scenes' cache keys after any steady solve."""
     if hasattr(snes, "getLineSearch"):
         snes.getLineSearch().setType(kind)
-        return
-    opts = PETSc.Options(snes.getOptionsPrefix() or "")
-    if not opts.hasName("snes_linesearch_type"):
-        opts.setValue("snes_linesearch_type", kind)
+        return {}
+    return {"snes_linesearch_type": kind}
 
 
 @contextmanager
