@@ -4,7 +4,8 @@ A scene's cache key holds ``route_digest(route)``: a module the route runs but t
 does not cover could change without the key changing, and a stale result would be
 served. The check is static (every ``import``/``from fem_band…`` anywhere in a file,
 function-level ones included) and transitive, from the files the route lists; the
-command-line layer (``app/``) is outside computation and not followed.
+command-line layer (``app/``) is outside computation and not followed (a route's own scene
+module, e.g. ``app/scenes/dynamics2d.py``, is in its list, so what the scene runs is covered).
 """
 
 from __future__ import annotations
