@@ -70,6 +70,29 @@ def test_kx_resolution_is_the_one_policy_and_guarded(monkeypatch: pytest.MonkeyP
     assert R.resolvable_kx(24, 6) == 144.0
 
 
+def test_the_one_shot_spectrum_guards_the_meshes_the_tail_rule_builds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """fem.spectrum on the tail rule (degree 8, no cells): the guard judges the rule's own
+    meshes. Before, it refused on the a-priori default_cells (47 at A ν 0.5 H 200) that the
+    rule never builds, while the rule's mesh (14 cells here) fits a limit of 30 cells. The
+    answer is the analytical one (1e-10 relative, the rule's target)."""
+    pytest.importorskip("dolfinx")
+    from fem_band.physics.uniform import UniformState
+    from fem_band.spectra import analytic
+    from fem_band.spectra.fem import spectrum
+
+    st = UniformState("A", 0.5, 200.0, 0.9)
+    assert R.default_cells(st.H, st.e) > 30 >= R.start_cells(st.H, st.e)
+    monkeypatch.setenv(R.MAX_DOFS_ENV, str(R.pencil_dofs(30, 8)))
+    sp = spectrum(st, 2)
+    assert max(sp.info["refinement"]["cells_tried"]) <= 30
+    for a, b in zip(sp.modes, analytic.spectrum(st, 2).modes, strict=True):
+        assert abs(a.value - b.value) <= 1e-10 * abs(b.value), (a, b)
+    # a limit below the rule's first mesh is still refused, before anything is built
+    monkeypatch.setenv(R.MAX_DOFS_ENV, str(R.pencil_dofs(13, 8)))
+    with pytest.raises(InputError, match="H = 200"):
+        spectrum(st, 2)
+
+
 def test_size_guard_matches_the_assembled_pencil() -> None:
     pytest.importorskip("dolfinx")
     from fem_band.physics.uniform import UniformState

@@ -518,11 +518,14 @@ def spectrum(
 ) -> Spectrum:
     """One-shot FEM spectrum of a uniform state: on ``cells`` cells when given, else by
     the uniform-state rule (:func:`resolved_spectrum`; :func:`~.resolution.default_cells`
-    off degree 8). Solvers are cached per (model, degree, cells) (:func:`solver_for`)."""
-    res = uniform_resolution(state.H, state.e, degree, cells)
-    if cells is not None or not tail_rule(res.degree):
+    off degree 8). Solvers are cached per (model, degree, cells) (:func:`solver_for`).
+    The size guard judges the meshes that are built: on the tail rule, its first mesh
+    and each refinement (not the a-priori :func:`~.resolution.default_cells`, which the
+    rule does not use)."""
+    p = DEFAULT_DEGREE if degree is None else int(degree)
+    if cells is not None or not tail_rule(p):
+        res = uniform_resolution(state.H, state.e, p, cells)
         return solver_for(state.model, degree=res.degree, cells=res.cells).spectrum(state, nev, vectors=vectors)
-    p = res.degree
     first = start_cells(state.H, state.e, p)
     check_size(first, p, f"H = {state.H:g} (e = {state.e:g}) needs {first} cells at degree {p}")
     return resolved_spectrum(
