@@ -33,7 +33,7 @@ V = TypeVar("V")
 COMMUNICATOR_LIMIT = 2048
 #: meshes all mesh-holding tables together may keep alive: under a fifth of the
 #: ~550 meshes that exhaust the communicators, leaving the rest to what is running
-MESH_BUDGET = 100
+MESH_BUDGET = 108
 
 #: every table: (entries kept, meshes one entry may keep alive). One place, so the
 #: sum is seen at once and checked against MESH_BUDGET when a table is made.
@@ -49,6 +49,8 @@ BOUNDS: dict[str, tuple[int, int]] = {
     "hopf-solvers": (4, 1),  # banded.hopf.hopf_solver_for
     "steady-templates": (4, 1),  # banded.steady: compiled forms, bound to the first mesh's coefficients
     "fold-templates": (4, 1),  # banded.fold: likewise
+    # app.scenes.engine.scene_grid_solver: the scenes' tail-rule solver, its ladder's last meshes
+    "scene-solvers": (1, 8),
     "scene-models": (64, 0),  # app.scenes.engine.model_of: one model instance per (name, params)
     "scene-digests": (16, 0),  # app.scenes.engine.route_digest: one per route
     "scene-references": (32, 0),  # app.scenes.requests: analytic reference arrays per request

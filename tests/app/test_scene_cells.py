@@ -17,7 +17,14 @@ import pytest
 from fem_band.app.scenes.cache import Cache
 from fem_band.app.scenes.engine import ACCURACY_TARGET, Context, compute, deviation
 from fem_band.app.scenes.requests import StabilityGrid
-from fem_band.spectra.fem.resolution import CELL_BUCKETS, cells_for_mode, cells_for_point, scene_error
+from fem_band.spectra.fem.resolution import (
+    CELL_BUCKETS,
+    SCENE_CELL_LADDER,
+    SCENE_TAIL_RULE,
+    cells_for_mode,
+    cells_for_point,
+    scene_error,
+)
 
 #: phase-Bd's default grid point (15, 30): ν = linspace(0.01, 0.9, 32)[15], H = linspace(2, 250, 32)[30]
 BD_POINT = ("Bd", float(np.linspace(0.01, 0.9, 32)[15]), 242.0)
@@ -37,6 +44,20 @@ def test_cells_follow_the_wavelength_and_the_accuracy_asked_of_the_rate():
     assert cells_for_point(10, 1.27e-3, ACCURACY_TARGET) == 40  # the phase-Bd point below
 
 
+def test_a_given_degree_keeps_the_per_point_buckets():
+    """--degree 6 without --cells: the a-priori per-point buckets at that degree (the
+    tail rule is measured at degree 8 only); the point meets the target there too."""
+    pytest.importorskip("dolfinx")
+    model, nu, H = BD_POINT
+    req = StabilityGrid(model, 0.9, nu=(nu,), H=(H,))
+    ctx = Context(cache=Cache(enabled=False), progress=False, degree=6)
+    d = compute(req, ctx)
+    assert d is not None
+    assert ctx.log[-1]["resolution"]["cells_histogram"] == {"40": 1}  # 20 by the wavelength alone
+    acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
+    assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc
+
+
 def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
     pytest.importorskip("dolfinx")
     model, nu, H = BD_POINT
@@ -44,7 +65,8 @@ def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
     ctx = Context(cache=Cache(enabled=False), progress=False)
     d = compute(req, ctx)
     assert d is not None
-    assert ctx.log[-1]["resolution"]["cells_histogram"] == {"40": 1}  # 20 before
+    assert ctx.log[-1]["resolution"]["cells_rule"] == SCENE_TAIL_RULE  # the default: the tail rule
     assert not d["flagged"].any() and not d["first_flagged"].any()  # an ordinary point: no re-solve
+    assert int(d["resolve_resolution"][0, 0]) in SCENE_CELL_LADDER  # the tail rule's mesh, on its ladder
     acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
     assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc

@@ -36,7 +36,13 @@ FLAGGED = ("A_chip", 0.41193548387096773, 2.0)
 
 
 def test_the_ladder_is_the_resolution_policy_then_the_other_route():
-    fem = Context(cache=Cache(enabled=False))
+    # the default (the tail rule): twice the first mesh, rounded up to the scenes' ladder
+    tail = Context(cache=Cache(enabled=False))
+    assert tail.tail_rule
+    assert resolve_ladder(tail, 12) == [("fem", 24), ("chebyshev", 48), ("chebyshev", 96)]
+    assert resolve_ladder(tail, 20) == [("fem", 48), ("chebyshev", 48), ("chebyshev", 96)]
+    # per-point buckets (chosen a priori at a given degree): the next bucket
+    fem = Context(cache=Cache(enabled=False), point_cells=(20,))
     assert resolve_ladder(fem, 20) == [("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]
     assert resolve_ladder(fem, 160) == [("chebyshev", 48), ("chebyshev", 96)]  # no bucket above 160
     cheb = Context(method="chebyshev", cache=Cache(enabled=False))

@@ -38,7 +38,16 @@ from fem_band.core.errors import ConvergenceError, InputError
 
 # the scenes' FEM resolution (degree, per-point cell buckets) comes from the one
 # policy, fem_band.spectra.fem.resolution (measured reasons: docs/methods-fem.md)
-from fem_band.spectra.fem.resolution import CELL_BUCKETS, CELLS_RULE, SCENE_DEGREE
+from fem_band.spectra.fem.resolution import (
+    CELL_BUCKETS,
+    CELLS_RULE,
+    DEFAULT_DEGREE,
+    SCENE_CELL_LADDER,
+    SCENE_DEGREE,
+    SCENE_TAIL_RULE,
+    SCENE_TAIL_TARGET,
+    on_ladder,
+)
 
 METHODS = ("fem", "chebyshev", "analytic")
 LEVELS = ("coarse", "default", "fine")
@@ -77,9 +86,17 @@ class Context:
     def root(self) -> bool:
         return self.comm.rank == 0
 
+    @property
+    def tail_rule(self) -> bool:
+        """Whether FEM points are resolved by the scenes' tail rule (:func:`scene_grid_solver`):
+        method fem and the user gave neither --degree nor --cells (nor per-point cells)."""
+        return self.method == "fem" and not self.degree and not self.cells and self.point_cells is None
+
     def resolution(self) -> dict[str, Any]:
         """The solver resolution actually used (defaults filled in)."""
         if self.method == "fem":
+            if self.tail_rule:
+                return {"degree": DEFAULT_DEGREE, "cells": "per point", "cells_rule": SCENE_TAIL_RULE}
             if self.point_cells is not None:
                 u, c = np.unique(np.asarray(self.point_cells), return_counts=True)
                 return {
@@ -241,6 +258,33 @@ def deviation(omega: np.ndarray, ref: np.ndarray, *, neutral: bool = False) -> d
 SCENE_TARGET = 0.1
 
 
+#: the scenes' tail-rule solver of the current model (bounded: fem_band.core.cache)
+_GRID_SOLVERS: Memo[Any, Any] = Memo("scene-solvers")
+#: discretisations the tail-rule solver keeps (its ladder's last rungs; points are
+#: solved in order of H, so the meshes a grid visits change monotonically)
+GRID_SOLVER_KEEP = 8
+
+
+def scene_grid_solver(model: Any) -> Any:
+    """The process's adaptive StabilitySolver of ``model`` for the scenes' grids: degree 8,
+    each uniform state resolved by the tail rule at the scenes' :data:`SCENE_TAIL_TARGET`
+    on the meshes of :data:`SCENE_CELL_LADDER` (a few discretisations per grid), the
+    scenes' first shift."""
+    from fem_band.spectra.fem.eigen import EigenSettings, StabilitySolver
+
+    return _GRID_SOLVERS.get_or_make(
+        model,
+        lambda: StabilitySolver(
+            model,
+            degree=DEFAULT_DEGREE,
+            settings=EigenSettings.of(target=SCENE_TARGET),
+            tail_target=SCENE_TAIL_TARGET,
+            ladder=SCENE_CELL_LADDER,
+            keep=GRID_SOLVER_KEEP,
+        ),
+    )
+
+
 def scene_solver(model: Any, degree: int, cells: int) -> Any:
     """The process's StabilitySolver for (model, degree, cells) with the scenes' first
     shift (fem.eigen.solver_for: forms compile once)."""
@@ -289,7 +333,10 @@ def resolve_ladder(ctx: Context, first: int) -> list[tuple[str, int]]:
     if ctx.degree or ctx.cells or ctx.N:
         return []
     if ctx.method == "fem":
-        up = [c for c in CELL_BUCKETS if c > first][:1]
+        if ctx.tail_rule:  # twice the tail rule's mesh, on its ladder
+            up = [on_ladder(2 * first, SCENE_CELL_LADDER)]
+        else:
+            up = [c for c in CELL_BUCKETS if c > first][:1]
         return [("fem", c) for c in up] + [("chebyshev", n) for n in RESOLVE_CHEBYSHEV_N]
     if ctx.method == "chebyshev":
         from fem_band.spectra.chebyshev import N_MAX
@@ -299,8 +346,11 @@ def resolve_ladder(ctx: Context, first: int) -> list[tuple[str, int]]:
 
 
 def _solve_on(route: str, resolution: int, ctx: Context, model: Any, state: Any, label: bool) -> Any:
-    """The nev = 2 spectrum of ``state`` by ``route`` at ``resolution`` (cells or N);
-    a re-solve by Chebyshev is cross-checked at N + :data:`RESOLVE_CROSSCHECK`."""
+    """The nev = 2 spectrum of ``state`` by ``route`` at ``resolution`` (cells or N;
+    0: the tail rule, :func:`scene_grid_solver`); a re-solve by Chebyshev is
+    cross-checked at N + :data:`RESOLVE_CROSSCHECK`."""
+    if route == "fem" and resolution == 0:
+        return scene_grid_solver(model).spectrum(state, 2, vectors=False, label=label)
     if route == "fem":
         degree = ctx.resolution()["degree"]
         return scene_solver(model, degree, resolution).spectrum(state, 2, vectors=False, label=label)
@@ -338,7 +388,9 @@ def least_stable_point(
     from fem_band.physics.uniform import UniformState
 
     state = UniformState(model, nu, H, e)
-    if ctx.method == "fem":
+    if ctx.tail_rule:
+        first = 0  # the tail rule's mesh, known after the solve
+    elif ctx.method == "fem":
         res = ctx.resolution()
         first = int(ctx.point_cells[i] if (ctx.point_cells is not None and i is not None) else res["cells"])
     else:
@@ -346,8 +398,11 @@ def least_stable_point(
 
     def attempt(route: str, resolution: int) -> tuple[tuple[float, float, int, int], bool] | None:
         """((Re ω, |Im ω|, n, flagged), whether every warning is a rounding estimate)."""
+        nonlocal first
         try:
             spec = _solve_on(route, resolution, ctx, model, state, label)
+            if route == "fem" and resolution == 0:
+                first = int(spec.info["cells"])  # the mesh the tail rule chose
             m = spec.least_stable
         except (ConvergenceError, LookupError):
             return None
@@ -357,6 +412,10 @@ def least_stable_point(
 
     nan = math.nan
     got = attempt(ctx.method, first)
+    if first == 0:  # the tail rule failed before it chose a mesh: re-solve from its start
+        from fem_band.spectra.fem.resolution import start_cells
+
+        first = on_ladder(start_cells(H, e), SCENE_CELL_LADDER)
     if got is not None and not got[0][3]:
         return (*got[0], 0, 0, first, nan)
     for route, resolution in resolve_ladder(ctx, first):
@@ -400,6 +459,9 @@ def resolve_summary(d: dict[str, np.ndarray], ctx: Context) -> dict[str, Any] | 
         "enabled": not (ctx.degree or ctx.cells or ctx.N) and ctx.method != "analytic",
         "policy": RESOLVE_POLICY,
     }
+    if ctx.tail_rule:  # the meshes the tail rule chose for the points' first solves
+        u, c = np.unique(res[route == 0], return_counts=True)
+        out["first_solve_cells"] = {str(int(a)): int(b) for a, b in zip(u, c)}
     agree = np.asarray(d.get("resolve_agreement", np.full(route.shape, np.nan)), float)
     if np.isfinite(agree).any():  # the measured error of the points two meshes agree on
         out["largest_agreement"] = float(np.nanmax(agree))
@@ -435,14 +497,16 @@ def _map_points(req: RequestLike, n: int, ctx: Context, desc: str) -> list[Any] 
     (``point_order`` of the request): costs vary by orders of magnitude along the
     grid (a point at H = 2 costs ~50 points at large H), so each cost class is
     dealt out evenly instead of landing on one rank.
+    Each rank solves its points in that order (serial runs too): the meshes of the
+    tail rule grow with H, so a grid's points visit each discretisation once.
 
     A point that raises InputError or ConvergenceError stops this rank's share;
     the first failure (in point order) is raised on *every* rank after the
     gather, so under MPI all ranks stop with the same one-line error instead of
     the others waiting forever."""
     comm = ctx.comm
-    order = np.asarray(req.point_order(n)) if comm.size > 1 else np.arange(n)
-    mine = sorted(int(i) for i in order[comm.rank :: comm.size])
+    order = np.asarray(req.point_order(n))
+    mine = [int(i) for i in order[comm.rank :: comm.size]]  # in cost order: a grid's meshes change monotonically
     show = ctx.progress and comm.rank == 0 and sys.stderr.isatty() and n > 20
     bar = None
     if show:
@@ -481,7 +545,7 @@ def _map_points(req: RequestLike, n: int, ctx: Context, desc: str) -> list[Any] 
 def compute(req: RequestLike, ctx: Context) -> dict[str, np.ndarray] | None:
     """The arrays of ``req`` (from the cache when possible); None on ranks > 0."""
     t0 = time.perf_counter()
-    if ctx.method == "fem" and ctx.cells is None and req.uses_method and req.points(ctx):
+    if ctx.method == "fem" and ctx.cells is None and not ctx.tail_rule and req.uses_method and req.points(ctx):
         cells = ctx.comm.bcast(req.auto_cells(ctx) if ctx.root else None, root=0)
         if cells is not None:
             from dataclasses import replace
@@ -547,6 +611,7 @@ __all__ = [
     "resolve_summary",
     "model_of",
     "route_digest",
+    "scene_grid_solver",
     "scene_solver",
     "source_files",
 ]

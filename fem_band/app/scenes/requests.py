@@ -35,6 +35,7 @@ from fem_band.app.scenes.engine import (
     least_stable_point,
     model_of,
     route_digest,
+    scene_grid_solver,
     scene_solver,
 )
 from fem_band.core.cache import Memo
@@ -143,7 +144,9 @@ class StabilityGrid(Request):
 
     def auto_cells(self, ctx: Context) -> tuple[int, ...] | None:
         """Per-point cells from the analytical least-stable mode number and eigenvalue
-        (:data:`CELLS_RULE`: the wavelength and the accuracy the target asks of |ω|)."""
+        (:data:`CELLS_RULE`: the wavelength and the accuracy the target asks of |ω|),
+        when the user gave a degree but no cells (the default is the tail rule,
+        :attr:`Context.tail_rule`: its cells are chosen per point by the solve)."""
         w, n = self._reference()
         degree = int(ctx.degree or SCENE_DEGREE)
         return tuple(cells_for_point(int(k), complex(z), ACCURACY_TARGET, degree) for k, z in zip(n.ravel(), w.ravel()))
@@ -213,7 +216,9 @@ class Eigenfunctions(Request):
         state = UniformState(model, self.nu, self.H[i], self.e)
         want = int(self.modes[i])
         nev = want + 3  # mode `want` is among the leading want+3 here (labels checked below)
-        if ctx.method == "fem":
+        if ctx.tail_rule:
+            spec = scene_grid_solver(model).spectrum(state, nev, vectors=True, label=True)
+        elif ctx.method == "fem":
             res = ctx.resolution()
             spec = scene_solver(model, res["degree"], res["cells"]).spectrum(state, nev, vectors=True, label=True)
         else:

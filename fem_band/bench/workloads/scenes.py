@@ -8,7 +8,9 @@ cache is shared and warm for both), as subprocesses of the same interpreter, one
 after the other per repeat (fem, peer, fem, peer, …: the load of a shared machine
 falls on both alike). The fem side has this package's tree first on PYTHONPATH, the
 peer a ``git worktree add --detach`` of :data:`BASELINE` in a temporary directory
-(removed afterwards). The time is the fastest repeat of each side.
+(removed afterwards). The time is the CPU time of the subprocesses (user + system,
+``resource.getrusage(RUSAGE_CHILDREN)``: wall clock on a shared machine measures the
+other jobs), the median of the repeats of each side; the wall times are in the note.
 
 Errors, against the same truth: each scene's own accuracy record, the largest
 relative deviation of its eigen-solver grids from the analytical route
@@ -23,7 +25,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -71,21 +75,28 @@ def remove_tree(tree: Path) -> None:
     )
 
 
-def run_scenes(tree: Path, scenes: tuple[str, ...], work: Path) -> tuple[float, dict[str, Any]]:
-    """Seconds of one cold-cache run of ``scenes`` with ``tree`` first on the path,
-    and {scene: (JSON record, NPZ arrays)}. Exit 0 and 3 (a scene that misses its
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of this process's finished children so far."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_scenes(tree: Path, scenes: tuple[str, ...], work: Path) -> tuple[float, float, dict[str, Any]]:
+    """CPU and wall seconds of one cold-cache run of ``scenes`` with ``tree`` first on the
+    path, and {scene: (JSON record, NPZ arrays)}. Exit 0 and 3 (a scene that misses its
     target writes its files) both count as runs; anything else raises."""
     if work.exists():
         shutil.rmtree(work)
     out, cache = work / "out", work / "cache"
     env = dict(os.environ, PYTHONPATH=str(tree) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("FEM_BAND_CACHE", None)
-    t = 0.0
+    t = cpu = 0.0
     for name in scenes:
         argv = [sys.executable, "-m", "fem_band", "scene", name, "--out", str(out), "--cache-dir", str(cache)]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _children_cpu()
         r = subprocess.run([*argv, "--quiet"], env=env, capture_output=True, text=True, timeout=TIMEOUT_S, cwd=tree)
         t += time.perf_counter() - t0
+        cpu += _children_cpu() - c0
         if r.returncode not in (0, 3):
             last = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"
             raise RuntimeError(f"scene {name} on {tree}: {last}")
@@ -94,7 +105,7 @@ def run_scenes(tree: Path, scenes: tuple[str, ...], work: Path) -> tuple[float, 
         rec = json.loads((out / f"{name}.json").read_text())
         with np.load(out / f"{name}.npz") as z:
             got[name] = (rec, {k: z[k] for k in z.files})
-    return t, got
+    return cpu, t, got
 
 
 def own_error(got: dict[str, Any]) -> float:
@@ -132,32 +143,35 @@ def measure(quick: bool, repeats: int, log: Log) -> list[Ratio]:
         where = Path(d)
         peer_tree = baseline_tree(where)
         try:
-            fem_t, peer_t = [], []
+            fem_t, peer_t, fem_w, peer_w = [], [], [], []
             fem_got: dict[str, Any] = {}
             peer_got: dict[str, Any] = {}
             for r in range(max(1, repeats)):
                 log(f"bench: scenes {', '.join(scenes)} (cold cache), this tree, repeat {r + 1}")
-                t, fem_got = run_scenes(repo_root(), scenes, where / "fem")
-                fem_t.append(t)
+                c, t, fem_got = run_scenes(repo_root(), scenes, where / "fem")
+                fem_t.append(c)
+                fem_w.append(t)
                 log(f"bench: scenes {', '.join(scenes)} (cold cache), baseline {BASELINE}, repeat {r + 1}")
-                t, peer_got = run_scenes(peer_tree, scenes, where / "peer")
-                peer_t.append(t)
+                c, t, peer_got = run_scenes(peer_tree, scenes, where / "peer")
+                peer_t.append(c)
+                peer_w.append(t)
         finally:
             remove_tree(peer_tree)
     between = run_deviation(fem_got, peer_got)
     return [
         Ratio(
             workload=f"scenes {'+'.join(scenes)} (default level, cold cache)",
-            fem_seconds=min(fem_t),
+            fem_seconds=statistics.median(fem_t),
             fem_error=own_error(fem_got),
             peer=f"the same scenes on {BASELINE}",
-            peer_seconds=min(peer_t),
+            peer_seconds=statistics.median(peer_t),
             peer_error=own_error(peer_got),
             goal=GOAL,
             error_floor=ERROR_FLOOR,
             truth="each run's own accuracy record: largest relative deviation of its grids from the analytical route",
             note=f"largest relative deviation between the two runs' grids {between:.1e}; "
-            f"times {', '.join(f'{x:.1f}' for x in fem_t)} s vs {', '.join(f'{x:.1f}' for x in peer_t)} s",
+            f"CPU {', '.join(f'{x:.1f}' for x in fem_t)} s vs {', '.join(f'{x:.1f}' for x in peer_t)} s (median); "
+            f"wall {', '.join(f'{x:.1f}' for x in fem_w)} s vs {', '.join(f'{x:.1f}' for x in peer_w)} s",
         )
     ]
 

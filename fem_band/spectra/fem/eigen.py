@@ -49,9 +49,11 @@ from fem_band.spectra.fem.resolution import (
     DEFAULT_CELLS,
     DEFAULT_DEGREE,
     TAIL_REFINEMENTS,
+    TAIL_TARGET,
     check_degree,
     check_size,
     default_cells,
+    on_ladder,
     refined_cells,
     start_cells,
     tail_rule,
@@ -156,7 +158,10 @@ class StabilitySolver:
     Neither: :meth:`spectrum` gives each uniform state the resolution ``fem-band eig``
     gives it (the tail rule, :func:`resolved_spectrum`; the last
     :data:`KEEP_DISCRETISATIONS` discretisations are kept), starting from
-    :data:`DEFAULT_CELLS` before the first state."""
+    :data:`DEFAULT_CELLS` before the first state. ``tail_target`` and ``ladder`` tune
+    that rule (the scenes: a looser target for their looser accuracy target, meshes
+    rounded up to a ladder so that a grid of gaps reuses a few discretisations; the
+    ladder's rungs are all kept)."""
 
     def __init__(
         self,
@@ -167,8 +172,15 @@ class StabilitySolver:
         mesh: Any = None,
         settings: EigenSettings | None = None,
         prefix: str = "fem_band_",
+        tail_target: float = TAIL_TARGET,
+        ladder: tuple[int, ...] = (),
+        keep: int = KEEP_DISCRETISATIONS,
     ):
         self.model = get_model(model)
+        #: the tail rule's target and mesh ladder (adaptive solvers only)
+        self.tail_target, self.ladder = float(tail_target), tuple(int(c) for c in ladder)
+        #: discretisations kept by an adaptive solver (least recently used dropped)
+        self.keep = max(1, int(keep))
         self.degree = check_degree(degree)
         self.settings = settings or EigenSettings()
         self.prefix = prefix
@@ -224,7 +236,7 @@ class StabilitySolver:
     # ------------------------------------------------------------ base states
     def _resolve(self, state: UniformState) -> None:
         """An adaptive solver's first discretisation for ``state`` (:func:`~.resolution.start_cells`)."""
-        cells = start_cells(state.H, state.e, self.degree)
+        cells = on_ladder(start_cells(state.H, state.e, self.degree), self.ladder)
         check_size(cells, self.degree, f"H = {state.H:g} (e = {state.e:g}) needs {cells} cells at degree {self.degree}")
         self._use_cells(cells)
 
@@ -234,7 +246,7 @@ class StabilitySolver:
         if disc is None:
             disc = Discretisation(self.model, interval_mesh(cells), self.degree, self.settings, self.prefix)
             self._discs[cells] = disc
-            while len(self._discs) > KEEP_DISCRETISATIONS:
+            while len(self._discs) > self.keep:
                 _, old = self._discs.popitem(last=False)
                 old.release()
         self._discs.move_to_end(cells)
@@ -280,7 +292,7 @@ class StabilitySolver:
                 self._rates_of(self.disc.base)
             return self.solve(nev, trial=trial, **kw)
 
-        return resolved_spectrum(state, self.degree, solve_at, self.cells)
+        return resolved_spectrum(state, self.degree, solve_at, self.cells, target=self.tail_target, ladder=self.ladder)
 
     def solve(self, nev: int = 6, *, vectors: bool = False, label: bool = True, trial: bool = False) -> Spectrum:
         """The ``nev`` leading eigenvalues (largest real part first) of the current base state.
@@ -339,7 +351,8 @@ class StabilitySolver:
         unresolved_tail = float(min(tails)) if not cut and len(tails) else None
         if trial:
             cut_tails = [tail_of[id(vecs[id(m)])] for m in cut]
-            if refined_cells(self.cells, resolution_indicator(cut_tails, unresolved_tail), self.degree) is not None:
+            indicator = resolution_indicator(cut_tails, unresolved_tail)
+            if refined_cells(self.cells, indicator, self.degree, self.tail_target) is not None:
                 info = {"cells": self.cells, "tails": cut_tails, "unresolved_tail": unresolved_tail, "trial": True}
                 return Spectrum("fem", [], nev, info=info)
         # 5. the polish
@@ -490,21 +503,30 @@ def resolution_indicator(tails: list[float], unresolved_tail: float | None) -> l
 
 
 def resolved_spectrum(
-    state: UniformState, degree: int, solve_at: Callable[[int, bool], Spectrum], first: int
+    state: UniformState,
+    degree: int,
+    solve_at: Callable[[int, bool], Spectrum],
+    first: int,
+    *,
+    target: float = TAIL_TARGET,
+    ladder: tuple[int, ...] = (),
 ) -> Spectrum:
     """The uniform-state rule: the spectrum on ``first`` cells, then on the meshes
     :func:`~.resolution.refined_cells` predicts from the eigenvector tails of the
-    reported modes, until their largest tail is at most
-    :data:`~.resolution.TAIL_TARGET` (at most :data:`~.resolution.TAIL_REFINEMENTS`
-    times; each mesh refused beyond the size guard). ``solve_at(cells, trial)``: a
+    reported modes, until their largest tail is at most ``target``
+    (:data:`~.resolution.TAIL_TARGET`; each mesh rounded up to ``ladder``), at most
+    :data:`~.resolution.TAIL_REFINEMENTS` times; each mesh refused beyond the size guard. ``solve_at(cells, trial)``: a
     trial solve that needs refinement stops before the polish (``solve``'s
     ``trial``). ``info["refinement"]`` records the cells tried and the largest tail."""
     cells, tried = int(first), [int(first)]
     sp = solve_at(cells, True)
     for k in range(TAIL_REFINEMENTS):
-        nxt = refined_cells(cells, resolution_indicator(sp.info["tails"], sp.info.get("unresolved_tail")), degree)
+        nxt = refined_cells(
+            cells, resolution_indicator(sp.info["tails"], sp.info.get("unresolved_tail")), degree, target
+        )
         if nxt is None:
             break
+        nxt = on_ladder(nxt, ladder)
         check_size(nxt, degree, f"H = {state.H:g} (e = {state.e:g}) needs {nxt} cells at degree {degree}")
         cells = nxt
         tried.append(cells)

@@ -129,6 +129,20 @@ TAIL_START_SCALE = 0.1
 TAIL_START_LARGE = (12.5, 0.05)
 #: refinements of one uniform state at most (each predicted from the tail of the last)
 TAIL_REFINEMENTS = 8
+#: scenes: the tail rule at the scenes' relative target 1e-8 (100 times the CLI's 1e-10):
+#: the calibration of docs/measurements.md §19 gave worst err6 1.9e-10 over the complete
+#: solves with their largest tail at most 2e-5 (50 times below the scenes' target)
+SCENE_TAIL_TARGET = 2e-5
+#: scenes: the meshes of the tail rule are rounded up to this ladder (ratio ~1.25 from
+#: the rule's floor of 9 cells), so a grid of a thousand gaps builds a dozen
+#: discretisations, not one per gap (each costs ~0.5 s of form processing; measured in
+#: docs/measurements.md §22); beyond its top the cells are the rule's own
+SCENE_CELL_LADDER = (9, 12, 15, 19, 24, 30, 38, 48, 60, 75, 94, 118, 148, 185, 231, 289, 361, 451, 564)
+SCENE_TAIL_RULE = (
+    "degree 8, the uniform-state tail rule (first mesh max(9, ceil(0.1 s)), s = H (1 - e^2)^(1/4), "
+    "refined until the eigenvector tails of the reported modes are at most 2e-5), "
+    "cells rounded up to (9, 12, 15, 19, 24, 30, 38, 48, 60, 75, 94, 118, 148, 185, 231, 289, 361, 451, 564)"
+)
 
 
 def tail_rule(degree: int) -> bool:
@@ -151,19 +165,27 @@ def start_cells(H: float, e: float, degree: int = DEFAULT_DEGREE) -> int:
     return int(max(TAIL_START_CELLS, math.ceil(min(TAIL_START_SCALE * scale, a + b * scale))))
 
 
-def refined_cells(cells: int, tails: list[float], degree: int = DEFAULT_DEGREE) -> int | None:
+def on_ladder(cells: int, ladder: tuple[int, ...] = ()) -> int:
+    """``cells`` rounded up to the first rung of ``ladder`` at or above it (the cells
+    themselves beyond its top, or without a ladder)."""
+    return next((int(c) for c in ladder if c >= cells), int(cells))
+
+
+def refined_cells(
+    cells: int, tails: list[float], degree: int = DEFAULT_DEGREE, target: float = TAIL_TARGET
+) -> int | None:
     """The next mesh of a uniform-state spectrum solved on ``cells`` cells whose reported
     modes have the eigenvector tails ``tails``; None when the largest is at most
-    :data:`TAIL_TARGET` (resolved), when nothing was reported, or off the tail rule's
-    degree. The next cells are predicted from the tail's decay ∝ cells^-TAIL_DECAY, at
-    least one more."""
+    ``target`` (:data:`TAIL_TARGET`: resolved), when nothing was reported, or off the tail
+    rule's degree. The next cells are predicted from the tail's decay ∝ cells^-TAIL_DECAY,
+    at least one more."""
     if not tail_rule(degree) or not tails:
         return None
     worst = max(float(t) for t in tails)
-    if worst <= TAIL_TARGET:
+    if worst <= target:
         return None
     c = int(cells)
-    return int(max(c + 1, math.ceil(c * (worst / TAIL_TARGET) ** (1.0 / TAIL_DECAY))))
+    return int(max(c + 1, math.ceil(c * (worst / target) ** (1.0 / TAIL_DECAY))))
 
 
 def uniform_resolution(H: float, e: float, degree: int | None = None, cells: int | None = None) -> Resolution:
@@ -308,6 +330,9 @@ __all__ = [
     "SCENE_DEGREE",
     "SCENE_ERROR_CONSTANT",
     "SCENE_ERROR_MARGIN",
+    "SCENE_CELL_LADDER",
+    "SCENE_TAIL_RULE",
+    "SCENE_TAIL_TARGET",
     "TAIL_DECAY",
     "TAIL_REFINEMENTS",
     "TAIL_START_CELLS",
@@ -322,6 +347,7 @@ __all__ = [
     "kx_cells",
     "kx_resolution",
     "max_dofs",
+    "on_ladder",
     "pencil_dofs",
     "resolvable_kx",
     "refined_cells",
