@@ -70,3 +70,23 @@ def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
     assert int(d["resolve_resolution"][0, 0]) in SCENE_CELL_LADDER  # the tail rule's mesh, on its ladder
     acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
     assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc
+
+
+def test_the_scenes_tail_rule_rounds_up_to_its_ladder_and_is_in_the_key():
+    """The default scene resolution (the tail rule at the scenes' looser tail target, meshes
+    on a ladder) is its own cache key: a cached degree-6 bucket result is never reused."""
+    from fem_band.app.scenes.cache import key_of
+    from fem_band.spectra.fem.resolution import SCENE_TAIL_TARGET, TAIL_TARGET, on_ladder, refined_cells
+
+    L = SCENE_CELL_LADDER
+    assert [on_ladder(c, L) for c in (1, 9, 10, 12, 13, 60, 61, 564, 565)] == [9, 9, 12, 12, 15, 60, 75, 564, 565]
+    assert on_ladder(10) == 10  # no ladder: the rule's own cells
+    # a tail between the two targets: resolved for a scene, refined for fem-band eig
+    t = (TAIL_TARGET * SCENE_TAIL_TARGET) ** 0.5
+    assert refined_cells(9, [t], 8, SCENE_TAIL_TARGET) is None and refined_cells(9, [t], 8) == 11
+    assert refined_cells(9, [SCENE_TAIL_TARGET * 2], 8, SCENE_TAIL_TARGET) == 11
+    req = StabilityGrid("Bd", 0.9, nu=(0.5,), H=(100.0,))
+    tail, six = Context(cache=Cache(enabled=False)), Context(cache=Cache(enabled=False), degree=6)
+    assert tail.tail_rule and not six.tail_rule
+    assert tail.resolution()["degree"] == 8 and tail.resolution()["cells_rule"] == SCENE_TAIL_RULE
+    assert key_of(req.inputs(tail)) != key_of(req.inputs(six))

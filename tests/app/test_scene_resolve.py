@@ -103,7 +103,11 @@ def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch)
         raise engine.ConvergenceError("no")
 
     monkeypatch.setattr(engine, "_solve_on", fail)
+    # the tail rule failed before choosing a mesh: its first mesh at H = 50, e = 0.9 is the record
     r = least_stable_point(Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 50.0, 0.9, False)
+    assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 9) and math.isnan(r[7])
+    ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
+    r = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, False, 0)
     assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 20) and math.isnan(r[7])
 
 
