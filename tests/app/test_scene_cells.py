@@ -17,7 +17,14 @@ import pytest
 from fem_band.app.scenes.cache import Cache
 from fem_band.app.scenes.engine import ACCURACY_TARGET, Context, compute, deviation
 from fem_band.app.scenes.requests import StabilityGrid
-from fem_band.spectra.fem.resolution import CELL_BUCKETS, cells_for_mode, cells_for_point, scene_error
+from fem_band.spectra.fem.resolution import (
+    CELL_BUCKETS,
+    SCENE_CELL_LADDER,
+    SCENE_TAIL_RULE,
+    cells_for_mode,
+    cells_for_point,
+    scene_error,
+)
 
 #: phase-Bd's default grid point (15, 30): ν = linspace(0.01, 0.9, 32)[15], H = linspace(2, 250, 32)[30]
 BD_POINT = ("Bd", float(np.linspace(0.01, 0.9, 32)[15]), 242.0)
@@ -37,6 +44,20 @@ def test_cells_follow_the_wavelength_and_the_accuracy_asked_of_the_rate():
     assert cells_for_point(10, 1.27e-3, ACCURACY_TARGET) == 40  # the phase-Bd point below
 
 
+def test_a_given_degree_keeps_the_per_point_buckets():
+    """--degree 6 without --cells: the a-priori per-point buckets at that degree (the
+    tail rule is measured at degree 8 only); the point meets the target there too."""
+    pytest.importorskip("dolfinx")
+    model, nu, H = BD_POINT
+    req = StabilityGrid(model, 0.9, nu=(nu,), H=(H,))
+    ctx = Context(cache=Cache(enabled=False), progress=False, degree=6)
+    d = compute(req, ctx)
+    assert d is not None
+    assert ctx.log[-1]["resolution"]["cells_histogram"] == {"40": 1}  # 20 by the wavelength alone
+    acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
+    assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc
+
+
 def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
     pytest.importorskip("dolfinx")
     model, nu, H = BD_POINT
@@ -44,7 +65,28 @@ def test_phase_Bd_point_meets_the_target_with_the_scene_settings():
     ctx = Context(cache=Cache(enabled=False), progress=False)
     d = compute(req, ctx)
     assert d is not None
-    assert ctx.log[-1]["resolution"]["cells_histogram"] == {"40": 1}  # 20 before
+    assert ctx.log[-1]["resolution"]["cells_rule"] == SCENE_TAIL_RULE  # the default: the tail rule
     assert not d["flagged"].any() and not d["first_flagged"].any()  # an ordinary point: no re-solve
+    assert int(d["resolve_resolution"][0, 0]) in SCENE_CELL_LADDER  # the tail rule's mesh, on its ladder
     acc = deviation(d["growth"] + 1j * d["frequency"], d["ref_growth"] + 1j * d["ref_frequency"])
     assert acc["meets_target"] and acc["max_rel_eigenvalue"] <= ACCURACY_TARGET, acc
+
+
+def test_the_scenes_tail_rule_rounds_up_to_its_ladder_and_is_in_the_key():
+    """The default scene resolution (the tail rule at the scenes' looser tail target, meshes
+    on a ladder) is its own cache key: a cached degree-6 bucket result is never reused."""
+    from fem_band.app.scenes.cache import key_of
+    from fem_band.spectra.fem.resolution import SCENE_TAIL_TARGET, TAIL_TARGET, on_ladder, refined_cells
+
+    L = SCENE_CELL_LADDER
+    assert [on_ladder(c, L) for c in (1, 9, 10, 12, 13, 60, 61, 564, 565)] == [9, 9, 12, 12, 15, 60, 75, 564, 565]
+    assert on_ladder(10) == 10  # no ladder: the rule's own cells
+    # a tail between the two targets: resolved for a scene, refined for fem-band eig
+    t = (TAIL_TARGET * SCENE_TAIL_TARGET) ** 0.5
+    assert refined_cells(9, [t], 8, SCENE_TAIL_TARGET) is None and refined_cells(9, [t], 8) == 11
+    assert refined_cells(9, [SCENE_TAIL_TARGET * 2], 8, SCENE_TAIL_TARGET) == 11
+    req = StabilityGrid("Bd", 0.9, nu=(0.5,), H=(100.0,))
+    tail, six = Context(cache=Cache(enabled=False)), Context(cache=Cache(enabled=False), degree=6)
+    assert tail.tail_rule and not six.tail_rule
+    assert tail.resolution()["degree"] == 8 and tail.resolution()["cells_rule"] == SCENE_TAIL_RULE
+    assert key_of(req.inputs(tail)) != key_of(req.inputs(six))

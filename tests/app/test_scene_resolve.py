@@ -36,7 +36,13 @@ FLAGGED = ("A_chip", 0.41193548387096773, 2.0)
 
 
 def test_the_ladder_is_the_resolution_policy_then_the_other_route():
-    fem = Context(cache=Cache(enabled=False))
+    # the default (the tail rule): twice the first mesh, rounded up to the scenes' ladder
+    tail = Context(cache=Cache(enabled=False))
+    assert tail.tail_rule
+    assert resolve_ladder(tail, 12) == [("fem", 24), ("chebyshev", 48), ("chebyshev", 96)]
+    assert resolve_ladder(tail, 20) == [("fem", 48), ("chebyshev", 48), ("chebyshev", 96)]
+    # per-point buckets (chosen a priori at a given degree): the next bucket
+    fem = Context(cache=Cache(enabled=False), point_cells=(20,))
     assert resolve_ladder(fem, 20) == [("fem", 40), ("chebyshev", 48), ("chebyshev", 96)]
     assert resolve_ladder(fem, 160) == [("chebyshev", 48), ("chebyshev", 96)]  # no bucket above 160
     cheb = Context(method="chebyshev", cache=Cache(enabled=False))
@@ -97,7 +103,11 @@ def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch)
         raise engine.ConvergenceError("no")
 
     monkeypatch.setattr(engine, "_solve_on", fail)
+    # the tail rule failed before choosing a mesh: its first mesh at H = 50, e = 0.9 is the record
     r = least_stable_point(Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 50.0, 0.9, False)
+    assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 9) and math.isnan(r[7])
+    ctx = Context(cache=Cache(enabled=False), point_cells=(20,))
+    r = least_stable_point(ctx, model_of("A"), 0.5, 50.0, 0.9, False, 0)
     assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 20) and math.isnan(r[7])
 
 
