@@ -153,6 +153,9 @@ class Settings:
     """Controls of one run (each validated; the TS scheme itself comes from the options)."""
 
     t_end: float = 1e6
+    #: the time of the initial state (a run continued from a state file it wrote: evolve2d's
+    #: ``state:PATH``); the run goes from there to ``t_end``
+    t_start: float = 0.0
     tol: float = 1e-8  #: TS atol = rtol (on ν, u, v, θ), relative to the perturbation below 1e-2
     #: ``evolve`` may raise ``tol`` to :data:`TOL_PER_AMPLITUDE` × the start's amplitude (a
     #: ``tol`` given by the user is used as given: False)
@@ -176,6 +179,13 @@ class Settings:
                 raise InputError(f"{name.replace('_', '-')} = {v} is outside the allowed range (0, inf)")
         if not self.t_end >= DT_MIN:
             raise InputError(f"t-end = {self.t_end} is outside the allowed range [{DT_MIN:g}, inf) (the least step)")
+        if not (math.isfinite(self.t_start) and self.t_start >= 0):
+            raise InputError(f"t-start = {self.t_start} is outside the allowed range [0, inf)")
+        if not self.t_end - self.t_start >= DT_MIN:
+            raise InputError(
+                f"t-end = {self.t_end} is outside the allowed range [t-start + {DT_MIN:g}, inf) "
+                f"(the run starts at t = {self.t_start:g})"
+            )
         if not ROUNDING_FLOOR <= self.tol < 1:  # below: TS's weighted error norm overflows (1e-300)
             raise InputError(f"tol = {self.tol} is outside the allowed range [{ROUNDING_FLOOR:g}, 1)")
         if self.tol_nonlinear is not None and not ROUNDING_FLOOR <= self.tol_nonlinear < 1:
@@ -299,8 +309,10 @@ class Integrator:
         x0: np.ndarray,
         monitor: Callable[[float, float], None] | None = None,
         observe: Observer | None = None,
+        on_step: Callable[[float, np.ndarray, float], None] | None = None,
     ) -> Trajectory:
-        """Evolve from x0 to a stop (see the module docstring)."""
+        """Evolve from x0 (at ``settings.t_start``) to a stop (see the module docstring);
+        ``on_step(t, x, dt)`` is called at every accepted step (a checkpoint writer)."""
         pb, s = self.problem, self.settings
         pb.check_state(x0)
         self._refuse_own_options()
@@ -375,8 +387,8 @@ class Integrator:
                     f"petsc = -{self.prefix}ts_rtol and -{self.prefix}ts_atol are both 0: the step would have no "
                     f"error control (one of them must be > 0; or use --tol)"
                 )
-            record(0.0, x0, 0.0, math.inf)
-            result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol)
+            record(float(s.t_start), x0, 0.0, math.inf)
+            result = self._solve(ts, X, x0, xu, nu_dofs, record, monitor, user_tol, on_step)
         finally:
             held.close()
             ts.destroy()
@@ -422,6 +434,7 @@ class Integrator:
         record: Callable[[float, np.ndarray, float, float], None],
         monitor: Callable[[float, float], None] | None,
         user_tol: bool,
+        on_step: Callable[[float, np.ndarray, float], None] | None = None,
     ) -> tuple[tuple[float, np.ndarray, float, float], str, str, int, int, int, str]:
         pb, s = self.problem, self.settings
         nu_stop = pb.nu_lim * (1.0 - s.limit_margin)
@@ -432,12 +445,13 @@ class Integrator:
         size0 = float(np.max(np.abs(x0[nu_dofs] - pb.nu_bar))) if tol_late != s.tol else 0.0
         eps = float(np.finfo(float).eps)
         times: list[float] = []
-        state: dict[str, Any] = {"prev": x0.copy(), "tprev": 0.0, "reason": "", "message": "", "count": 0}
+        t0 = float(s.t_start)
+        state: dict[str, Any] = {"prev": x0.copy(), "tprev": t0, "reason": "", "message": "", "count": 0}
         # a start that cannot grow LINEAR_FACTOR times inside (0, ν_lim) (a large amplitude, a
         # file's state) has no linear phase to end: tol_late from the first step's control on
         reach = max(pb.nu_bar, pb.nu_lim - pb.nu_bar)
         state["tol"] = float(s.tol) if LINEAR_FACTOR * size0 < reach else tol_late
-        state["last"] = (0.0, x0.copy(), 0.0, math.inf)
+        state["last"] = (t0, x0.copy(), 0.0, math.inf)
 
         def poststep(_ts: Any) -> None:
             t = float(_ts.getTime())
@@ -483,6 +497,8 @@ class Integrator:
                         )
             record(t, x, dt, rate)
             state["last"] = (t, x, dt, rate)
+            if on_step is not None:
+                on_step(t, x, dt)
             if stop:
                 state["reason"] = stop
                 _ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
@@ -578,8 +594,8 @@ def configure_ts(
     ts.setType("bdf")
     ts.setIFunction(ifunction[0], ifunction[1])
     ts.setIJacobian(ijacobian[0], ijacobian[1], ijacobian[1])
-    ts.setTime(0.0)
-    ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / H, float(s.t_end)))
+    ts.setTime(float(s.t_start))
+    ts.setTimeStep(min(float(s.dt0) if s.dt0 is not None else 1e-2 / H, float(s.t_end) - float(s.t_start)))
     ts.setMaxTime(float(s.t_end))
     ts.setMaxSteps(int(s.max_steps))
     ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)

@@ -7,12 +7,13 @@ prefix ``fem_band_dyn2d_`` (``-fem_band_dyn2d_ts_type``, ``-fem_band_dyn2d_pc_ty
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ import numpy as np
 
 from fem_band.core.errors import InputError
 from fem_band.dynamics.analysis import fit_growth
-from fem_band.dynamics.integrator import Integrator, Settings, Trajectory
+from fem_band.dynamics.integrator import DT_MIN, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d, unstable_steady
 from fem_band.dynamics2d.initial import (
     base_state,
@@ -87,6 +88,8 @@ def evolve2d(
     settings: Settings | None = None,
     monitor: Callable[[float, float], None] | None = None,
     comm: Any = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: int = 50,
 ) -> Run2D:
     """Evolve the base state of ``model`` at (ν̄, H, e) plus the perturbation ``init`` on
     the x-periodic strip of length ``Lx``; ``phase`` shifts a mode2d perturbation by
@@ -94,7 +97,13 @@ def evolve2d(
     with max |ν'| = ``y_mode`` (the y-only competitor of a k_x mode). Inputs are checked
     (InputError) before anything is built.
     ``comm`` with more than one rank: the time stepping runs on the distributed mesh
-    (:mod:`.parallel`); initial data and diagnostics on the serial twin."""
+    (:mod:`.parallel`); initial data and diagnostics on the serial twin.
+    ``init = "state:PATH"``: the state file PATH written by this function (``final_state.npz`` of
+    ``write_outputs2d``, or a checkpoint) on the same strip and degree, continued from its time
+    (``settings.t_start`` is replaced by it; ``settings.t_end`` must lie beyond); ``amplitude`` is
+    then unused. ``checkpoint``: the current state is written there (same format, atomically)
+    every ``checkpoint_every`` accepted steps and at the end (serial runs), so that a killed run
+    can go on from it."""
     if not (math.isfinite(Lx) and LX_RANGE[0] <= Lx <= LX_RANGE[1]):
         raise InputError(
             f"Lx = {Lx:g} is outside the allowed range [{LX_RANGE[0]:g}, {LX_RANGE[1]:g}] "
@@ -106,6 +115,12 @@ def evolve2d(
         raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, inf)")
     spec = parse_init2d(init)
     check_base(base)
+    if not int(checkpoint_every) >= 1:
+        raise InputError(f"checkpoint_every = {checkpoint_every} is outside the allowed range >= 1")
+    if checkpoint is not None and comm is not None and comm.size > 1:
+        raise InputError("checkpoint = a path is allowed for serial runs only (under MPI: --out's final state)")
+    if spec.kind == "state" and not Path(spec.path).is_file():
+        raise InputError(f"init = state:{spec.path} is not a file (allowed: a state file written by evolve2d)")
     if spec.kind == "mode2d" and abs(kx_multiple(spec.kx, Lx)) > int(nx) // 2:
         # the harmonics that dominant_kx, the travelling test and the steady guard see: m <= N_x/2
         raise InputError(
@@ -119,6 +134,15 @@ def evolve2d(
         check_size(nx, int(rule.group(1)), degree)
     check_size(nx, mesh_nodes(y_mesh).size - 1, degree)
     settings = settings or Settings()
+    start = None
+    if spec.kind == "state":  # checked against the inputs before anything is built
+        start = read_state2d(spec.path, model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
+        if not settings.t_end - start.t >= DT_MIN:
+            raise InputError(
+                f"t-end = {settings.t_end:g} is outside the allowed range "
+                f"(t of state:{spec.path} = {start.t:.10g}, inf)"
+            )
+        settings = replace(settings, t_start=start.t, dt0=settings.dt0 if settings.dt0 is not None else start.dt)
     tic = time.perf_counter()
     pb = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
     room = min(pb.nu_bar, pb.nu_lim - pb.nu_bar)
@@ -142,6 +166,13 @@ def evolve2d(
         x0 = x_base + amplitude * d / np.abs(d[pb.nu_dofs()]).max()
     elif spec.kind == "noise":
         x0 = noise2d(pb, x_base, amplitude, spec.seed)
+    elif start is not None:
+        if start.x.shape != (pb.size,) or not np.allclose(start.points_nu, pb.points[0], rtol=0, atol=1e-9 * pb.Lx):
+            raise InputError(
+                f"init = state:{spec.path} is on another strip: its nodes are not this strip's "
+                f"(allowed: a state written by evolve2d on the same Lx, cells, y mesh and degree)"
+            )
+        x0 = start.x.copy()
     else:
         x0 = x_base.copy()
     ymode, y_n = None, None
@@ -152,7 +183,19 @@ def evolve2d(
     build = time.perf_counter() - tic
     tic = time.perf_counter()
     if comm is None or comm.size == 1:
-        tr = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate).run(x0, monitor)  # type: ignore[arg-type]
+        on_step = None
+        if checkpoint is not None:
+            count = [0]
+
+            def on_step(t: float, x: np.ndarray, dt: float) -> None:
+                count[0] += 1
+                if count[0] % int(checkpoint_every) == 0:
+                    write_state2d(checkpoint, pb, t, x, dt)
+
+        integ = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate)  # type: ignore[arg-type]
+        tr = integ.run(x0, monitor, on_step=on_step)
+        if checkpoint is not None:
+            write_state2d(checkpoint, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
     else:
         from fem_band.dynamics2d.parallel import DistributedRun
 
@@ -190,6 +233,7 @@ def evolve2d(
         "speed": verdict.speed,
         "period": verdict.period,
         "x_invariant": verdict.x_invariant,
+        "t_start": float(settings.t_start),
         "t_final": float(tr.t_end),
         "dominant_kx": Harmonics(pb).dominant_kx(tr.x_end - x_base),
         "growth_rate_measured": None if growth is None else growth.growth_rate,
@@ -215,7 +259,9 @@ def evolve2d(
         "T_max": snap.T_max,
         "beta_d_walls": snap.beta_d,
         "beta_d_walls_mean_in_time": (
-            float(np.trapezoid(bd, tr.frames_t) / tr.frames_t[-1]) if tr.frames_t[-1] > 0 else snap.beta_d
+            float(np.trapezoid(bd, tr.frames_t) / (tr.frames_t[-1] - tr.frames_t[0]))
+            if tr.frames_t[-1] > tr.frames_t[0]
+            else snap.beta_d
         ),
         "steps": tr.steps,
         "rejected_steps": tr.rejected,
@@ -233,6 +279,63 @@ def evolve2d(
         "unknowns_per_second": pb.size * max(tr.steps, 1) / wall if wall > 0 else None,
     }
     return Run2D(pb, tr, x_base, summary)
+
+
+@dataclass(frozen=True)
+class State2D:
+    """A state file of :func:`write_state2d`: the state, its time, the last step and the ν nodes."""
+
+    t: float
+    x: np.ndarray
+    dt: float
+    points_nu: np.ndarray
+
+
+def _strip_key(
+    model: Any, nu: float, H: float, e: float, Lx: float, nx: int, y_mesh: str, degree: int
+) -> dict[str, Any]:
+    from fem_band.physics.models import get_model
+
+    name = get_model(model).name
+    return {"model": str(name), "nu": float(nu), "H": float(H), "e": float(e), "Lx": float(Lx), "nx": int(nx),
+            "y_mesh": str(y_mesh), "degree": int(degree)}  # fmt: skip
+
+
+def write_state2d(path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, dt: float) -> Path:
+    """The state ``x`` at time ``t`` (last step ``dt``) with what it belongs to (model, ν̄, H, e,
+    L_x, cells along x, y mesh, degree, the ν nodes), written to a temporary name and renamed: a
+    kill during the write leaves the previous file whole. ``init = state:PATH`` reads it."""
+    p = Path(path)
+    key = _strip_key(pb.model.name, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
+    tmp = p.with_name(f".{p.stem}.tmp{os.getpid()}.npz")
+    np.savez(tmp, t=float(t), x=x, dt=float(dt), points_nu=pb.points[0], strip=np.array(json.dumps(key)))
+    os.replace(tmp, p)
+    return p
+
+
+def read_state2d(
+    path: str | Path, model: Any, nu: float, H: float, e: float, *, Lx: float, nx: int, y_mesh: str, degree: int
+) -> State2D:
+    """The state file at ``path``, checked to belong to this run's model, parameters, strip and
+    degree (InputError naming what differs: a state is continued only on its own strip)."""
+    try:
+        with np.load(path) as z:
+            key, t, x = json.loads(str(z["strip"])), float(z["t"]), np.array(z["x"])
+            dt, pts = float(z["dt"]), np.array(z["points_nu"])
+    except (OSError, KeyError, ValueError) as err:
+        raise InputError(f"init = state:{path} is not a state file written by evolve2d ({err})") from None
+    want = _strip_key(model, nu, H, e, Lx, nx, y_mesh, degree)
+    for k, v in want.items():
+        got = key.get(k)
+        same = math.isclose(got, v, rel_tol=1e-12) if isinstance(v, float) and isinstance(got, float) else got == v
+        if not same:
+            raise InputError(
+                f"init = state:{path} was written for {k} = {got}, this run has {k} = {v} "
+                f"(allowed: a state of the same model, parameters, Lx, cells along x, y mesh and degree)"
+            )
+    if not (math.isfinite(t) and t >= 0 and np.all(np.isfinite(x))):
+        raise InputError(f"init = state:{path} holds a non-finite state or time")
+    return State2D(t, x, dt if math.isfinite(dt) and dt > 0 else DT_MIN, pts)
 
 
 def check_out(out: str | Path) -> Path:
@@ -345,11 +448,19 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
     if gif is not None:
         files["animation"] = str(gif)
     npz = d / "final_state.npz"
-    tmpn = d / f".final_state.tmp{os.getpid()}.npz"
-    np.savez(tmpn, t=tr.t_end, x=tr.x_end, points_nu=pb.points[0])
-    os.replace(tmpn, npz)
+    write_state2d(npz, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
     files["final_state"] = str(npz)
     return files
 
 
-__all__ = ["LX_RANGE", "PREFIX", "Run2D", "check_out", "evolve2d", "write_outputs2d"]
+__all__ = [
+    "LX_RANGE",
+    "PREFIX",
+    "Run2D",
+    "State2D",
+    "check_out",
+    "evolve2d",
+    "read_state2d",
+    "write_outputs2d",
+    "write_state2d",
+]

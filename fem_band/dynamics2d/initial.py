@@ -7,7 +7,9 @@ on the 1D flow of the same y nodes and degree, then extended constantly in x).
 ``--init``: ``mode2d:K[:n]`` — the n-th leading eigenmode (n = 1: largest growth
 rate) at k_x = K of the base state, by :class:`fem_band.spectra.fem.kx.KxSolver`
 on the same y nodes and degree; K must be a multiple of 2π/L_x — or
-``noise:SEED`` (Gaussian noise on the ν nodes, zero mass) or ``none``.
+``noise:SEED`` (Gaussian noise on the ν nodes, zero mass) or ``none``, or
+``state:PATH``: a state evolve2d wrote itself (``final_state.npz``, a checkpoint), on
+the same strip and degree, continued from its time.
 """
 
 from __future__ import annotations
@@ -30,10 +32,11 @@ from fem_band.spectra.result import Mode
 
 @dataclass(frozen=True)
 class Init2D:
-    kind: str  #: "mode2d", "noise" or "none"
+    kind: str  #: "mode2d", "noise", "none" or "state"
     kx: float = 0.0
     n: int = 1
     seed: int = 0
+    path: str = ""  #: "state": a state file written by evolve2d (api.write_state2d)
 
 
 def parse_init2d(text: str) -> Init2D:
@@ -51,7 +54,11 @@ def parse_init2d(text: str) -> Init2D:
         return Init2D("noise", seed=int(m.group(1)))
     if text == "none":
         return Init2D("none")
-    raise InputError(f"init = {text!r} is not one of: mode2d:K[:n] (K != 0 finite, n >= 1), noise:SEED, none")
+    if text.startswith("state:") and len(text) > 6:
+        return Init2D("state", path=text[6:])
+    raise InputError(
+        f"init = {text!r} is not one of: mode2d:K[:n] (K != 0 finite, n >= 1), noise:SEED, none, state:PATH"
+    )
 
 
 def check_base(text: str) -> str:

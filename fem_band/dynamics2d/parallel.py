@@ -135,8 +135,9 @@ class DistributedRun:
         user_tol = PETSc.Options(self.prefix).hasName("ts_rtol") or PETSc.Options(self.prefix).hasName("ts_atol")
         nu_own = pb.nu_dofs()[pb.nu_dofs() < owned]
         nu_stop = pb.nu_lim * (1.0 - LIMIT_MARGIN)
-        rec: dict[str, list[Any]] = {"t": [0.0], "X": [X.getArray().copy()], "dt": [0.0], "rate": [np.inf]}
-        st: dict[str, Any] = {"prev": X.getArray().copy(), "tprev": 0.0, "reason": "", "message": "", "n": 0}
+        rec: dict[str, list[Any]] = {"t": [float(s.t_start)], "X": [X.getArray().copy()], "dt": [0.0], "rate": [np.inf]}
+        t0 = float(s.t_start)
+        st: dict[str, Any] = {"prev": X.getArray().copy(), "tprev": t0, "reason": "", "message": "", "n": 0}
 
         def poststep(_ts: Any) -> None:
             t = float(_ts.getTime())

@@ -50,13 +50,25 @@ def add_parser(sub: Any) -> None:
         help="polynomial degree (default 4)",
     )
     p.add_argument("--base", default="uniform", help="uniform or file:PATH (band CSV / evolve npz) (default uniform)")
-    p.add_argument("--init", default="noise:0", help="mode2d:K[:n], noise:SEED or none (default noise:0)")
+    p.add_argument(
+        "--init",
+        default="noise:0",
+        help="mode2d:K[:n], noise:SEED, none, or state:PATH (a final_state.npz or checkpoint.npz written by "
+        "evolve2d on the same strip and degree, continued from its time) (default noise:0)",
+    )
     p.add_argument("--amplitude", default=1e-3, type=number("amplitude", lo=0.0), help="max |nu'| (default 1e-3)")
     p.add_argument("--t-end", default=100.0, type=number("t-end", lo=0.0), help="final time (default 100)")
     p.add_argument("--tol", default=1e-8, type=number("tol", lo=0.0, hi=1.0), help="TS atol = rtol (default 1e-8)")
     p.add_argument("--max-steps", default=200000, type=number("max-steps", lo=1, hi=1e9, lo_open=False, integer=True))
     p.add_argument("--petsc", default="", help="PETSc options, e.g. --petsc='-fem_band_dyn2d_ts_type rosw'")
     p.add_argument("--out", default=None, help="output directory (XDMF, PNG, npz); none written without it")
+    p.add_argument(
+        "--checkpoint-every",
+        default=None,
+        type=number("checkpoint-every", lo=1, hi=1e9, lo_open=False, integer=True),
+        help="write the state to OUT/checkpoint.npz every K accepted steps (serial; needs --out); "
+        "--init state:OUT/checkpoint.npz goes on from it",
+    )
     p.set_defaults(func=run_evolve2d)
 
 
@@ -66,6 +78,8 @@ def run_evolve2d(args: argparse.Namespace) -> int:
     from fem_band.dynamics2d.api import check_out, evolve2d, write_outputs2d
 
     tic = time.perf_counter()
+    if args.checkpoint_every is not None and not args.out:
+        raise InputError("checkpoint-every = K needs --out DIR (the checkpoint is DIR/checkpoint.npz)")
     if args.out:  # made and tried by rank 0 (the writer) before the run; every rank takes its verdict
         why = None
         if MPI.COMM_WORLD.rank == 0:
@@ -99,6 +113,8 @@ def run_evolve2d(args: argparse.Namespace) -> int:
         amplitude=args.amplitude,
         settings=settings,
         comm=MPI.COMM_WORLD,
+        checkpoint=None if args.checkpoint_every is None else f"{args.out}/checkpoint.npz",
+        checkpoint_every=args.checkpoint_every or 50,
     )
     s = dict(run.summary)
     if args.out and MPI.COMM_WORLD.rank == 0:  # the serial twin's files, written once

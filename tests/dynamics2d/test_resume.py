@@ -1,0 +1,113 @@
+"""A 2D run continued from a state file it wrote (``init = state:PATH``) and the periodic
+checkpoint: the continued run is the unbroken one to the TS tolerance, keeps the mass and
+the x-shift equivariance, and a file of another strip is refused."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dolfinx")
+
+from fem_band.core.errors import InputError  # noqa: E402
+from fem_band.dynamics.integrator import Settings  # noqa: E402
+from fem_band.dynamics2d import api  # noqa: E402
+from fem_band.dynamics2d.api import evolve2d, read_state2d, write_state2d  # noqa: E402
+
+#: uniform A ν 0.5 H 150 with its k_x = 1 mode (growing at 0.0125) on a 3 × uniform3, Q2 strip
+STRIP: dict[str, Any] = {"Lx": 2 * math.pi, "nx": 3, "y_mesh": "uniform3", "degree": 2}
+TOL = 1e-9
+
+
+def run(init: str, t_end: float, **kw: Any) -> api.Run2D:
+    return evolve2d("A", 0.5, 150, **STRIP, init=init, amplitude=1e-2, settings=Settings(t_end=t_end, tol=TOL), **kw)
+
+
+def shifted_dofs(pb: Any) -> np.ndarray:
+    """p with x[p] the state x shifted by one cell (L_x/N_x) along x: the mesh is invariant under it."""
+    h = pb.Lx / pb.strip.nx
+    p = np.empty(pb.size, dtype=int)
+    for i in range(4):
+        xs, ys = pb.xy[i]
+        dofs = pb.sub[i][1]
+        key = {(_wrap(a, pb.Lx), round(float(b), 9)): d for a, b, d in zip(xs, ys, dofs)}
+        p[dofs] = [key[(_wrap(a + h, pb.Lx), round(float(b), 9))] for a, b in zip(xs, ys)]
+    return p
+
+
+def _wrap(x: float, L: float) -> float:
+    v = round(float(np.mod(x, L)), 9)
+    return 0.0 if math.isclose(v, L) else v
+
+
+def test_a_run_continued_from_its_state_file_is_the_unbroken_run(tmp_path: Path) -> None:
+    """t 0 → 20 in one run against 0 → 10, then 10 → 20 from the first half's file: the same
+    state to the TS tolerance (the restart only resets BDF's history). Measured max-norm gaps
+    0.90, 0.80, 0.75 × tol at tol 1e-8, 1e-9, 1e-10 — against 7.8e-7, 1.7e-7, 3.4e-8 for the
+    unbroken run's own error (against tol 1e-12): the restart adds < 1 % to it. Also the mass of
+    the start to rounding, and a continuation from the half-time state shifted by one cell ends
+    shifted by one cell (to 1e-9 of the perturbation, as the unbroken shift test)."""
+    full = run("mode2d:1", 20.0)
+    half_file = tmp_path / "half.npz"
+    half = run("mode2d:1", 10.0, checkpoint=half_file)
+    st = read_state2d(half_file, "A", 0.5, 150, 0.9, **STRIP)
+    assert st.t == pytest.approx(10.0) and np.array_equal(st.x, half.trajectory.x_end)
+    cont = run(f"state:{half_file}", 20.0)
+    s = cont.summary
+    assert s["t_start"] == pytest.approx(10.0) and s["t_final"] == pytest.approx(20.0)
+    assert cont.trajectory.frames_t[0] == pytest.approx(10.0)
+    pb = full.problem
+    pert = np.abs(full.trajectory.x_end - full.x_base).max()
+    assert pert > 1e-2  # the wave grew: a real comparison
+    gap = np.abs(cont.trajectory.x_end - full.trajectory.x_end).max()
+    assert gap <= 2 * TOL, gap
+    m0 = pb.mass(full.trajectory.X[0])
+    assert abs(pb.mass(cont.trajectory.x_end) - m0) <= 1e-13 * abs(m0)
+    assert s["mass_error"] <= 1e-13
+    p = shifted_dofs(pb)
+    moved_file = write_state2d(tmp_path / "moved.npz", pb, st.t, st.x[p], st.dt)
+    moved = run(f"state:{moved_file}", 20.0)
+    assert np.abs(moved.trajectory.x_end - cont.trajectory.x_end[p]).max() <= 1e-9 * pert
+
+
+def test_the_checkpoint_is_written_every_k_steps_and_at_the_end(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    written: list[float] = []
+    real = api.write_state2d
+
+    def spy(path: Any, pb: Any, t: float, x: np.ndarray, dt: float) -> Path:
+        written.append(t)
+        return real(path, pb, t, x, dt)
+
+    monkeypatch.setattr(api, "write_state2d", spy)
+    r = run("mode2d:1", 5.0, checkpoint=tmp_path / "ck.npz", checkpoint_every=4)
+    steps = r.trajectory.steps
+    assert len(written) == steps // 4 + 1 and written[-1] == r.trajectory.t_end
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # renamed, no temporary left
+
+
+def test_a_state_file_of_another_strip_is_refused(tmp_path: Path) -> None:
+    f = tmp_path / "s.npz"
+    run("mode2d:1", 0.5, checkpoint=f)
+    with pytest.raises(InputError, match=r"state:.* was written for nx = 3, this run has nx = 4"):
+        evolve2d("A", 0.5, 150, **dict(STRIP, nx=4), init=f"state:{f}", settings=Settings(t_end=1.0))
+    with pytest.raises(InputError, match=r"written for H = 150.0, this run has H = 50.0"):
+        evolve2d("A", 0.5, 50, **STRIP, init=f"state:{f}", settings=Settings(t_end=1.0))
+    with pytest.raises(InputError, match=r"t-end = 0.2 is outside the allowed range"):
+        evolve2d("A", 0.5, 150, **STRIP, init=f"state:{f}", settings=Settings(t_end=0.2))
+    with pytest.raises(InputError, match=r"state:.* is not a state file"):
+        evolve2d("A", 0.5, 150, **STRIP, init=f"state:{__file__}", settings=Settings(t_end=1.0))
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5", "--H", "150",
+         "--Lx", repr(STRIP["Lx"]), "--cells", "4", "3", "--degree", "2", "--init", f"state:{f}", "--t-end", "1"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "nx = 4" in lines[0] and "Traceback" not in r.stderr, r.stderr
