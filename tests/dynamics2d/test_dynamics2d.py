@@ -233,6 +233,8 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
         (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
         (["--Lx", "3", "--base", "bogus"], "base"),
         (["--Lx", "3", "--cells", "400", "400"], "unknowns"),
+        (["--Lx", "3", "--checkpoint-every", "5"], "checkpoint-every"),  # needs --out
+        (["--Lx", "3", "--init", "state:"], "init"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_exit_2(args: list[str], word: str) -> None:
