@@ -90,3 +90,24 @@ def test_the_scenes_tail_rule_rounds_up_to_its_ladder_and_is_in_the_key():
     assert tail.tail_rule and not six.tail_rule
     assert tail.resolution()["degree"] == 8 and tail.resolution()["cells_rule"] == SCENE_TAIL_RULE
     assert key_of(req.inputs(tail)) != key_of(req.inputs(six))
+
+
+def test_the_ladder_does_not_round_a_fitting_mesh_beyond_the_size_guard(monkeypatch):
+    """A ν 0.5 H 200: the tail rule's first mesh is 14 cells (a ladder rung of 15). Under a
+    size guard of exactly 14 cells the rung is not taken: the point is solved on the 14
+    cells that fit (as ``fem-band eig`` solves it), not refused for "needing 15"."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.engine import analytic_least_stable, least_stable_point, model_of
+    from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, on_ladder, pencil_dofs, start_cells
+
+    L = SCENE_CELL_LADDER
+    assert start_cells(200.0, 0.9) == 14 and on_ladder(14, L) == 15
+    monkeypatch.setenv(MAX_DOFS_ENV, str(pencil_dofs(14, 8)))
+    re, im, n, flagged, first, route, cells, _ = least_stable_point(
+        Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 200.0, 0.9, False
+    )
+    ref = complex(analytic_least_stable("A", 0.5, 200.0, 0.9)[0])
+    assert (flagged, first, route, cells) == (0, 0, 0, 14)
+    assert abs(complex(re, im) - ref) <= ACCURACY_TARGET * abs(ref)
+    assert on_ladder(14, L, 8) == 14 and on_ladder(13, L, 8) == 13 and on_ladder(12, L, 8) == 12
+    assert on_ladder(15, L, 8) == 15  # no rounding: the guard itself judges it

@@ -111,6 +111,49 @@ def test_a_failed_point_stays_nan_and_flagged_when_nothing_is_clean(monkeypatch)
     assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 20) and math.isnan(r[7])
 
 
+def test_a_tail_rule_solve_that_fails_after_refining_is_re_solved_beyond_its_last_mesh(monkeypatch):
+    """The tail rule refined 9 -> 48 cells and SLEPc failed there: the fem re-solve is at
+    twice 48 on the ladder (118), not at twice the rule's first mesh (19, a mesh the rule
+    had already found too coarse, whose fixed-mesh solve would not say so), and the
+    failed point records the 48 cells it failed on."""
+    from fem_band.spectra import chebyshev
+
+    class Refined:  # a stand-in for the scenes' grid solver: refines, then fails
+        cells = 9
+
+        def spectrum(self, *a, **k):
+            self.cells = 48
+            raise engine.ConvergenceError("no")
+
+    tried: list[tuple[str, int]] = []
+
+    def fixed(model, degree, cells):
+        tried.append(("fem", cells))
+        return Refined()
+
+    def cheb(state, nev, N, **kw):
+        tried.append(("chebyshev", N))
+        raise engine.ConvergenceError("no")
+
+    monkeypatch.setattr(engine, "scene_grid_solver", lambda model: Refined())
+    monkeypatch.setattr(engine, "scene_solver", fixed)
+    monkeypatch.setattr(chebyshev, "spectrum", cheb)
+    r = least_stable_point(Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 50.0, 0.9, False)
+    assert tried == [("fem", 118), *CHEB]
+    assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 48) and math.isnan(r[7])
+
+
+def test_the_re_solve_skips_a_fem_rung_beyond_the_size_guard(monkeypatch):
+    """Under a size guard that the first mesh fits and twice it does not, the fem rung is
+    left out (Chebyshev re-solves), instead of refusing the whole scene for a re-solve."""
+    from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, pencil_dofs
+
+    monkeypatch.setenv(MAX_DOFS_ENV, str(pencil_dofs(14, 8)))
+    assert resolve_ladder(Context(cache=Cache(enabled=False)), 14) == CHEB
+    monkeypatch.setenv(MAX_DOFS_ENV, str(pencil_dofs(28, 8)))  # 28 fits, its rung 30 does not
+    assert resolve_ladder(Context(cache=Cache(enabled=False)), 14) == [("fem", 28), *CHEB]
+
+
 def test_the_flagged_two_lobe_point_is_re_solved_and_checked_against_the_analytic_route(tmp_path):
     pytest.importorskip("dolfinx")
     from fem_band.app.scenes.registry import Scene, register

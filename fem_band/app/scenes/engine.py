@@ -46,6 +46,7 @@ from fem_band.spectra.fem.resolution import (
     SCENE_DEGREE,
     SCENE_TAIL_RULE,
     SCENE_TAIL_TARGET,
+    fits,
     on_ladder,
 )
 
@@ -333,8 +334,9 @@ def resolve_ladder(ctx: Context, first: int) -> list[tuple[str, int]]:
     if ctx.degree or ctx.cells or ctx.N:
         return []
     if ctx.method == "fem":
-        if ctx.tail_rule:  # twice the tail rule's mesh, on its ladder
-            up = [on_ladder(2 * first, SCENE_CELL_LADDER)]
+        if ctx.tail_rule:  # twice the tail rule's mesh, on its ladder; none beyond the size guard
+            twice = on_ladder(2 * first, SCENE_CELL_LADDER, DEFAULT_DEGREE)
+            up = [twice] if fits(twice, DEFAULT_DEGREE) else []
         else:
             up = [c for c in CELL_BUCKETS if c > first][:1]
         return [("fem", c) for c in up] + [("chebyshev", n) for n in RESOLVE_CHEBYSHEV_N]
@@ -345,12 +347,26 @@ def resolve_ladder(ctx: Context, first: int) -> list[tuple[str, int]]:
     return []
 
 
+class TailRuleError(ConvergenceError):
+    """A tail-rule solve (:func:`scene_grid_solver`) that failed, with the mesh it failed
+    on: the rule's last choice, which a re-solve starts from (not the rule's first mesh,
+    which the rule may already have found too coarse)."""
+
+    def __init__(self, message: str, cells: int):
+        super().__init__(message)
+        self.cells = int(cells)
+
+
 def _solve_on(route: str, resolution: int, ctx: Context, model: Any, state: Any, label: bool) -> Any:
     """The nev = 2 spectrum of ``state`` by ``route`` at ``resolution`` (cells or N;
-    0: the tail rule, :func:`scene_grid_solver`); a re-solve by Chebyshev is
-    cross-checked at N + :data:`RESOLVE_CROSSCHECK`."""
+    0: the tail rule, :func:`scene_grid_solver`, whose failure is a :class:`TailRuleError`);
+    a re-solve by Chebyshev is cross-checked at N + :data:`RESOLVE_CROSSCHECK`."""
     if route == "fem" and resolution == 0:
-        return scene_grid_solver(model).spectrum(state, 2, vectors=False, label=label)
+        solver = scene_grid_solver(model)
+        try:
+            return solver.spectrum(state, 2, vectors=False, label=label)
+        except ConvergenceError as exc:
+            raise TailRuleError(str(exc), solver.cells) from exc
     if route == "fem":
         degree = ctx.resolution()["degree"]
         return scene_solver(model, degree, resolution).spectrum(state, 2, vectors=False, label=label)
@@ -404,7 +420,9 @@ def least_stable_point(
             if route == "fem" and resolution == 0:
                 first = int(spec.info["cells"])  # the mesh the tail rule chose
             m = spec.least_stable
-        except (ConvergenceError, LookupError):
+        except (ConvergenceError, LookupError) as exc:
+            if isinstance(exc, TailRuleError):
+                first = exc.cells  # the mesh the tail rule failed on
             return None
         n = -1 if m.n is None or (not label and route != ctx.method) else int(m.n)  # labels as asked
         rounding = route == "fem" and all(str(w).startswith(ROUNDING_ONLY) for w in spec.warnings)
@@ -412,10 +430,10 @@ def least_stable_point(
 
     nan = math.nan
     got = attempt(ctx.method, first)
-    if first == 0:  # the tail rule failed before it chose a mesh: re-solve from its start
+    if first == 0:  # the tail rule failed without saying where: re-solve from its start
         from fem_band.spectra.fem.resolution import start_cells
 
-        first = on_ladder(start_cells(H, e), SCENE_CELL_LADDER)
+        first = on_ladder(start_cells(H, e), SCENE_CELL_LADDER, DEFAULT_DEGREE)
     if got is not None and not got[0][3]:
         return (*got[0], 0, 0, first, nan)
     for route, resolution in resolve_ladder(ctx, first):
@@ -601,6 +619,7 @@ __all__ = [
     "SCENE_DEGREE",
     "SCENE_TARGET",
     "Context",
+    "TailRuleError",
     "RequestLike",
     "analytic_least_stable",
     "compute",

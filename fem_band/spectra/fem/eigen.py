@@ -236,7 +236,7 @@ class StabilitySolver:
     # ------------------------------------------------------------ base states
     def _resolve(self, state: UniformState) -> None:
         """An adaptive solver's first discretisation for ``state`` (:func:`~.resolution.start_cells`)."""
-        cells = on_ladder(start_cells(state.H, state.e, self.degree), self.ladder)
+        cells = on_ladder(start_cells(state.H, state.e, self.degree), self.ladder, self.degree)
         check_size(cells, self.degree, f"H = {state.H:g} (e = {state.e:g}) needs {cells} cells at degree {self.degree}")
         self._use_cells(cells)
 
@@ -526,7 +526,7 @@ def resolved_spectrum(
         )
         if nxt is None:
             break
-        nxt = on_ladder(nxt, ladder)
+        nxt = on_ladder(nxt, ladder, degree)  # a rung beyond the size guard is not taken
         check_size(nxt, degree, f"H = {state.H:g} (e = {state.e:g}) needs {nxt} cells at degree {degree}")
         cells = nxt
         tried.append(cells)

@@ -165,10 +165,15 @@ def start_cells(H: float, e: float, degree: int = DEFAULT_DEGREE) -> int:
     return int(max(TAIL_START_CELLS, math.ceil(min(TAIL_START_SCALE * scale, a + b * scale))))
 
 
-def on_ladder(cells: int, ladder: tuple[int, ...] = ()) -> int:
+def on_ladder(cells: int, ladder: tuple[int, ...] = (), degree: int | None = None) -> int:
     """``cells`` rounded up to the first rung of ``ladder`` at or above it (the cells
-    themselves beyond its top, or without a ladder)."""
-    return next((int(c) for c in ladder if c >= cells), int(cells))
+    themselves beyond its top, or without a ladder). With ``degree``, never to a rung
+    beyond the size guard (:func:`fits`): the rounding is there to reuse meshes, it must
+    not refuse a mesh that fits (the cells themselves then, judged by the guard)."""
+    rung = next((int(c) for c in ladder if c >= cells), int(cells))
+    if degree is not None and rung > cells and not fits(rung, degree):
+        return int(cells)
+    return rung
 
 
 def refined_cells(
@@ -297,6 +302,12 @@ def max_dofs() -> int:
     return int(x)
 
 
+def fits(cells: int, degree: int) -> bool:
+    """Whether a discretisation of ``cells`` cells at ``degree`` is within the size guard
+    (:func:`check_size` would accept it)."""
+    return pencil_dofs(cells, degree) <= max_dofs()
+
+
 def check_size(cells: int, degree: int, what: str) -> int:
     """Refuse (InputError, exit 2) a discretisation whose pencil would exceed
     :func:`max_dofs` unknowns; return its unknowns otherwise. ``what`` names the
@@ -346,6 +357,7 @@ __all__ = [
     "default_cells",
     "kx_cells",
     "kx_resolution",
+    "fits",
     "max_dofs",
     "on_ladder",
     "pencil_dofs",
