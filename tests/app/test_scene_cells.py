@@ -111,3 +111,20 @@ def test_the_ladder_does_not_round_a_fitting_mesh_beyond_the_size_guard(monkeypa
     assert abs(complex(re, im) - ref) <= ACCURACY_TARGET * abs(ref)
     assert on_ladder(14, L, 8) == 14 and on_ladder(13, L, 8) == 13 and on_ladder(12, L, 8) == 12
     assert on_ladder(15, L, 8) == 15  # no rounding: the guard itself judges it
+
+
+def test_eigenfunctions_on_different_tail_rule_meshes_are_resampled_exactly():
+    """fig2b's request at the default (the tail rule): its gaps get different meshes
+    (9 and 12 cells), so the profiles are put on one y grid. Each must stay the FEM
+    field, checked against the closed form cos nπ(y + 1/2) of a uniform state's
+    density eigenfunction: linear interpolation between the 64 nodes of the first
+    gap's mesh left 2.9e-3 on mode 3 (on one shared degree-6 mesh: 2e-8)."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.requests import Eigenfunctions
+
+    req = Eigenfunctions("A", 0.9, nu=0.5, H=(50.0, 100.0, 150.0), modes=(1, 2, 3))
+    d = compute(req, Context(cache=Cache(enabled=False), progress=False))
+    assert d is not None
+    y = d["y"]
+    for n, f in zip(d["modes"], d["nu_hat"]):
+        assert np.max(np.abs(f - np.cos(n * np.pi * (y + 0.5)))) <= 1e-6, n

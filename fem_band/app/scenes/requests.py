@@ -195,6 +195,25 @@ def normalise_profile(f: np.ndarray) -> np.ndarray:
     return sign * f / scale
 
 
+def resample_profile(y: np.ndarray, f: np.ndarray, cells: int, x: np.ndarray) -> np.ndarray:
+    """The continuous piecewise polynomial whose nodes are (``y``, ``f``), sorted, on
+    ``cells`` cells of equally many nodes (a Lagrange field; one cell: a global
+    polynomial, e.g. on Chebyshev nodes), evaluated at ``x``: each cell's polynomial
+    through its own nodes (barycentric form), so the field is kept, not its chords."""
+    from scipy.interpolate import BarycentricInterpolator
+
+    y, f, x = np.asarray(y, float), np.asarray(f, float), np.asarray(x, float)
+    q = (y.size - 1) // int(cells)
+    if q < 1 or q * int(cells) != y.size - 1:
+        raise ValueError(f"{y.size} nodes are not {cells} cells of a continuous field")
+    k = np.clip(np.searchsorted(y[::q], x, side="right") - 1, 0, int(cells) - 1)
+    out = np.empty(x.size)
+    for c in np.unique(k):
+        at = k == c
+        out[at] = BarycentricInterpolator(y[c * q : c * q + q + 1], f[c * q : c * q + q + 1])(x[at])
+    return out
+
+
 @dataclass(frozen=True)
 class Eigenfunctions(Request):
     """Density eigenfunctions Re ν̂(y) of mode ``modes[i]`` at gap ``H[i]`` (ν fixed)."""
@@ -235,7 +254,8 @@ class Eigenfunctions(Request):
         y, f = m.vector["nu"]
         order = np.argsort(y)
         y, f = np.asarray(y)[order], np.real(np.asarray(f)[order])
-        return (y, normalise_profile(f), m.value)
+        # the pieces of the field's polynomial: the FEM's cells, one for Chebyshev
+        return (y, normalise_profile(f), m.value, int(spec.info.get("cells", 1)))
 
     def closed(self, ctx: Context) -> dict[str, np.ndarray]:
         from fem_band.spectra.analytic import mode_eigenvalues
@@ -256,10 +276,14 @@ class Eigenfunctions(Request):
         }
 
     def assemble(self, results: list[Any], ctx: Context) -> dict[str, np.ndarray]:
-        y = results[0][0]
+        """The profiles on one y grid: the nodes of the gap with the most (the tail rule
+        gives each gap its own mesh), the others evaluated there exactly
+        (:func:`resample_profile`, not interpolated linearly between their nodes)."""
+        y = max((r[0] for r in results), key=len)
         prof = []
-        for yi, f, _ in results:
-            prof.append(np.interp(y, yi, f) if yi.shape != y.shape or np.any(yi != y) else f)
+        for yi, f, _, cells in results:
+            same = yi.shape == y.shape and not np.any(yi != y)
+            prof.append(f if same else resample_profile(yi, f, cells, y))
         return {
             "H": np.asarray(self.H),
             "modes": np.asarray(self.modes),
@@ -450,4 +474,5 @@ __all__ = [
     "StabilityGrid",
     "normalise_profile",
     "refined_min_gap",
+    "resample_profile",
 ]
