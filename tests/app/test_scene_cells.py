@@ -128,3 +128,17 @@ def test_eigenfunctions_on_different_tail_rule_meshes_are_resampled_exactly():
     y = d["y"]
     for n, f in zip(d["modes"], d["nu_hat"]):
         assert np.max(np.abs(f - np.cos(n * np.pi * (y + 0.5)))) <= 1e-6, n
+
+
+def test_the_grid_solver_keeps_no_more_meshes_than_its_budget():
+    """The scenes' tail-rule solver holds at most the meshes its memo table is budgeted
+    for (fem_band.core.cache.BOUNDS, summed against MESH_BUDGET), however many rungs of
+    the ladder a grid visits."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.engine import model_of, scene_grid_solver
+    from fem_band.core.cache import BOUNDS
+
+    solver = scene_grid_solver(model_of("A"))
+    for c in SCENE_CELL_LADDER[:9]:  # one more than it keeps
+        solver._use_cells(c)
+    assert len(solver._discs) == BOUNDS["scene-solvers"][1] and solver.cells == SCENE_CELL_LADDER[8]

@@ -33,7 +33,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from fem_band.app.scenes.cache import STATS, Cache, key_of
-from fem_band.core.cache import Memo
+from fem_band.core.cache import BOUNDS, Memo
 from fem_band.core.errors import ConvergenceError, InputError
 
 # the scenes' FEM resolution (degree, per-point cell buckets) comes from the one
@@ -262,8 +262,9 @@ SCENE_TARGET = 0.1
 #: the scenes' tail-rule solver of the current model (bounded: fem_band.core.cache)
 _GRID_SOLVERS: Memo[Any, Any] = Memo("scene-solvers")
 #: discretisations the tail-rule solver keeps (its ladder's last rungs; points are
-#: solved in order of H, so the meshes a grid visits change monotonically)
-GRID_SOLVER_KEEP = 8
+#: solved in order of H, so the meshes a grid visits change monotonically): the meshes
+#: per entry its table is budgeted for (fem_band.core.cache.BOUNDS), not a second number
+GRID_SOLVER_KEEP = BOUNDS["scene-solvers"][1]
 
 
 def scene_grid_solver(model: Any) -> Any:
