@@ -143,6 +143,13 @@ def test_a_tail_rule_solve_that_fails_after_refining_is_re_solved_beyond_its_las
     assert math.isnan(r[0]) and r[2:7] == (-2, 1, 1, 0, 48) and math.isnan(r[7])
 
 
+def test_the_recorded_policy_names_the_tail_rules_re_solve_mesh():
+    """The policy in every grid's cache key and JSON record says what the default does:
+    twice the tail rule's last mesh on the ladder (it named only the cell buckets)."""
+    assert "twice the mesh the tail rule ended on" in engine.RESOLVE_POLICY
+    assert "ladder" in engine.RESOLVE_POLICY and "size guard" in engine.RESOLVE_POLICY
+
+
 def test_the_re_solve_skips_a_fem_rung_beyond_the_size_guard(monkeypatch):
     """Under a size guard that the first mesh fits and twice it does not, the fem rung is
     left out (Chebyshev re-solves), instead of refusing the whole scene for a re-solve."""

@@ -307,8 +307,10 @@ RESOLVE_ROUTES = ("first solve", "fem", "chebyshev", "fem agreement")
 ROUNDING_ONLY = "ill-conditioned"
 #: What :func:`least_stable_point` does with a flagged point (recorded in the cache key).
 RESOLVE_POLICY = (
-    "a point whose first solve is flagged (solver warning or failure) is re-solved: fem by the "
-    "next of the cell buckets (only after a failure or a flag that is the rounding estimate alone: "
+    "a point whose first solve is flagged (solver warning or failure) is re-solved: fem on twice "
+    "the mesh the tail rule ended on (also when it failed there), rounded up to the scenes' ladder, "
+    "none beyond the size guard (per-point buckets: the next of the cell buckets) "
+    "(only after a failure or a flag that is the rounding estimate alone: "
     "SLEPc stopping short, a missed leader or a rejected polish recur on every mesh), then "
     "chebyshev at N = 48 and 96 (each cross-checked at N + 8); "
     "chebyshev by N doubled twice (at most 400), cross-checked at N + 8; the first solve "

@@ -134,8 +134,9 @@ def _write(
         "method": method,
         "resolution": resolution,
         "resolution_note": (
-            "fem cells per request: the user's --cells, else chosen from the "
-            "highest least-stable mode number of the grid (see requests)"
+            "fem cells: the user's --cells; else, with --degree, per point from the analytical "
+            "least-stable mode (the cell buckets); else per point by the uniform-state tail rule "
+            "on the scenes' ladder (see requests' resolution and re_solve.first_solve_cells)"
         )
         if uses_solver and ctx.method == "fem" and not fixed
         else "",
