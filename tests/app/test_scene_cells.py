@@ -90,3 +90,55 @@ def test_the_scenes_tail_rule_rounds_up_to_its_ladder_and_is_in_the_key():
     assert tail.tail_rule and not six.tail_rule
     assert tail.resolution()["degree"] == 8 and tail.resolution()["cells_rule"] == SCENE_TAIL_RULE
     assert key_of(req.inputs(tail)) != key_of(req.inputs(six))
+
+
+def test_the_ladder_does_not_round_a_fitting_mesh_beyond_the_size_guard(monkeypatch):
+    """A ν 0.5 H 200: the tail rule's first mesh is 14 cells (a ladder rung of 15). Under a
+    size guard of exactly 14 cells the rung is not taken: the point is solved on the 14
+    cells that fit (as ``fem-band eig`` solves it), not refused for "needing 15"."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.engine import analytic_least_stable, least_stable_point, model_of
+    from fem_band.spectra.fem.resolution import MAX_DOFS_ENV, on_ladder, pencil_dofs, start_cells
+
+    L = SCENE_CELL_LADDER
+    assert start_cells(200.0, 0.9) == 14 and on_ladder(14, L) == 15
+    monkeypatch.setenv(MAX_DOFS_ENV, str(pencil_dofs(14, 8)))
+    re, im, n, flagged, first, route, cells, _ = least_stable_point(
+        Context(cache=Cache(enabled=False)), model_of("A"), 0.5, 200.0, 0.9, False
+    )
+    ref = complex(analytic_least_stable("A", 0.5, 200.0, 0.9)[0])
+    assert (flagged, first, route, cells) == (0, 0, 0, 14)
+    assert abs(complex(re, im) - ref) <= ACCURACY_TARGET * abs(ref)
+    assert on_ladder(14, L, 8) == 14 and on_ladder(13, L, 8) == 13 and on_ladder(12, L, 8) == 12
+    assert on_ladder(15, L, 8) == 15  # no rounding: the guard itself judges it
+
+
+def test_eigenfunctions_on_different_tail_rule_meshes_are_resampled_exactly():
+    """fig2b's request at the default (the tail rule): its gaps get different meshes
+    (9 and 12 cells), so the profiles are put on one y grid. Each must stay the FEM
+    field, checked against the closed form cos nπ(y + 1/2) of a uniform state's
+    density eigenfunction: linear interpolation between the 64 nodes of the first
+    gap's mesh left 2.9e-3 on mode 3 (on one shared degree-6 mesh: 2e-8)."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.requests import Eigenfunctions
+
+    req = Eigenfunctions("A", 0.9, nu=0.5, H=(50.0, 100.0, 150.0), modes=(1, 2, 3))
+    d = compute(req, Context(cache=Cache(enabled=False), progress=False))
+    assert d is not None
+    y = d["y"]
+    for n, f in zip(d["modes"], d["nu_hat"]):
+        assert np.max(np.abs(f - np.cos(n * np.pi * (y + 0.5)))) <= 1e-6, n
+
+
+def test_the_grid_solver_keeps_no_more_meshes_than_its_budget():
+    """The scenes' tail-rule solver holds at most the meshes its memo table is budgeted
+    for (fem_band.core.cache.BOUNDS, summed against MESH_BUDGET), however many rungs of
+    the ladder a grid visits."""
+    pytest.importorskip("dolfinx")
+    from fem_band.app.scenes.engine import model_of, scene_grid_solver
+    from fem_band.core.cache import BOUNDS
+
+    solver = scene_grid_solver(model_of("A"))
+    for c in SCENE_CELL_LADDER[:9]:  # one more than it keeps
+        solver._use_cells(c)
+    assert len(solver._discs) == BOUNDS["scene-solvers"][1] and solver.cells == SCENE_CELL_LADDER[8]
