@@ -12,6 +12,7 @@ import math
 import os
 import re
 import time
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -294,10 +295,14 @@ class State2D:
 def _strip_key(
     model: Any, nu: float, H: float, e: float, Lx: float, nx: int, y_mesh: str, degree: int
 ) -> dict[str, Any]:
+    import dataclasses
+
     from fem_band.physics.models import get_model
 
-    name = get_model(model).name
-    return {"model": str(name), "nu": float(nu), "H": float(H), "e": float(e), "Lx": float(Lx), "nx": int(nx),
+    m = get_model(model)  # its parameters too (--param): another nu_max is another model under one name
+    params = json.dumps(dataclasses.asdict(m), sort_keys=True, default=str) if dataclasses.is_dataclass(m) else repr(m)
+    return {"model": str(m.name), "model_params": params,
+            "nu": float(nu), "H": float(H), "e": float(e), "Lx": float(Lx), "nx": int(nx),
             "y_mesh": str(y_mesh), "degree": int(degree)}  # fmt: skip
 
 
@@ -306,7 +311,7 @@ def write_state2d(path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, 
     L_x, cells along x, y mesh, degree, the ν nodes), written to a temporary name and renamed: a
     kill during the write leaves the previous file whole. ``init = state:PATH`` reads it."""
     p = Path(path)
-    key = _strip_key(pb.model.name, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
+    key = _strip_key(pb.model, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
     tmp = p.with_name(f".{p.stem}.tmp{os.getpid()}.npz")
     np.savez(tmp, t=float(t), x=x, dt=float(dt), points_nu=pb.points[0], strip=np.array(json.dumps(key)))
     os.replace(tmp, p)
@@ -319,10 +324,12 @@ def read_state2d(
     """The state file at ``path``, checked to belong to this run's model, parameters, strip and
     degree (InputError naming what differs: a state is continued only on its own strip)."""
     try:
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:  # a bare .npy array has no context manager: TypeError
             key, t, x = json.loads(str(z["strip"])), float(z["t"]), np.array(z["x"])
             dt, pts = float(z["dt"]), np.array(z["points_nu"])
-    except (OSError, KeyError, ValueError) as err:
+        if not isinstance(key, dict):
+            raise ValueError("its strip record is not a mapping")
+    except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile) as err:
         raise InputError(f"init = state:{path} is not a state file written by evolve2d ({err})") from None
     want = _strip_key(model, nu, H, e, Lx, nx, y_mesh, degree)
     for k, v in want.items():

@@ -111,3 +111,48 @@ def test_a_state_file_of_another_strip_is_refused(tmp_path: Path) -> None:
     )  # fmt: skip
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "nx = 4" in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_state_file_of_other_model_parameters_is_refused(tmp_path: Path) -> None:
+    """Model A with ``nu_max`` overridden is another model under the same name: its state is
+    not continued silently by the default A (nor the reverse)."""
+    from fem_band.physics.models import get_model
+
+    f = tmp_path / "s.npz"
+    run("mode2d:1", 0.5, checkpoint=f)
+    other = get_model("A", nu_max=0.8)
+    with pytest.raises(InputError, match=r"state:.* was written for model_params = .*nu_max"):
+        evolve2d(other, 0.5, 150, **STRIP, init=f"state:{f}", settings=Settings(t_end=1.0))
+
+
+@pytest.mark.parametrize("what", ["truncated", "npy", "nan"])
+def test_a_broken_state_file_is_one_input_error(tmp_path: Path, what: str) -> None:
+    """A truncated file, a bare .npy array and a NaN state: InputError, never a traceback."""
+    f = tmp_path / "s.npz"
+    run("mode2d:1", 0.5, checkpoint=f)
+    bad = tmp_path / "bad.npz"
+    if what == "truncated":
+        data = f.read_bytes()
+        bad.write_bytes(data[: len(data) // 2])
+    elif what == "npy":
+        with open(bad, "wb") as fh:
+            np.save(fh, np.zeros(3))
+    else:
+        with np.load(f) as z:
+            d = {k: z[k] for k in z.files}
+        d["x"] = d["x"].copy()
+        d["x"][0] = np.nan
+        np.savez(bad, **d)
+    with pytest.raises(InputError, match=r"state:.*(not a state file|non-finite)"):
+        evolve2d("A", 0.5, 150, **STRIP, init=f"state:{bad}", settings=Settings(t_end=1.0))
+
+
+@pytest.mark.parametrize("k", ["0", "-1", "1e10", "2.5"])
+def test_checkpoint_every_outside_its_range_is_one_line(tmp_path: Path, k: str) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5", "--H", "150",
+         "--cells", "3", "3", "--degree", "2", "--t-end", "1", "--out", str(tmp_path), "--checkpoint-every", k],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
