@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.errors import InputError
+from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import fit_growth
 from fem_band.dynamics.integrator import DT_MIN, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d, unstable_steady
@@ -185,16 +185,23 @@ def evolve2d(
     tic = time.perf_counter()
     if comm is None or comm.size == 1:
         on_step = None
+        count = [0]
+        latest: list[tuple[float, np.ndarray, float]] = []  # the last accepted step, for a failing run
         if checkpoint is not None:
-            count = [0]
 
             def on_step(t: float, x: np.ndarray, dt: float) -> None:
                 count[0] += 1
+                latest[:] = [(t, x.copy(), dt)]
                 if count[0] % int(checkpoint_every) == 0:
                     write_state2d(checkpoint, pb, t, x, dt)
 
         integ = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate)  # type: ignore[arg-type]
-        tr = integ.run(x0, monitor, on_step=on_step)
+        try:
+            tr = integ.run(x0, monitor, on_step=on_step)
+        except ConvergenceError:  # exit 3: its last accepted state is the checkpoint (to go on otherwise)
+            if checkpoint is not None and latest and count[0] % int(checkpoint_every) != 0:
+                write_state2d(checkpoint, pb, *latest[0])
+            raise
         if checkpoint is not None:
             write_state2d(checkpoint, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
     else:

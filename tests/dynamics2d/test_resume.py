@@ -156,3 +156,28 @@ def test_checkpoint_every_outside_its_range_is_one_line(tmp_path: Path, k: str) 
     )  # fmt: skip
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
+
+
+def test_a_failing_run_leaves_its_last_accepted_state_as_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run that stops with ConvergenceError (exit 3) still writes its last accepted state to
+    the checkpoint (the periodic ones may be up to K steps older), and the error goes on. The
+    failure is made after a real run to t-end whose every step was accepted, so the last
+    accepted state is known: that run's end state, bit for bit."""
+    from fem_band.core.errors import ConvergenceError
+
+    ends: list[Any] = []
+
+    class Failing(api.Integrator):
+        def run(self, *a: Any, **kw: Any) -> Any:
+            tr = super().run(*a, **kw)
+            ends.append(tr)
+            raise ConvergenceError(f"time stepping cannot go on at t = {tr.t_end:.6g}")
+
+    monkeypatch.setattr(api, "Integrator", Failing)
+    f = tmp_path / "ck.npz"
+    with pytest.raises(ConvergenceError):
+        run("mode2d:1", 0.5, checkpoint=f, checkpoint_every=10**6)
+    st = read_state2d(f, "A", 0.5, 150, 0.9, **STRIP)
+    assert st.t == ends[0].t_end and np.array_equal(st.x, ends[0].x_end)
