@@ -147,7 +147,7 @@ def evolve2d(
     tic = time.perf_counter()
     pb = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
     room = min(pb.nu_bar, pb.nu_lim - pb.nu_bar)
-    if amplitude >= room:
+    if spec.kind != "state" and amplitude >= room:  # a file's start has no amplitude
         raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, {room:g})")
     if y_mode >= room:
         raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, {room:g})")
@@ -234,7 +234,7 @@ def evolve2d(
         "Lx": pb.Lx,
         "base": base,
         "init": init,
-        "amplitude": amplitude,
+        "amplitude": None if spec.kind == "state" else amplitude,  # unused from a file
         "final_state": verdict.final_state,
         "complete": verdict.complete,
         "reason": verdict.reason,

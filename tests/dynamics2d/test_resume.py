@@ -5,6 +5,7 @@ the x-shift equivariance, and a file of another strip is refused."""
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,7 @@ from fem_band.dynamics2d.api import evolve2d, read_state2d, write_state2d  # noq
 #: uniform A ν 0.5 H 150 with its k_x = 1 mode (growing at 0.0125) on a 3 × uniform3, Q2 strip
 STRIP: dict[str, Any] = {"Lx": 2 * math.pi, "nx": 3, "y_mesh": "uniform3", "degree": 2}
 TOL = 1e-9
+MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
 
 
 def run(init: str, t_end: float, **kw: Any) -> api.Run2D:
@@ -181,3 +183,30 @@ def test_a_failing_run_leaves_its_last_accepted_state_as_checkpoint(
         run("mode2d:1", 0.5, checkpoint=f, checkpoint_every=10**6)
     st = read_state2d(f, "A", 0.5, 150, 0.9, **STRIP)
     assert st.t == ends[0].t_end and np.array_equal(st.x, ends[0].x_end)
+
+
+def test_the_amplitude_is_not_used_nor_checked_nor_reported_for_a_state_start(tmp_path: Path) -> None:
+    """``amplitude`` makes no start from a file: a dilute strip (ν̄ 5e-4, room below the default
+    1e-3) goes on from its file with the default amplitude, and the JSON's amplitude is None."""
+    f = tmp_path / "s.npz"
+    kw: dict[str, Any] = dict(STRIP, init="noise:1", settings=Settings(t_end=0.2, tol=TOL))
+    evolve2d("A", 5e-4, 150, amplitude=1e-5, checkpoint=f, **kw)
+    kw.update(init=f"state:{f}", settings=Settings(t_end=0.4, tol=TOL))
+    s = evolve2d("A", 5e-4, 150, **kw).summary
+    assert s["amplitude"] is None and s["t_start"] == pytest.approx(0.2) and s["t_final"] == pytest.approx(0.4)
+
+
+@pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
+def test_checkpoint_every_under_mpi_is_one_line_naming_it(tmp_path: Path) -> None:
+    """Refused before the output directory is made: one line naming --checkpoint-every, exit 2."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    out = tmp_path / "o"
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5",
+         "--H", "150", "--kx", "1", "--cells", "4", "3", "--degree", "2", "--t-end", "1", "--out", str(out),
+         "--checkpoint-every", "5"],
+        capture_output=True, text=True, timeout=600, env={**os.environ, "PYTHONPATH": root},
+    )  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
+    assert not out.exists()

@@ -80,6 +80,11 @@ def run_evolve2d(args: argparse.Namespace) -> int:
     tic = time.perf_counter()
     if args.checkpoint_every is not None and not args.out:
         raise InputError("checkpoint-every = K needs --out DIR (the checkpoint is DIR/checkpoint.npz)")
+    if args.checkpoint_every is not None and MPI.COMM_WORLD.size > 1:  # before --out is made
+        raise InputError(
+            f"checkpoint-every = {args.checkpoint_every} is allowed for serial runs only "
+            f"(under MPI, --out's final_state.npz is the state to go on from)"
+        )
     if args.out:  # made and tried by rank 0 (the writer) before the run; every rank takes its verdict
         why = None
         if MPI.COMM_WORLD.rank == 0:
