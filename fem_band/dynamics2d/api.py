@@ -168,7 +168,12 @@ def evolve2d(
     elif spec.kind == "noise":
         x0 = noise2d(pb, x_base, amplitude, spec.seed)
     elif start is not None:
-        if start.x.shape != (pb.size,) or not np.allclose(start.points_nu, pb.points[0], rtol=0, atol=1e-9 * pb.Lx):
+        pts = start.points_nu
+        if (
+            start.x.shape != (pb.size,)
+            or pts.shape != pb.points[0].shape
+            or not np.allclose(pts, pb.points[0], rtol=0, atol=1e-9 * pb.Lx)
+        ):
             raise InputError(
                 f"init = state:{spec.path} is on another strip: its nodes are not this strip's "
                 f"(allowed: a state written by evolve2d on the same Lx, cells, y mesh and degree)"

@@ -127,9 +127,10 @@ def test_a_state_file_of_other_model_parameters_is_refused(tmp_path: Path) -> No
         evolve2d(other, 0.5, 150, **STRIP, init=f"state:{f}", settings=Settings(t_end=1.0))
 
 
-@pytest.mark.parametrize("what", ["truncated", "npy", "nan"])
+@pytest.mark.parametrize("what", ["truncated", "npy", "nan", "points"])
 def test_a_broken_state_file_is_one_input_error(tmp_path: Path, what: str) -> None:
-    """A truncated file, a bare .npy array and a NaN state: InputError, never a traceback."""
+    """A truncated file, a bare .npy array, a NaN state and ν nodes of another shape: InputError,
+    never a traceback."""
     f = tmp_path / "s.npz"
     run("mode2d:1", 0.5, checkpoint=f)
     bad = tmp_path / "bad.npz"
@@ -142,10 +143,13 @@ def test_a_broken_state_file_is_one_input_error(tmp_path: Path, what: str) -> No
     else:
         with np.load(f) as z:
             d = {k: z[k] for k in z.files}
-        d["x"] = d["x"].copy()
-        d["x"][0] = np.nan
+        if what == "nan":
+            d["x"] = d["x"].copy()
+            d["x"][0] = np.nan
+        else:  # its ν nodes cut short (the record says this strip)
+            d["points_nu"] = d["points_nu"][:-1]
         np.savez(bad, **d)
-    with pytest.raises(InputError, match=r"state:.*(not a state file|non-finite)"):
+    with pytest.raises(InputError, match=r"state:.*(not a state file|non-finite|another strip)"):
         evolve2d("A", 0.5, 150, **STRIP, init=f"state:{bad}", settings=Settings(t_end=1.0))
 
 
