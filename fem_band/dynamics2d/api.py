@@ -12,6 +12,7 @@ import math
 import os
 import re
 import time
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from fem_band.core.errors import InputError
+from fem_band.core.errors import ConvergenceError, InputError
 from fem_band.dynamics.analysis import fit_growth
 from fem_band.dynamics.integrator import DT_MIN, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d, unstable_steady
@@ -146,7 +147,7 @@ def evolve2d(
     tic = time.perf_counter()
     pb = FlowProblem2D(model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
     room = min(pb.nu_bar, pb.nu_lim - pb.nu_bar)
-    if amplitude >= room:
+    if spec.kind != "state" and amplitude >= room:  # a file's start has no amplitude
         raise InputError(f"amplitude = {amplitude} is outside the allowed range (0, {room:g})")
     if y_mode >= room:
         raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, {room:g})")
@@ -167,7 +168,12 @@ def evolve2d(
     elif spec.kind == "noise":
         x0 = noise2d(pb, x_base, amplitude, spec.seed)
     elif start is not None:
-        if start.x.shape != (pb.size,) or not np.allclose(start.points_nu, pb.points[0], rtol=0, atol=1e-9 * pb.Lx):
+        pts = start.points_nu
+        if (
+            start.x.shape != (pb.size,)
+            or pts.shape != pb.points[0].shape
+            or not np.allclose(pts, pb.points[0], rtol=0, atol=1e-9 * pb.Lx)
+        ):
             raise InputError(
                 f"init = state:{spec.path} is on another strip: its nodes are not this strip's "
                 f"(allowed: a state written by evolve2d on the same Lx, cells, y mesh and degree)"
@@ -184,16 +190,23 @@ def evolve2d(
     tic = time.perf_counter()
     if comm is None or comm.size == 1:
         on_step = None
+        count = [0]
+        latest: list[tuple[float, np.ndarray, float]] = []  # the last accepted step, for a failing run
         if checkpoint is not None:
-            count = [0]
 
             def on_step(t: float, x: np.ndarray, dt: float) -> None:
                 count[0] += 1
+                latest[:] = [(t, x.copy(), dt)]
                 if count[0] % int(checkpoint_every) == 0:
                     write_state2d(checkpoint, pb, t, x, dt)
 
         integ = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate)  # type: ignore[arg-type]
-        tr = integ.run(x0, monitor, on_step=on_step)
+        try:
+            tr = integ.run(x0, monitor, on_step=on_step)
+        except ConvergenceError:  # exit 3: its last accepted state is the checkpoint (to go on otherwise)
+            if checkpoint is not None and latest and count[0] % int(checkpoint_every) != 0:
+                write_state2d(checkpoint, pb, *latest[0])
+            raise
         if checkpoint is not None:
             write_state2d(checkpoint, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
     else:
@@ -226,7 +239,7 @@ def evolve2d(
         "Lx": pb.Lx,
         "base": base,
         "init": init,
-        "amplitude": amplitude,
+        "amplitude": None if spec.kind == "state" else amplitude,  # unused from a file
         "final_state": verdict.final_state,
         "complete": verdict.complete,
         "reason": verdict.reason,
@@ -294,10 +307,14 @@ class State2D:
 def _strip_key(
     model: Any, nu: float, H: float, e: float, Lx: float, nx: int, y_mesh: str, degree: int
 ) -> dict[str, Any]:
+    import dataclasses
+
     from fem_band.physics.models import get_model
 
-    name = get_model(model).name
-    return {"model": str(name), "nu": float(nu), "H": float(H), "e": float(e), "Lx": float(Lx), "nx": int(nx),
+    m = get_model(model)  # its parameters too (--param): another nu_max is another model under one name
+    params = json.dumps(dataclasses.asdict(m), sort_keys=True, default=str) if dataclasses.is_dataclass(m) else repr(m)
+    return {"model": str(m.name), "model_params": params,
+            "nu": float(nu), "H": float(H), "e": float(e), "Lx": float(Lx), "nx": int(nx),
             "y_mesh": str(y_mesh), "degree": int(degree)}  # fmt: skip
 
 
@@ -306,7 +323,7 @@ def write_state2d(path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, 
     L_x, cells along x, y mesh, degree, the ν nodes), written to a temporary name and renamed: a
     kill during the write leaves the previous file whole. ``init = state:PATH`` reads it."""
     p = Path(path)
-    key = _strip_key(pb.model.name, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
+    key = _strip_key(pb.model, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
     tmp = p.with_name(f".{p.stem}.tmp{os.getpid()}.npz")
     np.savez(tmp, t=float(t), x=x, dt=float(dt), points_nu=pb.points[0], strip=np.array(json.dumps(key)))
     os.replace(tmp, p)
@@ -319,10 +336,12 @@ def read_state2d(
     """The state file at ``path``, checked to belong to this run's model, parameters, strip and
     degree (InputError naming what differs: a state is continued only on its own strip)."""
     try:
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:  # a bare .npy array has no context manager: TypeError
             key, t, x = json.loads(str(z["strip"])), float(z["t"]), np.array(z["x"])
             dt, pts = float(z["dt"]), np.array(z["points_nu"])
-    except (OSError, KeyError, ValueError) as err:
+        if not isinstance(key, dict):
+            raise ValueError("its strip record is not a mapping")
+    except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile) as err:
         raise InputError(f"init = state:{path} is not a state file written by evolve2d ({err})") from None
     want = _strip_key(model, nu, H, e, Lx, nx, y_mesh, degree)
     for k, v in want.items():

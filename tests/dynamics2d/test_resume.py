@@ -5,6 +5,7 @@ the x-shift equivariance, and a file of another strip is refused."""
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,7 @@ from fem_band.dynamics2d.api import evolve2d, read_state2d, write_state2d  # noq
 #: uniform A ν 0.5 H 150 with its k_x = 1 mode (growing at 0.0125) on a 3 × uniform3, Q2 strip
 STRIP: dict[str, Any] = {"Lx": 2 * math.pi, "nx": 3, "y_mesh": "uniform3", "degree": 2}
 TOL = 1e-9
+MPIEXEC = os.path.join(os.path.dirname(sys.executable), "mpiexec")
 
 
 def run(init: str, t_end: float, **kw: Any) -> api.Run2D:
@@ -111,3 +113,104 @@ def test_a_state_file_of_another_strip_is_refused(tmp_path: Path) -> None:
     )  # fmt: skip
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "nx = 4" in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_state_file_of_other_model_parameters_is_refused(tmp_path: Path) -> None:
+    """Model A with ``nu_max`` overridden is another model under the same name: its state is
+    not continued silently by the default A (nor the reverse)."""
+    from fem_band.physics.models import get_model
+
+    f = tmp_path / "s.npz"
+    run("mode2d:1", 0.5, checkpoint=f)
+    other = get_model("A", nu_max=0.8)
+    with pytest.raises(InputError, match=r"state:.* was written for model_params = .*nu_max"):
+        evolve2d(other, 0.5, 150, **STRIP, init=f"state:{f}", settings=Settings(t_end=1.0))
+
+
+@pytest.mark.parametrize("what", ["truncated", "npy", "nan", "points"])
+def test_a_broken_state_file_is_one_input_error(tmp_path: Path, what: str) -> None:
+    """A truncated file, a bare .npy array, a NaN state and ν nodes of another shape: InputError,
+    never a traceback."""
+    f = tmp_path / "s.npz"
+    run("mode2d:1", 0.5, checkpoint=f)
+    bad = tmp_path / "bad.npz"
+    if what == "truncated":
+        data = f.read_bytes()
+        bad.write_bytes(data[: len(data) // 2])
+    elif what == "npy":
+        with open(bad, "wb") as fh:
+            np.save(fh, np.zeros(3))
+    else:
+        with np.load(f) as z:
+            d = {k: z[k] for k in z.files}
+        if what == "nan":
+            d["x"] = d["x"].copy()
+            d["x"][0] = np.nan
+        else:  # its ν nodes cut short (the record says this strip)
+            d["points_nu"] = d["points_nu"][:-1]
+        np.savez(bad, **d)
+    with pytest.raises(InputError, match=r"state:.*(not a state file|non-finite|another strip)"):
+        evolve2d("A", 0.5, 150, **STRIP, init=f"state:{bad}", settings=Settings(t_end=1.0))
+
+
+@pytest.mark.parametrize("k", ["0", "-1", "1e10", "2.5"])
+def test_checkpoint_every_outside_its_range_is_one_line(tmp_path: Path, k: str) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5", "--H", "150",
+         "--cells", "3", "3", "--degree", "2", "--t-end", "1", "--out", str(tmp_path), "--checkpoint-every", k],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
+
+
+def test_a_failing_run_leaves_its_last_accepted_state_as_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run that stops with ConvergenceError (exit 3) still writes its last accepted state to
+    the checkpoint (the periodic ones may be up to K steps older), and the error goes on. The
+    failure is made after a real run to t-end whose every step was accepted, so the last
+    accepted state is known: that run's end state, bit for bit."""
+    from fem_band.core.errors import ConvergenceError
+
+    ends: list[Any] = []
+
+    class Failing(api.Integrator):
+        def run(self, *a: Any, **kw: Any) -> Any:
+            tr = super().run(*a, **kw)
+            ends.append(tr)
+            raise ConvergenceError(f"time stepping cannot go on at t = {tr.t_end:.6g}")
+
+    monkeypatch.setattr(api, "Integrator", Failing)
+    f = tmp_path / "ck.npz"
+    with pytest.raises(ConvergenceError):
+        run("mode2d:1", 0.5, checkpoint=f, checkpoint_every=10**6)
+    st = read_state2d(f, "A", 0.5, 150, 0.9, **STRIP)
+    assert st.t == ends[0].t_end and np.array_equal(st.x, ends[0].x_end)
+
+
+def test_the_amplitude_is_not_used_nor_checked_nor_reported_for_a_state_start(tmp_path: Path) -> None:
+    """``amplitude`` makes no start from a file: a dilute strip (ν̄ 5e-4, room below the default
+    1e-3) goes on from its file with the default amplitude, and the JSON's amplitude is None."""
+    f = tmp_path / "s.npz"
+    kw: dict[str, Any] = dict(STRIP, init="noise:1", settings=Settings(t_end=0.2, tol=TOL))
+    evolve2d("A", 5e-4, 150, amplitude=1e-5, checkpoint=f, **kw)
+    kw.update(init=f"state:{f}", settings=Settings(t_end=0.4, tol=TOL))
+    s = evolve2d("A", 5e-4, 150, **kw).summary
+    assert s["amplitude"] is None and s["t_start"] == pytest.approx(0.2) and s["t_final"] == pytest.approx(0.4)
+
+
+@pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
+def test_checkpoint_every_under_mpi_is_one_line_naming_it(tmp_path: Path) -> None:
+    """Refused before the output directory is made: one line naming --checkpoint-every, exit 2."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    out = tmp_path / "o"
+    r = subprocess.run(
+        [MPIEXEC, "-n", "2", sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5",
+         "--H", "150", "--kx", "1", "--cells", "4", "3", "--degree", "2", "--t-end", "1", "--out", str(out),
+         "--checkpoint-every", "5"],
+        capture_output=True, text=True, timeout=600, env={**os.environ, "PYTHONPATH": root},
+    )  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
+    assert not out.exists()
