@@ -127,7 +127,8 @@ def evolve2d(
     if y_mode >= room:
         raise InputError(f"y_mode = {y_mode} is outside the allowed range [0, {room:g})")
     p1 = line_problem(pb)
-    x_base = base_state(pb, p1, base)
+    base_info: dict[str, Any] = {}
+    x_base = base_state(pb, p1, base, base_info)
     mode, basis, dm = None, None, None
     E = kx_solver(pb, x_base)
     linear_rate = strip_growth_rate(pb, x_base, E)
@@ -182,6 +183,7 @@ def evolve2d(
         "e": pb.e_value,
         "Lx": pb.Lx,
         "base": base,
+        "base_band": base_info or None,
         "init": init,
         "amplitude": amplitude,
         "final_state": verdict.final_state,

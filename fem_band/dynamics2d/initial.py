@@ -1,9 +1,10 @@
 """Initial data of the 2D flow: a base state (uniform or x-invariant from a file)
 plus a k_x eigenmode of it, seeded noise, or nothing.
 
-``--base``: ``uniform`` or ``file:PATH`` (the band CSV of ``fem-band band`` or the
+``--base``: ``uniform``, ``file:PATH`` (the band CSV of ``fem-band band`` or the
 npz of ``fem-band evolve``, read by :func:`fem_band.dynamics.initial.load_state`
-on the 1D flow of the same y nodes and degree, then extended constantly in x).
+on the 1D flow of the same y nodes and degree, then extended constantly in x) or
+``band:N[:SIGN]`` (the ``band`` solver's state solved on those y nodes: :mod:`.band`).
 ``--init``: ``mode2d:K[:n]`` — the n-th leading eigenmode (n = 1: largest growth
 rate) at k_x = K of the base state, by :class:`fem_band.spectra.fem.kx.KxSolver`
 on the same y nodes and degree; K must be a multiple of 2π/L_x — or
@@ -23,6 +24,7 @@ from fem_band.dynamics.initial import load_state
 from fem_band.dynamics.problem import FlowProblem
 from fem_band.dynamics.spaces import mesh_from_nodes
 from fem_band.dynamics2d.analysis import field_weights
+from fem_band.dynamics2d.band import band_steady, parse_band
 from fem_band.dynamics2d.problem import FlowProblem2D
 from fem_band.spectra.fem.kx import KxSettings, KxSolver
 from fem_band.spectra.result import Mode
@@ -55,9 +57,9 @@ def parse_init2d(text: str) -> Init2D:
 
 
 def check_base(text: str) -> str:
-    if text == "uniform" or (text.startswith("file:") and len(text) > 5):
+    if text == "uniform" or (text.startswith("file:") and len(text) > 5) or parse_band(text) is not None:
         return text
-    raise InputError(f"base = {text!r} is not one of: uniform, file:PATH")
+    raise InputError(f"base = {text!r} is not one of: uniform, file:PATH, band:N[:SIGN]")
 
 
 def kx_multiple(kx: float, Lx: float) -> int:
@@ -76,12 +78,20 @@ def line_problem(pb: FlowProblem2D) -> FlowProblem:
     return FlowProblem(pb.model, pb.nu_bar, pb.H_value, pb.e_value, mesh=pb.y_mesh, degree=pb.degree)
 
 
-def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str) -> np.ndarray:
-    """The x-invariant base as a 2D vector (and the 1D vector it came from)."""
+def base_state(pb: FlowProblem2D, p1: FlowProblem, base: str, info: dict[str, object] | None = None) -> np.ndarray:
+    """The x-invariant base as a 2D vector; ``band:N[:SIGN]`` (:mod:`.band`) puts its numbers
+    (the band solver's state, the Newton solve on the strip's y nodes) into ``info``."""
     check_base(base)
     if base == "uniform":
         return pb.uniform_vector()
-    x1 = load_state(p1, base[5:], param="base")
+    spec = parse_band(base)
+    if spec is not None:
+        sb = band_steady(p1, spec)
+        if info is not None:
+            info.update(sb.summary())
+        x1 = sb.x
+    else:
+        x1 = load_state(p1, base[5:], param="base")
     prof = {name: p1.field(x1, i) for name, i in (("nu", 0), ("u", 1), ("v", 2), ("theta", 3))}
     x = pb.from_profiles(prof)
     x[pb.wall_dofs] = pb.wall_values

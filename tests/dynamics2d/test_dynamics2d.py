@@ -232,6 +232,9 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
         (["--Lx", "3", "--cells", "2", "4"], "cells"),
         (["--Lx", "3", "--init", "mode2d:1.3"], "kx"),
         (["--Lx", "3", "--base", "bogus"], "base"),
+        (["--Lx", "3", "--base", "band:0"], "base = "),
+        (["--Lx", "3", "--base", "band:2:2"], "base = "),
+        (["--Lx", "3", "--base", "band:3"], "base = band:3:1: H = 50"),  # H 50 is below H_3: the band solver's own line
         (["--Lx", "3", "--cells", "400", "400"], "unknowns"),
     ],
 )

@@ -49,7 +49,12 @@ def add_parser(sub: Any) -> None:
         type=number("degree", lo=2, hi=10, lo_open=False, hi_open=False, integer=True),
         help="polynomial degree (default 4)",
     )
-    p.add_argument("--base", default="uniform", help="uniform or file:PATH (band CSV / evolve npz) (default uniform)")
+    p.add_argument(
+        "--base",
+        default="uniform",
+        help="uniform, file:PATH (band CSV / evolve npz) or band:N[:SIGN] (the band solver's state of band N, "
+        "sign +1 or -1, solved on the strip's y nodes and degree) (default uniform)",
+    )
     p.add_argument("--init", default="noise:0", help="mode2d:K[:n], noise:SEED or none (default noise:0)")
     p.add_argument("--amplitude", default=1e-3, type=number("amplitude", lo=0.0), help="max |nu'| (default 1e-3)")
     p.add_argument("--t-end", default=100.0, type=number("t-end", lo=0.0), help="final time (default 100)")
