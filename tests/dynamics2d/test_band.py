@@ -83,3 +83,22 @@ def test_bad_band_spec_names_the_base(text: str) -> None:
 def test_band_spec_defaults_to_sign_plus_one() -> None:
     assert parse_band("band:3") == BandSpec(3, 1) and parse_band("band:2:-1") == BandSpec(2, -1)
     assert parse_band("uniform") is None
+
+
+def test_cli_band_base_reports_its_band_in_the_json() -> None:
+    """The command line takes ``--base band:1`` (sign +1) and reports the band solver's numbers
+    and the solved base's (≈ 4 s: H 50, N_x 3 × uniform8, Q3, t ≤ 1)."""
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "evolve2d", "--model", "A", "--nu", "0.5", "--H", "50", "--Lx", "1570.8"]
+        + ["--cells", "3", "8", "--degree", "3", "--base", "band:1", "--init", "none", "--t-end", "1", "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    b = json.loads(r.stdout)["base_band"]
+    assert b["band"] == 1 and b["sign"] == 1 and b["steady_residual"] <= 1e-15
+    assert abs(b["beta_d"] / b["beta_d_band_solver"] - 1) <= 5e-6  # measured 1.2e-6 (uniform8, Q3)
