@@ -38,6 +38,10 @@ NEWTON_ITERATIONS = 30
 NEWTON_STEP = 1e-12
 #: evaluation points per cell of the banded state's mesh for the interpolant (the start only)
 PER_CELL = 24
+#: a state whose ν range (max − min) is at most this is the uniform shear, not a band. Near H_N the
+#: band's range grows as C √(H − H_N) (model A, ν̄ 0.5: C ≈ 0.13): 1e-9 is a band within
+#: ≈ 1e-16 of H_N, below the rounding of H itself; the uniform states met are ranges of 1e-11 to 1e-12
+UNIFORM_RANGE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,7 @@ def parse_band(text: str) -> BandSpec | None:
     """``band:N[:SIGN]`` → (N, SIGN); None for another base; InputError for a bad N or SIGN."""
     if not text.startswith("band:"):
         return None
-    m = re.fullmatch(r"band:(\d+)(?::([+-]?1))?", text)
+    m = re.fullmatch(r"band:([0-9]+)(?::([+-]?1))?", text)  # [0-9]: \d takes any Unicode digit
     if not m or not 1 <= int(m.group(1)) <= MAX_BAND:
         raise InputError(
             f"base = {text!r}: band:N[:SIGN] needs N an integer in [1, {MAX_BAND}] (the band number) and SIGN 1 or -1"
@@ -135,6 +139,14 @@ def band_steady(p1: FlowProblem, spec: BandSpec) -> SteadyBand:
         st, _ = banded_state(p1.model, p1.nu_bar, p1.H_value, p1.e_value, mode=spec.n, sign=spec.sign, stability=False)
     except InputError as err:  # e.g. H below H_N: the band solver's own reason, named by the option
         raise InputError(f"base = band:{spec.n}:{spec.sign}: {err}") from None
+    except ConvergenceError as err:  # e.g. the branch ends at the density limit before H
+        raise ConvergenceError(f"base = band:{spec.n}:{spec.sign}: {err}") from None
+    name = f"base = band:{spec.n}:{spec.sign}"
+    if st.nu_max - st.nu_min <= UNIFORM_RANGE:
+        raise ConvergenceError(
+            f"{name}: the band solver's state at H = {p1.H_value:g} is the uniform shear "
+            f"(nu range {st.nu_max - st.nu_min:.1e} <= {UNIFORM_RANGE:g}), not a band (H too close to H_{spec.n}?)"
+        )
     prof = st.profile(PER_CELL)
     y = np.asarray(prof["y"], dtype=float)
     fields = {
@@ -148,6 +160,11 @@ def band_steady(p1: FlowProblem, spec: BandSpec) -> SteadyBand:
     x, it, res = steady_1d(p1, x0)
     p1.check_state(x, f"base = band:{spec.n}:{spec.sign}")
     yn, nun = p1.field(x, 0)
+    if nun.max() - nun.min() <= UNIFORM_RANGE:
+        raise ConvergenceError(
+            f"{name}: Newton on the strip's y nodes went from the band solver's band to the uniform shear "
+            f"(nu range {nun.max() - nun.min():.1e} <= {UNIFORM_RANGE:g}): no band there on this mesh"
+        )
     dist = float(np.max(np.abs(nun - np.interp(yn, y, fields["nu"][1]))))
     disc = st.disc
     return SteadyBand(
@@ -166,4 +183,4 @@ def band_steady(p1: FlowProblem, spec: BandSpec) -> SteadyBand:
     )
 
 
-__all__ = ["MAX_BAND", "BandSpec", "SteadyBand", "band_steady", "parse_band", "steady_1d"]
+__all__ = ["MAX_BAND", "UNIFORM_RANGE", "BandSpec", "SteadyBand", "band_steady", "parse_band", "steady_1d"]

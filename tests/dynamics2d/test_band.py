@@ -102,3 +102,28 @@ def test_cli_band_base_reports_its_band_in_the_json() -> None:
     b = json.loads(r.stdout)["base_band"]
     assert b["band"] == 1 and b["sign"] == 1 and b["steady_residual"] <= 1e-15
     assert abs(b["beta_d"] / b["beta_d_band_solver"] - 1) <= 5e-6  # measured 1.2e-6 (uniform8, Q3)
+
+
+def test_band_base_just_above_H_N_is_not_the_uniform_state_in_disguise() -> None:
+    """A, ν̄ 0.5, H 37.21 (H_1 = 37.2061): the band solver's state there has a ν range of 1e-12
+    (measured: the uniform shear, not the band of range ≈ 0.008 that √(H − H_1) scaling from H 37.25,
+    range 0.027, predicts). The base must not be that uniform state under the band's name: either a
+    band (ν range ≥ 1e-3) or a ConvergenceError saying the state is uniform shear (it was
+    'did not converge', the Newton steps stalling at 1e-10 on the near-singular Jacobian)."""
+    from fem_band.core.errors import ConvergenceError
+
+    p1 = FlowProblem("A", 0.5, 37.21, 0.9, mesh="uniform8", degree=3)
+    try:
+        sb = band_steady(p1, BandSpec(1, 1))
+    except ConvergenceError as err:
+        assert "base = band:1:1" in str(err) and "uniform shear" in str(err)
+    else:
+        _, nu = p1.field(sb.x, 0)
+        assert nu.max() - nu.min() >= 1e-3
+
+
+@pytest.mark.parametrize("text", ["band:\u0661", "band:\uff12", "band:1:-\u0661"])
+def test_band_spec_digits_are_ascii(text: str) -> None:
+    """Unicode decimal digits (Arabic-Indic one, fullwidth two) matched the pattern's \\d and int() read them."""
+    with pytest.raises(InputError, match="base = "):
+        parse_band(text)
