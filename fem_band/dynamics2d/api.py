@@ -25,6 +25,7 @@ from fem_band.dynamics.analysis import fit_growth
 from fem_band.dynamics.integrator import DT_MIN, Integrator, Settings, Trajectory
 from fem_band.dynamics2d.analysis import Harmonics, classify, modal_amplitude2d, perturbation_size2d, unstable_steady
 from fem_band.dynamics2d.initial import (
+    base_key,
     base_state,
     check_base,
     discrete_mode,
@@ -137,7 +138,7 @@ def evolve2d(
     settings = settings or Settings()
     start = None
     if spec.kind == "state":  # checked against the inputs before anything is built
-        start = read_state2d(spec.path, model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree)
+        start = read_state2d(spec.path, model, nu, H, e, Lx=Lx, nx=nx, y_mesh=y_mesh, degree=degree, base=base)
         if not settings.t_end - start.t >= DT_MIN:
             raise InputError(
                 f"t-end = {settings.t_end:g} is outside the allowed range "
@@ -199,17 +200,17 @@ def evolve2d(
                 count[0] += 1
                 latest[:] = [(t, x.copy(), dt)]
                 if count[0] % int(checkpoint_every) == 0:
-                    write_state2d(checkpoint, pb, t, x, dt)
+                    write_state2d(checkpoint, pb, t, x, dt, base=base)
 
         integ = Integrator(_AroundBase(pb, x_base), settings, prefix=PREFIX, linear_rate=linear_rate)  # type: ignore[arg-type]
         try:
             tr = integ.run(x0, monitor, on_step=on_step)
         except ConvergenceError:  # exit 3: its last accepted state is the checkpoint (to go on otherwise)
             if checkpoint is not None and latest and count[0] % int(checkpoint_every) != 0:
-                write_state2d(checkpoint, pb, *latest[0])
+                write_state2d(checkpoint, pb, *latest[0], base=base)
             raise
         if checkpoint is not None:
-            write_state2d(checkpoint, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
+            write_state2d(checkpoint, pb, tr.t_end, tr.x_end, float(tr.dt[-1]), base=base)
     else:
         from fem_band.dynamics2d.parallel import DistributedRun
 
@@ -320,12 +321,17 @@ def _strip_key(
             "y_mesh": str(y_mesh), "degree": int(degree)}  # fmt: skip
 
 
-def write_state2d(path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, dt: float) -> Path:
+def write_state2d(
+    path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, dt: float, base: str | None = None
+) -> Path:
     """The state ``x`` at time ``t`` (last step ``dt``) with what it belongs to (model, ν̄, H, e,
-    L_x, cells along x, y mesh, degree, the ν nodes), written to a temporary name and renamed: a
+    L_x, cells along x, y mesh, degree, the ν nodes, and the run's ``base`` if given: the
+    integrator's scaling and the reported perturbation are about it), written to a temporary name and renamed: a
     kill during the write leaves the previous file whole. ``init = state:PATH`` reads it."""
     p = Path(path)
     key = _strip_key(pb.model, pb.nu_bar, pb.H_value, pb.e_value, pb.Lx, pb.strip.nx, pb.y_mesh, pb.degree)
+    if base is not None:
+        key["base"] = base_key(base)
     tmp = p.with_name(f".{p.stem}.tmp{os.getpid()}.npz")
     np.savez(tmp, t=float(t), x=x, dt=float(dt), points_nu=pb.points[0], strip=np.array(json.dumps(key)))
     os.replace(tmp, p)
@@ -333,10 +339,22 @@ def write_state2d(path: str | Path, pb: FlowProblem2D, t: float, x: np.ndarray, 
 
 
 def read_state2d(
-    path: str | Path, model: Any, nu: float, H: float, e: float, *, Lx: float, nx: int, y_mesh: str, degree: int
+    path: str | Path,
+    model: Any,
+    nu: float,
+    H: float,
+    e: float,
+    *,
+    Lx: float,
+    nx: int,
+    y_mesh: str,
+    degree: int,
+    base: str | None = None,
 ) -> State2D:
     """The state file at ``path``, checked to belong to this run's model, parameters, strip and
-    degree (InputError naming what differs: a state is continued only on its own strip)."""
+    degree, and to ``base`` if given and the file records one (files written before the base
+    was recorded have none) (InputError naming what differs: a state is continued only on its
+    own strip, about its own base)."""
     try:
         with np.load(path, allow_pickle=False) as z:  # a bare .npy array has no context manager: TypeError
             key, t, x = json.loads(str(z["strip"])), float(z["t"]), np.array(z["x"])
@@ -354,6 +372,10 @@ def read_state2d(
                 f"init = state:{path} was written for {k} = {got}, this run has {k} = {v} "
                 f"(allowed: a state of the same model, parameters, Lx, cells along x, y mesh and degree)"
             )
+    if base is not None and "base" in key and key["base"] != base_key(base):
+        raise InputError(
+            f"base = {base!r} is not the base of init = state:{path} (allowed: its own base, {key['base']!r})"
+        )
     if not (math.isfinite(t) and t >= 0 and np.all(np.isfinite(x))):
         raise InputError(f"init = state:{path} holds a non-finite state or time")
     return State2D(t, x, dt if math.isfinite(dt) and dt > 0 else DT_MIN, pts)
@@ -469,7 +491,7 @@ def write_outputs2d(run: Run2D, out: str | Path, max_frames: int = 200, snapshot
     if gif is not None:
         files["animation"] = str(gif)
     npz = d / "final_state.npz"
-    write_state2d(npz, pb, tr.t_end, tr.x_end, float(tr.dt[-1]))
+    write_state2d(npz, pb, tr.t_end, tr.x_end, float(tr.dt[-1]), base=str(run.summary["base"]))
     files["final_state"] = str(npz)
     return files
 

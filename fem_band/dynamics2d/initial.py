@@ -69,6 +69,13 @@ def check_base(text: str) -> str:
     raise InputError(f"base = {text!r} is not one of: uniform, file:PATH, band:N[:SIGN]")
 
 
+def base_key(text: str) -> str:
+    """``text`` as a state file records its base: ``band:N[:SIGN]`` written out as ``band:N:SIGN``
+    (``band:1``, ``band:01`` and ``band:1:+1`` are one base), the others as given."""
+    spec = parse_band(text)
+    return text if spec is None else f"band:{spec.n}:{spec.sign}"
+
+
 def kx_multiple(kx: float, Lx: float) -> int:
     """m with kx = 2π m / L_x (InputError if kx does not fit the periodic strip)."""
     m = kx * Lx / (2 * math.pi)

@@ -127,3 +127,24 @@ def test_band_spec_digits_are_ascii(text: str) -> None:
     """Unicode decimal digits (Arabic-Indic one, fullwidth two) matched the pattern's \\d and int() read them."""
     with pytest.raises(InputError, match="base = "):
         parse_band(text)
+
+
+def test_state_file_continued_about_another_base_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A state file of a run about the uniform base, continued with ``--base band:1``: the base sets
+    the integrator's scaling and the reported perturbation and k_x, so the continuation is another
+    run; it was accepted silently. Refused before anything is built, one InputError naming base."""
+    from fem_band.dynamics.integrator import Settings
+    from fem_band.dynamics2d.api import evolve2d
+
+    strip = {"Lx": 2 * np.pi, "nx": 3, "y_mesh": "uniform3", "degree": 2}
+    f = tmp_path / "s.npz"
+    evolve2d("A", 0.5, 150, **strip, init="noise:0", amplitude=1e-3, settings=Settings(t_end=0.1), checkpoint=f)
+    with pytest.raises(InputError, match=r"base = 'band:1' is not the base of init = state:.*'uniform'"):
+        evolve2d("A", 0.5, 150, **strip, base="band:1", init=f"state:{f}", settings=Settings(t_end=1.0))
+
+
+def test_base_key_writes_one_band_one_way() -> None:
+    from fem_band.dynamics2d.initial import base_key
+
+    assert base_key("band:1") == base_key("band:01") == base_key("band:1:+1") == "band:1:1"
+    assert base_key("band:2:-1") == "band:2:-1" and base_key("uniform") == "uniform"
