@@ -84,9 +84,9 @@ def test_the_checkpoint_is_written_every_k_steps_and_at_the_end(
     written: list[float] = []
     real = api.write_state2d
 
-    def spy(path: Any, pb: Any, t: float, x: np.ndarray, dt: float) -> Path:
+    def spy(path: Any, pb: Any, t: float, x: np.ndarray, dt: float, base: str | None = None) -> Path:
         written.append(t)
-        return real(path, pb, t, x, dt)
+        return real(path, pb, t, x, dt, base=base)
 
     monkeypatch.setattr(api, "write_state2d", spy)
     r = run("mode2d:1", 5.0, checkpoint=tmp_path / "ck.npz", checkpoint_every=4)
