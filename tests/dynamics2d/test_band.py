@@ -148,3 +148,21 @@ def test_base_key_writes_one_band_one_way() -> None:
 
     assert base_key("band:1") == base_key("band:01") == base_key("band:1:+1") == "band:1:1"
     assert base_key("band:2:-1") == "band:2:-1" and base_key("uniform") == "uniform"
+
+
+def test_cli_band_base_beyond_the_density_limit_is_one_line_naming_base() -> None:
+    """B, ν̄ 0.5, H 50: the band solver's branch of mode 1 ends at the limit density (fold at
+    H 15.47, last state at H 4.58) before H 50: exit 3, one line, naming the base it was for
+    (it was the band solver's line alone, which says nothing of --base)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "fem_band", "evolve2d", "--model", "B", "--nu", "0.5", "--H", "50", "--Lx", "3"]
+        + ["--cells", "3", "8", "--degree", "3", "--base", "band:1", "--init", "none", "--t-end", "1"],
+        capture_output=True,
+        text=True,
+    )
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 3 and len(lines) == 1, r.stderr
+    assert "base = band:1:1" in lines[0] and "limit density" in lines[0]
