@@ -39,6 +39,27 @@ if TYPE_CHECKING:
     from fem_band.banded.problem import BandedProblem
 
 
+def chord_fraction(lam0: float, dlam0: float, lam1: float, target: float) -> float:
+    """Where along the chord from a state at λ0 to the next at λ1 the branch reaches
+    ``target``: λ(σ) = λ0 + dlam0 σ + (λ1 − λ0 − dlam0) σ² (``dlam0`` = ds · dλ/ds at the
+    first state, exact at both ends), solved for σ in [0, 1]. Off a turning point this is
+    the linear fraction; from a pitchfork (dλ/ds = 0 there) it is √((target − λ0)/(λ1 − λ0)),
+    the square-root law of the bifurcating branch. The linear fraction there put the guess
+    at a fraction of the band's amplitude, and Newton converged to the uniform state (model
+    A ν̄ 0.5, H 37.21, 0.004 above H_1: `band` reported uniform shear as the band)."""
+    d, b = float(target) - float(lam0), float(dlam0)
+    c = float(lam1) - float(lam0) - b
+    linear = d / (float(lam1) - float(lam0))
+    if abs(c) <= 1e-12 * max(abs(b), abs(d), 1e-300):
+        return linear
+    disc = b * b + 4.0 * c * d
+    if disc < 0.0:
+        return linear
+    roots = [(-b + sgn * math.sqrt(disc)) / (2.0 * c) for sgn in (1.0, -1.0)]
+    inside = [r for r in roots if 0.0 <= r <= 1.0]
+    return min(inside, key=lambda r: abs(r - linear)) if inside else linear
+
+
 class Continuation:
     """Pseudo-arclength continuation of the states of ``problem`` in ``free`` ∈ {"H", "nu"}
     at the other parameter ``lam_fixed`` (ν̄ when free = "H", H when free = "nu"), states
@@ -133,7 +154,7 @@ class Continuation:
                     if lam_target is not None and (znew[-1] - lam_target) * (lam0 - lam_target) < 0:
                         # the corrector (not the predictor) crossed the target: solve at the
                         # target from the state interpolated between the two
-                        frac = (lam_target - lam0) / (znew[-1] - lam0)
+                        frac = chord_fraction(lam0, ds * t[-1], znew[-1], lam_target)
                         guess = z + frac * (znew - z)
                         H, nu = self.parameters(lam_target)
                         S.set_parameters(H=H, nu_bar=nu)

@@ -474,3 +474,30 @@ def test_direct_lu_defaults_yield_to_the_user():
     x = solve_sparse(M, rhs, prefix="t_ss_")
     assert np.linalg.norm(x - np.linalg.solve(M.toarray(), rhs)) <= 1e-12 * np.linalg.norm(x)
     assert not any(opts.hasName("t_ss_" + k) for k in direct_lu())
+
+
+def test_a_band_just_above_its_pitchfork_is_the_band_not_uniform_shear() -> None:
+    """Model A ν̄ 0.5 (supercritical): 0.004 above H_1 `band` returned uniform shear (ν range
+    1e-12, 'UNSTABLE') — the corrector's chord crossed the target and its linear fraction put
+    the guess at ~1/5 of the band's amplitude, where Newton found the uniform state. Now the
+    states obey the pitchfork's laws against independent truth: amplitude ∝ √(H − H_1) (the
+    ratio at ΔH 1.3e-4, 4e-3 and 4e-2 within 2 %), and the band's leading eigenvalue is −2 σ,
+    σ the uniform state's growth rate by the analytical route (within 2 %, O(ΔH) apart)."""
+    from fem_band.banded.api import banded_state
+    from fem_band.spectra import analytic
+
+    H1 = float(neutral_gap("A", 0.5, 0.9, 1))
+    ratios = []
+    for dH in (1.3e-4, 4e-3, 4e-2):
+        st, _ = banded_state("A", 0.5, H1 + dH)
+        ratios.append((st.nu_max - 0.5) / np.sqrt(dH))
+        if dH < 1e-2:
+            sigma = analytic.spectrum(UniformState("A", 0.5, H1 + dH, 0.9), 1).modes[0].value.real
+            assert sigma > 0 and st.stable
+            assert abs(st.leading_eigenvalue.real + 2 * sigma) <= 2e-2 * 2 * sigma, (dH, st.leading_eigenvalue, sigma)
+    assert max(ratios) <= 1.02 * min(ratios), ratios
+    # the chord rule: linear off a turning point, the square-root law from one
+    from fem_band.banded.continuation import chord_fraction
+
+    assert chord_fraction(1.0, 0.5, 1.5, 1.2) == pytest.approx(0.4, abs=1e-15)
+    assert chord_fraction(1.0, 0.0, 2.0, 1.25) == pytest.approx(0.5, abs=1e-15)
