@@ -36,6 +36,10 @@ MAX_BAND = 100
 #: Newton on the 1D steady equations: at most this many iterations, stopped at max |δx| below
 NEWTON_ITERATIONS = 30
 NEWTON_STEP = 1e-12
+#: ... or at its rounding floor: a step at most this that no longer halves. Near H_N the bordered
+#: Jacobian is near-singular (condition ~1e10 at A ν̄ 0.5 H 37.21, 0.004 above H_1), and the steps
+#: stagnate at ~1e-10 once quadratic convergence has reached rounding × condition
+NEWTON_FLOOR = 1e-8
 #: evaluation points per cell of the banded state's mesh for the interpolant (the start only)
 PER_CELL = 24
 #: a state whose ν range (max − min) is at most this is the uniform shear, not a band. Near H_N the
@@ -109,7 +113,7 @@ def steady_1d(p1: FlowProblem, x0: np.ndarray) -> tuple[np.ndarray, int, float]:
     w = p1.mass_weights
     c = np.zeros(p1.size)
     c[p1.nu_dofs()] = 1.0
-    step = math.inf
+    step = previous = math.inf
     for it in range(1, NEWTON_ITERATIONS + 1):
         F = p1.residual(x, zero)
         if not np.all(np.isfinite(F)):
@@ -122,9 +126,10 @@ def steady_1d(p1: FlowProblem, x0: np.ndarray) -> tuple[np.ndarray, int, float]:
         step = float(np.max(np.abs(d)))
         if not np.isfinite(step):
             raise ConvergenceError(f"base: Newton on the steady equations is singular (iteration {it})")
-        if step <= NEWTON_STEP:
+        if step <= NEWTON_STEP or (step <= NEWTON_FLOOR and step > 0.5 * previous):
             F = p1.residual(x, zero)
             return x, it, float(np.max(np.abs(F)))
+        previous = step
     raise ConvergenceError(
         f"base: Newton on the steady equations did not converge ({NEWTON_ITERATIONS} iterations, last step {step:.2g})"
     )

@@ -105,11 +105,13 @@ def test_cli_band_base_reports_its_band_in_the_json() -> None:
 
 
 def test_band_base_just_above_H_N_is_not_the_uniform_state_in_disguise() -> None:
-    """A, ν̄ 0.5, H 37.21 (H_1 = 37.2061): the band solver's state there has a ν range of 1e-12
-    (measured: the uniform shear, not the band of range ≈ 0.008 that √(H − H_1) scaling from H 37.25,
-    range 0.027, predicts). The base must not be that uniform state under the band's name: either a
-    band (ν range ≥ 1e-3) or a ConvergenceError saying the state is uniform shear (it was
-    'did not converge', the Newton steps stalling at 1e-10 on the near-singular Jacobian)."""
+    """A, ν̄ 0.5, H 37.21 (H_1 = 37.2061): the band solver's state there had a ν range of 1e-12
+    (the uniform shear, not the band of range ≈ 0.008 that √(H − H_1) scaling from H 37.25, range
+    0.027, predicts; the continuation's guess at its target is fixed since, test_banded's
+    test_a_band_just_above_its_pitchfork_is_the_band_not_uniform_shear). The base must not be
+    that uniform state under the band's name: either a band (ν range ≥ 1e-3) or a
+    ConvergenceError saying the state is uniform shear (it was 'did not converge', the Newton
+    steps stalling at 1e-10 on the near-singular Jacobian)."""
     from fem_band.core.errors import ConvergenceError
 
     p1 = FlowProblem("A", 0.5, 37.21, 0.9, mesh="uniform8", degree=3)
