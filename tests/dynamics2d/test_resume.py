@@ -202,7 +202,8 @@ def test_the_amplitude_is_not_used_nor_checked_nor_reported_for_a_state_start(tm
 
 @pytest.mark.skipif(not os.path.exists(MPIEXEC), reason="no mpiexec beside the interpreter")
 def test_checkpoint_every_under_mpi_is_one_line_naming_it(tmp_path: Path) -> None:
-    """Refused before the output directory is made: one line naming --checkpoint-every, exit 2."""
+    """Refused before the output directory is made: one line naming --checkpoint-every, exit 2
+    (fem_band's lines; the MPI launcher may add its own about the exit status)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     out = tmp_path / "o"
     r = subprocess.run(
@@ -211,6 +212,7 @@ def test_checkpoint_every_under_mpi_is_one_line_naming_it(tmp_path: Path) -> Non
          "--checkpoint-every", "5"],
         capture_output=True, text=True, timeout=600, env={**os.environ, "PYTHONPATH": root},
     )  # fmt: skip
-    lines = r.stderr.strip().splitlines()
-    assert r.returncode == 2 and len(lines) == 1 and "checkpoint-every" in lines[0], r.stderr
+    # ours: the launcher's own lines (OpenMPI's prterun reports a rank's non-zero exit) are not fem_band's
+    ours = [ln for ln in r.stderr.splitlines() if ln.startswith("fem-band")]
+    assert r.returncode == 2 and len(ours) == 1 and "checkpoint-every" in ours[0], r.stderr
     assert not out.exists()
