@@ -140,13 +140,13 @@ def band_steady(p1: FlowProblem, spec: BandSpec) -> SteadyBand:
     and degree), interpolated onto ``p1`` and solved there (module docstring)."""
     from fem_band.banded.api import banded_state
 
+    name = f"base = band:{spec.n}:{spec.sign}"
     try:
         st, _ = banded_state(p1.model, p1.nu_bar, p1.H_value, p1.e_value, mode=spec.n, sign=spec.sign, stability=False)
     except InputError as err:  # e.g. H below H_N: the band solver's own reason, named by the option
-        raise InputError(f"base = band:{spec.n}:{spec.sign}: {err}") from None
+        raise InputError(f"{name}: {err}") from None
     except ConvergenceError as err:  # e.g. the branch ends at the density limit before H
-        raise ConvergenceError(f"base = band:{spec.n}:{spec.sign}: {err}") from None
-    name = f"base = band:{spec.n}:{spec.sign}"
+        raise ConvergenceError(f"{name}: {err}") from None
     if st.nu_max - st.nu_min <= UNIFORM_RANGE:
         raise ConvergenceError(
             f"{name}: the band solver's state at H = {p1.H_value:g} is the uniform shear "
@@ -161,9 +161,9 @@ def band_steady(p1: FlowProblem, spec: BandSpec) -> SteadyBand:
         "T": (y, np.asarray(prof["T"], dtype=float)),
     }
     x0 = p1.set_fields(p1.uniform_vector(), fields)
-    p1.check_state(x0, f"base = band:{spec.n}:{spec.sign}")
+    p1.check_state(x0, name)
     x, it, res = steady_1d(p1, x0)
-    p1.check_state(x, f"base = band:{spec.n}:{spec.sign}")
+    p1.check_state(x, name)
     yn, nun = p1.field(x, 0)
     if nun.max() - nun.min() <= UNIFORM_RANGE:
         raise ConvergenceError(
